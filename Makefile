@@ -1,0 +1,47 @@
+# estune: the README's two commands are `make run` and `make test`.
+SHELL := /bin/bash
+PY := .venv/bin/python
+UV := .venv/bin/uv
+export UV_PYTHON_DOWNLOADS := never
+export ESTUNE_REPO_ROOT := $(CURDIR)
+
+.PHONY: setup run test test-backend lint bench reproduce datasets requirements clean
+
+setup: .venv/.stamp
+
+# Idempotent: re-runs only when the pinned requirements or the package metadata change.
+.venv/.stamp: backend/requirements.txt backend/pyproject.toml
+	test -x $(PY) || python3 -m venv .venv
+	$(PY) -m pip install -q --disable-pip-version-check uv==0.13.8
+	$(UV) pip install -q --python $(PY) -r backend/requirements.txt
+	$(UV) pip install -q --python $(PY) --no-deps -e backend
+	-.venv/bin/rerun analytics disable >/dev/null 2>&1
+	touch $@
+
+# Re-pin after editing backend/requirements.in (the output carries no registry URLs).
+requirements:
+	$(UV) pip compile backend/requirements.in -o backend/requirements.txt --python-version 3.11 --no-header
+
+run: setup
+	.venv/bin/estune serve --host 127.0.0.1 --port 8000
+
+lint: setup
+	.venv/bin/ruff check backend/estune tests benchmarks
+	.venv/bin/mypy --config-file backend/pyproject.toml backend/estune
+
+test-backend: setup
+	.venv/bin/pytest
+
+test: setup lint test-backend
+
+bench: setup
+	$(PY) -m benchmarks.run
+
+reproduce: setup
+	$(PY) -m estune.experiments.reproduce
+
+datasets: setup
+	.venv/bin/estune datasets generate --out datasets
+
+clean:
+	rm -rf .venv frontend/node_modules frontend/dist

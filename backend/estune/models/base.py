@@ -1,0 +1,203 @@
+"""The model contract: every model is declared once on CasADi symbols.
+
+A model names its states, inputs and outputs (with units, bounds and nominal scales), holds its
+physical parameters in a pydantic ``Params`` class, and gives either continuous dynamics
+``rhs(x, u)`` or a discrete step ``step(x, u)`` plus an output map ``output(x, u)``. Everything
+else (discrete transition functions, Jacobians, filters, MHE/NMPC problems, observability) is
+derived from that declaration.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cached_property
+from typing import Any, ClassVar
+
+import casadi as ca
+import numpy as np
+from pydantic import BaseModel, ConfigDict
+
+
+@dataclass(frozen=True)
+class Var:
+    """One named signal of a model: a state, an input or an output."""
+
+    name: str
+    unit: str = ""
+    lower: float = -math.inf
+    upper: float = math.inf
+    nominal: float = 1.0
+    description: str = ""
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "name": self.name,
+            "unit": self.unit,
+            "lower": None if math.isinf(self.lower) else self.lower,
+            "upper": None if math.isinf(self.upper) else self.upper,
+            "nominal": self.nominal,
+            "description": self.description,
+        }
+
+
+class ModelParams(BaseModel):
+    """Physical constants of a model. Subclasses declare fields with defaults and docs."""
+
+    model_config = ConfigDict(extra="forbid")
+
+
+class Model:
+    """Base class of all models.
+
+    Subclasses set the class attributes and implement ``rhs`` (continuous, integrated with RK4
+    sub-steps by ``discrete``) or ``step`` (already discrete), and ``output``.
+    """
+
+    name: ClassVar[str]
+    title: ClassVar[str]
+    description: ClassVar[str] = ""
+    states: ClassVar[tuple[Var, ...]]
+    inputs: ClassVar[tuple[Var, ...]]
+    outputs: ClassVar[tuple[Var, ...]]
+    Params: ClassVar[type[ModelParams]] = ModelParams
+    continuous: ClassVar[bool] = True
+    #: default sampling time of the data this model is used with [s]
+    default_Ts: ClassVar[float] = 0.01
+    #: default RK4 sub-steps per sample (stiff models need more)
+    default_substeps: ClassVar[int] = 1
+
+    def __init__(self, params: ModelParams | dict[str, Any] | None = None, *,
+                 Ts: float | None = None, substeps: int | None = None) -> None:
+        if params is None:
+            params = self.Params()
+        elif isinstance(params, dict):
+            params = self.Params(**params)
+        self.p = params
+        self.Ts = float(Ts if Ts is not None else self.default_Ts)
+        self.substeps = int(substeps if substeps is not None else self.default_substeps)
+        if self.Ts <= 0:
+            raise ValueError("Ts must be positive")
+        if self.substeps < 1:
+            raise ValueError("substeps must be >= 1")
+
+    # ---- declaration, implemented by subclasses -------------------------------------------
+    def rhs(self, x: ca.SX, u: ca.SX) -> ca.SX:
+        """Continuous dynamics dx/dt = f(x, u) (continuous models)."""
+        raise NotImplementedError
+
+    def step(self, x: ca.SX, u: ca.SX, Ts: float) -> ca.SX:
+        """Discrete transition x(k+1) = f(x(k), u(k)) (discrete models)."""
+        raise NotImplementedError
+
+    def output(self, x: ca.SX, u: ca.SX) -> ca.SX:
+        """Measurement model z = h(x, u)."""
+        raise NotImplementedError
+
+    # ---- sizes and names ------------------------------------------------------------------
+    @property
+    def nx(self) -> int:
+        return len(self.states)
+
+    @property
+    def nu(self) -> int:
+        return len(self.inputs)
+
+    @property
+    def nz(self) -> int:
+        return len(self.outputs)
+
+    @classmethod
+    def state_names(cls) -> list[str]:
+        return [v.name for v in cls.states]
+
+    @classmethod
+    def input_names(cls) -> list[str]:
+        return [v.name for v in cls.inputs]
+
+    @classmethod
+    def output_names(cls) -> list[str]:
+        return [v.name for v in cls.outputs]
+
+    def state_index(self, name: str) -> int:
+        names = self.state_names()
+        if name not in names:
+            raise KeyError(f"model {self.name!r} has no state {name!r}; states: {names}")
+        return names.index(name)
+
+    @property
+    def x_lower(self) -> np.ndarray:
+        return np.array([v.lower for v in self.states], dtype=float)
+
+    @property
+    def x_upper(self) -> np.ndarray:
+        return np.array([v.upper for v in self.states], dtype=float)
+
+    @property
+    def x_nominal(self) -> np.ndarray:
+        return np.array([v.nominal for v in self.states], dtype=float)
+
+    # ---- derived functions ----------------------------------------------------------------
+    @cached_property
+    def symbols(self) -> tuple[ca.SX, ca.SX]:
+        return ca.SX.sym("x", self.nx), ca.SX.sym("u", self.nu)
+
+    @cached_property
+    def F(self) -> ca.Function:
+        """Discrete transition ``F(x, u) -> x+`` at ``self.Ts`` with ``self.substeps`` RK4 steps."""
+        x, u = self.symbols
+        if self.continuous:
+            h = self.Ts / self.substeps
+            xk = x
+            for _ in range(self.substeps):
+                k1 = self.rhs(xk, u)
+                k2 = self.rhs(xk + h / 2 * k1, u)
+                k3 = self.rhs(xk + h / 2 * k2, u)
+                k4 = self.rhs(xk + h * k3, u)
+                xk = xk + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            xn = xk
+        else:
+            xn = self.step(x, u, self.Ts)
+        return ca.Function("F", [x, u], [xn], ["x", "u"], ["xnext"])
+
+    @cached_property
+    def H(self) -> ca.Function:
+        """Output map ``H(x, u) -> z``."""
+        x, u = self.symbols
+        return ca.Function("H", [x, u], [self.output(x, u)], ["x", "u"], ["z"])
+
+    @cached_property
+    def f_cont(self) -> ca.Function:
+        """Continuous dynamics ``f(x, u) -> dx/dt`` (continuous models only)."""
+        x, u = self.symbols
+        return ca.Function("f", [x, u], [self.rhs(x, u)], ["x", "u"], ["xdot"])
+
+    def simulate(self, x0: np.ndarray, U: np.ndarray) -> np.ndarray:
+        """Noise-free open-loop trajectory: X[0] = x0, X[k+1] = F(X[k], U[k]). Shape (T, nx)."""
+        U = np.atleast_2d(np.asarray(U, dtype=float))
+        T = U.shape[0]
+        sim = self.F.mapaccum("sim", T - 1) if T > 1 else None
+        X = np.empty((T, self.nx))
+        X[0] = x0
+        if sim is not None:
+            X[1:] = np.asarray(sim(np.asarray(x0, float), U[:-1].T)).T
+        return X
+
+    def clip(self, X: np.ndarray) -> np.ndarray:
+        return np.clip(X, self.x_lower, self.x_upper)
+
+    def describe(self) -> dict[str, Any]:
+        """JSON-able description used by the CLI and the API."""
+        return {
+            "name": self.name,
+            "title": self.title,
+            "description": self.description,
+            "continuous": self.continuous,
+            "Ts": self.Ts,
+            "substeps": self.substeps,
+            "states": [v.to_dict() for v in self.states],
+            "inputs": [v.to_dict() for v in self.inputs],
+            "outputs": [v.to_dict() for v in self.outputs],
+            "params": self.p.model_dump(),
+            "params_schema": self.Params.model_json_schema(),
+        }
