@@ -94,6 +94,11 @@ class Model:
         """Measurement model z = h(x, u)."""
         raise NotImplementedError
 
+    def derived(self, x: ca.SX, u: ca.SX) -> dict[str, ca.SX]:
+        """Named quantities computed from state and input (e.g. wheel slip ``slip``), which
+        metrics and plots treat like states. Default: none."""
+        return {}
+
     # ---- sizes and names ------------------------------------------------------------------
     @property
     def nx(self) -> int:
@@ -172,6 +177,30 @@ class Model:
         x, u = self.symbols
         return ca.Function("f", [x, u], [self.rhs(x, u)], ["x", "u"], ["xdot"])
 
+    @cached_property
+    def derived_names(self) -> list[str]:
+        x, u = self.symbols
+        return list(self.derived(x, u))
+
+    @cached_property
+    def D(self) -> ca.Function:
+        """``D(x, u) -> [derived values]`` in the order of ``derived_names``."""
+        x, u = self.symbols
+        vals = list(self.derived(x, u).values())
+        out = ca.vertcat(*vals) if vals else ca.SX(0, 1)
+        return ca.Function("D", [x, u], [out], ["x", "u"], ["d"])
+
+    def variable(self, name: str, X: np.ndarray, U: np.ndarray) -> np.ndarray:
+        """Time series of a state or derived variable from a state trajectory X (T×nx)."""
+        if name in self.state_names():
+            return np.asarray(X)[:, self.state_index(name)]
+        if name in self.derived_names:
+            T = X.shape[0]
+            d = np.asarray(self.D.map(T)(np.asarray(X, float).T, np.asarray(U, float).T))
+            return d[self.derived_names.index(name)]
+        raise KeyError(f"variable: model {self.name!r} has no state or derived variable "
+                       f"{name!r}; states: {self.state_names()}, derived: {self.derived_names}")
+
     def simulate(self, x0: np.ndarray, U: np.ndarray) -> np.ndarray:
         """Noise-free open-loop trajectory: X[0] = x0, X[k+1] = F(X[k], U[k]). Shape (T, nx)."""
         U = np.atleast_2d(np.asarray(U, dtype=float))
@@ -198,6 +227,7 @@ class Model:
             "states": [v.to_dict() for v in self.states],
             "inputs": [v.to_dict() for v in self.inputs],
             "outputs": [v.to_dict() for v in self.outputs],
+            "derived": self.derived_names,
             "params": self.p.model_dump(),
             "params_schema": self.Params.model_json_schema(),
         }
