@@ -1,0 +1,315 @@
+"""What the compiled EKF and UKF share: the symbolic pieces of a step and the record driver.
+
+Every Kalman-type filter is one CasADi step with the signature
+
+    step(x[nx], P[nx,nx], d[nd], Q[nx,nx], R[nz,nz], lb[nx], ub[nx], floor[nx], theta[nt])
+        -> (x+[nx], P+[nx,nx], y[ny])
+
+where ``d = [u_prev; u; z; predict]`` is the data of one sample (``predict`` = 0 on the first
+sample, whose prior is x0, P0) and ``y = [x_std; innovation; nis; residual; status]``. Only the
+model, the covariance form and the filter's structure are baked into the step; the covariances,
+bounds and filter parameters (``theta``) are inputs, so changing them never recompiles.
+
+The driver loops the step with ``mapaccum`` over fixed chunks of ``CHUNK`` samples (padded with
+missing measurements), so one compiled library serves every record length; Monte Carlo maps
+the chunk loop over realisations.
+
+Time convention: ``x_hat[0]`` is the prior x0 updated with z[0]; for k >= 1 the prediction is
+``F(x_hat[k-1], u[k-1])`` and the update uses ``z[k] = h(x[k], u[k])``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import casadi as ca
+import numpy as np
+from pydantic import Field
+
+from .base import KalmanConfig, Status, Trace, as_matrix, initial_state
+from .compiled import get_compiled
+
+#: samples per compiled loop call; records are processed in chunks of this length
+CHUNK = 1024
+#: threads for Monte Carlo maps (the machine this was written on has 2 cores)
+MC_THREADS = 2
+
+
+class FilterConfig(KalmanConfig):
+    """Settings shared by the compiled EKF and UKF."""
+
+    jitter: float = Field(1e-12, gt=0, description=(
+        "variance floor, times the state's nominal value squared, used when a covariance "
+        "that lost positive definiteness is repaired to its (floored) diagonal"))
+
+
+# ---- symbolic helpers ----------------------------------------------------------------------
+def all_finite(e: ca.SX) -> ca.SX:
+    """1 if every entry of ``e`` is finite (NaN and Inf fail ``|v| < inf``), else 0."""
+    ok = ca.SX(1)
+    for v in ca.vertsplit(ca.vec(e)):
+        ok = ca.logic_and(ok, ca.fabs(v) < ca.inf)
+    return ok
+
+
+def any_of(flags: Sequence[ca.SX]) -> ca.SX:
+    out = ca.SX(0)
+    for f in flags:
+        out = ca.logic_or(out, f)
+    return out
+
+
+def symmetrise(P: ca.SX) -> ca.SX:
+    return (P + P.T) / 2
+
+
+def clip(x: ca.SX, lb: ca.SX, ub: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """Clip to [lb, ub] (infinite bounds are no-ops); second value is 1 when anything moved."""
+    xc = ca.fmin(ca.fmax(x, lb), ub)
+    return xc, any_of([a != b for a, b in zip(ca.vertsplit(xc), ca.vertsplit(x), strict=True)])
+
+
+def chol_checked(A: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """Upper Cholesky factor U (A = UᵀU) of a symmetric A and a flag: 1 when A is numerically
+    positive definite (every pivot finite and positive)."""
+    U = ca.chol(A)
+    diag = ca.diag(U)
+    ok = all_finite(diag)
+    for i in range(A.shape[0]):
+        ok = ca.logic_and(ok, diag[i] > 0)
+    return U, ok
+
+
+def solve_lower(L: ca.SX, B: ca.SX) -> ca.SX:
+    """Forward substitution L X = B (L lower triangular, dense)."""
+    n = L.shape[0]
+    rows: list[ca.SX] = []
+    for i in range(n):
+        acc = B[i, :]
+        for j in range(i):
+            acc = acc - L[i, j] * rows[j]
+        rows.append(acc / L[i, i])
+    return ca.vertcat(*rows)
+
+
+def solve_upper(U: ca.SX, B: ca.SX) -> ca.SX:
+    """Back substitution U X = B (U upper triangular, dense)."""
+    n = U.shape[0]
+    rows: list[Any] = [None] * n
+    for i in reversed(range(n)):
+        acc = B[i, :]
+        for j in range(i + 1, n):
+            acc = acc - U[i, j] * rows[j]
+        rows[i] = acc / U[i, i]
+    return ca.vertcat(*rows)
+
+
+def measurement_mask(z: ca.SX, R: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
+    """Per-channel availability of z (NaN = missing) and the masked noise covariance.
+
+    A missing channel gets zero innovation, a zero Jacobian row / constant sigma-point values,
+    and a unit, uncorrelated noise entry: its Kalman gain column is then exactly zero, so the
+    update uses the other channels only. Returns (mask, R_masked, any_available, any_missing).
+    """
+    nz = z.shape[0]
+    mask = ca.vertcat(*[z[i] == z[i] for i in range(nz)])
+    Rm = ca.SX(nz, nz)
+    for i in range(nz):
+        for j in range(nz):
+            if i == j:
+                Rm[i, j] = ca.if_else(mask[i], R[i, j], 1.0)
+            else:
+                Rm[i, j] = R[i, j] * mask[i] * mask[j]
+    return mask, Rm, any_of(ca.vertsplit(mask)), any_of([1 - m for m in ca.vertsplit(mask)])
+
+
+def split_data(d: ca.SX, nu: int, nz: int) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
+    """d = [u_prev; u; z; predict]."""
+    return d[:nu], d[nu:2 * nu], d[2 * nu:2 * nu + nz], d[2 * nu + nz]
+
+
+def gain_and_nis(PHt: ca.SX, S: ca.SX, innov: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
+    """K = PHᵀ S⁻¹ and NIS = νᵀ S⁻¹ ν through the Cholesky factor of S (no inverse).
+
+    Returns (K, nis, S_ok) with S_ok = 0 when S is not numerically positive definite.
+    """
+    U, ok = chol_checked(S)
+    # S⁻¹ B = U⁻¹ U⁻ᵀ B
+    K = solve_upper(U, solve_lower(U.T, PHt.T)).T
+    w = solve_lower(U.T, innov)
+    return K, ca.dot(w, w), ok
+
+
+def finish_step(model: Any, *, x_prior: ca.SX, P_prior: ca.SX, x_post: ca.SX, P_post: ca.SX,
+                S_ok: ca.SX, innov: ca.SX, nis: ca.SX, z: ca.SX, u: ca.SX, any_meas: ca.SX,
+                any_missing: ca.SX, lb: ca.SX, ub: ca.SX, floor: ca.SX,
+                flags: dict[Status, ca.SX]) -> tuple[ca.SX, ca.SX, ca.SX]:
+    """Common tail of an update: fall-backs, clipping, PD repair, and the output column y."""
+    # singular S: keep the prediction
+    x_u = ca.if_else(S_ok, x_post, x_prior)
+    P_u = ca.if_else(S_ok, P_post, P_prior)
+    fin = ca.logic_and(all_finite(x_u), all_finite(P_u))
+    x_u = ca.if_else(fin, x_u, x_prior)
+    P_u = ca.if_else(fin, P_u, P_prior)
+    x_c, clipped = clip(x_u, lb, ub)
+    P_u = symmetrise(P_u)
+    _, pd = chol_checked(P_u)
+    P_rep = ca.diag(ca.fmax(ca.fabs(ca.diag(P_u)), floor))
+    P_out = ca.if_else(pd, P_u, P_rep)
+    x_std = ca.sqrt(ca.fmax(ca.diag(P_out), 0))
+    resid = z - model.H(x_c, u)  # NaN where z is missing
+    innov_out = ca.if_else(ca.vertcat(*[z[i] == z[i] for i in range(z.shape[0])]), innov, math.nan)
+    nis_out = ca.if_else(ca.logic_and(S_ok, any_meas), nis, math.nan)
+    all_flags = dict(flags)
+    all_flags[Status.CLIPPED] = ca.logic_or(all_flags.get(Status.CLIPPED, 0), clipped)
+    all_flags[Status.NOT_PD] = ca.logic_or(all_flags.get(Status.NOT_PD, 0), 1 - pd)
+    all_flags[Status.SINGULAR_S] = ca.logic_and(1 - S_ok, any_meas)
+    all_flags[Status.NONFINITE] = ca.logic_or(all_flags.get(Status.NONFINITE, 0), 1 - fin)
+    all_flags[Status.MISSING_MEASUREMENT] = any_missing
+    status = sum(int(f) * v for f, v in all_flags.items())
+    y = ca.vertcat(x_std, innov_out, nis_out, resid, status)
+    return x_c, P_out, y
+
+
+def step_symbols(model: Any, n_theta: int) -> dict[str, ca.SX]:
+    nx, nu, nz = model.nx, model.nu, model.nz
+    return {"x": ca.SX.sym("x", nx), "P": ca.SX.sym("P", nx, nx),
+            "d": ca.SX.sym("d", 2 * nu + nz + 1), "Q": ca.SX.sym("Q", nx, nx),
+            "R": ca.SX.sym("R", nz, nz), "lb": ca.SX.sym("lb", nx), "ub": ca.SX.sym("ub", nx),
+            "floor": ca.SX.sym("floor", nx), "theta": ca.SX.sym("theta", max(n_theta, 1))}
+
+
+STEP_INPUTS = ("x", "P", "d", "Q", "R", "lb", "ub", "floor", "theta")
+
+
+def step_function(sym: dict[str, ca.SX], x_next: ca.SX, P_next: ca.SX, y: ca.SX) -> ca.Function:
+    return ca.Function("step", [sym[k] for k in STEP_INPUTS], [x_next, P_next, y],
+                       list(STEP_INPUTS), ["x_next", "P_next", "y"])
+
+
+def chunk_loop(step: ca.Function, name: str, nx: int) -> ca.Function:
+    """The step looped over CHUNK samples: (x0, P0, D, Q, R, lb, ub, floor, theta) ->
+    (X[nx×CHUNK], P_end[nx×nx], Y[ny×CHUNK])."""
+    acc = step.mapaccum("acc", CHUNK, 2)
+    args = [ca.MX.sym(n, *step.size_in(i)) for i, n in enumerate(STEP_INPUTS)]
+    args[2] = ca.MX.sym("D", step.size1_in(2), CHUNK)
+    X, P_all, Y = acc(*args)
+    return ca.Function(name, args, [X, P_all[:, (CHUNK - 1) * nx:], Y],
+                       list(STEP_INPUTS), ["X", "P_end", "Y"])
+
+
+# ---- the record driver ---------------------------------------------------------------------
+def model_columns(model: Any, dataset: Any) -> tuple[np.ndarray, np.ndarray]:
+    """U and Z of the dataset in the model's input/output order (selected by name)."""
+    out = []
+    for field, names, have, data in (("input_names", model.input_names(), dataset.input_names,
+                                      dataset.U),
+                                     ("output_names", model.output_names(),
+                                      dataset.output_names, dataset.Z)):
+        missing = [n for n in names if n not in have]
+        if missing:
+            raise ValueError(f"dataset.{field}: model {model.name!r} needs {names}, dataset "
+                             f"{dataset.name!r} has {list(have)} (missing {missing})")
+        out.append(np.asarray(data, float)[:, [list(have).index(n) for n in names]])
+    return out[0], out[1]
+
+
+def check_sampling(model: Any, dataset: Any) -> None:
+    if abs(dataset.dt - model.Ts) > 1e-6 * max(1.0, model.Ts):
+        raise ValueError(f"dataset.t: sample time {dataset.dt:g} s differs from the model's "
+                         f"Ts = {model.Ts:g} s (build the model with Ts=dataset.dt)")
+
+
+def pack_data(U: np.ndarray, Z: np.ndarray, T_pad: int) -> np.ndarray:
+    """Per-sample data columns d = [u_prev; u; z; predict], padded to T_pad (padding: repeated
+    last input, missing measurement)."""
+    T = U.shape[0]
+    u_prev = np.vstack([U[:1], U[:-1]])
+    pred = np.ones((T, 1))
+    pred[0] = 0.0
+    D = np.hstack([u_prev, U, Z, pred])
+    if T_pad > T:
+        pad = np.empty((T_pad - T, D.shape[1]))
+        pad[:, :U.shape[1]] = U[-1]
+        pad[:, U.shape[1]:2 * U.shape[1]] = U[-1]
+        pad[:, 2 * U.shape[1]:-1] = np.nan
+        pad[:, -1] = 1.0
+        D = np.vstack([D, pad])
+    return D.T.copy()
+
+
+def run_filter(name: str, model: Any, datasets: Sequence[Any], config: FilterConfig,
+               x0s: Sequence[np.ndarray | None], build_step: Callable[[], ca.Function],
+               options: dict[str, Any], theta: np.ndarray) -> list[Trace]:
+    """Run the compiled filter over one or more records of equal length (Monte Carlo)."""
+    nx, nz = model.nx, model.nz
+    if len(datasets) == 0:
+        return []
+    if len(datasets) != len(x0s):
+        raise ValueError(f"x0s: {len(x0s)} initial states for {len(datasets)} datasets")
+    P0 = as_matrix(config.P0, nx, "P0")
+    Q = as_matrix(config.Q, nx, "Q")
+    R = as_matrix(config.R, nz, "R")
+    if config.clip_to_bounds:
+        lb, ub = model.x_lower, model.x_upper
+    else:
+        lb, ub = np.full(nx, -np.inf), np.full(nx, np.inf)
+    floor = config.jitter * np.maximum(np.abs(model.x_nominal), 1e-300) ** 2
+    cols = []
+    for ds in datasets:
+        check_sampling(model, ds)
+        cols.append(model_columns(model, ds))
+    T = cols[0][0].shape[0]
+    if any(U.shape[0] != T for U, _ in cols):
+        # records of different lengths cannot share one map: run them one by one
+        return [run_filter(name, model, [d], config, [x], build_step, options, theta)[0]
+                for d, x in zip(datasets, x0s, strict=True)]
+    X0 = np.column_stack([initial_state(model, d, config, x) for d, x in zip(datasets, x0s,
+                                                                          strict=True)])
+    n_real = len(datasets)
+    n_chunks = math.ceil(T / CHUNK)
+    T_pad = n_chunks * CHUNK
+
+    key = {"filter": name, "model": model.name, "class": type(model).__qualname__,
+           "params": model.p.model_dump(mode="json"), "Ts": model.Ts,
+           "substeps": model.substeps, "chunk": CHUNK, **options}
+
+    def build(fname: str) -> ca.Function:
+        return chunk_loop(build_step(), fname, nx)
+
+    comp = get_compiled(key, build, jit=config.jit)
+    fn = comp.fn
+    if n_real > 1:
+        fn = fn.map(n_real, "thread", MC_THREADS)
+    # realisation r occupies columns [r*T_pad, (r+1)*T_pad) of the data
+    D_all = [pack_data(U, Z, T_pad) for U, Z in cols]
+    t0 = time.perf_counter()
+    x, P = X0, np.tile(P0, (1, n_real))
+    X_parts, Y_parts = [], []
+    for c in range(n_chunks):
+        sl = slice(c * CHUNK, (c + 1) * CHUNK)
+        D = np.hstack([Dr[:, sl] for Dr in D_all]) if n_real > 1 else D_all[0][:, sl]
+        Xc, P_dm, Yc = fn(x, P, D, Q, R, lb, ub, floor, theta)
+        Xc, Yc = np.asarray(Xc), np.asarray(Yc)
+        P = np.asarray(P_dm)
+        x = Xc[:, CHUNK - 1::CHUNK]
+        X_parts.append(Xc.reshape(nx, n_real, CHUNK))
+        Y_parts.append(Yc.reshape(Yc.shape[0], n_real, CHUNK))
+    elapsed = time.perf_counter() - t0
+    X_all = np.concatenate(X_parts, axis=2)[:, :, :T]
+    Y_all = np.concatenate(Y_parts, axis=2)[:, :, :T]
+    traces = []
+    for r in range(n_real):
+        Y = Y_all[:, r, :].T
+        status = np.where(np.isfinite(Y[:, -1]), Y[:, -1], 0).astype(np.int64)
+        traces.append(Trace(
+            estimator=name, state_names=model.state_names(), x_hat=X_all[:, r, :].T.copy(),
+            x_std=Y[:, :nx].copy(), innovations=Y[:, nx:nx + nz].copy(),
+            nis=Y[:, nx + nz].copy(), residuals=Y[:, nx + nz + 1:nx + 2 * nz + 1].copy(),
+            status=status, time_per_sample_s=elapsed / (T * n_real), setup_s=comp.setup_s,
+            extra={"backend": comp.backend, "cache": comp.cache, "batch": n_real,
+                   "P_final": P[:, r * nx:(r + 1) * nx].copy()}))
+    return traces
