@@ -126,6 +126,8 @@ class BurckhardtParams(TyreParams):
     theta1: float = Field(default=1.2801, description="friction level")
     theta2: float = Field(default=23.99, description="rise rate")
     theta3: float = Field(default=0.52, description="linear decay beyond the peak")
+    lam_sat: float = Field(default=1.0, gt=0,
+                           description="|λ| beyond which μ is held at μ(±lam_sat)")
 
     @classmethod
     def surface(cls, name: str) -> BurckhardtParams:
@@ -134,16 +136,20 @@ class BurckhardtParams(TyreParams):
             raise ValueError(f"surface: unknown Burckhardt surface {name!r}; "
                              f"known: {sorted(BURCKHARDT_SURFACES)}")
         t1, t2, t3 = BURCKHARDT_SURFACES[name]
-        return cls(theta1=t1, theta2=t2, theta3=t3)
+        return cls(theta1=t1, theta2=t2, theta3=t3, lam_sat=1.0)
 
 
 def burckhardt(lam: Any, p: BurckhardtParams | None = None) -> Any:
-    """``μ(λ) = θ1 (1 − exp(−θ2 λ)) − θ3 λ`` for λ ≥ 0, extended as an odd function
+    """``μ(λ) = θ1 (1 − exp(−θ2 λ)) − θ3 λ`` for 0 ≤ λ ≤ lam_sat, extended as an odd function
     (``μ(−λ) = −μ(λ)``) so braking gives the mirrored force instead of the exponential blow-up
-    of the raw formula. The extension is C¹ at λ = 0."""
+    of the raw formula (the extension is C¹ at λ = 0), and held constant beyond |λ| = lam_sat.
+
+    Burckhardt's curve is fitted on slip in [0, 1]; with the traction slip (ωr − v)/v, λ grows
+    without bound when a wheel spins up from rest, and the linear term would turn the friction
+    negative for λ > 2.5 (dry asphalt) and drive the simulation unstable, hence the hold."""
     p = p or BurckhardtParams()
     lib = _lib(lam)
-    a = lib.fabs(lam)
+    a = lib.fmin(lib.fabs(lam), p.lam_sat)
     return lib.sign(lam) * (p.theta1 * (1 - lib.exp(-p.theta2 * a)) - p.theta3 * a)
 
 
