@@ -1,0 +1,113 @@
+"""NASA random-walk cell RW26 from the shared real files (skipped when they are absent).
+``load_record`` caches the parsed file, so the 6.7 MB .mat is parsed once per session."""
+
+import json
+
+import numpy as np
+import pytest
+from estune.data.importer import DatasetImportError, import_file
+from estune.data.loaders import nasa_rw
+from estune.data.ocv import ocv_eval
+from estune.data.registry import dataset_info
+
+CELL = "nasa_randomized_battery_rw26"
+
+
+@pytest.fixture
+def rw26(shared_datasets):
+    return nasa_rw.load_record(shared_datasets / CELL / "RW26.mat")
+
+
+def test_record_layout_matches_source_md(rw26):
+    assert rw26.cell == "RW26" and rw26.n_steps == 16666 and len(rw26.time) == 697936
+    tab = nasa_rw.step_table(rw26)
+    counts = tab["comment"].value_counts()
+    assert counts["discharge (random walk)"] == 7447 and counts["reference discharge"] == 14
+    pulsed = nasa_rw.step_table(rw26, comments=["pulsed load (discharge)"])
+    assert len(pulsed) == 173 and set(pulsed["type"]) == {"D"}
+
+
+def test_rda_reader_gives_the_same_record(rw26, shared_datasets):
+    rda = nasa_rw.load_record(shared_datasets / CELL / "RW26.Rda")
+    assert rda.comments == rw26.comments and rda.types == rw26.types
+    np.testing.assert_array_equal(rda.count, rw26.count)
+    np.testing.assert_array_equal(rda.voltage, rw26.voltage)
+    np.testing.assert_array_equal(rda.current, rw26.current)
+    np.testing.assert_array_equal(rda.time, rw26.time)
+
+
+def test_capacity_fade_reproduces_source_range(rw26):
+    caps = [r["capacity_ah"] for r in nasa_rw.capacity_table(rw26)]
+    assert len(caps) == 14
+    assert caps[0] == pytest.approx(2.147, rel=0.01)
+    assert caps[-1] == pytest.approx(1.813, rel=0.01)
+    assert all(np.diff(caps) < 0)  # fades monotonically over this record
+
+
+def test_ocv_fit_held_out_rms_within_10_mV(rw26):
+    fit = nasa_rw.fit_record_ocv(rw26, order=9)
+    assert fit["rms_holdout_v"] <= 0.010
+    assert fit["monotone"] and fit["held_out_groups"]
+    # the curve spans the cell's window: ~4.2 V full, a plausible value at the 1 A cut-off
+    assert ocv_eval(fit["coeffs"], 1.0) == pytest.approx(4.197, abs=0.005)
+    assert 3.3 < ocv_eval(fit["coeffs"], 0.0) < 3.6
+
+
+def test_coulomb_soc_is_anchored_and_bounded(rw26):
+    soc = nasa_rw.coulomb_soc(rw26)
+    ends = nasa_rw.full_charge_ends(rw26)
+    np.testing.assert_allclose(soc[ends], 1.0)
+    assert np.isnan(soc[: ends[0]]).all()
+    assert -0.05 < np.nanmin(soc) and np.nanmax(soc) < 1.03
+
+
+def test_thesis_extracts_are_reproducible(rw26):
+    a = nasa_rw.extract(rw26, {"preset": "thesis-9h"}, name="rw26-9h")
+    b = nasa_rw.extract(rw26, {"hours": 9, "dt": 10, "start_step": 37}, name="rw26-9h")
+    assert a.checksum() == b.checksum()
+    assert a.dt == pytest.approx(10.0) and a.T == 9 * 360 + 1
+    assert a.input_names == ["i"] and a.output_names == ["U_t"] and a.state_names == ["SOC"]
+    assert a.X[0, 0] == pytest.approx(1.0, abs=1e-6)
+    assert a.meta["start_current_a"] == 0.0  # the extract starts at rest (SOC known)
+    nn = nasa_rw.extract(rw26, {"preset": "nnmhe-32667"}, name="rw26-nn")
+    assert nn.T == 32667
+    assert nn.meta["model_params"]["battery"]["ocv_coeffs"] == a.meta["ocv"]["coeffs"]
+
+
+def test_extract_conserves_charge(rw26):
+    ds = nasa_rw.extract(rw26, {"hours": 9, "dt": 10}, name="q")
+    t0 = ds.meta["t0_record_s"]
+    t1 = t0 + ds.t[-1]
+    s = (rw26.time >= t0) & (rw26.time < t1)
+    # raw samples plus the (interpolated) end point of the extract
+    tt = np.r_[rw26.time[s], t1]
+    ii = np.r_[rw26.current[s], np.interp(t1, rw26.time, rw26.current)]
+    raw = np.trapezoid(ii, tt) / 3600
+    assert np.sum(ds.U[:-1, 0]) * 10 / 3600 == pytest.approx(raw, abs=1e-4)
+
+
+def test_import_and_info_show_capacity(shared_datasets, tmp_path):
+    sel = tmp_path / "sel.json"
+    sel.write_text(json.dumps({"cell": "RW26", "preset": "thesis-9h"}))
+    from estune.data.importer import load_mapping_file
+
+    import_file(shared_datasets / CELL / "RW26.mat", "rw26-9h", format="nasa-rw",
+                mapping=load_mapping_file(sel))
+    info = dataset_info("rw26-9h")
+    assert len(info["capacity_ah"]) == 14 and info["samples"] == 3241
+    assert info["ocv"]["rms_holdout_v"] <= 0.010
+    with pytest.raises(DatasetImportError, match="^selection.cell"):
+        import_file(shared_datasets / CELL / "RW26.mat", "other", format="nasa-rw",
+                    mapping={"cell": "RW9"})
+    with pytest.raises(DatasetImportError, match="^selection.hourz"):
+        import_file(shared_datasets / CELL / "RW26.mat", "other", format="nasa-rw",
+                    mapping={"hourz": 3})
+
+
+def test_broken_rda_is_a_clear_error(tmp_path):
+    import gzip
+
+    p = tmp_path / "RW1.Rda"
+    p.write_bytes(gzip.compress(b"RDX3\nX\n\x00\x00"))
+    with pytest.raises(DatasetImportError, match="^file: truncated"):
+        import_file(p, "rw1", format="nasa-rw")
