@@ -1,0 +1,1 @@
+"""Job files, the runner, reports and figures (``estune run``)."""

@@ -1,0 +1,143 @@
+"""``report.md`` of a job: our numbers in the thesis's table layout, published values beside
+them, and the ratio ours / published."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+#: metrics shown in the main tables, in this order (others go to the appendix table)
+MAIN_METRICS = ("rmse", "armse", "r2", "rmse_mc", "armse_mc")
+METRIC_TITLES = {
+    "rmse": "RMSE (time mean of RMSE(t), per run)",
+    "rmse_total": "RMSE sqrt(mean e²), per run",
+    "armse": "ARMSE (last S+1 samples, per run)",
+    "rmse_mc": "RMSE over realisations (time mean of RMSE(t), eq. 4-46)",
+    "armse_mc": "ARMSE over realisations (eq. 4-47)",
+    "r2": "R² (floored at 0)",
+    "r2_raw": "R² (raw)",
+    "time_per_sample_s": "time per sample [s] (setup excluded)",
+    "setup_s": "setup [s]",
+    "wall_s": "whole-run wall time [s]",
+    "residual_rmse": "output residual RMSE",
+    "nis_mean": "mean NIS",
+    "nis_in_band": "fraction of NIS inside the 95 % chi-square band",
+    "whiteness": "fraction of innovation autocorrelation lags inside ±1.96/√T",
+}
+
+
+def fmt(x: Any) -> str:
+    if x is None:
+        return "–"
+    if isinstance(x, str):
+        return x
+    x = float(x)
+    if not math.isfinite(x):
+        return "nan"
+    if x == 0:
+        return "0"
+    if 1e-3 <= abs(x) < 1e4:
+        return f"{x:.4g}"
+    return f"{x:.3e}"
+
+
+def _table(header: list[str], rows: Iterable[list[str]]) -> list[str]:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    return lines
+
+
+def render_report(job: Any, doc: dict[str, Any], figures: list[str] | None = None,
+                  command: str = "") -> str:
+    """Markdown text of the report for a results document (see ``results_document``)."""
+    summary = doc["summary"]
+    runs = doc["runs"]
+    labels = list(dict.fromkeys(e.label for e in job.estimators))
+    noises = list(dict.fromkeys(float(n) for n in job.noise))
+    failed = [r for r in runs if r["status"] != "ok"]
+    out = [f"# {job.title or job.job}", ""]
+    if job.description:
+        out += [job.description.strip(), ""]
+    out += [
+        f"- job: `{job.job}`" + (f" (reproduces {', '.join(job.reproduces)})"
+                                 if job.reproduces else ""),
+        f"- model: `{job.model.name}`, dataset: "
+        + (f"simulated `{job.dataset.simulate}` {job.dataset.options or ''}"
+           if job.dataset.simulate else f"`{job.dataset.name}`"),
+        f"- noise levels: {noises}; realisations per level: {len(job.seed_list)}; "
+        f"ARMSE over the last {job.metrics.armse_last + 1} samples",
+        f"- runs: {len(runs)} ({len(runs) - len(failed)} ok, {len(failed)} failed); "
+        f"estune {doc.get('estune_version', '')}",
+    ]
+    if command:
+        out += [f"- produced by: `{command}`"]
+    out += ["", "Cells: ours mean ± std over realisations [published; ratio ours/published].",
+            "Thesis timings are MATLAB on a 2.6 GHz i7 (the speed to beat, not to match).", ""]
+    index: dict[tuple[str, str, str, float], dict[str, Any]] = {
+        (r["label"], r["variable"], r["metric"], float(r["noise"])): r for r in summary}
+    variables = list(job.metrics.variables)
+    for metric in (*MAIN_METRICS, "time_per_sample_s", "wall_s"):
+        vars_here = [""] if metric in ("time_per_sample_s", "wall_s") else variables
+        for var in vars_here:
+            cells = {(lab, n): index.get((lab, var, metric, n)) for lab in labels for n in noises}
+            if not any(cells.values()):
+                continue
+            title = METRIC_TITLES.get(metric, metric)
+            out += [f"## {title}" + (f": `{var}`" if var else ""), ""]
+            rows = []
+            for n in noises:
+                row = [fmt(n)]
+                for lab in labels:
+                    row.append(_cell(cells[(lab, n)]))
+                rows.append(row)
+            out += _table(["noise", *labels], rows) + [""]
+    # consistency metrics in one compact table
+    cons = [r for r in summary if r["metric"] in ("nis_mean", "nis_in_band", "whiteness",
+                                                   "residual_rmse", "r2_raw", "rmse_total")]
+    if cons:
+        out += ["## Other metrics", ""]
+        out += _table(["label", "noise", "metric", "variable", "mean", "std", "n"],
+                      ([r["label"], fmt(r["noise"]), r["metric"], r["variable"] or "–",
+                        fmt(r["mean"]), fmt(r["std"]), str(r["n"])] for r in cons)) + [""]
+    pubs = [r for r in summary if r.get("published") is not None]
+    if pubs:
+        out += ["## Ours against published", ""]
+        out += _table(["source", "label", "variable", "metric", "noise", "ours", "published",
+                       "ratio"],
+                      ([r.get("source", ""), r["label"], r["variable"] or "–", r["metric"],
+                        fmt(r["noise"]), fmt(r["mean"]), fmt(r["published"]), fmt(r["ratio"])]
+                       for r in pubs)) + [""]
+    if failed:
+        out += ["## Failed runs", ""]
+        out += _table(["label", "noise", "seed", "reason"],
+                      ([r["label"], fmt(r["noise"]), str(r["seed"]), r["reason"]]
+                       for r in failed[:50])) + [""]
+    degraded = [r for r in runs if r["status"] == "ok" and r.get("failed_samples")]
+    if degraded:
+        out += [f"{len(degraded)} run(s) had flagged samples (repaired covariance, skipped "
+                "update, non-finite values); see `failed_samples` in results.json.", ""]
+    if figures:
+        out += ["## Figures", ""] + [f"![{Path(f).stem}]({f})" for f in figures] + [""]
+    return "\n".join(out)
+
+
+def _cell(row: dict[str, Any] | None) -> str:
+    if row is None:
+        return "–"
+    s = fmt(row["mean"])
+    if row.get("std") is not None and row.get("n", 0) > 1:
+        s += f" ± {fmt(row['std'])}"
+    if row.get("published") is not None:
+        s += f" [{fmt(row['published'])}; {fmt(row.get('ratio'))}]"
+    return s
+
+
+def write_report(job: Any, doc: dict[str, Any], out_dir: Path, figures: list[str] | None = None,
+                 command: str = "") -> Path:
+    path = Path(out_dir) / "report.md"
+    tmp = path.with_suffix(".md.tmp")
+    tmp.write_text(render_report(job, doc, figures, command) + "\n")
+    tmp.replace(path)
+    return path

@@ -1,0 +1,60 @@
+"""``estune run``: a tiny job end to end, and a bad job file exits 2 with one line."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import _runner_fakes as fakes
+import pytest
+import yaml
+from estune.experiments.cli import app
+from typer.testing import CliRunner
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def test_run_tiny_job_end_to_end(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    fakes.install(monkeypatch)
+    job = tmp_path / "tiny.yaml"
+    job.write_text(yaml.safe_dump(fakes.job_dict()))
+    out = tmp_path / "out"
+    res = CliRunner().invoke(app, ["run", str(job), "--out", str(out), "--quick"])
+    assert res.exit_code == 0, res.output
+    doc = json.loads((out / "results.json").read_text())
+    assert {"job", "runs", "summary"} <= set(doc)
+    assert len(doc["runs"]) == 2 * 2 * 2  # quick: 2 realisations
+    assert all(r["status"] == "ok" for r in doc["runs"])
+    assert (out / "report.md").is_file()
+    assert "armse" in res.output  # the results table
+
+
+def test_failed_runs_exit_1(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    fakes.install(monkeypatch)
+    d = fakes.job_dict(published=[])
+    d["estimators"] = [{"estimator": "kf", "config": {"P0": [1.0], "Q": [0.0], "R": [1.0],
+                                                       "explode": True}}]
+    job = tmp_path / "boom.yaml"
+    job.write_text(yaml.safe_dump(d))
+    res = CliRunner().invoke(app, ["run", str(job), "--out", str(tmp_path / "o"), "--quick"])
+    assert res.exit_code == 1
+    assert "boom" in res.output
+
+
+@pytest.mark.parametrize("text, fragment", [
+    ("job: x\nmodel: {name: nomodel}\ndataset: {simulate: ev-friction}\n",
+     "model.name: unknown model 'nomodel'"),
+    ("job: x\nmodel: [unclosed\n", "invalid YAML"),
+])
+def test_bad_job_file_exits_2_with_one_line(tmp_path: Path, text: str, fragment: str) -> None:
+    job = tmp_path / "bad.yaml"
+    job.write_text(text)
+    proc = subprocess.run([sys.executable, "-m", "estune.cli", "run", str(job), "--out",
+                           str(tmp_path / "o")], capture_output=True, text=True, cwd=REPO,
+                          timeout=120, check=False)
+    assert proc.returncode == 2, proc.stderr
+    lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1, proc.stderr
+    assert fragment in lines[0] and "Traceback" not in proc.stderr
