@@ -1,0 +1,98 @@
+"""The app factory. ``create_app(settings)`` wires the store, the job manager and one router
+per resource; heavy libraries (CasADi models, rerun, dask) load only when a route needs them,
+so the server starts fast."""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from pathlib import Path
+from typing import Any
+
+from fastapi import FastAPI
+from fastapi.responses import HTMLResponse
+from starlette.exceptions import HTTPException as StarletteHTTPException
+from starlette.staticfiles import StaticFiles
+from starlette.types import Scope
+
+import estune
+from estune.settings import Settings
+from estune.store import ArtifactStore, Database
+
+from . import errors
+from .deps import Service
+from .jsonsafe import SafeJSONResponse
+
+log = logging.getLogger("estune.api")
+
+_FALLBACK_PAGE = """<!doctype html><html><head><meta charset="utf-8"><title>estune</title></head>
+<body style="font-family:sans-serif;max-width:40em;margin:3em auto">
+<h1>estune</h1><p>The API is running. The dashboard has not been built
+(<code>npm --prefix frontend run build</code> writes <code>frontend/dist</code>).</p>
+<p><a href="/docs">API documentation (OpenAPI)</a></p></body></html>"""
+
+
+class _SpaFiles(StaticFiles):
+    """The built dashboard; unknown non-API paths fall back to index.html (client routing)."""
+
+    async def get_response(self, path: str, scope: Scope) -> Any:
+        try:
+            return await super().get_response(path, scope)
+        except StarletteHTTPException as exc:
+            if exc.status_code != 404 or path.startswith("api"):
+                raise
+            return await super().get_response("index.html", scope)
+
+
+def create_app(settings: Settings | None = None, *, start_jobs: bool = True) -> FastAPI:
+    """Build the app. ``start_jobs=False`` keeps the job manager from executing anything
+    (read-only tools, tests of the HTTP layer)."""
+    settings = settings or Settings()
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        settings.data_dir.mkdir(parents=True, exist_ok=True)
+        db = Database(settings.db_url)
+        svc = Service(settings=settings, db=db, artifacts=ArtifactStore(settings.artifacts_dir))
+        app.state.service = svc
+        try:
+            yield
+        finally:
+            db.dispose()
+
+    app = FastAPI(title="estune", version=estune.__version__, lifespan=lifespan,
+                  description="Tune state estimators on vehicle and battery data.",
+                  default_response_class=SafeJSONResponse,
+                  max_body_size=settings.max_job_bytes)
+    errors.install(app)
+    if settings.cors_origins:
+        from fastapi.middleware.cors import CORSMiddleware
+
+        app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins,
+                           allow_methods=["GET", "POST", "PUT", "DELETE"],
+                           allow_headers=["Authorization", "Content-Type"])
+
+    from .routes import ROUTERS, UPLOAD_ROUTERS
+
+    upload_limit = settings.max_upload_bytes + 1024 * 1024  # multipart framing and fields
+    for router in ROUTERS:
+        app.include_router(router, prefix="/api", max_body_size=upload_limit
+                           if id(router) in UPLOAD_ROUTERS else None)
+
+    @app.get("/api/health", tags=["meta"])
+    def health() -> dict[str, Any]:
+        return {"status": "ok", "version": estune.__version__}
+
+    _mount_frontend(app, settings.frontend_dist)
+    return app
+
+
+def _mount_frontend(app: FastAPI, dist: Path) -> None:
+    if (dist / "index.html").is_file():
+        app.mount("/", _SpaFiles(directory=dist, html=True), name="frontend")
+        return
+
+    @app.get("/", include_in_schema=False)
+    def index() -> HTMLResponse:
+        return HTMLResponse(_FALLBACK_PAGE)

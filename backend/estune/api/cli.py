@@ -1,0 +1,117 @@
+"""``estune serve`` and ``estune submit``."""
+
+from __future__ import annotations
+
+import ipaddress
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import typer
+
+app = typer.Typer(add_completion=False, pretty_exceptions_enable=False)
+
+
+def is_loopback(host: str) -> bool:
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+@app.command("serve")
+def serve(host: str = typer.Option("127.0.0.1", help="interface to bind (loopback by default)"),
+          port: int = typer.Option(8000, min=1, max=65535, help="TCP port"),
+          log_level: str = typer.Option("info", help="uvicorn log level")) -> None:
+    """Start the API and dashboard (jobs run on the local process pool, or on Dask when
+    ESTUNE_DASK_ADDRESS is set)."""
+    from pydantic import ValidationError
+
+    from estune.settings import Settings
+
+    try:
+        settings = Settings()
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        typer.echo(f"error: ESTUNE_{str(err['loc'][0]).upper()}: {err['msg']}", err=True)
+        raise typer.Exit(2) from None
+    if not is_loopback(host) and settings.token() is None:
+        typer.echo(f"error: --host {host} is not a loopback address; set ESTUNE_API_TOKEN "
+                   "so that write endpoints need a bearer token", err=True)
+        raise typer.Exit(2)
+    import uvicorn
+
+    from .app import create_app
+
+    executor = f"dask {settings.dask_address}" if settings.dask_address else "local"
+    typer.echo(f"estune: http://{host}:{port}  (data: {settings.data_dir}, executor: {executor})")
+    uvicorn.run(create_app(settings), host=host, port=port, log_level=log_level,
+                ws="websockets-sansio")
+
+
+@app.command("submit")
+def submit(job_file: Path = typer.Argument(..., help="a job file (YAML or JSON)"),
+           server: str = typer.Option("http://127.0.0.1:8000", help="server URL"),
+           follow: bool = typer.Option(True, help="follow progress until the job ends"),
+           token: str | None = typer.Option(None, envvar="ESTUNE_API_TOKEN",
+                                            help="bearer token of the server")) -> None:
+    """Submit a job to a running server, print its id and follow its progress."""
+    import httpx
+
+    try:
+        text = job_file.read_text()
+    except OSError as exc:
+        typer.echo(f"error: job_file: cannot read {job_file}: {exc.strerror}", err=True)
+        raise typer.Exit(2) from None
+    headers = {"Authorization": f"Bearer {token}"} if token else {}
+    base = server.rstrip("/")
+    try:
+        with httpx.Client(base_url=base, headers=headers, timeout=30) as c:
+            r = c.post("/api/jobs", json={"yaml": text})
+            if r.status_code >= 400:
+                typer.echo(f"error: {_detail(r)}", err=True)
+                raise typer.Exit(1)
+            job = r.json()
+            typer.echo(job["id"])
+            if not follow:
+                return
+            status = _follow(c, job["id"])
+    except httpx.HTTPError as exc:
+        typer.echo(f"error: server: cannot reach {base}: {exc}", err=True)
+        raise typer.Exit(1) from None
+    raise typer.Exit(0 if status == "succeeded" else 1)
+
+
+def _detail(r: Any) -> str:
+    try:
+        return str(r.json().get("detail", r.text))
+    except json.JSONDecodeError:
+        return f"HTTP {r.status_code}"
+
+
+def _follow(c: Any, job_id: str) -> str:
+    """Poll the job until it ends, printing progress and new log lines."""
+    seen = 0
+    last = ""
+    while True:
+        job = c.get(f"/api/jobs/{job_id}").json()
+        logs = c.get(f"/api/jobs/{job_id}/logs", params={"after": seen}).json()
+        for line in logs:
+            typer.echo(f"  {line['message']}")
+            seen = max(seen, line["id"])
+        p = job["progress"]
+        line = (f"{job['status']}: {p['succeeded']}/{p['total']} done, {p['failed']} failed, "
+                f"{p['running']} running")
+        if line != last:
+            typer.echo(line)
+            last = line
+        if job["status"] in ("succeeded", "failed", "cancelled"):
+            if job.get("error"):
+                typer.echo(f"error: {job['error']}", err=True)
+            return str(job["status"])
+        sys.stdout.flush()
+        time.sleep(1.0)

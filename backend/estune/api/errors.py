@@ -1,0 +1,116 @@
+"""Every error is JSON ``{"detail": "<field>: <message>", "errors": [...]}``; no traceback ever
+reaches a client. Library errors (ValueError, DatasetError, pydantic ValidationError) already
+name the field, so they pass through as 400/422."""
+
+from __future__ import annotations
+
+import logging
+from typing import Any
+
+from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
+from pydantic import ValidationError
+from starlette.exceptions import HTTPException as StarletteHTTPException
+
+from .jsonsafe import SafeJSONResponse, jsonable
+
+log = logging.getLogger("estune.api")
+
+
+class ApiError(Exception):
+    """An error with an HTTP status and a message that names the field."""
+
+    def __init__(self, status: int, message: str, field: str | None = None) -> None:
+        super().__init__(message)
+        self.status = status
+        self.message = message
+        self.field = field
+
+
+def not_found(what: str, name: str) -> ApiError:
+    return ApiError(404, f"{what}: no {what} named {name!r}", field=what)
+
+
+def _loc(loc: Any) -> str:
+    parts = [str(p) for p in loc if p not in ("body", "query", "path", "header")]
+    return ".".join(parts) or "body"
+
+
+def validation_errors(errors: list[Any], prefix: str = "") -> list[dict[str, str]]:
+    out = []
+    for e in errors:
+        field = _loc(e.get("loc", ()))
+        if prefix:
+            field = f"{prefix}.{field}" if field != "body" else prefix
+        msg = str(e.get("msg", "invalid"))
+        # a validator's own message already starts with the field name
+        msg = msg.removeprefix("Value error, ")
+        out.append({"field": field, "message": msg})
+    return out
+
+
+def _response(status: int, items: list[dict[str, str]], detail: str | None = None) -> Any:
+    if detail is None:
+        detail = "; ".join(f"{i['field']}: {i['message']}" if not
+                           i["message"].startswith(i["field"].split(".")[-1] + ":")
+                           else i["message"] for i in items)
+    return SafeJSONResponse({"detail": detail, "errors": jsonable(items)}, status_code=status)
+
+
+def install(app: FastAPI) -> None:
+    @app.exception_handler(RequestValidationError)
+    async def _request_validation(_r: Request, exc: RequestValidationError) -> Any:
+        return _response(422, validation_errors(list(exc.errors())))
+
+    @app.exception_handler(ValidationError)
+    async def _pydantic(_r: Request, exc: ValidationError) -> Any:
+        return _response(422, validation_errors(list(exc.errors())))
+
+    @app.exception_handler(ApiError)
+    async def _api(_r: Request, exc: ApiError) -> Any:
+        return _response(exc.status, [{"field": exc.field or "", "message": exc.message}],
+                         detail=exc.message)
+
+    @app.exception_handler(StarletteHTTPException)
+    async def _http(_r: Request, exc: StarletteHTTPException) -> Any:
+        resp = _response(exc.status_code, [{"field": "", "message": str(exc.detail)}],
+                         detail=str(exc.detail))
+        for k, v in (exc.headers or {}).items():
+            resp.headers[k] = v
+        return resp
+
+    from estune.data.registry import DatasetExistsError, DatasetNotFoundError
+
+    @app.exception_handler(DatasetNotFoundError)
+    async def _no_dataset(_r: Request, exc: DatasetNotFoundError) -> Any:
+        msg = str(exc).replace("name:", "dataset:", 1)
+        return _response(404, [{"field": "dataset", "message": msg}], detail=msg)
+
+    @app.exception_handler(DatasetExistsError)
+    async def _dataset_exists(_r: Request, exc: DatasetExistsError) -> Any:
+        return _response(409, [{"field": "name", "message": str(exc)}], detail=str(exc))
+
+    @app.exception_handler(ValueError)
+    async def _value(_r: Request, exc: ValueError) -> Any:
+        msg = str(exc) or type(exc).__name__
+        field = msg.split(":", 1)[0] if ":" in msg else ""
+        return _response(400, [{"field": field, "message": msg}], detail=msg)
+
+    @app.exception_handler(Exception)
+    async def _internal(request: Request, exc: Exception) -> Any:
+        log.exception("unhandled error on %s %s", request.method, request.url.path)
+        return _response(500, [{"field": "", "message": type(exc).__name__}],
+                         detail=f"internal error ({type(exc).__name__}); see the server log")
+
+
+def invalid(exc: ValidationError, prefix: str) -> ApiError:
+    """A pydantic error of a nested object (e.g. an estimator config) as a 422 whose
+    message names the full field path, e.g. ``config.Q: diagonal entries must be ...``."""
+    items = validation_errors(list(exc.errors()), prefix=prefix)
+    first = items[0] if items else {"field": prefix, "message": "invalid"}
+    leaf = first["field"].split(".")[-1]
+    msg = first["message"]
+    text = (f"{first['field'].rsplit('.', 1)[0]}.{msg}" if msg.startswith(leaf + ":")
+            and "." in first["field"] else f"{first['field']}: {msg}")
+    err = ApiError(422, text, field=first["field"])
+    return err

@@ -1,0 +1,47 @@
+"""Fixtures shared by the service tests (api, store, jobs): an isolated app per test and a
+small simulated battery dataset stored in the test's data directory."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+EKF_BATTERY = {"estimator": "ekf", "P0": [1e-4, 1e-2, 1e-4, 1e-4, 100.0],
+               "Q": [1e-10] * 5, "R": [1e-6], "jit": False}
+
+
+def make_settings(tmp_path: Path, **over: Any) -> Any:
+    from estune.settings import Settings
+
+    data = tmp_path / "estune-data"
+    os.environ["ESTUNE_DATA_DIR"] = str(data)  # the datasets registry reads it directly
+    return Settings(data_dir=data, frontend_dist=tmp_path / "no-frontend", **over)
+
+
+def battery_dataset(name: str = "battery-test", samples: int = 600) -> Any:
+    """A short simulated Thevenin-cell record saved in the registry."""
+    from estune.data.registry import save_dataset
+    from estune.data.simulate import simulate
+
+    ds = simulate("battery-soc", seed=1, duration=(samples - 1) * 10.0)
+    ds.name = name
+    save_dataset(ds, overwrite=True)
+    return ds
+
+
+@pytest.fixture
+def settings(tmp_path: Path) -> Any:
+    return make_settings(tmp_path)
+
+
+@pytest.fixture
+def client(settings: Any) -> Iterator[Any]:
+    from estune.api.app import create_app
+    from fastapi.testclient import TestClient
+
+    with TestClient(create_app(settings)) as c:
+        yield c
