@@ -88,11 +88,21 @@ def test_burckhardt_holds_beyond_saturation() -> None:
     assert mu[0] > 0.7
 
 
+# Round peak values (λmax, μmax) that the literature coefficients reproduce; a typo in one
+# coefficient moves the computed peak off them.
+_PUBLISHED_PEAKS = {"dry_asphalt": (0.17, 1.17), "wet_asphalt": (0.13, 0.80),
+                    "dry_concrete": (0.16, 1.09), "dry_cobblestone": (0.40, 1.00),
+                    "wet_cobblestone": (0.14, 0.38), "snow": (0.06, 0.19)}
+
+
 def test_burckhardt_surfaces() -> None:
     assert BurckhardtParams.surface("dry_asphalt") == BurckhardtParams()
-    peaks = {n: tyres.burckhardt_peak(BurckhardtParams.surface(n))[1]
-             for n in tyres.BURCKHARDT_SURFACES}
-    assert peaks["dry_asphalt"] > peaks["wet_asphalt"] > peaks["snow"] > peaks["ice"]
+    for name, (lam_pk, mu_pk) in _PUBLISHED_PEAKS.items():
+        lam, mu = tyres.burckhardt_peak(BurckhardtParams.surface(name))
+        assert lam == pytest.approx(lam_pk, abs=0.005), name
+        assert mu == pytest.approx(mu_pk, abs=0.005), name
+    # ice (θ3 = 0) still rises at the hold: μ ≈ θ1 there
+    assert tyres.burckhardt_peak(BurckhardtParams.surface("ice")) == pytest.approx((1.0, 0.05))
     with pytest.raises(ValueError, match="surface"):
         BurckhardtParams.surface("lava")
 
@@ -172,3 +182,43 @@ def test_lookup_table_rejects_bad_input() -> None:
         LookupTableTyre(grid[0], grid[1][::-1], grid[2], **vals)
     with pytest.raises(ValueError, match="method"):
         LookupTableTyre(*grid, **vals, method="cubic")  # type: ignore[arg-type]
+
+
+def test_lookup_table_from_scattered_samples() -> None:
+    rng = np.random.default_rng(1)
+    n = 4000
+    lam = rng.uniform(-0.3, 0.3, n)
+    alpha = rng.uniform(-0.15, 0.15, n)
+    fz = rng.uniform(1000, 5000, n)
+    tyre = LookupTableTyre.from_samples(
+        lam, alpha, fz, fz * np.tanh(8 * lam), -fz * np.tanh(6 * alpha), 0.0 * fz,
+        lam_grid=np.linspace(-0.3, 0.3, 25), alpha_grid=np.linspace(-0.15, 0.15, 7),
+        fz_grid=[1000.0, 3000.0, 5000.0])
+    fx, fy, _ = tyre(0.1, 0.05, 3000.0)
+    assert fx == pytest.approx(3000 * np.tanh(0.8), rel=0.03)
+    assert fy == pytest.approx(-3000 * np.tanh(0.3), rel=0.03)
+    with pytest.raises(ValueError, match="Fy"):
+        LookupTableTyre.from_samples(lam, alpha, fz, fz, fz[:-1], fz, lam_grid=[0, 1],
+                                     alpha_grid=[0, 1], fz_grid=[0, 1])
+
+
+def test_lookup_table_from_the_tyre_test_rig(shared_datasets) -> None:
+    """Drive/brake sweeps of the TTC data: the table follows the measured F_x at the highest
+    load and zero slip angle (SAE signs as distributed: F_z < 0 under load)."""
+    import pandas as pd
+
+    f = shared_datasets / "ttc_tire_deidentified" / "drivebrake_decimated10.csv"
+    if not f.exists():
+        pytest.skip("TTC drive/brake data not present")
+    d = pd.read_csv(f)
+    d = d[(d.P.between(80, 86)) & (d.IA.abs() < 0.5)]
+    tyre = LookupTableTyre.from_samples(
+        d.SL.to_numpy(), np.deg2rad(d.SA.to_numpy()), -d.FZ.to_numpy(),
+        d.FX.to_numpy(), d.FY.to_numpy(), d.MZ.to_numpy(),
+        lam_grid=np.linspace(-0.15, 0.12, 28), alpha_grid=np.deg2rad([-5.0, -2.5, 0.0]),
+        fz_grid=[520.0, 1650.0, 2180.0, 2735.0])
+    near = d[(d.SA.abs() < 0.5) & (d.FZ.between(-2800, -2650)) & (d.SL.between(0.08, 0.10))]
+    assert len(near) >= 5
+    fx = tyre(0.09, 0.0, 2735.0)[0]
+    assert fx == pytest.approx(near.FX.mean(), rel=0.05)
+    assert fx > 1000.0  # traction at positive slip

@@ -154,11 +154,12 @@ def burckhardt(lam: Any, p: BurckhardtParams | None = None) -> Any:
 
 
 def burckhardt_peak(p: BurckhardtParams | None = None) -> tuple[float, float]:
-    """Closed-form peak ``(λmax, μmax)`` of the Burckhardt curve (θ3 > 0)."""
+    """Closed-form peak ``(λmax, μmax)`` of the Burckhardt curve for λ ≥ 0; ``lam_sat`` when
+    the curve still rises there (e.g. ice, θ3 = 0)."""
     p = p or BurckhardtParams()
-    if p.theta3 <= 0:
-        return float("inf"), p.theta1
-    lam = float(np.log(p.theta1 * p.theta2 / p.theta3) / p.theta2)
+    lam = p.lam_sat
+    if p.theta3 > 0:
+        lam = min(lam, float(np.log(p.theta1 * p.theta2 / p.theta3) / p.theta2))
     return lam, float(burckhardt(lam, p))
 
 
@@ -225,6 +226,47 @@ class LookupTableTyre:
         self.grid = grid
         self.method = method
         self._tables = tables
+
+    @classmethod
+    def from_samples(cls, lam: np.ndarray, alpha: np.ndarray, Fz: np.ndarray,
+                     Fx: np.ndarray, Fy: np.ndarray, Mz: np.ndarray, *,
+                     lam_grid: Sequence[float], alpha_grid: Sequence[float],
+                     fz_grid: Sequence[float],
+                     method: Literal["linear", "bspline"] = "linear") -> LookupTableTyre:
+        """Grid scattered test-rig samples, then build the table.
+
+        Grid values are linear (Delaunay) interpolants of the samples in coordinates scaled
+        to the grid's extent, and the nearest sample outside the samples' convex hull (test
+        data cover only some slip-angle and load planes; the table says so by being flat
+        there, not by extrapolating)."""
+        from scipy.interpolate import griddata
+
+        pts = np.column_stack([np.asarray(a, dtype=float).ravel() for a in (lam, alpha, Fz)])
+        n = pts.shape[0]
+        vals = {}
+        for fname, arr in (("Fx", Fx), ("Fy", Fy), ("Mz", Mz)):
+            a = np.asarray(arr, dtype=float).ravel()
+            if a.size != n:
+                raise ValueError(f"{fname}: {a.size} samples, expected {n}")
+            vals[fname] = a
+        keep = np.all(np.isfinite(pts), axis=1)
+        for a in vals.values():
+            keep &= np.isfinite(a)
+        if keep.sum() < 4:
+            raise ValueError("lam/alpha/Fz: need at least 4 finite samples")
+        grids = [np.asarray(g, dtype=float) for g in (lam_grid, alpha_grid, fz_grid)]
+        lo = np.array([g.min() for g in grids])
+        span = np.array([max(g.max() - g.min(), 1e-12) for g in grids])
+        P = (pts[keep] - lo) / span
+        G = np.stack(np.meshgrid(*grids, indexing="ij"), axis=-1).reshape(-1, 3)
+        Q = (G - lo) / span
+        shape = tuple(len(g) for g in grids)
+        tables = {}
+        for fname, a in vals.items():
+            lin = griddata(P, a[keep], Q, method="linear")
+            near = griddata(P, a[keep], Q, method="nearest")
+            tables[fname] = np.where(np.isfinite(lin), lin, near).reshape(shape)
+        return cls(*grids, tables["Fx"], tables["Fy"], tables["Mz"], method=method)
 
     def __call__(self, lam: Any, alpha: Any, F_z: Any) -> tuple[Any, Any, Any]:
         """``(F_x, F_y, M_z)`` at one point (scalar expressions or floats)."""
