@@ -1,0 +1,217 @@
+"""Moving-horizon estimation (the thesis's MHSE, SPEC §2).
+
+At each sample k the estimator solves, over the window of the last N+1 samples,
+
+    min  ‖x̂_{k−N} − x⁺_{k−N}‖²_P + Σ_{i=k−N..k} ‖z_i − h(x̂_i, u_i)‖²_Q  (+ Σ ‖w_i‖²_W)
+    s.t. x̂_{i+1} = f(x̂_i, u_i) (+ w_i),   x_lower ≤ x̂_i ≤ x_upper
+
+with the arrival prior ``x⁺_{k−N} = f(x̂_{k−N−1|k−1}, u_{k−N−1})``. The weights are either ρ
+(``rho``: a scalar or one value per state, with Q = I) or the matrices ``P`` and ``Q``. The
+window grows from the first sample until it holds N+1 samples. Each window is warm-started
+from the previous solution shifted by one sample.
+
+Solvers (one problem built once per run, window data as parameters):
+
+- ``ipopt``: CasADi nlpsol with IPOPT, the robust default;
+- ``sqp``: CasADi sqpmethod with the qrqp active-set QP solver;
+- ``gn``: the fast path, a Gauss–Newton method with the window condensed onto its first state
+  (lifted for multiple shooting), bounds by projection, a fixed number of iterations, and the
+  whole run compiled into one CasADi ``mapaccum`` (JIT with the system C compiler when
+  available): no Python in the loop.
+
+A sample whose solve fails (solver status, non-finite result, or no convergence) takes the
+model prediction from the previous estimate and is flagged ``SOLVER_FAILED``; NaN/Inf
+measurements are masked and flagged ``MISSING_MEASUREMENT``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+from pydantic import Field, field_validator, model_validator
+
+from ..models.base import Model
+from .base import (
+    EstimatorConfig,
+    MatrixSpec,
+    Status,
+    Trace,
+    as_matrix,
+    check_psd_spec,
+    initial_state,
+)
+
+Solver = Literal["ipopt", "sqp", "gn"]
+
+
+class Config(EstimatorConfig):
+    """Moving-horizon estimator: window ``N``, arrival weight ``rho`` or ``P``, measurement
+    weight ``Q``, optional process-noise weight, solver ``ipopt`` | ``sqp`` | ``gn``."""
+
+    estimator: Literal["mhe"] = "mhe"
+    #: window length: the window holds the last N+1 samples
+    N: int = Field(10, ge=1, le=1000)
+    formulation: Literal["multiple_shooting", "single_shooting"] = "multiple_shooting"
+    #: arrival weight ρ: a scalar or one value per state (then Q defaults to identity)
+    rho: float | list[float] | None = None
+    #: arrival weight matrix (diagonal list or full matrix); exclusive with ``rho``
+    P: MatrixSpec | None = None
+    #: measurement weight (scalar, diagonal or full matrix); default identity
+    Q: float | MatrixSpec | None = None
+    #: weight W of process-noise terms ‖w_i‖²_W (x_{i+1} = f + w_i); None = exact dynamics
+    process_weight: MatrixSpec | None = None
+    #: arrival weight: fixed (P or ρ) or updated by an EKF covariance recursion
+    arrival: Literal["fixed", "ekf"] = "fixed"
+    #: EKF arrival: process-noise covariance (required with ``arrival: ekf``)
+    arrival_Q: MatrixSpec | None = None
+    #: EKF arrival: measurement-noise covariance; default the inverse of Q
+    arrival_R: MatrixSpec | None = None
+    solver: Solver = "ipopt"
+    #: iteration limit; default 100 (ipopt), 50 (sqp), 6 (gn, a fixed count)
+    max_iter: int | None = Field(None, ge=1, le=10000)
+    #: convergence tolerance (ipopt/sqp: solver tolerance; gn: scaled step size)
+    tol: float = Field(1e-8, gt=0)
+    #: gn: a sample whose last scaled step is above this is counted as failed
+    gn_accept_tol: float = Field(1e-3, gt=0)
+    #: gn: Levenberg–Marquardt damping relative to the largest scaled curvature
+    gn_damping: float = Field(1e-10, ge=0)
+    #: enforce the model's state bounds
+    bounds: bool = True
+    #: compile with the system C compiler (falls back to the CasADi VM without one)
+    jit: bool = True
+
+    @field_validator("P", "process_weight", "arrival_R")
+    @classmethod
+    def _pd(cls, v: Any, info: Any) -> Any:
+        return check_psd_spec(v, info.field_name, strict=True)
+
+    @field_validator("arrival_Q")
+    @classmethod
+    def _psd(cls, v: Any, info: Any) -> Any:
+        return check_psd_spec(v, info.field_name, strict=False)
+
+    @field_validator("Q")
+    @classmethod
+    def _q(cls, v: Any) -> Any:
+        if isinstance(v, int | float):
+            if not v > 0:
+                raise ValueError("Q: a scalar weight must be positive")
+            return v
+        return check_psd_spec(v, "Q", strict=True)
+
+    @field_validator("rho")
+    @classmethod
+    def _rho(cls, v: Any) -> Any:
+        if v is None:
+            return v
+        a = np.atleast_1d(np.asarray(v, dtype=float))
+        if not np.all(np.isfinite(a)) or np.any(a <= 0):
+            raise ValueError("rho: weights must be finite and positive")
+        return v
+
+    @model_validator(mode="after")
+    def _consistent(self) -> Config:
+        if self.rho is not None and self.P is not None:
+            raise ValueError("rho: give either rho or P, not both")
+        if self.arrival == "ekf" and self.arrival_Q is None:
+            raise ValueError("arrival_Q: required with arrival 'ekf' (process-noise covariance)")
+        if self.solver == "gn" and self.process_weight is not None:
+            raise ValueError("process_weight: not supported by solver 'gn' (exact dynamics "
+                             "only); use solver 'ipopt' or 'sqp'")
+        return self
+
+    @property
+    def iterations_limit(self) -> int:
+        if self.max_iter is not None:
+            return self.max_iter
+        return {"ipopt": 100, "sqp": 50, "gn": 6}[self.solver]
+
+
+@dataclass
+class Weights:
+    """The config's weights as matrices sized for one model."""
+
+    P0: np.ndarray  # arrival weight (fixed, or the EKF recursion's initial inverse covariance)
+    Q: np.ndarray  # measurement weight
+    W: np.ndarray | None  # process-noise weight
+    Qa: np.ndarray | None  # EKF arrival process-noise covariance
+    Ra: np.ndarray | None  # EKF arrival measurement-noise covariance
+
+    @classmethod
+    def resolve(cls, model: Model, cfg: Config) -> Weights:
+        nx, nz = model.nx, model.nz
+        if cfg.P is not None:
+            P0 = as_matrix(cfg.P, nx, "P")
+        else:
+            P0 = as_matrix(1.0 if cfg.rho is None else cfg.rho, nx, "rho")
+        Q = as_matrix(1.0 if cfg.Q is None else cfg.Q, nz, "Q")
+        W = None if cfg.process_weight is None else as_matrix(cfg.process_weight, nx,
+                                                              "process_weight")
+        Qa = Ra = None
+        if cfg.arrival == "ekf":
+            Qa = as_matrix(cfg.arrival_Q, nx, "arrival_Q")
+            Ra = (np.linalg.inv(Q) if cfg.arrival_R is None
+                  else as_matrix(cfg.arrival_R, nz, "arrival_R"))
+        return cls(P0=P0, Q=Q, W=W, Qa=Qa, Ra=Ra)
+
+
+def _check_dataset(model: Model, dataset: Any) -> tuple[np.ndarray, np.ndarray]:
+    U = np.asarray(dataset.U, dtype=float)
+    Z = np.asarray(dataset.Z, dtype=float)
+    if U.shape[1] != model.nu:
+        raise ValueError(f"dataset.U: {U.shape[1]} input columns, model {model.name!r} "
+                         f"has {model.nu}")
+    if Z.shape[1] != model.nz:
+        raise ValueError(f"dataset.Z: {Z.shape[1]} output columns, model {model.name!r} "
+                         f"has {model.nz}")
+    return U, Z
+
+
+def finish_trace(model: Model, cfg: Config, U: np.ndarray, Z: np.ndarray, X: np.ndarray,
+                 x0: np.ndarray, status: np.ndarray, iterations: np.ndarray,
+                 sample_time: np.ndarray | None, total_s: float, setup_s: float,
+                 extra: dict[str, Any]) -> Trace:
+    """Innovations and residuals (one batched evaluation each), flags for missing data."""
+    T = X.shape[0]
+    X_before = np.vstack([x0[None, :], X[:-1]])
+    U_before = np.vstack([np.zeros((1, model.nu)), U[:-1]])
+    X_pred = np.asarray(model.F.map(T)(X_before.T, U_before.T)).T
+    X_pred[0] = x0
+    Z_pred = np.asarray(model.H.map(T)(X_pred.T, U.T)).T
+    Z_hat = np.asarray(model.H.map(T)(X.T, U.T)).T
+    status = status.copy()
+    status[~np.all(np.isfinite(Z), axis=1)] |= int(Status.MISSING_MEASUREMENT)
+    return Trace(estimator="mhe", state_names=model.state_names(), x_hat=X,
+                 innovations=Z - Z_pred, residuals=Z - Z_hat, status=status,
+                 iterations=iterations, sample_time_s=sample_time,
+                 time_per_sample_s=total_s / T, setup_s=setup_s,
+                 extra={"solver": cfg.solver, "formulation": cfg.formulation, "N": cfg.N,
+                        "arrival": cfg.arrival, **extra})
+
+
+def run(model: Model, dataset: Any, config: Config, x0: np.ndarray | None = None) -> Trace:
+    """Run the moving-horizon estimator over a dataset; see the module docstring."""
+    U, Z = _check_dataset(model, dataset)
+    x_init = initial_state(model, dataset, config, x0)
+    weights = Weights.resolve(model, config)
+    if config.solver == "gn":
+        from .mhe_gn import run_gn
+
+        return run_gn(model, U, Z, config, weights, x_init)
+    from .mhe_nlp import run_nlp
+
+    return run_nlp(model, U, Z, config, weights, x_init)
+
+
+def run_batch(model: Model, datasets: list[Any], config: Config,
+              x0s: list[np.ndarray | None]) -> list[Trace]:
+    """Monte Carlo: the ``gn`` path maps the compiled run over realisations of equal length."""
+    if config.solver == "gn" and len({d.T for d in datasets}) == 1 and datasets:
+        from .mhe_gn import run_gn_batch
+
+        data = [_check_dataset(model, d) for d in datasets]
+        inits = [initial_state(model, d, config, x) for d, x in zip(datasets, x0s, strict=True)]
+        return run_gn_batch(model, data, config, Weights.resolve(model, config), inits)
+    return [run(model, d, config, x0=x) for d, x in zip(datasets, x0s, strict=True)]

@@ -1,0 +1,248 @@
+"""The fast MHE path: Gauss–Newton on the condensed window, the whole run in one compiled call.
+
+One GN iteration linearises the dynamics and outputs along the current window trajectory and
+expresses every slot's correction through the first slot's, ``δw_s = M_s δ + c_s`` (M_0 = I,
+``M_{s+1} = A_s M_s``, ``c_{s+1} = A_s c_s + gap_s``). For multiple shooting the gaps
+``f(w_s) − w_{s+1}`` are closed by the step (lifted Newton); single shooting re-propagates the
+trajectory from its first state, so there are no gaps. The resulting nx×nx normal equations
+(arrival weight + Σ Gᵀ Q G, plus a small Levenberg–Marquardt term) are solved by an unrolled
+Cholesky factorisation. Bounds are enforced by projecting the window states. The iteration
+count is fixed (``max_iter``); the step sizes decide the reported iterations and failures.
+
+The per-sample step (warm start, arrival, GN iterations, fallback) is one CasADi Function,
+JIT-compiled once; ``mapaccum`` loops it over the record and ``map`` over Monte Carlo runs.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from typing import TYPE_CHECKING
+
+import casadi as ca
+import numpy as np
+
+from ..models.base import Model
+from .arrival import window_prior
+from .base import Status, Trace
+from .mhe_problem import ModelFunctions, WindowSymbols, measurement_error, transition, window_rows
+
+if TYPE_CHECKING:
+    from .mhe import Config, Weights
+
+_CACHE: dict[str, ca.Function] = {}
+
+
+def _chol_solve(H: ca.SX, b: ca.SX) -> ca.SX:
+    """Solve H x = b for a small symmetric positive definite H (unrolled Cholesky)."""
+    n = H.shape[0]
+    L = [[ca.SX(0)] * n for _ in range(n)]
+    for j in range(n):
+        s = H[j, j] - sum((L[j][k] ** 2 for k in range(j)), ca.SX(0))
+        L[j][j] = ca.sqrt(s)
+        for i in range(j + 1, n):
+            t = H[i, j] - sum((L[i][k] * L[j][k] for k in range(j)), ca.SX(0))
+            L[i][j] = t / L[j][j]
+    y = [ca.SX(0)] * n
+    for i in range(n):
+        y[i] = (b[i] - sum((L[i][k] * y[k] for k in range(i)), ca.SX(0))) / L[i][i]
+    x = [ca.SX(0)] * n
+    for i in reversed(range(n)):
+        x[i] = (y[i] - sum((L[k][i] * x[k] for k in range(i + 1, n)), ca.SX(0))) / L[i][i]
+    return ca.vertcat(*x)
+
+
+def _gn_iteration(fns: ModelFunctions, win: WindowSymbols, X: ca.SX, x_bar: ca.SX, P: ca.SX,
+                  Q: np.ndarray, damping: float, lifted: bool) -> tuple[ca.SX, ca.SX]:
+    """One Gauss–Newton step on the window trajectory X. Returns (X_new, scaled step size)."""
+    nx, N = fns.nx, win.N
+    Qd = ca.DM(Q)
+    Ms = ca.SX.eye(nx)
+    cs = ca.SX.zeros(nx)
+    Hm = P
+    g = P @ (X[:, 0] - x_bar)
+    Mlist, clist = [], []
+    for s in range(N + 1):
+        if s > 0:
+            A = win.act[s - 1] * fns.A(X[:, s - 1], win.U[:, s - 1]) \
+                + (1 - win.act[s - 1]) * ca.SX.eye(nx)
+            gap = transition(fns, X[:, s - 1], win.U[:, s - 1], win.act[s - 1]) - X[:, s] \
+                if lifted else ca.SX.zeros(nx)
+            Ms = A @ Ms
+            cs = A @ cs + gap
+        Mlist.append(Ms)
+        clist.append(cs)
+        C = fns.C(X[:, s], win.U[:, s]) * ca.repmat(win.M[:, s], 1, nx)
+        e = measurement_error(fns, X[:, s], s, win) - C @ cs
+        G = C @ Ms
+        Hm = Hm + G.T @ Qd @ G
+        g = g - G.T @ Qd @ e
+    Dinv2 = ca.DM(1.0 / fns.d**2)
+    scale = ca.mmax(ca.diag(Hm) * ca.DM(fns.d**2))
+    Hm = Hm + ca.diag(Dinv2) * (damping * scale + 1e-300)
+    delta = _chol_solve(0.5 * (Hm + Hm.T), -g)
+    cols = [X[:, s] + Mlist[s] @ delta + clist[s] for s in range(N + 1)]
+    Xn = ca.horzcat(*cols)
+    step = ca.mmax(ca.fabs((Xn - X) / ca.repmat(ca.DM(fns.d), 1, N + 1)))
+    return Xn, step
+
+
+def _propagate(fns: ModelFunctions, win: WindowSymbols, x0: ca.SX) -> ca.SX:
+    cols = [x0]
+    for s in range(win.N):
+        cols.append(transition(fns, cols[-1], win.U[:, s], win.act[s]))
+    return ca.horzcat(*cols)
+
+
+def _project(X: ca.SX, lo: np.ndarray, hi: np.ndarray) -> ca.SX:
+    n = X.shape[1]
+    return ca.fmin(ca.fmax(X, ca.repmat(ca.DM(lo), 1, n)), ca.repmat(ca.DM(hi), 1, n))
+
+
+def build_iteration(fns: ModelFunctions, cfg: Config, w: Weights) -> ca.Function:
+    """One GN iteration with projection (and re-propagation for single shooting):
+    ``(X, x̄, P, row) -> (X_new, scaled step)``. Kept as its own function so that the compiled
+    code holds it once, however many iterations the step makes."""
+    nx, N = fns.nx, cfg.N
+    win = WindowSymbols(N, nx, fns.nu, fns.nz)
+    X = ca.SX.sym("X", nx, N + 1)
+    x_bar = ca.SX.sym("x_bar", nx)
+    P = ca.SX.sym("P", nx, nx)
+    lo = fns.lower if cfg.bounds else np.full(nx, -np.inf)
+    hi = fns.upper if cfg.bounds else np.full(nx, np.inf)
+    lifted = cfg.formulation == "multiple_shooting"
+    Xn, step = _gn_iteration(fns, win, X, x_bar, P, w.Q, cfg.gn_damping, lifted)
+    Xn = _project(Xn, lo, hi)
+    if not lifted:
+        Xn = _propagate(fns, win, Xn[:, 0])
+    return ca.Function("mhe_gn_iteration", [X, x_bar, P, win.vec], [Xn, step])
+
+
+def build_step(fns: ModelFunctions, cfg: Config, w: Weights) -> ca.Function:
+    """The per-sample function ``(X_prev, Π, row, x0, P0) -> (X, Π, x̂, info)``;
+    info = [ok, iterations, last scaled step, finite]."""
+    nx, N = fns.nx, cfg.N
+    win = WindowSymbols(N, nx, fns.nu, fns.nz)
+    X_prev = ca.SX.sym("X_prev", nx, N + 1)
+    Pi = ca.SX.sym("Pi", nx, nx)
+    x0 = ca.SX.sym("x0", nx)
+    P0 = ca.SX.sym("P0", nx, nx)
+    prior_out = window_prior(fns, win, X_prev, Pi, x0, P0, cfg.arrival == "ekf", w.Qa, w.Ra)
+    lo = fns.lower if cfg.bounds else np.full(nx, -np.inf)
+    hi = fns.upper if cfg.bounds else np.full(nx, np.inf)
+    Xg = prior_out[0]
+    Xstart = _project(Xg, lo, hi)
+    if cfg.formulation == "single_shooting":
+        Xstart = _propagate(fns, win, Xstart[:, 0])
+    prior = ca.Function("mhe_prior", [X_prev, Pi, win.vec, x0, P0],
+                        [Xg, prior_out[1], prior_out[2], prior_out[3], Xstart])
+    it = build_iteration(fns, cfg, w)
+    # the step itself is an MX graph of calls, so each sub-function is generated once
+    mX = ca.MX.sym("X_prev", nx, N + 1)
+    mPi = ca.MX.sym("Pi", nx, nx)
+    mrow = ca.MX.sym("row", win.size)
+    mx0 = ca.MX.sym("x0", nx)
+    mP0 = ca.MX.sym("P0", nx, nx)
+    mXg, mxbar, mP, mPin, X = prior(mX, mPi, mrow, mx0, mP0)
+    steps = []
+    for _ in range(cfg.iterations_limit):
+        X, step = it(X, mxbar, mP, mrow)
+        steps.append(step)
+    last = steps[-1]
+    # NaN/Inf compare false against a finite bound
+    finite = ca.sum1(ca.sum2(ca.fabs(X))) < 1e300
+    ok = ca.logic_and(finite, last <= cfg.gn_accept_tol)
+    iters: ca.MX = ca.MX(1)
+    for st in steps[:-1]:
+        iters = iters + ca.if_else(st > cfg.tol, 1, 0)
+    X_out = ca.if_else(ok, X, mXg)
+    info = ca.vertcat(ok, iters, last, finite)
+    return ca.Function("mhe_gn_step", [mX, mPi, mrow, mx0, mP0],
+                       [X_out, mPin, X_out[:, N], info])
+
+
+def _cache_key(model: Model, cfg: Config, w: Weights) -> str:
+    return json.dumps({"model": model.name, "params": model.p.model_dump(), "Ts": model.Ts,
+                       "substeps": model.substeps,
+                       "cfg": cfg.model_dump(exclude={"x0"}),
+                       "Q": w.Q.tolist(), "Qa": None if w.Qa is None else w.Qa.tolist(),
+                       "Ra": None if w.Ra is None else w.Ra.tolist()}, sort_keys=True,
+                      default=str)
+
+
+def compiled_step(model: Model, cfg: Config, w: Weights) -> tuple[ca.Function, float]:
+    """The (cached) compiled per-sample step and the seconds it took to build it."""
+    key = _cache_key(model, cfg, w)
+    t0 = time.perf_counter()
+    if key not in _CACHE:
+        step = build_step(ModelFunctions(model), cfg, w)
+        if cfg.jit:
+            from .mhe_nlp import _has_compiler
+
+            if _has_compiler():
+                ins = step.mx_in()
+                step = ca.Function(step.name(), ins, step.call(ins), step.name_in(),
+                                   step.name_out(),
+                                   {"jit": True, "compiler": "shell",
+                                    "jit_options": {"flags": ["-O2"], "verbose": False}})
+        _CACHE[key] = step
+    return _CACHE[key], time.perf_counter() - t0
+
+
+def _trace(model: Model, cfg: Config, U: np.ndarray, Z: np.ndarray, X: np.ndarray,
+           info: np.ndarray, x0: np.ndarray, total: float, setup: float) -> Trace:
+    from .mhe import finish_trace
+
+    T = X.shape[0]
+    status = np.zeros(T, dtype=np.int64)
+    failed = info[0] < 0.5
+    status[failed] |= int(Status.SOLVER_FAILED)
+    status[info[3] < 0.5] |= int(Status.NONFINITE)
+    iters = info[1].astype(np.int64)
+    per = np.full(T, total / T)  # one compiled call for the whole run: only the mean exists
+    return finish_trace(model, cfg, U, Z, X, x0, status, iters, per, total, setup,
+                        {"timing": "mean of one compiled run",
+                         "last_step": info[2].tolist() if T <= 20000 else None})
+
+
+def run_gn(model: Model, U: np.ndarray, Z: np.ndarray, cfg: Config, w: Weights,
+           x0: np.ndarray) -> Trace:
+    t_setup = time.perf_counter()
+    step, _ = compiled_step(model, cfg, w)
+    T = U.shape[0]
+    loop = step.mapaccum("mhe_gn_run", T, 2)
+    rows = window_rows(U, Z, cfg.N)
+    X0 = np.tile(x0[:, None], (1, cfg.N + 1))
+    Pi0 = np.linalg.inv(w.P0)
+    setup = time.perf_counter() - t_setup
+    t0 = time.perf_counter()
+    out = loop(X0, Pi0, rows.T, x0, w.P0)
+    total = time.perf_counter() - t0
+    X = np.asarray(out[2]).T
+    info = np.asarray(out[3])
+    return _trace(model, cfg, U, Z, X, info, x0, total, setup)
+
+
+def run_gn_batch(model: Model, data: list[tuple[np.ndarray, np.ndarray]], cfg: Config,
+                 w: Weights, x0s: list[np.ndarray]) -> list[Trace]:
+    """All realisations in one call: the compiled run mapped over them."""
+    t_setup = time.perf_counter()
+    step, _ = compiled_step(model, cfg, w)
+    T, R, N = data[0][0].shape[0], len(data), cfg.N
+    loop = step.mapaccum("mhe_gn_run", T, 2).map(R)
+    rows = np.hstack([window_rows(U, Z, N).T for U, Z in data])
+    X0 = np.hstack([np.tile(x[:, None], (1, N + 1)) for x in x0s])
+    Pi0 = np.tile(np.linalg.inv(w.P0), (1, R))
+    x0m = np.column_stack(x0s)
+    setup = time.perf_counter() - t_setup
+    t0 = time.perf_counter()
+    out = loop(X0, Pi0, rows, x0m, w.P0)
+    total = (time.perf_counter() - t0) / R
+    Xall = np.asarray(out[2])
+    info_all = np.asarray(out[3])
+    traces = []
+    for r, (U, Z) in enumerate(data):
+        X = Xall[:, r * T:(r + 1) * T].T
+        info = info_all[:, r * T:(r + 1) * T]
+        traces.append(_trace(model, cfg, U, Z, X, info, x0s[r], total, setup))
+    return traces

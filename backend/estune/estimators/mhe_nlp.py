@@ -1,0 +1,215 @@
+"""MHE through CasADi nlpsol (IPOPT or sqpmethod+qrqp): one NLP per run, window data as
+parameters, one solver call per sample.
+
+Decision variables are scaled by the states' nominal values. Multiple shooting: all window
+states (and process-noise terms) are variables, the dynamics are equality constraints, the
+bounds are variable bounds. Single shooting: the first window state (and the noise terms),
+the others propagated; finite bounds become inequality constraints on the propagated states.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import casadi as ca
+import numpy as np
+
+from ..models.base import Model
+from .arrival import window_prior
+from .base import Status, Trace
+from .mhe_problem import ModelFunctions, WindowSymbols, measurement_error, transition, window_rows
+
+if TYPE_CHECKING:
+    from .mhe import Config, Weights
+
+
+@dataclass
+class NLP:
+    solver: ca.Function
+    traj: ca.Function  # (w, p) -> X (nx×(N+1))
+    guess: ca.Function  # X (nx×(N+1)) -> w0
+    cost: ca.Function  # (w, p) -> unscaled window cost
+    prior: ca.Function  # (X_prev, Pi, row, x0, P0) -> (X_guess, x_bar, P, Pi_next)
+    lbx: np.ndarray
+    ubx: np.ndarray
+    lbg: np.ndarray
+    ubg: np.ndarray
+
+
+def _solver_options(cfg: Config) -> dict[str, Any]:
+    jit = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"], "verbose": False}}
+    common: dict[str, Any] = jit if cfg.jit and _has_compiler() else {}
+    if cfg.solver == "ipopt":
+        return {**common, "print_time": False, "ipopt": {
+            "print_level": 0, "sb": "yes", "max_iter": cfg.iterations_limit, "tol": cfg.tol,
+            "acceptable_tol": max(cfg.tol, 1e-6)}}
+    return {**common, "qpsol": "qrqp", "print_header": False, "print_iteration": False,
+            "print_status": False, "print_time": False, "error_on_fail": False,
+            "max_iter": cfg.iterations_limit, "tol_pr": cfg.tol, "tol_du": cfg.tol,
+            "qpsol_options": {"print_iter": False, "print_header": False,
+                              "error_on_fail": False}}
+
+
+def _has_compiler() -> bool:
+    import shutil
+
+    return shutil.which("gcc") is not None or shutil.which("cc") is not None
+
+
+def build_nlp(fns: ModelFunctions, cfg: Config, w: Weights) -> NLP:
+    """Build the window NLP once for this model, config and weights."""
+    nx, N = fns.nx, cfg.N
+    win = WindowSymbols(N, nx, fns.nu, fns.nz)
+    x_bar = ca.SX.sym("x_bar", nx)
+    Pm = ca.SX.sym("P", nx, nx)
+    # 1 / cost of the warm start: makes the solver tolerances relative to the window's cost
+    fscale = ca.SX.sym("fscale")
+    p = ca.vertcat(x_bar, ca.vec(Pm), win.vec, fscale)
+    D = ca.diag(fns.d)
+    noise = w.W is not None
+    Wn_s = ca.SX.sym("wn", nx, N) if noise else None
+    Wn = D @ Wn_s if Wn_s is not None else None
+    lo = np.where(np.isfinite(fns.lower), fns.lower, -np.inf) if cfg.bounds else \
+        np.full(nx, -np.inf)
+    hi = np.where(np.isfinite(fns.upper), fns.upper, np.inf) if cfg.bounds else \
+        np.full(nx, np.inf)
+    g: list[ca.SX] = []
+    lbg: list[np.ndarray] = []
+    ubg: list[np.ndarray] = []
+    if cfg.formulation == "multiple_shooting":
+        Xs = ca.SX.sym("X", nx, N + 1)
+        X = D @ Xs
+        for s in range(N):
+            nxt = transition(fns, X[:, s], win.U[:, s], win.act[s])
+            if Wn is not None:
+                nxt = nxt + win.act[s] * Wn[:, s]
+            g.append((X[:, s + 1] - nxt) / fns.d)
+            lbg.append(np.zeros(nx))
+            ubg.append(np.zeros(nx))
+        dec = [ca.vec(Xs)]
+        lbx = [np.tile(lo / fns.d, N + 1)]
+        ubx = [np.tile(hi / fns.d, N + 1)]
+    else:
+        x0s = ca.SX.sym("x0", nx)
+        cols = [D @ x0s]
+        for s in range(N):
+            nxt = transition(fns, cols[-1], win.U[:, s], win.act[s])
+            if Wn is not None:
+                nxt = nxt + win.act[s] * Wn[:, s]
+            cols.append(nxt)
+        X = ca.horzcat(*cols)
+        dec = [x0s]
+        lbx = [lo / fns.d]
+        ubx = [hi / fns.d]
+        finite = np.isfinite(lo) | np.isfinite(hi)
+        if np.any(finite):
+            idx = np.flatnonzero(finite)
+            for s in range(1, N + 1):
+                g.append(X[idx, s] / fns.d[idx])
+                lbg.append(lo[idx] / fns.d[idx])
+                ubg.append(hi[idx] / fns.d[idx])
+    if Wn_s is not None:
+        dec.append(ca.vec(Wn_s))
+        lbx.append(np.full(nx * N, -np.inf))
+        ubx.append(np.full(nx * N, np.inf))
+    dx = X[:, 0] - x_bar
+    J = ca.bilin(Pm, dx, dx)
+    for s in range(N + 1):
+        e = measurement_error(fns, X[:, s], s, win)
+        J += ca.bilin(ca.DM(w.Q), e, e)
+    if Wn is not None and w.W is not None:
+        for s in range(N):
+            J += ca.bilin(ca.DM(w.W), Wn[:, s], Wn[:, s])
+    wdec = ca.vertcat(*dec)
+    nlp = {"x": wdec, "p": p, "f": fscale * J, "g": ca.vertcat(*g) if g else ca.SX(0, 1)}
+    plugin = "ipopt" if cfg.solver == "ipopt" else "sqpmethod"
+    solver = ca.nlpsol("mhe", plugin, nlp, _solver_options(cfg))
+    traj = ca.Function("traj", [wdec, p], [X])
+    cost = ca.Function("cost", [wdec, p], [J])
+    Xg = ca.SX.sym("Xg", nx, N + 1)
+    guess_parts = [ca.vec(Xg / ca.repmat(ca.DM(fns.d), 1, N + 1))] \
+        if cfg.formulation == "multiple_shooting" else [Xg[:, 0] / fns.d]
+    if noise:
+        guess_parts.append(ca.SX.zeros(nx * N))
+    guess = ca.Function("guess", [Xg], [ca.vertcat(*guess_parts)])
+    prior = prior_function(fns, win, cfg, w)
+    return NLP(solver=solver, traj=traj, guess=guess, prior=prior, cost=cost,
+               lbx=np.concatenate(lbx), ubx=np.concatenate(ubx),
+               lbg=np.concatenate(lbg) if lbg else np.zeros(0),
+               ubg=np.concatenate(ubg) if ubg else np.zeros(0))
+
+
+def prior_function(fns: ModelFunctions, win: WindowSymbols, cfg: Config,
+                   w: Weights) -> ca.Function:
+    nx, N = fns.nx, win.N
+    X_prev = ca.SX.sym("X_prev", nx, N + 1)
+    Pi = ca.SX.sym("Pi", nx, nx)
+    x0 = ca.SX.sym("x0", nx)
+    P0 = ca.SX.sym("P0", nx, nx)
+    out = window_prior(fns, win, X_prev, Pi, x0, P0, cfg.arrival == "ekf", w.Qa, w.Ra)
+    return ca.Function("prior", [X_prev, Pi, win.vec, x0, P0], list(out))
+
+
+def _stats(solver: ca.Function) -> dict[str, Any]:
+    """Solver statistics; sqpmethod can throw after an aborted solve."""
+    try:
+        return dict(solver.stats())
+    except Exception:  # noqa: BLE001 - any failure here means "no stats"
+        return {}
+
+
+def run_nlp(model: Model, U: np.ndarray, Z: np.ndarray, cfg: Config, w: Weights,
+            x0: np.ndarray) -> Trace:
+    from .mhe import finish_trace
+
+    t_setup = time.perf_counter()
+    fns = ModelFunctions(model)
+    nlp = build_nlp(fns, cfg, w)
+    rows = window_rows(U, Z, cfg.N)
+    T, nx, N = U.shape[0], model.nx, cfg.N
+    setup_s = time.perf_counter() - t_setup
+
+    X_hat = np.empty((T, nx))
+    status = np.zeros(T, dtype=np.int64)
+    iters = np.zeros(T, dtype=np.int64)
+    times = np.empty(T)
+    X_prev = np.tile(x0[:, None], (1, N + 1))
+    Pi = np.linalg.inv(w.P0)
+    P0 = w.P0
+    returns: dict[str, int] = {}
+    t_run = time.perf_counter()
+    for k in range(T):
+        t0 = time.perf_counter()
+        row = rows[k]
+        Xg, x_bar, P, Pi = nlp.prior(X_prev, Pi, row, x0, P0)
+        p = np.concatenate([np.asarray(x_bar).ravel(), np.asarray(P).ravel(order="F"), row,
+                            [1.0]])
+        w0 = nlp.guess(Xg)
+        p[-1] = 1.0 / max(float(nlp.cost(w0, p)), 1e-12)
+        ok = False
+        X = None
+        try:
+            sol = nlp.solver(x0=w0, p=p, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg,
+                             ubg=nlp.ubg)
+            st = _stats(nlp.solver)
+            rs = str(st.get("return_status", "unknown"))
+            # sqpmethod stops with this when the step vanishes: a stationary point, not a failure
+            ok = bool(st.get("success", False)) or rs == "Search_Direction_Becomes_Too_Small"
+            iters[k] = int(st.get("iter_count", 0))
+            returns[rs] = returns.get(rs, 0) + 1
+            X = np.asarray(nlp.traj(sol["x"], p))
+        except RuntimeError:
+            returns["exception"] = returns.get("exception", 0) + 1
+        if X is None or not ok or not np.all(np.isfinite(X)):
+            status[k] |= int(Status.SOLVER_FAILED)
+            if X is not None and not np.all(np.isfinite(X)):
+                status[k] |= int(Status.NONFINITE)
+            X = np.asarray(Xg)  # fall back to the prediction from the previous window
+        X_prev = X
+        X_hat[k] = X[:, N]
+        times[k] = time.perf_counter() - t0
+    total = time.perf_counter() - t_run
+    return finish_trace(model, cfg, U, Z, X_hat, x0, status, iters, times, total, setup_s,
+                        {"return_status": returns})

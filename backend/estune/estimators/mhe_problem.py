@@ -1,0 +1,138 @@
+"""Window layout and model functions shared by every MHE solver path.
+
+A window at sample k has N+1 *slots*; slot s holds sample ``j = k − N + s``. Before the window
+is full (k < N) the slots with j < 0 are inactive: their measurements are masked and their
+transition is the identity, so the arrival prior at slot 0 lands on sample 0 unchanged. This
+gives the growing window of the thesis with ONE problem of fixed size, built once.
+
+Per-sample window data is one flat row (the "static" parameters), in this order:
+``Z (nz×(N+1)), M (nz×(N+1)), U (nu×(N+1)), active (N), u_prev (nu), m_prev (nz), shift (1)``.
+``u_prev``/``m_prev`` belong to the sample that just left the window (k − N − 1); ``shift`` is
+1 once there is such a sample (k ≥ N + 1), which switches the arrival prior from the initial
+estimate to the prediction from the previous window.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import casadi as ca
+import numpy as np
+
+from ..models.base import Model
+
+
+@dataclass
+class ModelFunctions:
+    """The model's discrete functions and their Jacobians, plus scaling and bounds."""
+
+    model: Model
+
+    @property
+    def nx(self) -> int:
+        return self.model.nx
+
+    @property
+    def nu(self) -> int:
+        return self.model.nu
+
+    @property
+    def nz(self) -> int:
+        return self.model.nz
+
+    @cached_property
+    def F(self) -> ca.Function:
+        return self.model.F
+
+    @cached_property
+    def H(self) -> ca.Function:
+        return self.model.H
+
+    @cached_property
+    def A(self) -> ca.Function:
+        x, u = self.model.symbols
+        return ca.Function("A", [x, u], [ca.jacobian(self.model.F(x, u), x)])
+
+    @cached_property
+    def C(self) -> ca.Function:
+        x, u = self.model.symbols
+        return ca.Function("C", [x, u], [ca.jacobian(self.model.H(x, u), x)])
+
+    @cached_property
+    def d(self) -> np.ndarray:
+        """Nominal magnitudes of the states: the scaling of every solver path."""
+        d = np.abs(self.model.x_nominal)
+        return np.where(d > 0, d, 1.0)
+
+    @property
+    def lower(self) -> np.ndarray:
+        return self.model.x_lower
+
+    @property
+    def upper(self) -> np.ndarray:
+        return self.model.x_upper
+
+
+@dataclass
+class WindowSymbols:
+    """Symbols of one window's static data (see the module docstring for the layout)."""
+
+    N: int
+    nx: int
+    nu: int
+    nz: int
+
+    def __post_init__(self) -> None:
+        N, nu, nz = self.N, self.nu, self.nz
+        self.Z = ca.SX.sym("Z", nz, N + 1)
+        self.M = ca.SX.sym("M", nz, N + 1)
+        self.U = ca.SX.sym("U", nu, N + 1)
+        self.act = ca.SX.sym("act", N)
+        self.u_prev = ca.SX.sym("u_prev", nu)
+        self.m_prev = ca.SX.sym("m_prev", nz)
+        self.shift = ca.SX.sym("shift")
+
+    @property
+    def vec(self) -> ca.SX:
+        return ca.vertcat(ca.vec(self.Z), ca.vec(self.M), ca.vec(self.U), self.act,
+                          self.u_prev, self.m_prev, self.shift)
+
+    @property
+    def size(self) -> int:
+        return int(self.vec.numel())
+
+
+def transition(fns: ModelFunctions, x: ca.SX, u: ca.SX, active: ca.SX) -> ca.SX:
+    """Slot transition: the model step when active, the identity for padding slots."""
+    return active * fns.F(x, u) + (1 - active) * x
+
+
+def measurement_error(fns: ModelFunctions, w: ca.SX, s: int, win: WindowSymbols) -> ca.SX:
+    """Masked output error ``m ⊙ (z − h(w, u))`` of slot s."""
+    return win.M[:, s] * (win.Z[:, s] - fns.H(w, win.U[:, s]))
+
+
+def window_rows(U: np.ndarray, Z: np.ndarray, N: int) -> np.ndarray:
+    """The static parameter row of every sample's window, shape (T, size).
+
+    NaN/Inf measurements are masked (value 0, mask 0); samples before the record are inactive.
+    """
+    T, nu = U.shape
+    nz = Z.shape[1]
+    mask = np.isfinite(Z).astype(float)
+    Zc = np.where(mask > 0, Z, 0.0)
+    pad = N + 1
+    Up = np.vstack([np.zeros((pad, nu)), U])
+    Zp = np.vstack([np.zeros((pad, nz)), Zc])
+    Mp = np.vstack([np.zeros((pad, nz)), mask])
+    # padded row r holds sample r - pad; window k needs samples k-N-1 .. k = rows k .. k+N+1
+    idx = np.arange(T)[:, None] + np.arange(N + 2)[None, :]
+    Uw, Zw, Mw = Up[idx], Zp[idx], Mp[idx]  # (T, N+2, n)
+    sample = np.arange(T)[:, None] - N - 1 + np.arange(N + 2)[None, :]
+    act = (sample[:, 1:N + 1] >= 0).astype(float)  # transition slot s -> s+1 uses u of slot s
+    shift = (sample[:, 0] >= 0).astype(float)[:, None]
+    return np.hstack([
+        Zw[:, 1:].reshape(T, -1), Mw[:, 1:].reshape(T, -1), Uw[:, 1:].reshape(T, -1), act,
+        Uw[:, 0], Mw[:, 0], shift,
+    ])
