@@ -201,7 +201,8 @@ class LookupTableTyre:
     four grid points per axis). Outside the grid, values are extrapolated by the interpolant.
     """
 
-    def __init__(self, lam: Sequence[float], alpha: Sequence[float], Fz: Sequence[float],
+    def __init__(self, lam: Sequence[float] | np.ndarray, alpha: Sequence[float] | np.ndarray,
+                 Fz: Sequence[float] | np.ndarray,
                  Fx: np.ndarray, Fy: np.ndarray, Mz: np.ndarray,
                  method: Literal["linear", "bspline"] = "linear") -> None:
         grid = [np.asarray(g, dtype=float) for g in (lam, alpha, Fz)]
@@ -266,7 +267,8 @@ class LookupTableTyre:
             lin = griddata(P, a[keep], Q, method="linear")
             near = griddata(P, a[keep], Q, method="nearest")
             tables[fname] = np.where(np.isfinite(lin), lin, near).reshape(shape)
-        return cls(*grids, tables["Fx"], tables["Fy"], tables["Mz"], method=method)
+        return cls(grids[0], grids[1], grids[2], tables["Fx"], tables["Fy"], tables["Mz"],
+                   method=method)
 
     def __call__(self, lam: Any, alpha: Any, F_z: Any) -> tuple[Any, Any, Any]:
         """``(F_x, F_y, M_z)`` at one point (scalar expressions or floats)."""
