@@ -33,6 +33,7 @@ SIMULATORS: dict[str, str] = {
     "quarter-car-slip": "estune.data.simulate:quarter_car_slip",
     "ev-friction": "estune.data.simulate:ev_friction",
     "battery-soc": "estune.data.simulate:battery_soc",
+    "landing-gear-drop": "estune.data.simulate_landing_gear:drop_test",
 }
 
 
