@@ -41,6 +41,7 @@ from .spec import (
 #: returning a list of RunResult-like objects; "estimation" is built in.
 JOB_KINDS: dict[str, str] = {
     "estimation": "estune.experiments.runner:run_estimation_job",
+    "observability": "estune.experiments.observability_job:run_observability_job",
 }
 
 Progress = Callable[[int, int, "RunResult"], None]
