@@ -107,15 +107,20 @@ def solve_upper(U: ca.SX, B: ca.SX) -> ca.SX:
     return ca.vertcat(*rows)
 
 
+def available(z: ca.SX) -> ca.SX:
+    """1 per finite channel of z. (``z == z`` would be simplified away by CasADi.)"""
+    return ca.fabs(z) < ca.inf
+
+
 def measurement_mask(z: ca.SX, R: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
-    """Per-channel availability of z (NaN = missing) and the masked noise covariance.
+    """Per-channel availability of z (NaN or Inf = missing) and the masked noise covariance.
 
     A missing channel gets zero innovation, a zero Jacobian row / constant sigma-point values,
     and a unit, uncorrelated noise entry: its Kalman gain column is then exactly zero, so the
     update uses the other channels only. Returns (mask, R_masked, any_available, any_missing).
     """
     nz = z.shape[0]
-    mask = ca.vertcat(*[z[i] == z[i] for i in range(nz)])
+    mask = available(z)
     Rm = ca.SX(nz, nz)
     for i in range(nz):
         for j in range(nz):
@@ -161,7 +166,7 @@ def finish_step(model: Any, *, x_prior: ca.SX, P_prior: ca.SX, x_post: ca.SX, P_
     P_out = ca.if_else(pd, P_u, P_rep)
     x_std = ca.sqrt(ca.fmax(ca.diag(P_out), 0))
     resid = z - model.H(x_c, u)  # NaN where z is missing
-    innov_out = ca.if_else(ca.vertcat(*[z[i] == z[i] for i in range(z.shape[0])]), innov, math.nan)
+    innov_out = ca.if_else(available(z), innov, math.nan)
     nis_out = ca.if_else(ca.logic_and(S_ok, any_meas), nis, math.nan)
     all_flags = dict(flags)
     all_flags[Status.CLIPPED] = ca.logic_or(all_flags.get(Status.CLIPPED, 0), clipped)
@@ -187,7 +192,7 @@ STEP_INPUTS = ("x", "P", "d", "Q", "R", "lb", "ub", "floor", "theta")
 
 def step_function(sym: dict[str, ca.SX], x_next: ca.SX, P_next: ca.SX, y: ca.SX) -> ca.Function:
     return ca.Function("step", [sym[k] for k in STEP_INPUTS], [x_next, P_next, y],
-                       list(STEP_INPUTS), ["x_next", "P_next", "y"])
+                       list(STEP_INPUTS), ["x_next", "P_next", "y"], {"cse": True})
 
 
 def chunk_loop(step: ca.Function, name: str, nx: int) -> ca.Function:
