@@ -56,7 +56,7 @@ def test_valid_job_loads(fake: None) -> None:
     (lambda j: j.update(limits={"max_runs": 5}), "limits.max_runs: the job expands to 12 runs"),
     (lambda j: j["estimators"][1].update(label="KF tuned"), "labels must be unique"),
     (lambda j: j.update(job="bad name!"), "job: "),
-    (lambda j: j["published"][0].update(estimator="mhe"), "published[0].estimator"),
+    (lambda j: j["published"][0].update(label="nobody"), "published[0].label: no estimator"),
     (lambda j: j.pop("model"), "model: Field required"),
 ])
 def test_bad_job_errors_name_the_field(fake: None, mutate, expected: str) -> None:

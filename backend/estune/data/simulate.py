@@ -274,20 +274,25 @@ def ev_friction(seed: int = 0, noise: float = 0.0, *, duration: float = 10.0,
 
 # ---- battery cell, random-walk current, drifting parameters (SPEC §1.5, T9.2/T9.3) ---------
 def random_walk_current(T: int, rng: np.random.Generator, Ts: float, C_n: float,
-                        soc0: float, hold_s: float = 60.0, soc_low: float = 0.25,
-                        soc_high: float = 0.95) -> np.ndarray:
-    """A NASA-random-walk-like load: a new setpoint every ``hold_s`` seconds, mostly discharge
-    (0.5–4 A), sometimes rest or charge (−0.5 to −2 A); the draw leans to charging below
-    ``soc_low`` and to discharging above ``soc_high`` so the cell stays in range."""
+                        soc0: float, hold_s: float = 60.0,
+                        soc_band: tuple[float, float] = (0.3, 0.9),
+                        period_s: float = 4 * 3600.0) -> np.ndarray:
+    """A NASA-random-walk-like load: a new setpoint every ``hold_s`` seconds, either discharge
+    (0.5–4 A), rest, or charge (−0.5 to −2 A). The chance of charging follows a slowly moving
+    SOC target (a cosine between the ends of ``soc_band`` with period ``period_s``), so the
+    cell sweeps through a wide SOC range, where the OCV slope makes SOC observable, without
+    leaving it."""
     hold = max(1, int(round(hold_s / Ts)))
+    lo, hi = soc_band
     i = np.zeros(T)
     soc = soc0
     for k0 in range(0, T, hold):
+        target = lo + (hi - lo) * 0.5 * (1 + math.cos(2 * math.pi * k0 * Ts / period_s))
+        p_charge = min(0.95, max(0.05, 0.35 + 2.0 * (target - soc)))
         u = rng.uniform()
-        p_charge = 0.8 if soc < soc_low else (0.0 if soc > soc_high else 0.3)
         if u < p_charge:
             level = -rng.uniform(0.5, 2.0)
-        elif u < p_charge + 0.15:
+        elif u < p_charge + 0.1:
             level = 0.0
         else:
             level = rng.uniform(0.5, 4.0)

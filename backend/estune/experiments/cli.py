@@ -84,13 +84,16 @@ def _print_table(job: Any, results: list[Any]) -> None:
     from .runner import summarise
 
     rows = [r for r in summarise(job, results)
-            if r["metric"] in ("rmse", "armse", "r2", "time_per_sample_s")]
+            if r["metric"] in ("armse", "time_per_sample_s")
+            or (r["metric"] in ("rmse", "r2") and r.get("published") is not None)]
     table = Table(title=job.title or job.job)
     for col in ("label", "noise", "variable", "metric", "mean", "std", "n", "published",
                 "ratio"):
-        table.add_column(col)
+        table.add_column(col, no_wrap=col in ("label", "metric"))
     for r in rows:
         table.add_row(r["label"], fmt(r["noise"]), r["variable"] or "–", r["metric"],
                       fmt(r["mean"]), fmt(r["std"]), str(r["n"]), fmt(r["published"]),
                       fmt(r["ratio"]))
-    Console().print(table)
+    console = Console()
+    console.width = max(console.width, 130)  # a pipe reports 80 columns: keep rows whole
+    console.print(table)

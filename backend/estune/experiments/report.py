@@ -104,11 +104,19 @@ def render_report(job: Any, doc: dict[str, Any], figures: list[str] | None = Non
     pubs = [r for r in summary if r.get("published") is not None]
     if pubs:
         out += ["## Ours against published", ""]
-        out += _table(["source", "label", "variable", "metric", "noise", "ours", "published",
-                       "ratio"],
+        out += _table(["source", "label", "variable", "metric", "noise", "ours (mean ± std)",
+                       "published (mean ± std)", "ratio of means"],
                       ([r.get("source", ""), r["label"], r["variable"] or "–", r["metric"],
-                        fmt(r["noise"]), fmt(r["mean"]), fmt(r["published"]), fmt(r["ratio"])]
+                        fmt(r["noise"]), _pm(r["mean"], r["std"], r["n"]),
+                        _pm(r["published"], r.get("published_std"), 2), fmt(r["ratio"])]
                        for r in pubs)) + [""]
+    ran = {e.estimator for e in job.estimators}
+    others = [p for p in job.published if p.estimator not in ran]
+    if others:
+        out += ["## Published values of estimators not run by this job", ""]
+        out += _table(["source", "estimator", "variable", "metric", "noise", "stat", "value"],
+                      ([p.source, p.estimator, p.variable or "–", p.metric, fmt(p.noise),
+                        p.stat, fmt(p.value)] for p in others)) + [""]
     if failed:
         out += ["## Failed runs", ""]
         out += _table(["label", "noise", "seed", "reason"],
@@ -121,6 +129,10 @@ def render_report(job: Any, doc: dict[str, Any], figures: list[str] | None = Non
     if figures:
         out += ["## Figures", ""] + [f"![{Path(f).stem}]({f})" for f in figures] + [""]
     return "\n".join(out)
+
+
+def _pm(mean: Any, std: Any, n: int) -> str:
+    return fmt(mean) + (f" ± {fmt(std)}" if std is not None and n > 1 else "")
 
 
 def _cell(row: dict[str, Any] | None) -> str:

@@ -41,6 +41,7 @@ from .spec import (
 #: returning a list of RunResult-like objects; "estimation" is built in.
 JOB_KINDS: dict[str, str] = {
     "estimation": "estune.experiments.runner:run_estimation_job",
+    "identification": "estune.experiments.identification:run_identification_job",
     "observability": "estune.experiments.observability_job:run_observability_job",
 }
 
@@ -143,9 +144,11 @@ def validate_job(job: JobSpec) -> None:
     if n_runs > job.limits.max_runs:
         raise JobError(f"limits.max_runs: the job expands to {n_runs} runs, more than "
                        f"{job.limits.max_runs}; reduce noise levels, seeds or estimators")
+    # published values of estimators the job does not run (e.g. MHE before its entry is
+    # added) are allowed: the report lists them for context
     for k, p in enumerate(job.published):
-        if not any(e.estimator == p.estimator for e in job.estimators):
-            raise JobError(f"published[{k}].estimator: no estimator {p.estimator!r} in the job")
+        if p.label is not None and not any(e.label == p.label for e in job.estimators):
+            raise JobError(f"published[{k}].label: no estimator labelled {p.label!r} in the job")
 
 
 _SIZES = {"P0": "nx", "Q": "nx", "R": "nz", "x0": "nx"}

@@ -1,0 +1,215 @@
+"""Identification jobs (``kind: identification``): LS/RLS parameter estimates against the
+true parameters of simulated data (SPEC §5 T6).
+
+Each run identifies the model's linear-in-parameters regressor on one realisation and reports
+``metrics.error_pct[name] = 100 (Θ̂ − Θ) / Θ`` and ``metrics.estimate[name]`` per parameter, so
+the summary rows have ``metric: "error_pct"`` and ``variable`` = the parameter name. With an
+output folder it writes ``results.json`` (the runner's document), ``report.md`` (one table per
+noise level in the thesis's layout, published values beside ours) and figures.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .report import fmt
+from .runner import (
+    Executor,
+    Progress,
+    RunResult,
+    RunSpec,
+    _atomic_write,
+    _why,
+    build_dataset,
+    build_model,
+    expand,
+    results_document,
+)
+from .spec import JobSpec
+
+
+def execute_identification_run(run: RunSpec) -> RunResult:
+    """One identification run. Never raises: a failure comes back as ``status = "failed"``."""
+    from estune import estimators
+
+    try:
+        ds = build_dataset(run.dataset, run.noise, run.seed, run.max_samples)
+        model = build_model(run.model, ds)
+        config = estimators.parse_config({**run.estimator.config,
+                                          "estimator": run.estimator.estimator})
+    except Exception as exc:
+        return RunResult(run=run, status="failed", reason=f"setup: {_why(exc)}")
+    try:
+        t0 = time.perf_counter()
+        trace = estimators.run(model, ds, config)
+        wall = time.perf_counter() - t0
+    except Exception as exc:
+        return RunResult(run=run, status="failed", reason=f"estimator: {_why(exc)}")
+    extra = trace.extra
+    metrics: dict[str, Any] = {
+        "estimate": dict(extra.get("theta", {})),
+        "time_per_sample_s": float(trace.time_per_sample_s),
+        "setup_s": float(trace.setup_s),
+        "wall_s": float(wall),
+        "samples_used": int(extra.get("samples_used", 0)),
+        "samples_excluded": int(extra.get("samples_excluded", 0)),
+    }
+    if "error_pct" in extra:
+        metrics["error_pct"] = dict(extra["error_pct"])
+    return RunResult(run=run, status="ok", metrics=metrics, samples=int(trace.T),
+                     failed_samples=int(trace.failed_samples), t=np.asarray(ds.t),
+                     variables=list(trace.state_names), estimate=np.asarray(trace.x_hat))
+
+
+def run_identification_job(job: JobSpec, out_dir: Path | None, progress: Progress | None = None,
+                           executor: Executor | None = None) -> list[RunResult]:
+    """Expand the job (noise × estimator × seed), run everything, write outputs to out_dir."""
+    runs = expand(job)
+    mapper = executor.map if executor is not None else map
+    results: list[RunResult] = []
+    for res in mapper(execute_identification_run, runs):
+        results.append(res)
+        if progress is not None:
+            progress(len(results), len(runs), res)
+    if out_dir is not None:
+        write_identification_outputs(job, results, out_dir)
+    return results
+
+
+# ---- outputs ---------------------------------------------------------------------------------
+def write_identification_outputs(job: JobSpec, results: list[RunResult], out_dir: str | Path,
+                                 figures: bool = True) -> dict[str, Any]:
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    doc = results_document(job, results)
+    _atomic_write(out / "results.json", json.dumps(doc, indent=1, allow_nan=False))
+    truth = _true_parameters(job)
+    figs = _figures(job, results, out, truth) if figures else []
+    _atomic_write(out / "report.md", render_identification_report(job, doc, figs, out, truth))
+    return doc
+
+
+def _true_parameters(job: JobSpec) -> dict[str, float]:
+    """The true parameters of the job's data (the noise-free first realisation)."""
+    try:
+        ds = build_dataset(job.dataset, 0.0, job.seed_list[0], job.limits.max_samples)
+    except Exception:
+        return {}
+    return {str(k): float(v) for k, v in (ds.meta or {}).get("true_params", {}).items()}
+
+
+def _parameter_names(doc: dict[str, Any]) -> list[str]:
+    names: list[str] = []
+    for run in doc["runs"]:
+        for n in (run.get("metrics", {}).get("error_pct") or {}):
+            if n not in names:
+                names.append(n)
+    return names
+
+
+def render_identification_report(job: JobSpec, doc: dict[str, Any], figures: list[str],
+                                 out: Path, truth: dict[str, float]) -> str:
+    names = _parameter_names(doc)
+    labels = list(dict.fromkeys(e.label for e in job.estimators))
+    rows = {(r["label"], r["variable"], r["metric"], r["noise"]): r for r in doc["summary"]}
+    ranges = dict(job.options.get("published_ranges", {}))
+    lines = [f"# {job.title or job.job}", ""]
+    if job.description:
+        lines += [job.description.strip(), ""]
+    lines += [f"Generated by `estune run jobs/{job.job}.yaml --out {out}`"
+              f" ({len(doc['runs'])} runs, {len(job.seed_list)} noise realisations per cell; "
+              "errors are mean ± std over the realisations, in %).", ""]
+    failed = [r for r in doc["runs"] if r["status"] != "ok"]
+    if failed:
+        lines += [f"**{len(failed)} runs failed**, e.g. {failed[0]['label']}: "
+                  f"{failed[0]['reason']}", ""]
+    for noise in job.noise:
+        lines += [f"## Noise {100 * noise:g} % of each signal's RMS", ""]
+        header = ["parameter", "true"] + [f"{lab} error %" for lab in labels] + \
+            ["thesis (LS/KF) error %"]
+        lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+        for n in names:
+            cells = [n, fmt(truth.get(n))]
+            for lab in labels:
+                r = rows.get((lab, n, "error_pct", noise))
+                cells.append("–" if r is None else f"{fmt(r['mean'])} ± {fmt(r['std'])}")
+            pub = next((r["published"] for (lab, v, m, nz), r in rows.items()
+                        if v == n and m == "error_pct" and nz == noise
+                        and r.get("published") is not None), None)
+            cells.append(fmt(pub) if pub is not None else "–")
+            lines.append("| " + " | ".join(cells) + " |")
+        lines.append("")
+    if ranges:
+        lines += ["Published ranges over Tables 6.1–6.3 (LS and KF, all noise levels): "
+                  + "; ".join(f"{k} {v}" for k, v in ranges.items()) + ".", ""]
+    timing = [r for r in doc["summary"] if r["metric"] == "time_per_sample_s"]
+    if timing:
+        lines += ["Time per regressor sample (setup = building Φ excluded): "
+                  + ", ".join(f"{r['label']} {fmt(r['mean'])} s" for r in timing
+                              if r["noise"] == job.noise[0]) + ".", ""]
+    notes = job.options.get("discussion")
+    if notes:
+        lines += ["## Discussion", "", str(notes).strip(), ""]
+    for f in figures:
+        lines += [f"![{f}]({f})", ""]
+    return "\n".join(lines)
+
+
+def _figures(job: JobSpec, results: list[RunResult], out: Path,
+             truth: dict[str, float]) -> list[str]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    written: list[str] = []
+    ok = [r for r in results if r.status == "ok" and r.estimate is not None]
+    if not ok:
+        return written
+    # running estimates (RLS) of the first realisation at each noise level
+    shown = {job.noise[0], job.noise[-1]}  # lowest and highest noise keep the plot readable
+    recursive = [r for r in ok if r.run.estimator.estimator == "rls"
+                 and r.run.seed == job.seed_list[0] and r.run.noise in shown]
+    if recursive and truth:
+        names = recursive[0].variables
+        fig, axes = plt.subplots(len(names), 1, figsize=(8, 1.8 * len(names)), sharex=True)
+        for r in recursive:
+            for j, (ax, n) in enumerate(zip(np.atleast_1d(axes), names, strict=True)):
+                true = truth.get(n, math.nan)
+                e = 100 * (np.asarray(r.estimate)[:, j] - true) / true
+                ax.plot(r.t, e, lw=0.8, label=f"{r.run.estimator.label}, noise {r.run.noise:g}")
+                ax.set_ylabel(f"{n} error %")
+                ax.set_ylim(-20, 20)
+                ax.axhline(0, color="k", lw=0.5)
+        np.atleast_1d(axes)[0].legend(fontsize=6, ncol=2)
+        np.atleast_1d(axes)[-1].set_xlabel("t [s]")
+        fig.tight_layout()
+        fig.savefig(out / "rls_convergence.png", dpi=90)
+        plt.close(fig)
+        written.append("rls_convergence.png")
+    # the drop test itself (first realisation, highest noise)
+    try:
+        ds = build_dataset(job.dataset, max(job.noise), job.seed_list[0],
+                           job.limits.max_samples)
+    except Exception:
+        return written
+    show = [n for n in ("z", "theta", "zdot", "thetadot", "Fz", "Fb") if n in ds.output_names]
+    if show:
+        fig, axes = plt.subplots(len(show), 1, figsize=(8, 1.6 * len(show)), sharex=True)
+        for ax, n in zip(np.atleast_1d(axes), show, strict=True):
+            j = ds.output_names.index(n)
+            ax.plot(ds.t, ds.Z[:, j], lw=0.6)
+            ax.set_ylabel(f"{n} [{ds.units.get(n, '')}]")
+        np.atleast_1d(axes)[0].set_title(f"measured drop test, noise {max(job.noise):g}")
+        np.atleast_1d(axes)[-1].set_xlabel("t [s]")
+        fig.tight_layout()
+        fig.savefig(out / "drop_test.png", dpi=90)
+        plt.close(fig)
+        written.append("drop_test.png")
+    return written

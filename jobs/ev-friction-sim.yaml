@@ -1,0 +1,117 @@
+# Thesis §8.4.1, Tables 8.2–8.4: road friction level μp of a four-wheel EV estimated as an
+# augmented state, on simulated data with a dry-to-wet friction change. Noise on the vehicle
+# speed only (the wheel encoders are accurate), as in the thesis.
+# The thesis's EKF/UKF tunings (eqs. 8-5 to 8-10) have Q/R = 0.1 on every channel; the
+# noise-matched tunings set R from the simulated noise and a small random-walk Q on μp.
+# SPEC notes: with noise-matched covariances both filters reach far lower μp ARMSE than the
+# published MHE figure, so both tunings are reported side by side.
+# Table 8.2 (one noise-free run) is compared with our noise-0 runs, whose x0 is unknown as in
+# Table 8.3; its μp values are left out because Table 8.3 gives noise-0 values for them.
+# MHE entries (Q = diag(0.1, 1, 1, 1, 1), N = 10) are added as further estimator entries.
+job: ev-friction-sim
+title: "EV friction level μp, simulated dry-to-wet road (thesis Tables 8.2–8.4)"
+reproduces: [T8.2, T8.3, T8.4]
+model:
+  name: ev_longitudinal
+  Ts: 0.002
+  substeps: 10
+dataset:
+  simulate: ev-friction
+  options:
+    duration: 10.0
+    substeps: 10
+    mu_profile_kind: ramp
+    mu_dry: 1.0
+    mu_wet: 0.5
+    ramp_time: 1.0
+    noise_channels: [v]
+noise: [0.0, 0.001, 0.01, 0.05]
+realisations: 5
+# unknown initial conditions: speed and wheel speeds within ±50 % of the truth, μp anywhere
+# between wet and dry
+x0:
+  uniform:
+    low: [0.5, 1.667, 1.667, 1.667, 1.667, 0.3]
+    high: [1.5, 5.0, 5.0, 5.0, 5.0, 1.2]
+estimators:
+  - estimator: ekf
+    label: EKF thesis
+    config:
+      P0: [1.0e+5, 1.0e+5, 1.0e+5, 1.0e+5, 1.0e+5, 1.0e+3]
+      Q: [1.0e+3, 1.0e+3, 1.0e+3, 1.0e+3, 1.0e+3, 1.0e+3]
+      R: [1.0e+4, 1.0e+4, 1.0e+4, 1.0e+4, 1.0e+4]
+  - estimator: ukf
+    label: UKF thesis
+    config:
+      P0: [0.5, 0.5, 0.5, 0.5, 0.5, 0.5]
+      Q: [1.0e-5, 1.0e-5, 1.0e-5, 1.0e-5, 1.0e-5, 1.0e-5]
+      R: [1.0e-4, 1.0e-4, 1.0e-4, 1.0e-4, 1.0e-4]
+  - estimator: ekf
+    label: EKF noise-matched
+    match_noise: true
+    noise_floor: 1.0e-8
+    config:
+      P0: [0.25, 1.0, 1.0, 1.0, 1.0, 0.25]
+      Q: [1.0e-8, 1.0e-8, 1.0e-8, 1.0e-8, 1.0e-8, 1.0e-6]
+      R: [1.0, 1.0, 1.0, 1.0, 1.0]
+  - estimator: ukf
+    label: UKF noise-matched
+    match_noise: true
+    noise_floor: 1.0e-8
+    config:
+      P0: [0.25, 1.0, 1.0, 1.0, 1.0, 0.25]
+      Q: [1.0e-8, 1.0e-8, 1.0e-8, 1.0e-8, 1.0e-8, 1.0e-6]
+      R: [1.0, 1.0, 1.0, 1.0, 1.0]
+metrics:
+  variables: [mu_p, v, omega4]
+  armse_last: 1000
+published:
+  # Table 8.2, no noise (ARMSE; one run per estimator)
+  - {estimator: ekf, label: EKF thesis, variable: v, metric: armse, noise: 0.0, value: 2.9837e-17, source: Table 8.2}
+  - {estimator: ekf, label: EKF thesis, variable: omega4, metric: armse, noise: 0.0, value: 7.3171e-17, source: Table 8.2}
+  - {estimator: ukf, label: UKF thesis, variable: v, metric: armse, noise: 0.0, value: 1.4320e-4, source: Table 8.2}
+  - {estimator: ukf, label: UKF thesis, variable: omega4, metric: armse, noise: 0.0, value: 0.0021, source: Table 8.2}
+  # Table 8.3, ARMSE of μp over runs with unknown x0 and speed noise (mean and std)
+  - {estimator: ekf, label: EKF thesis, variable: mu_p, metric: armse, noise: 0.0, value: 1.3112e-15, source: Table 8.3}
+  - {estimator: ekf, label: EKF thesis, variable: mu_p, metric: armse, noise: 0.0, value: 1.6324e-15, stat: std, source: Table 8.3}
+  - {estimator: ekf, label: EKF thesis, variable: mu_p, metric: armse, noise: 0.001, value: 2.0421e-4, source: Table 8.3}
+  - {estimator: ekf, label: EKF thesis, variable: mu_p, metric: armse, noise: 0.001, value: 1.1845e-4, stat: std, source: Table 8.3}
+  - {estimator: ekf, label: EKF thesis, variable: mu_p, metric: armse, noise: 0.01, value: 0.0046, source: Table 8.3}
+  - {estimator: ekf, label: EKF thesis, variable: mu_p, metric: armse, noise: 0.01, value: 0.0020, stat: std, source: Table 8.3}
+  - {estimator: ekf, label: EKF thesis, variable: mu_p, metric: armse, noise: 0.05, value: 0.1019, source: Table 8.3}
+  - {estimator: ekf, label: EKF thesis, variable: mu_p, metric: armse, noise: 0.05, value: 0.0239, stat: std, source: Table 8.3}
+  - {estimator: ukf, label: UKF thesis, variable: mu_p, metric: armse, noise: 0.0, value: 0.0360, source: Table 8.3}
+  - {estimator: ukf, label: UKF thesis, variable: mu_p, metric: armse, noise: 0.0, value: 1.6373e-4, stat: std, source: Table 8.3}
+  - {estimator: ukf, label: UKF thesis, variable: mu_p, metric: armse, noise: 0.001, value: 0.0331, source: Table 8.3}
+  - {estimator: ukf, label: UKF thesis, variable: mu_p, metric: armse, noise: 0.001, value: 2.3971e-4, stat: std, source: Table 8.3}
+  - {estimator: ukf, label: UKF thesis, variable: mu_p, metric: armse, noise: 0.01, value: 0.0585, source: Table 8.3}
+  - {estimator: ukf, label: UKF thesis, variable: mu_p, metric: armse, noise: 0.01, value: 0.0128, stat: std, source: Table 8.3}
+  - {estimator: ukf, label: UKF thesis, variable: mu_p, metric: armse, noise: 0.05, value: 0.2331, source: Table 8.3}
+  - {estimator: ukf, label: UKF thesis, variable: mu_p, metric: armse, noise: 0.05, value: 0.0861, stat: std, source: Table 8.3}
+  # Table 8.4, mean time per sample [s] (MATLAB, 2.6 GHz i7)
+  - {estimator: ekf, label: EKF thesis, metric: time_per_sample_s, noise: 0.0, value: 3.9275e-4, source: Table 8.4}
+  - {estimator: ekf, label: EKF thesis, metric: time_per_sample_s, noise: 0.001, value: 4.8989e-4, source: Table 8.4}
+  - {estimator: ekf, label: EKF thesis, metric: time_per_sample_s, noise: 0.01, value: 4.3793e-4, source: Table 8.4}
+  - {estimator: ekf, label: EKF thesis, metric: time_per_sample_s, noise: 0.05, value: 3.8692e-4, source: Table 8.4}
+  - {estimator: ukf, label: UKF thesis, metric: time_per_sample_s, noise: 0.0, value: 9.3092e-4, source: Table 8.4}
+  - {estimator: ukf, label: UKF thesis, metric: time_per_sample_s, noise: 0.001, value: 9.8426e-4, source: Table 8.4}
+  - {estimator: ukf, label: UKF thesis, metric: time_per_sample_s, noise: 0.01, value: 0.0011, source: Table 8.4}
+  - {estimator: ukf, label: UKF thesis, metric: time_per_sample_s, noise: 0.05, value: 8.4768e-4, source: Table 8.4}
+  - {estimator: mhe, variable: v, metric: armse, noise: 0.0, value: 1.3433e-05, source: Table 8.2}
+  - {estimator: mhe, variable: omega4, metric: armse, noise: 0.0, value: 2.8622e-04, source: Table 8.2}
+  - {estimator: mhe, variable: mu_p, metric: armse, noise: 0.0, value: 5.6082e-05, source: Table 8.3}
+  - {estimator: mhe, variable: mu_p, metric: armse, noise: 0.0, value: 9.7575e-06, stat: std, source: Table 8.3}
+  - {estimator: mhe, variable: mu_p, metric: armse, noise: 0.001, value: 6.1443e-05, source: Table 8.3}
+  - {estimator: mhe, variable: mu_p, metric: armse, noise: 0.001, value: 3.2034e-05, stat: std, source: Table 8.3}
+  - {estimator: mhe, variable: mu_p, metric: armse, noise: 0.01, value: 0.00036487, source: Table 8.3}
+  - {estimator: mhe, variable: mu_p, metric: armse, noise: 0.01, value: 0.00017865, stat: std, source: Table 8.3}
+  - {estimator: mhe, variable: mu_p, metric: armse, noise: 0.05, value: 0.0019, source: Table 8.3}
+  - {estimator: mhe, variable: mu_p, metric: armse, noise: 0.05, value: 0.001, stat: std, source: Table 8.3}
+  - {estimator: mhe, metric: time_per_sample_s, noise: 0.0, value: 0.0127, source: Table 8.4}
+  - {estimator: mhe, metric: time_per_sample_s, noise: 0.001, value: 0.0126, source: Table 8.4}
+  - {estimator: mhe, metric: time_per_sample_s, noise: 0.01, value: 0.0131, source: Table 8.4}
+  - {estimator: mhe, metric: time_per_sample_s, noise: 0.05, value: 0.0136, source: Table 8.4}
+quick:
+  realisations: 2
+  noise: [0.01]
+  options: {duration: 2.0}
