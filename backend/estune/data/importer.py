@@ -296,6 +296,9 @@ def read_file(path: str | Path, name: str, format: str | None = None,
             return load_tyre_dataset(p, name, provenance=prov)
         from estune.data.loaders.bucknell import load_bucknell
 
+        if isinstance(mapping, ColumnMapping):
+            raise DatasetImportError("mapping: a Bucknell log takes a Bucknell mapping "
+                                     "(columns, scale, clipping), not a column mapping")
         return load_bucknell(p, name, mapping, provenance=prov, nonfinite=nonfinite)
     except DatasetImportError:
         raise
