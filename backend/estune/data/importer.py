@@ -43,7 +43,8 @@ class ColumnMapping(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     time: str = Field(default="t", description="name of the time column")
-    time_scale: float = Field(default=1.0, gt=0, description="factor turning the time column into s")
+    time_scale: float = Field(default=1.0, gt=0,
+                              description="factor turning the time column into s")
     inputs: list[str] | dict[str, str] = Field(default_factory=list)
     outputs: list[str] | dict[str, str] = Field(default_factory=list)
     truth: list[str] | dict[str, str] = Field(default_factory=list)
@@ -52,7 +53,8 @@ class ColumnMapping(BaseModel):
     resample: dict[str, Literal["linear", "mean"]] = Field(
         default_factory=dict, description="per-channel resampling rule (default linear)")
     nonfinite: Literal["reject", "interpolate"] = Field(
-        default="reject", description="NaN/Inf in a channel: reject the file or interpolate in time")
+        default="reject",
+        description="NaN/Inf in a channel: reject the file or interpolate in time")
 
     @field_validator("inputs", "outputs", "truth")
     @classmethod
