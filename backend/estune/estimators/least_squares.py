@@ -36,13 +36,13 @@ class RegressorOptions(BaseModel):
     #: leave out samples within this many seconds of a step in a measured ground force
     #: (central differences are wrong across such steps, e.g. the end of the wheel spin-down);
     #: 0 = use every sample, as the thesis does
-    exclude_force_steps_s: float = Field(0.0, ge=0)
+    exclude_force_steps_s: float = Field(default=0.0, ge=0)
     #: a sample-to-sample change larger than this fraction of a force's peak is a step
-    step_fraction: float = Field(0.05, gt=0, le=1)
+    step_fraction: float = Field(default=0.05, gt=0, le=1)
 
 
 class _LSBase(EstimatorConfig):
-    regressor: RegressorOptions = RegressorOptions()
+    regressor: RegressorOptions = Field(default_factory=RegressorOptions)
 
 
 class LSConfig(_LSBase):
