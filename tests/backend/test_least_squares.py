@@ -168,3 +168,21 @@ def test_landing_gear_one_percent_noise() -> None:
     err = _errors(0.01, "ls", CLEAN, seed=1)
     for name in ("M1", "k", "b"):
         assert abs(err[name]) < 2.0, (name, err)
+
+
+def test_identification_job_reports_error_pct(tmp_path) -> None:
+    import json
+    from pathlib import Path
+
+    from estune.experiments.runner import run_job
+
+    job = Path(__file__).resolve().parents[2] / "jobs" / "landing-gear-id.yaml"
+    results = run_job(job, tmp_path, quick=True)
+    assert results and all(r.status == "ok" for r in results)
+    doc = json.loads((tmp_path / "results.json").read_text())
+    rows = [r for r in doc["summary"] if r["metric"] == "error_pct"]
+    assert {r["variable"] for r in rows} == {"M1", "M2", "M3", "k", "b"}
+    ls = {r["variable"]: r for r in rows if r["label"] == "LS-acc-excl" and r["noise"] == 0.0}
+    assert abs(ls["k"]["mean"]) < 0.1 and ls["k"]["published"] == -0.7981
+    report = (tmp_path / "report.md").read_text()
+    assert "## Noise 1 % of each signal's RMS" in report and "rls_convergence.png" in report
