@@ -5,9 +5,9 @@ UV := .venv/bin/uv
 export UV_PYTHON_DOWNLOADS := never
 export ESTUNE_REPO_ROOT := $(CURDIR)
 
-.PHONY: setup run test test-backend lint bench reproduce datasets requirements clean
+.PHONY: setup run test test-backend test-frontend frontend-openapi lint bench reproduce datasets requirements clean
 
-setup: .venv/.stamp
+setup: .venv/.stamp frontend/dist
 
 # Idempotent: re-runs only when the pinned requirements or the package metadata change.
 .venv/.stamp: backend/requirements.txt backend/pyproject.toml
@@ -17,6 +17,22 @@ setup: .venv/.stamp
 	$(UV) pip install -q --python $(PY) --no-deps -e backend
 	-.venv/bin/rerun analytics disable >/dev/null 2>&1
 	touch $@
+
+# The dashboard: `npm ci` when node_modules is missing or the lock file changed, then build.
+FRONTEND_SRC := $(shell find frontend/src frontend/public -type f 2>/dev/null) \
+	frontend/index.html frontend/vite.config.ts frontend/tsconfig.json
+frontend/node_modules/.stamp: frontend/package.json frontend/package-lock.json
+	cd frontend && npm ci --no-audit --no-fund
+	touch $@
+
+frontend/dist: frontend/node_modules/.stamp $(FRONTEND_SRC)
+	cd frontend && npm run build
+	touch $@
+
+# After an API change: refresh the OpenAPI snapshot and the generated TypeScript types.
+frontend-openapi: .venv/.stamp frontend/node_modules/.stamp
+	$(PY) frontend/scripts/dump_openapi.py
+	cd frontend && npm run gen:types
 
 # Re-pin after editing backend/requirements.in (the output carries no registry URLs).
 requirements:
@@ -32,7 +48,12 @@ lint: setup
 test-backend: setup
 	.venv/bin/pytest
 
-test: setup lint test-backend
+# Vitest (incl. the OpenAPI snapshot check), then the browser tests against a real server.
+test-frontend: setup
+	cd frontend && npm test
+	node --test --test-concurrency=1 tests/e2e/
+
+test: setup lint test-backend test-frontend
 
 bench: setup
 	$(PY) -m benchmarks.run

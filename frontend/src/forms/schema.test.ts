@@ -1,0 +1,104 @@
+import { describe, expect, it } from "vitest";
+import { checkMatrix, describeForm, diagonalOf, fullFromDiagonal, guessDim, type JsonSchema } from "./schema";
+
+// The shape pydantic 2 emits for a KalmanConfig subclass (MatrixSpec = list[float] | list[list[float]]).
+const matrixSpec: JsonSchema = {
+  anyOf: [
+    { items: { type: "number" }, type: "array" },
+    { items: { items: { type: "number" }, type: "array" }, type: "array" },
+  ],
+};
+const ekfSchema: JsonSchema = {
+  title: "Config",
+  type: "object",
+  additionalProperties: false,
+  properties: {
+    estimator: { const: "ekf", default: "ekf", title: "Estimator", type: "string" },
+    x0: { anyOf: [{ items: { type: "number" }, type: "array" }, { type: "null" }], default: null, title: "X0" },
+    P0: { ...matrixSpec, title: "P0" },
+    Q: { ...matrixSpec, title: "Q" },
+    R: { ...matrixSpec, title: "R" },
+    clip_to_bounds: { default: true, title: "Clip To Bounds", type: "boolean" },
+    covariance_update: { default: "joseph", enum: ["joseph", "symmetrised"], title: "Covariance Update", type: "string" },
+    jit: { default: true, title: "Jit", type: "boolean" },
+  },
+  required: ["P0", "Q", "R"],
+};
+
+describe("describeForm", () => {
+  it("derives one field per setting, skipping the estimator discriminator", () => {
+    const fields = describeForm(ekfSchema, "ekf");
+    expect(fields.map((f) => f.name)).toEqual(["x0", "P0", "Q", "R", "clip_to_bounds", "covariance_update", "jit"]);
+  });
+
+  it("recognises covariance matrices, nullable vectors, enums and booleans", () => {
+    const byName = Object.fromEntries(describeForm(ekfSchema, "ekf").map((f) => [f.name, f]));
+    expect(byName.P0.kind).toBe("matrix");
+    expect(byName.P0.required).toBe(true);
+    expect(byName.x0.kind).toBe("vector");
+    expect(byName.x0.nullable).toBe(true);
+    expect(byName.covariance_update.kind).toBe("enum");
+    expect(byName.covariance_update.options).toEqual(["joseph", "symmetrised"]);
+    expect(byName.jit.kind).toBe("boolean");
+    expect(byName.jit.advanced).toBe(true);
+    expect(byName.R.advanced).toBe(false);
+  });
+
+  it("maps Kalman P0/Q to states and R to outputs", () => {
+    const byName = Object.fromEntries(describeForm(ekfSchema, "ekf").map((f) => [f.name, f]));
+    expect(byName.P0.dim).toBe("states");
+    expect(byName.Q.dim).toBe("states");
+    expect(byName.R.dim).toBe("outputs");
+  });
+
+  it("follows $ref into $defs and keeps integer bounds (an MHE window)", () => {
+    const schema: JsonSchema = {
+      $defs: { Solver: { enum: ["ipopt", "sqp"], type: "string", title: "Solver" } },
+      properties: {
+        N: { type: "integer", minimum: 1, maximum: 500, default: 10, title: "N" },
+        solver: { $ref: "#/$defs/Solver", default: "ipopt" },
+        rho: { ...matrixSpec, title: "Rho", description: "arrival weight per state" },
+      },
+    };
+    const [N, solver, rho] = describeForm(schema, "mhe");
+    expect(N).toMatchObject({ kind: "integer", minimum: 1, maximum: 500, default: 10 });
+    expect(solver).toMatchObject({ kind: "enum", options: ["ipopt", "sqp"], default: "ipopt" });
+    expect(rho).toMatchObject({ kind: "matrix", dim: "states" });
+  });
+
+  it("treats a oneOf of consts as a choice and exclusive bounds as minimum", () => {
+    const schema: JsonSchema = {
+      properties: {
+        points: { oneOf: [{ const: "julier" }, { const: "merwe" }], title: "Points" },
+        alpha: { type: "number", exclusiveMinimum: 0, maximum: 1, title: "Alpha" },
+      },
+    };
+    const [points, alpha] = describeForm(schema, "ukf");
+    expect(points.kind).toBe("enum");
+    expect(points.options).toEqual(["julier", "merwe"]);
+    expect(alpha).toMatchObject({ kind: "number", minimum: 0, exclusiveMinimum: 0, maximum: 1 });
+  });
+
+  it("honours an explicit x-dim hint over the name", () => {
+    expect(guessDim("Q", { "x-dim": "states" }, "mhe")).toBe("states");
+    expect(guessDim("Q", {}, "mhe")).toBe("outputs");
+    expect(guessDim("Q", {}, "ekf")).toBe("states");
+  });
+});
+
+describe("matrix values", () => {
+  it("converts between diagonal and full form", () => {
+    const full = fullFromDiagonal([1, 2, 3]);
+    expect(full).toEqual([[1, 0, 0], [0, 2, 0], [0, 0, 3]]);
+    expect(diagonalOf(full)).toEqual([1, 2, 3]);
+    expect(diagonalOf([4, 5])).toEqual([4, 5]);
+  });
+
+  it("reports size, sign and symmetry problems naming the field", () => {
+    expect(checkMatrix([1, 2], 3, "Q")).toBe("Q: 2 entries, expected 3");
+    expect(checkMatrix([1, -2, 3], 3, "Q")).toMatch(/^Q: entries must be finite/);
+    expect(checkMatrix([[1, 2], [3, 1]], 2, "P0")).toMatch(/^P0: the matrix must be symmetric/);
+    expect(checkMatrix([[1, 0.5], [0.5, 1]], 2, "P0")).toBeNull();
+    expect(checkMatrix([[1, 0]], 2, "P0")).toBe("P0: 1 rows, expected 2");
+  });
+});

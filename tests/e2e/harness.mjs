@@ -1,0 +1,162 @@
+// Shared helpers of the browser tests: a real `estune serve` on a free loopback port with an
+// isolated ESTUNE_DATA_DIR, and Debian's chromium driven by playwright-core.
+import { spawn } from "node:child_process";
+import { mkdtempSync, mkdirSync, rmSync } from "node:fs";
+import { createRequire } from "node:module";
+import net from "node:net";
+import { tmpdir } from "node:os";
+import path from "node:path";
+import { fileURLToPath } from "node:url";
+
+export const ROOT = path.resolve(path.dirname(fileURLToPath(import.meta.url)), "../..");
+export const ARTIFACTS = path.join(ROOT, "tests/e2e/artifacts");
+// playwright-core is a dev dependency of the frontend package
+const require = createRequire(path.join(ROOT, "frontend/package.json"));
+const { chromium } = require("playwright-core");
+
+export const CHROMIUM = process.env.ESTUNE_CHROMIUM ?? "/usr/bin/chromium";
+export const CHROMIUM_FLAGS = [
+  "--headless",
+  "--no-sandbox",
+  "--disable-gpu",
+  "--disable-background-networking",
+  "--disable-component-update",
+  "--disable-sync",
+  "--no-first-run",
+  "--disable-quic",
+];
+
+export function freePort() {
+  return new Promise((resolve, reject) => {
+    const srv = net.createServer();
+    srv.unref();
+    srv.on("error", reject);
+    srv.listen(0, "127.0.0.1", () => {
+      const { port } = srv.address();
+      srv.close(() => resolve(port));
+    });
+  });
+}
+
+async function waitHealthy(url, proc, timeoutMs) {
+  const t0 = Date.now();
+  while (Date.now() - t0 < timeoutMs) {
+    if (proc.exitCode !== null) throw new Error(`estune serve exited with ${proc.exitCode}`);
+    try {
+      const r = await fetch(`${url}/api/health`);
+      if (r.ok) return;
+    } catch {
+      /* not up yet */
+    }
+    await new Promise((r) => setTimeout(r, 200));
+  }
+  throw new Error(`estune serve did not answer /api/health within ${timeoutMs} ms`);
+}
+
+/** Start `estune serve` on a free loopback port with its own data folder. */
+export async function startServer({ env = {} } = {}) {
+  const dataDir = mkdtempSync(path.join(tmpdir(), "estune-e2e-"));
+  const port = await freePort();
+  const log = [];
+  const proc = spawn(path.join(ROOT, ".venv/bin/estune"), ["serve", "--host", "127.0.0.1", "--port", String(port), "--log-level", "warning"], {
+    cwd: ROOT,
+    env: { ...process.env, ESTUNE_DATA_DIR: dataDir, ESTUNE_REPO_ROOT: ROOT, ESTUNE_API_TOKEN: "", ...env },
+    stdio: ["ignore", "pipe", "pipe"],
+  });
+  proc.stdout.on("data", (d) => log.push(String(d)));
+  proc.stderr.on("data", (d) => log.push(String(d)));
+  const url = `http://127.0.0.1:${port}`;
+  try {
+    await waitHealthy(url, proc, 60_000);
+  } catch (err) {
+    proc.kill("SIGKILL");
+    rmSync(dataDir, { recursive: true, force: true });
+    throw new Error(`${err.message}\n${log.join("")}`);
+  }
+  return {
+    url,
+    dataDir,
+    log,
+    async stop() {
+      if (proc.exitCode === null) {
+        const done = new Promise((r) => proc.once("exit", r));
+        proc.kill("SIGTERM");
+        const timer = setTimeout(() => proc.kill("SIGKILL"), 10_000);
+        await done;
+        clearTimeout(timer);
+      }
+      rmSync(dataDir, { recursive: true, force: true });
+    },
+  };
+}
+
+/** Chromium with a fresh profile folder; collects console errors and page errors per page. */
+export async function startBrowser({ width = 1366, height = 900 } = {}) {
+  const profile = mkdtempSync(path.join(tmpdir(), "estune-chromium-"));
+  const context = await chromium.launchPersistentContext(profile, {
+    executablePath: CHROMIUM,
+    headless: true,
+    args: CHROMIUM_FLAGS,
+    viewport: { width, height },
+  });
+  return {
+    context,
+    async newPage() {
+      const page = await context.newPage();
+      const problems = [];
+      page.on("console", (m) => {
+        if (m.type() === "error") problems.push(`console.error: ${m.text()}`);
+      });
+      page.on("pageerror", (e) => problems.push(`page error: ${e.message}`));
+      return { page, problems };
+    },
+    async close() {
+      await context.close();
+      rmSync(profile, { recursive: true, force: true });
+    },
+  };
+}
+
+/** Save a screenshot under tests/e2e/artifacts/ (gitignored) and return its path. */
+export async function screenshot(page, name) {
+  mkdirSync(ARTIFACTS, { recursive: true });
+  const file = path.join(ARTIFACTS, `${name}.png`);
+  await page.screenshot({ path: file, fullPage: true });
+  return file;
+}
+
+/**
+ * The bundled battery sample the Tune test runs on. When the repository has none yet, a dataset
+ * from estune's own battery simulator is imported into this server's data folder, and the
+ * returned `note` says so (the test reports it).
+ */
+export async function batteryDataset(server) {
+  const rows = await (await fetch(`${server.url}/api/datasets`)).json();
+  const bundled = rows.find((d) => d.source === "bundled" && !d.error && (d.provenance?.model === "battery" || (d.outputs ?? []).some((o) => o.name === "U_t")));
+  if (bundled) return { name: bundled.name, note: `bundled dataset ${bundled.name}` };
+  const name = "e2e-battery-sim";
+  const code = [
+    "from estune.data.simulate import simulate",
+    "from estune.data.registry import save_dataset",
+    "ds = simulate('battery-soc', seed=0, noise=0.0003)",
+    `ds.name = '${name}'`,
+    "save_dataset(ds, overwrite=True)",
+  ].join("\n");
+  const { execFileSync } = await import("node:child_process");
+  execFileSync(path.join(ROOT, ".venv/bin/python"), ["-c", code], { env: { ...process.env, ESTUNE_DATA_DIR: server.dataDir }, stdio: "pipe" });
+  return { name, note: `no bundled battery dataset in datasets/ yet: using simulate('battery-soc', seed=0, noise=0.0003) as ${name}` };
+}
+
+/** Wait until a plot's data-version attribute passes `after`; returns the new version. */
+export async function waitPlotVersion(page, testId, after, timeout = 60_000) {
+  const handle = await page.waitForFunction(
+    ([id, v]) => {
+      const el = document.querySelector(`[data-testid="${id}"]`);
+      const now = Number(el?.getAttribute("data-version") ?? 0);
+      return now > v ? now : false;
+    },
+    [testId, after],
+    { timeout },
+  );
+  return Number(await handle.jsonValue());
+}
