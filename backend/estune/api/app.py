@@ -55,10 +55,19 @@ def create_app(settings: Settings | None = None, *, start_jobs: bool = True) -> 
         settings.data_dir.mkdir(parents=True, exist_ok=True)
         db = Database(settings.db_url)
         svc = Service(settings=settings, db=db, artifacts=ArtifactStore(settings.artifacts_dir))
+        from estune.execution.manager import JobManager
+
+        from .events import EventHub
+
+        svc.events = EventHub()
+        svc.jobs = JobManager(settings, db, svc.artifacts, publish=svc.events.publish)
         app.state.service = svc
+        if start_jobs:
+            svc.jobs.start()
         try:
             yield
         finally:
+            svc.jobs.stop()
             db.dispose()
 
     app = FastAPI(title="estune", version=estune.__version__, lifespan=lifespan,
@@ -79,6 +88,9 @@ def create_app(settings: Settings | None = None, *, start_jobs: bool = True) -> 
     for router in ROUTERS:
         app.include_router(router, prefix="/api", max_body_size=upload_limit
                            if id(router) in UPLOAD_ROUTERS else None)
+    from . import events
+
+    app.include_router(events.router, prefix="/api")
 
     @app.get("/api/health", tags=["meta"])
     def health() -> dict[str, Any]:

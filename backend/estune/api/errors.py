@@ -49,11 +49,17 @@ def validation_errors(errors: list[Any], prefix: str = "") -> list[dict[str, str
     return out
 
 
+def _line(item: dict[str, str]) -> str:
+    field, msg = item["field"], item["message"]
+    # model-level validators and our own messages already start with the field name
+    if field in ("", "body") or msg.startswith(field.split(".")[-1] + ":"):
+        return msg
+    return f"{field}: {msg}"
+
+
 def _response(status: int, items: list[dict[str, str]], detail: str | None = None) -> Any:
     if detail is None:
-        detail = "; ".join(f"{i['field']}: {i['message']}" if not
-                           i["message"].startswith(i["field"].split(".")[-1] + ":")
-                           else i["message"] for i in items)
+        detail = "; ".join(_line(i) for i in items)
     return SafeJSONResponse({"detail": detail, "errors": jsonable(items)}, status_code=status)
 
 

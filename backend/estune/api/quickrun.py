@@ -78,7 +78,8 @@ def trace_channels(ds: Any, trace: Any) -> list[tuple[str, str, str, np.ndarray,
         if n in truth:
             chans.append((f"truth:{n}", "truth", n, truth[n], None))
     for j, n in enumerate(ds.output_names):
-        chans.append((f"measurement:{n}", "measurement", n, ds.Z[:, j], None))
+        if ds.Z is not None and j < ds.Z.shape[1]:
+            chans.append((f"measurement:{n}", "measurement", n, ds.Z[:, j], None))
         if trace.residuals is not None and j < trace.residuals.shape[1]:
             chans.append((f"residual:{n}", "residual", n, trace.residuals[:, j], None))
         if trace.innovations is not None and j < trace.innovations.shape[1]:

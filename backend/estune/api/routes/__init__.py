@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-from . import datasets, estimators, models, runs
+from . import datasets, estimators, jobs, models, runs
 
-#: (router, request-body limit override or None)
-ROUTERS = [models.router, estimators.router, datasets.router, runs.router]
+ROUTERS = [models.router, estimators.router, datasets.router, runs.router, jobs.router]
 UPLOAD_ROUTERS = {id(datasets.router)}

@@ -1,0 +1,563 @@
+"""The job manager: jobs are written to the store before anything runs, then one background
+thread moves their runs through pending -> running -> succeeded/failed/cancelled.
+
+* Durable: the store is the truth. At start, runs left "running" by a previous server are put
+  back to "pending" and their jobs resume; runs already finished are never run again.
+* Exactly once: a result is written with a conditional UPDATE (only if the run is not yet
+  final) in the same transaction as its log line, so a late duplicate changes nothing.
+* A run whose worker dies is retried up to ``run_attempts`` times, then failed with the reason.
+* Cancel and job time limits stop queued and running tasks.
+* Job kinds: "estimation" jobs are expanded into runs (experiments.runner.expand); any other
+  registered kind runs as one unit through its JOB_KINDS handler, so new kinds need no change
+  here.
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+import threading
+import uuid
+from collections.abc import Callable
+from concurrent.futures import Future
+from dataclasses import dataclass, field
+from datetime import UTC, datetime, timedelta
+from typing import Any
+
+from sqlalchemy import func, select, update
+
+import estune
+from estune.settings import Settings
+from estune.store import ArtifactStore, Database
+from estune.store.tables import JOB_ACTIVE, RUN_FINAL, Job, JobLog, Run, utcnow
+
+from .base import Executor, WorkerLostError
+
+log = logging.getLogger("estune.jobs")
+
+#: runs per unit of work (runs of a unit share data and are batched through CasADi map)
+UNIT_SIZE = 8
+WHOLE_JOB = "job"
+
+
+class JobRejectedError(ValueError):
+    """A job that cannot be accepted; the message names the field."""
+
+
+@dataclass
+class _Unit:
+    key: str
+    job_id: str
+    run_ids: list[str]
+    future: Future[Any]
+    cancelled: bool = False
+
+
+@dataclass
+class _JobPlan:
+    spec: Any  # experiments.spec.JobSpec
+    runs: dict[str, Any] = field(default_factory=dict)  # run_id -> RunSpec
+
+
+def _aware(dt: datetime | None) -> datetime | None:
+    # SQLite returns naive datetimes for timezone-aware columns
+    if dt is not None and dt.tzinfo is None:
+        return dt.replace(tzinfo=UTC)
+    return dt
+
+
+class JobManager:
+    def __init__(self, settings: Settings, db: Database, artifacts: ArtifactStore,
+                 publish: Callable[[str, dict[str, Any]], None] | None = None,
+                 executor_factory: Callable[[], Executor] | None = None) -> None:
+        self.settings = settings
+        self.db = db
+        self.artifacts = artifacts
+        self.publish = publish or (lambda _job, _event: None)
+        self._executor_factory = executor_factory or self._default_executor
+        self._executor: Executor | None = None
+        self._units: dict[str, _Unit] = {}
+        self._plans: dict[str, _JobPlan] = {}
+        self._counter = itertools.count()
+        self._wake = threading.Event()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        #: writes a run's trace artifact; replaceable (fault tests)
+        self.write_trace: Callable[[ArtifactStore, str, Any], str] = write_result_trace
+
+    # ---- lifecycle ---------------------------------------------------------------------------
+    def _default_executor(self) -> Executor:
+        if self.settings.dask_address:
+            from .dask import DaskExecutor
+
+            return DaskExecutor(self.settings.dask_address)
+        from .local import LocalPool
+
+        return LocalPool(self.settings.worker_count)
+
+    @property
+    def executor(self) -> Executor:
+        if self._executor is None:
+            self._executor = self._executor_factory()
+        return self._executor
+
+    def start(self) -> None:
+        self.recover()
+        self._thread = threading.Thread(target=self._loop, name="estune-jobs", daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._wake.set()
+        if self._thread is not None:
+            self._thread.join(timeout=15)
+        if self._executor is not None:
+            self._executor.close()
+            self._executor = None
+
+    def recover(self) -> int:
+        """Put runs a previous server left running back in the queue; returns how many."""
+        with self.db.session() as s:
+            active = list(s.scalars(select(Job.id).where(Job.status.in_(JOB_ACTIVE))))
+            if not active:
+                return 0
+            n = _rowcount(s.execute(update(Run).where(Run.job_id.in_(active),
+                                                      Run.status == "running")
+                                    .values(status="pending")))
+            for jid in active:
+                msg = (f"server restarted: job re-queued ({n} runs were running)" if n
+                       else "server restarted: job resumed")
+                self._log(s, JobLog(job_id=jid, message=msg))
+        return int(n or 0)
+
+    # ---- submission --------------------------------------------------------------------------
+    def submit(self, source: dict[str, Any] | str, time_limit_s: float | None = None) -> str:
+        """Validate and store a job; it runs in the background. Raises JobRejectedError."""
+        from estune.experiments.runner import expand, load_job
+
+        try:
+            job = load_job(source)
+        except ValueError as exc:
+            raise JobRejectedError(str(exc)) from None
+        self._check_limits(job)
+        runs = expand(job) if job.kind == "estimation" else []
+        if len(runs) > self.settings.max_runs_per_job:
+            raise JobRejectedError(f"limits.max_runs: the job expands to {len(runs)} runs, "
+                                   f"over the server's limit of {self.settings.max_runs_per_job}")
+        limit = min(time_limit_s or self.settings.job_time_limit_s,
+                    self.settings.job_time_limit_s)
+        job_id = uuid.uuid4().hex
+        spec = job.model_dump(mode="json")
+        with self.db.session() as s:
+            s.add(Job(id=job_id, name=job.job, kind=job.kind, spec=spec, status="queued",
+                      n_runs=len(runs) or 1, time_limit_s=limit,
+                      software_version=estune.__version__))
+            s.flush()
+            if runs:
+                for r in runs:
+                    e = r.estimator
+                    s.add(Run(id=f"{job_id}:{r.run_id}", job_id=job_id, run_id=r.run_id,
+                              estimator=e.estimator, label=e.label, model=r.model.name,
+                              dataset=_dataset_label(r.dataset), seed=r.seed,
+                              noise=_noise_label(r.noise),
+                              config={"estimator": e.estimator, **e.config}))
+            else:
+                s.add(Run(id=f"{job_id}:{WHOLE_JOB}", job_id=job_id, run_id=WHOLE_JOB,
+                          estimator=job.kind, label=job.kind, model=job.model.name,
+                          dataset=_dataset_label(job.dataset)))
+            self._log(s, JobLog(job_id=job_id, message=f"submitted: {len(runs) or 1} runs"))
+        self._plans[job_id] = _JobPlan(job, {r.run_id: r for r in runs})
+        self.publish(job_id, {"type": "status", "status": "queued"})
+        self._wake.set()
+        return job_id
+
+    def _check_limits(self, job: Any) -> None:
+        st = self.settings
+        n_mc = len(job.seed_list)
+        if n_mc > st.max_monte_carlo:
+            raise JobRejectedError(f"realisations: {n_mc} Monte Carlo realisations, over the "
+                              f"server's limit of {st.max_monte_carlo}")
+        for i, e in enumerate(job.estimators):
+            for key in ("N", "horizon", "window"):
+                v = e.config.get(key)
+                if isinstance(v, int | float) and v > st.max_horizon:
+                    raise JobRejectedError(f"estimators[{i}].config.{key}: horizon {v} is over the "
+                                      f"server's limit of {st.max_horizon}")
+
+    def cancel(self, job_id: str) -> bool:
+        """Ask a job to stop; False if it had already finished."""
+        with self.db.session() as s:
+            job = s.get(Job, job_id)
+            if job is None:
+                raise KeyError(job_id)
+            if job.status not in JOB_ACTIVE:
+                return False
+            job.cancel_requested = True
+            self._log(s, JobLog(job_id=job_id, message="cancel requested"))
+        self._wake.set()
+        return True
+
+    def _log(self, s: Any, entry: JobLog) -> None:
+        """Add a log line to the session and push it to live clients."""
+        s.add(entry)
+        self.publish(entry.job_id, {"type": "log", "level": entry.level or "info",
+                                    "message": entry.message})
+
+    def wake(self) -> None:
+        self._wake.set()
+
+    # ---- the loop ----------------------------------------------------------------------------
+    def _loop(self) -> None:
+        while not self._stop.is_set():
+            self._wake.wait(0.5)
+            self._wake.clear()
+            try:
+                self.tick()
+            except Exception:  # the loop must survive anything (e.g. a database hiccup)
+                log.exception("job manager tick failed")
+
+    def tick(self) -> None:
+        """One pass: collect finished units, enforce cancel/time limits, dispatch, finish."""
+        self._collect()
+        self._police()
+        self._dispatch()
+        self._finish_jobs()
+
+    def _plan(self, job: Job) -> _JobPlan:
+        plan = self._plans.get(job.id)
+        if plan is None:
+            from estune.experiments.runner import expand, load_job
+
+            spec = load_job(job.spec)
+            runs = expand(spec) if spec.kind == "estimation" else []
+            plan = self._plans[job.id] = _JobPlan(spec, {r.run_id: r for r in runs})
+        return plan
+
+    def _dispatch(self) -> None:
+        free = self.executor.capacity + 1 - len(self._units)
+        if free <= 0:
+            return
+        inflight = {rid for u in self._units.values() for rid in u.run_ids}
+        with self.db.session() as s:
+            jobs = list(s.scalars(select(Job).where(Job.status.in_(JOB_ACTIVE),
+                                                    Job.cancel_requested.is_(False))
+                                  .order_by(Job.created_at)))
+        for job in jobs:
+            if free <= 0:
+                return
+            try:
+                plan = self._plan(job)
+            except Exception as exc:
+                self._fail_job(job.id, f"spec: the stored job no longer loads: {exc}")
+                continue
+            with self.db.session() as s:
+                pending = [r for r in s.scalars(select(Run).where(Run.job_id == job.id,
+                                                                   Run.status == "pending")
+                                                .order_by(Run.created_at, Run.id))
+                           if r.id not in inflight]
+            if not pending:
+                continue
+            for unit_runs in self._units_of(plan, pending)[:free]:
+                self._start_unit(job.id, plan, unit_runs)
+                free -= 1
+
+    def _units_of(self, plan: _JobPlan, pending: list[Run]) -> list[list[Run]]:
+        if plan.spec.kind != "estimation":
+            return [pending]
+        from estune.experiments.runner import group_runs
+
+        by_id = {r.run_id: r for r in pending}
+        specs = [plan.runs[r.run_id] for r in pending if r.run_id in plan.runs]
+        units = []
+        for group in group_runs(specs):
+            for i in range(0, len(group), UNIT_SIZE):
+                units.append([by_id[g.run_id] for g in group[i:i + UNIT_SIZE]])
+        return units
+
+    def _start_unit(self, job_id: str, plan: _JobPlan, runs: list[Run]) -> None:
+        from .tasks import run_estimation_units, run_whole_job
+
+        key = f"{job_id[:8]}-{next(self._counter)}"
+        ids = [r.id for r in runs]
+        now = utcnow()
+        with self.db.session() as s:
+            s.execute(update(Run).where(Run.id.in_(ids)).values(status="running",
+                                                                 started_at=now))
+            job = s.get(Job, job_id)
+            if job is not None and job.status == "queued":
+                job.status = "running"
+                job.started_at = now
+                self._log(s, JobLog(job_id=job_id, message="started"))
+        if plan.spec.kind == "estimation":
+            fut = self.executor.submit(key, run_estimation_units,
+                                       [plan.runs[r.run_id] for r in runs])
+        else:
+            fut = self.executor.submit(key, run_whole_job, plan.spec.model_dump(mode="json"))
+        unit = _Unit(key, job_id, ids, fut)
+        self._units[key] = unit
+        fut.add_done_callback(lambda _f: self._wake.set())
+        self._progress(job_id)
+
+    def _collect(self) -> None:
+        for key, unit in list(self._units.items()):
+            if not unit.future.done():
+                continue
+            del self._units[key]
+            if unit.cancelled:
+                continue
+            exc = unit.future.exception() if not unit.future.cancelled() else WorkerLostError(
+                "task cancelled by the executor")
+            if isinstance(exc, WorkerLostError):
+                self._worker_lost(unit, str(exc))
+            elif exc is not None:
+                self._fail_runs(unit.job_id, unit.run_ids, f"worker: {exc}")
+            else:
+                self._store_results(unit, unit.future.result())
+            self._progress(unit.job_id)
+
+    def _worker_lost(self, unit: _Unit, why: str) -> None:
+        limit = self.settings.run_attempts
+        with self.db.session() as s:
+            for r in s.scalars(select(Run).where(Run.id.in_(unit.run_ids),
+                                                 Run.status == "running")):
+                r.attempts += 1
+                if r.attempts >= limit:
+                    r.status, r.error, r.finished_at = "failed", (
+                        f"worker lost {r.attempts} times (limit {limit}): {why}"), utcnow()
+                else:
+                    r.status = "pending"
+            self._log(s, JobLog(job_id=unit.job_id, level="warning",
+                         message=f"worker lost ({why}); {len(unit.run_ids)} runs re-queued "
+                         "or failed at the retry limit"))
+
+    def _store_results(self, unit: _Unit, results: Any) -> None:
+        if unit.run_ids and unit.run_ids[0].endswith(f":{WHOLE_JOB}"):
+            self._store_whole_job(unit, results)
+            return
+        for res, checksum in results:
+            self.store_result(unit.job_id, res, checksum)
+
+    def store_result(self, job_id: str, res: Any, checksum: str | None) -> bool:
+        """Write one run's result exactly once (trace artifact first, then the row)."""
+        rid = f"{job_id}:{res.run_id}"
+        record = res.record()
+        ok = res.status == "ok"
+        error = None if ok else (res.reason or "failed")
+        trace_rel = None
+        if ok and getattr(res, "t", None) is not None:
+            try:
+                trace_rel = self.write_trace(self.artifacts,
+                                             f"jobs/{job_id}/runs/{res.run_id}.parquet", res)
+            except Exception as exc:  # e.g. disk full: the run fails, the store stays whole
+                ok, error = False, f"artifact: cannot write the trace: {exc}"
+                record = {**record, "status": "failed", "reason": error}
+        record["software_version"] = estune.__version__
+        record["dataset_checksum"] = checksum
+        status = "succeeded" if ok else "failed"
+        with self.db.session() as s:
+            done = s.execute(update(Run).where(Run.id == rid, Run.status.not_in(RUN_FINAL))
+                          .values(status=status, record=record, error=error,
+                                  dataset_checksum=checksum, trace_path=trace_rel,
+                                  software_version=estune.__version__,
+                                  finished_at=utcnow()))
+            n = _rowcount(done)
+            if n == 1:
+                label = f"{res.run.estimator.label} noise={res.run.noise:g} seed={res.run.seed}"
+                self._log(s, JobLog(job_id=job_id, level="info" if ok else "error",
+                             message=f"run {res.run_id} ({label}): {status}"
+                             + (f": {error}" if error else "")))
+        if n != 1:
+            log.info("result of %s arrived after the run was final; ignored", rid)
+            return False
+        self.publish(job_id, {"type": "run", "run_id": res.run_id, "status": status,
+                              "label": res.run.estimator.label, "seed": res.run.seed,
+                              "noise": res.run.noise, "metrics": record.get("metrics"),
+                              "error": error, "partial": _partial_trace(res)})
+        return True
+
+    def _store_whole_job(self, unit: _Unit, records: list[dict[str, Any]]) -> None:
+        rid = unit.run_ids[0]
+        with self.db.session() as s:
+            s.execute(update(Run).where(Run.id == rid, Run.status.not_in(RUN_FINAL))
+                      .values(status="succeeded", record={"results": records},
+                              software_version=estune.__version__, finished_at=utcnow()))
+            self._log(s, JobLog(job_id=unit.job_id, message=f"{len(records)} results"))
+
+    def _fail_runs(self, job_id: str, ids: list[str], why: str) -> None:
+        with self.db.session() as s:
+            s.execute(update(Run).where(Run.id.in_(ids), Run.status.not_in(RUN_FINAL))
+                      .values(status="failed", error=why, finished_at=utcnow()))
+            self._log(s, JobLog(job_id=job_id, level="error",
+                                message=f"{len(ids)} runs failed: {why}"))
+
+    def _police(self) -> None:
+        now = datetime.now(UTC)
+        with self.db.session() as s:
+            jobs = list(s.scalars(select(Job).where(Job.status.in_(JOB_ACTIVE))))
+        for job in jobs:
+            started = _aware(job.started_at)
+            if job.cancel_requested:
+                self._stop_job(job.id, "cancelled", None, "cancelled")
+            elif started and now - started > timedelta(seconds=job.time_limit_s):
+                self._stop_job(job.id, "failed", f"time limit of {job.time_limit_s:g} s "
+                               "exceeded", "cancelled")
+
+    def _stop_job(self, job_id: str, status: str, error: str | None, run_status: str) -> None:
+        for unit in [u for u in self._units.values() if u.job_id == job_id]:
+            unit.cancelled = True
+            self.executor.cancel(unit.key)
+        with self.db.session() as s:
+            s.execute(update(Run).where(Run.job_id == job_id, Run.status.not_in(RUN_FINAL))
+                      .values(status=run_status, error=error or "job cancelled",
+                              finished_at=utcnow()))
+            job = s.get(Job, job_id)
+            if job is not None:
+                job.status, job.error, job.finished_at = status, error, utcnow()
+            self._log(s, JobLog(job_id=job_id, level="warning", message=error or "cancelled"))
+        self._summarise(job_id)
+        self.publish(job_id, {"type": "status", "status": status, "error": error,
+                              "progress": self.progress(job_id)})
+
+    def _fail_job(self, job_id: str, why: str) -> None:
+        self._stop_job(job_id, "failed", why, "failed")
+
+    def _finish_jobs(self) -> None:
+        with self.db.session() as s:
+            rows = s.execute(select(Job.id, func.count(Run.id)).join(Run, Run.job_id == Job.id)
+                             .where(Job.status.in_(JOB_ACTIVE), Run.status.not_in(RUN_FINAL))
+                             .group_by(Job.id)).all()
+            open_jobs = {r[0] for r in rows}
+            done = [j for j in s.scalars(select(Job.id).where(Job.status.in_(JOB_ACTIVE)))
+                    if j not in open_jobs]
+        busy = {u.job_id for u in self._units.values()}
+        for job_id in done:
+            if job_id in busy:
+                continue
+            counts = self.progress(job_id)
+            ok = counts["succeeded"] > 0
+            with self.db.session() as s:
+                job = s.get(Job, job_id)
+                if job is None:
+                    continue
+                first_err = s.scalars(select(Run.error).where(Run.job_id == job_id,
+                                                              Run.status == "failed")).first()
+                job.status = "succeeded" if ok else "failed"
+                job.error = None if ok else f"every run failed; first: {first_err}"
+                job.finished_at = utcnow()
+                self._log(s, JobLog(job_id=job_id, message=f"finished: {counts['succeeded']} "
+                             f"succeeded, {counts['failed']} failed"))
+            self._summarise(job_id)
+            self._plans.pop(job_id, None)
+            self.publish(job_id, {"type": "status", "status": "succeeded" if ok else "failed",
+                                  "progress": counts})
+
+    def _summarise(self, job_id: str) -> None:
+        """Summary rows (experiments.runner.summarise) and results.json of a finished job."""
+        from estune.experiments.runner import load_job, summarise
+
+        doc = self.results(job_id)
+        try:
+            spec = load_job(doc["spec"])
+            summary = summarise(spec, doc["runs"]) if spec.kind == "estimation" else []
+        except Exception as exc:
+            log.warning("cannot summarise job %s: %s", job_id, exc)
+            summary = []
+        with self.db.session() as s:
+            job = s.get(Job, job_id)
+            if job is not None:
+                job.summary = summary
+        doc["summary"] = summary
+        try:
+            from estune.api.jsonsafe import dumps
+
+            self.artifacts.write_bytes(f"jobs/{job_id}/results.json", dumps(doc))
+        except OSError as exc:
+            log.warning("cannot write results.json of %s: %s", job_id, exc)
+
+    # ---- queries -----------------------------------------------------------------------------
+    def progress(self, job_id: str) -> dict[str, int]:
+        with self.db.session() as s:
+            rows = s.execute(select(Run.status, func.count()).where(Run.job_id == job_id)
+                             .group_by(Run.status)).all()
+        out = {k: 0 for k in ("pending", "running", "succeeded", "failed", "cancelled")}
+        for status, n in rows:
+            out[status] = int(n)
+        out["total"] = sum(out.values())
+        return out
+
+    def results(self, job_id: str) -> dict[str, Any]:
+        """The results.json document of a job from the store (runs so far, summary if done)."""
+        with self.db.session() as s:
+            job = s.get(Job, job_id)
+            if job is None:
+                raise KeyError(job_id)
+            runs = list(s.scalars(select(Run).where(Run.job_id == job_id)
+                                  .order_by(Run.created_at, Run.id)))
+        records = [r.record for r in runs if r.record is not None]
+        return {"job": job.name, "kind": job.kind, "id": job.id, "status": job.status,
+                "estune_version": job.software_version, "spec": job.spec,
+                "runs": records, "summary": job.summary or []}
+
+    def _progress(self, job_id: str) -> None:
+        self.publish(job_id, {"type": "progress", "progress": self.progress(job_id)})
+
+
+def _rowcount(result: Any) -> int:
+    """Rows matched by an UPDATE (CursorResult.rowcount; typed loosely by SQLAlchemy)."""
+    return int(result.rowcount or 0)
+
+
+def _dataset_label(spec: Any) -> str:
+    if getattr(spec, "name", None):
+        return str(spec.name)
+    return f"sim:{spec.simulate}"
+
+
+def _noise_label(noise: float) -> str:
+    return f"{noise:g}"
+
+
+def write_result_trace(store: ArtifactStore, rel: str, res: Any) -> str:
+    """A job run's arrays (time, truth, estimate, σ, innovations) as a Parquet artifact."""
+    import json
+
+    import numpy as np
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    cols: dict[str, Any] = {"t": np.asarray(res.t, dtype=float)}
+    for j, v in enumerate(res.variables):
+        if res.truth is not None:
+            cols[f"x:{v}"] = res.truth[:, j]
+        if res.estimate is not None:
+            cols[f"xhat:{v}"] = res.estimate[:, j]
+        if res.std is not None:
+            cols[f"xstd:{v}"] = res.std[:, j]
+    if res.innovations is not None:
+        for j, n in enumerate(res.output_names[: res.innovations.shape[1]]):
+            cols[f"innov:{n}"] = res.innovations[:, j]
+    meta = {"estimator": res.run.estimator.estimator, "label": res.run.estimator.label,
+            "dataset": _dataset_label(res.run.dataset), "units": {},
+            "state_names": list(res.variables), "truth_names": list(res.variables)
+            if res.truth is not None else [], "output_names": list(res.output_names),
+            "input_names": []}
+    table = pa.table(cols).replace_schema_metadata({"estune-trace": json.dumps(meta)})
+    return store.write_with(rel, lambda tmp: pq.write_table(table, tmp, compression="zstd"))
+
+
+def _partial_trace(res: Any, width: int = 200) -> dict[str, Any] | None:
+    """A small downsampled view of a finished run (estimate vs truth) for live plots."""
+    if getattr(res, "t", None) is None or res.estimate is None:
+        return None
+    from estune.api.downsample import minmax
+    from estune.api.jsonsafe import finite_list
+
+    t, mean, _lo, _hi = minmax(res.t, res.estimate, width)
+    out: dict[str, Any] = {"t": finite_list(t, 10), "estimate": {}, "truth": {}}
+    for j, v in enumerate(res.variables):
+        out["estimate"][v] = finite_list(mean[:, j])
+    if res.truth is not None:
+        _t, tm, _l, _h = minmax(res.t, res.truth, width)
+        for j, v in enumerate(res.variables):
+            out["truth"][v] = finite_list(tm[:, j])
+    return out
