@@ -123,6 +123,9 @@ def test_wrong_sizes_and_models_are_clear_errors() -> None:
         run(object(), d, parse_config({"estimator": "ls"}))
     with pytest.raises(ValidationError, match="acceleration"):
         parse_config({"estimator": "ls", "regressor": {"acceleration": "psychic"}})
+    with pytest.raises(ValueError, match="exclude_force_steps_s"):
+        run(_ToyModel(), d, parse_config({"estimator": "ls",
+                                          "regressor": {"exclude_force_steps_s": 0.01}}))
 
 
 # ---- the landing-gear drop test (SPEC T6) ----------------------------------------------------

@@ -19,7 +19,7 @@ final Θ, and the percentage errors against ``dataset.meta["true_params"]`` when
 from __future__ import annotations
 
 import time
-from typing import Any, Literal
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator
@@ -42,6 +42,9 @@ class RegressorOptions(BaseModel):
 
 
 class _LSBase(EstimatorConfig):
+    #: for the job validator: P0/R1 are sized by the model's parameters, not its states, so
+    #: only x0 is checked against the states (P0/R1 sizes are checked when the run starts)
+    matrix_sizes: ClassVar[dict[str, str]] = {"x0": "nx"}
     regressor: RegressorOptions = Field(default_factory=RegressorOptions)
 
 
@@ -129,7 +132,8 @@ class _Regression:
         self.F = F.reshape(n, self.n_eq)
         self.finite = np.all(np.isfinite(self.Phi), axis=(1, 2)) & np.all(np.isfinite(self.F),
                                                                           axis=1)
-        self.used = self.finite & ~_near_force_steps(dataset, self.index, opts)
+        signals = tuple(getattr(model, "regressor_step_signals", ()))
+        self.used = self.finite & ~_near_steps(dataset, self.index, signals, opts)
 
     def status(self) -> np.ndarray:
         st = np.zeros(self.T, dtype=np.int64)
@@ -137,17 +141,22 @@ class _Regression:
         return st
 
 
-def _near_force_steps(dataset: Any, index: np.ndarray, opts: RegressorOptions) -> np.ndarray:
-    """Samples of ``index`` within ``exclude_force_steps_s`` of a step in a measured force."""
+def _near_steps(dataset: Any, index: np.ndarray, signals: tuple[str, ...],
+                opts: RegressorOptions) -> np.ndarray:
+    """Samples of ``index`` within ``exclude_force_steps_s`` of a step in one of the measured
+    ``signals`` (the model's ``regressor_step_signals``, e.g. the ground forces)."""
     out = np.zeros(index.size, dtype=bool)
     if opts.exclude_force_steps_s <= 0:
         return out
+    if not signals:
+        raise ValueError("regressor.exclude_force_steps_s: the model names no signals to look "
+                         "for steps in (regressor_step_signals)")
     names = list(dataset.output_names)
     t = np.asarray(dataset.t, dtype=float)
     steps = np.zeros(t.size - 1, dtype=bool)
-    for name in ("Fz", "Fb"):
+    for name in signals:
         if name not in names:
-            continue
+            raise ValueError(f"dataset: has no output {name!r} to look for steps in")
         f = np.asarray(dataset.Z[:, names.index(name)], dtype=float)
         peak = np.nanmax(np.abs(f)) if np.any(np.isfinite(f)) else 0.0
         if peak > 0:

@@ -211,6 +211,9 @@ class LandingGear(Model):
     parameter_units: ClassVar[dict[str, str]] = PARAMETER_UNITS
     #: equations per sample in ``regressor`` (the z and θ rows, interleaved per sample)
     regressor_rows_per_sample: ClassVar[int] = 2
+    #: measured signals whose steps spoil central differences (the LS option
+    #: ``regressor.exclude_force_steps_s`` leaves out the samples next to them)
+    regressor_step_signals: ClassVar[tuple[str, ...]] = ("Fz", "Fb")
 
     def _eom(self) -> ca.Function:
         p = self.p
