@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from . import datasets, estimators, jobs, models, runs
+from . import comparisons, datasets, estimators, jobs, models, runs, tunings
 
-ROUTERS = [models.router, estimators.router, datasets.router, runs.router, jobs.router]
+ROUTERS = [models.router, estimators.router, datasets.router, runs.router, jobs.router,
+           comparisons.router, tunings.router]
 UPLOAD_ROUTERS = {id(datasets.router)}
