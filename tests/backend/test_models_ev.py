@@ -28,6 +28,7 @@ def _jac_x(model, fun: ca.Function) -> ca.Function:
 
 
 POINTS = [
+    (np.array([8.0, 8 / 0.3, 8 / 0.3, 8 / 0.3, 8 / 0.3, 1.0]), np.zeros(4)),  # free rolling
     (np.array([10.0, 33.4, 33.3, 34.0, 34.2, 0.8]), np.array([0.0, 0.0, 20.0, 20.0])),
     (np.array([3.0, 9.9, 10.1, 11.0, 12.5, 1.1]), np.array([0.0, 0.0, 40.0, 35.0])),
     (np.array([20.0, 66.0, 66.5, 60.0, 61.0, 0.4]), np.array([0.0, 0.0, -30.0, -30.0])),
@@ -108,6 +109,22 @@ def _spectral_radius_without_mu(model, v: float, mu_p: float) -> float:
 def test_default_substeps_stable_at_one_metre_per_second(mu_p: float) -> None:
     m = get_model("ev_longitudinal")
     assert _spectral_radius_without_mu(m, 1.0, mu_p) < 1.0
+
+
+def test_default_substeps_accurate_at_one_metre_per_second() -> None:
+    """0.1 s from free rolling at 1 m/s matches an implicit (Radau) reference solution."""
+    from scipy.integrate import solve_ivp
+
+    m = get_model("ev_longitudinal")
+    w = 1.0 / 0.3
+    x0 = np.array([1.0, w, w, w, w, 1.0])
+    u = np.array([0.0, 0.0, 5.0, 5.0])
+    X = m.simulate(x0, np.tile(u, (51, 1)))
+    xs, us = m.symbols
+    jac = ca.Function("dfdx", [xs, us], [ca.jacobian(m.f_cont(xs, us), xs)])
+    sol = solve_ivp(lambda t, x: np.array(m.f_cont(x, u)).ravel(), (0.0, 50 * m.Ts), x0,
+                    method="Radau", rtol=1e-10, atol=1e-10, jac=lambda t, x: np.array(jac(x, u)))
+    np.testing.assert_allclose(X[-1], sol.y[:, -1], rtol=1e-4, atol=1e-6)
 
 
 def test_single_rk4_step_is_unstable_at_low_speed() -> None:

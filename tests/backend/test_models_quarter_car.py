@@ -23,7 +23,8 @@ def _fd_jacobians(fun: ca.Function, x: np.ndarray, u: np.ndarray,
             np.column_stack([col(1, k) for k in range(u.size)]))
 
 
-POINTS = [  # traction, braking, spinning wheel (λ below the Burckhardt hold at 1)
+POINTS = [  # free rolling (λ = 0), traction, braking, spinning wheel (below the hold at 1)
+    (np.array([12.0, 40.0]), np.array([0.0])),
     (np.array([20.0, 70.0]), np.array([300.0])),
     (np.array([15.0, 45.0]), np.array([-400.0])),
     (np.array([5.0, 30.0]), np.array([1500.0])),
@@ -40,8 +41,10 @@ def test_jacobians_match_finite_differences(tyre: str, x: np.ndarray, u: np.ndar
         J = ca.Function("J", [xs, us], [ca.jacobian(y, xs), ca.jacobian(y, us)])
         Jx, Ju = (np.array(a) for a in J(x, u))
         Fx, Fu = _fd_jacobians(fun, x, u)
-        np.testing.assert_allclose(Jx, Fx, rtol=1e-5, atol=1e-7)
-        np.testing.assert_allclose(Ju, Fu, rtol=1e-5, atol=1e-7)
+        # at λ = 0 the odd Burckhardt extension is only C¹, so differences carry an O(h) error
+        rtol = 1e-4 if x[1] * 0.3 == x[0] else 1e-5
+        np.testing.assert_allclose(Jx, Fx, rtol=rtol, atol=1e-7)
+        np.testing.assert_allclose(Ju, Fu, rtol=rtol, atol=1e-7)
 
 
 def test_coasting_without_drag_decelerates_by_rolling_resistance_only() -> None:
@@ -102,16 +105,53 @@ def test_names_outputs_and_slip_guard() -> None:
     assert np.isfinite(float(m.D([0.0, 3.0], [100.0])))
 
 
-def _spectral_radius(model, v: float) -> float:
-    x, u = model.symbols
-    J = ca.Function("J", [x, u], [ca.jacobian(model.F(x, u), x)])
-    A = np.array(J([v, v / model.p.r], [0.0]))
-    return float(np.max(np.abs(np.linalg.eigvals(A))))
+_RK4_REAL_AXIS_LIMIT = 2.785  # classic RK4 is stable for real h·λ in [−2.785, 0]
 
 
-def test_default_substeps_are_stable_at_zero_slip_down_to_two_metres_per_second() -> None:
+def _reference(model, x0, u, t_end: float) -> np.ndarray:
+    """Stiff-accurate reference solution of the continuous model (implicit Radau)."""
+    from scipy.integrate import solve_ivp
+
+    xs, us = model.symbols
+    jac = ca.Function("dfdx", [xs, us], [ca.jacobian(model.f_cont(xs, us), xs)])
+    sol = solve_ivp(lambda t, x: np.array(model.f_cont(x, u)).ravel(), (0.0, t_end),
+                    np.asarray(x0, float), method="Radau", rtol=1e-10, atol=1e-10,
+                    jac=lambda t, x: np.array(jac(x, u)))
+    return sol.y[:, -1]
+
+
+def _fast_eigenvalue(model, x: list[float]) -> float:
+    xs, us = model.symbols
+    Jc = ca.Function("Jc", [xs, us], [ca.jacobian(model.f_cont(xs, us), xs)])
+    return float(np.linalg.eigvals(np.array(Jc(x, [0.0]))).real.min())
+
+
+def test_fast_eigenvalue_matches_the_analysis() -> None:
+    """At free rolling the wheel-spin eigenvalue is −μ'(0) g (1 + m r²/J) / v: stiff."""
     m = get_model("quarter_car")
-    for v in (2.0, 5.0, 20.0):
-        assert _spectral_radius(m, v) < 1.0
-    # one RK4 step per 0.01 s sample is unstable even at 20 m/s (the reason for sub-steps)
-    assert _spectral_radius(get_model("quarter_car", substeps=1), 20.0) > 1.0
+    p = m.p
+    mu_slope = p.burckhardt.theta1 * p.burckhardt.theta2 - p.burckhardt.theta3
+    expected = -mu_slope * p.g * (1 + p.m * p.r**2 / p.J) / 2.0
+    assert _fast_eigenvalue(m, [2.0, 2.0 / 0.3]) == pytest.approx(expected, rel=1e-4)
+
+
+@pytest.mark.parametrize("tyre,v_min", [("burckhardt", 2.0), ("magic_formula", 3.0)])
+def test_default_substeps_are_stable_and_accurate_at_low_speed(tyre: str, v_min: float) -> None:
+    """Coasting from free rolling at low speed: with the default sub-steps the RK4 step is
+    inside its stability interval, the linearised map is contractive at the quasi-steady
+    slip, and one sample matches an implicit (Radau) reference; one RK4 step per sample is not."""
+    m = get_model("quarter_car", {"tyre": tyre})
+    x0 = [v_min, v_min / 0.3]
+    h = m.Ts / m.substeps
+    assert h * abs(_fast_eigenvalue(m, x0)) < _RK4_REAL_AXIS_LIMIT
+    x_settled = _reference(m, x0, [0.0], 0.05)  # fast mode settled
+    xs, us = m.symbols
+    J = ca.Function("J", [xs, us], [ca.jacobian(m.F(xs, us), xs)])
+    assert np.max(np.abs(np.linalg.eigvals(np.array(J(x_settled, [0.0]))))) < 1.0
+    for x in (np.array(x0), x_settled):
+        np.testing.assert_allclose(np.array(m.F(x, [0.0])).ravel(),
+                                   _reference(m, x, [0.0], m.Ts), rtol=1e-4)
+    one = get_model("quarter_car", {"tyre": tyre}, substeps=1)
+    assert m.Ts * abs(_fast_eigenvalue(one, x0)) > _RK4_REAL_AXIS_LIMIT
+    err = np.abs(np.array(one.F(x0, [0.0])).ravel() - _reference(m, x0, [0.0], m.Ts))
+    assert err[1] > 0.1  # rad/s: the wheel speed is visibly wrong after one sample

@@ -81,6 +81,19 @@ def test_burckhardt_dry_asphalt_values_and_symmetry() -> None:
     assert 1.1 < mu_pk < 1.2
 
 
+def test_burckhardt_slope_at_zero_slip_from_ad() -> None:
+    """AD through the odd extension must give θ1 θ2 − θ3 at λ = 0 (not the 0 that
+    d/dλ[sign(λ) f(|λ|)] gives there), and match finite differences either side."""
+    p = BurckhardtParams()
+    lam = ca.SX.sym("lam")
+    g = ca.Function("g", [lam], [ca.gradient(tyres.burckhardt(lam, p), lam)])
+    assert float(g(0.0)) == pytest.approx(p.theta1 * p.theta2 - p.theta3, rel=1e-12)
+    for x0 in (-0.3, -0.02, 0.02, 0.3, 1.5):
+        h = 1e-7
+        fd = (tyres.burckhardt(x0 + h, p) - tyres.burckhardt(x0 - h, p)) / (2 * h)
+        assert float(g(x0)) == pytest.approx(fd, rel=1e-5, abs=1e-7)
+
+
 def test_burckhardt_holds_beyond_saturation() -> None:
     """Without the hold μ would turn negative for λ > 2.5 on dry asphalt."""
     mu = tyres.burckhardt(np.array([1.0, 3.0, 50.0]))
@@ -186,7 +199,7 @@ def test_lookup_table_rejects_bad_input() -> None:
 
 def test_lookup_table_from_scattered_samples() -> None:
     rng = np.random.default_rng(1)
-    n = 4000
+    n = 1500
     lam = rng.uniform(-0.3, 0.3, n)
     alpha = rng.uniform(-0.15, 0.15, n)
     fz = rng.uniform(1000, 5000, n)

@@ -13,10 +13,12 @@ m = 375 kg, r = 0.3 m, J = 1.0 kg m² (wheel, tyre, hub), f_R = 0.01, c_aer = 0.
 quarter of ½ ρ C_d A = ½ · 1.2 · 0.3 · 2.2 ≈ 0.4 kg/m), so c ≈ 2.7e-4 1/m.
 Tyre: Burckhardt dry asphalt (default) or the thesis's Magic Formula (Table 10.1).
 
-Stiffness: near λ = 0 the wheel-spin eigenvalue is ≈ −μ'(0) m g r² / (J v) (−10 000/v 1/s on
-dry asphalt). Classic RK4 is stable for h|λ| ≤ 2.785, so at Ts = 0.01 s one step per sample is
-unstable below v ≈ 36 m/s. ``default_substeps = 20`` keeps the discrete model stable for
-v ≥ 1.8 m/s at zero slip; slower starts need ``substeps ≥ 36 / v``.
+Stiffness: near λ = 0 the wheel-spin eigenvalue is −μ'(0) g (1 + m r²/J) / v (−10 300/v 1/s
+on dry asphalt, μ'(0) = θ1 θ2 − θ3 = 30.2; about −15 000/v with the Magic Formula). Classic RK4
+is stable for h|λ| ≤ 2.785, so at Ts = 0.01 s one step per sample is unstable below v ≈ 37 m/s.
+``default_substeps = 20`` keeps the step stable for v ≥ 1.85 m/s (Burckhardt) and
+v ≥ 2.7 m/s (Magic Formula) at zero slip; slower starts need ``substeps ≥ 37 / v``
+(Burckhardt). Away from zero slip the friction curve is flatter and the system less stiff.
 """
 
 from __future__ import annotations

@@ -148,9 +148,13 @@ def burckhardt(lam: Any, p: BurckhardtParams | None = None) -> Any:
     without bound when a wheel spins up from rest, and the linear term would turn the friction
     negative for λ > 2.5 (dry asphalt) and drive the simulation unstable, hence the hold."""
     p = p or BurckhardtParams()
-    lib = _lib(lam)
-    a = lib.fmin(lib.fabs(lam), p.lam_sat)
-    return lib.sign(lam) * (p.theta1 * (1 - lib.exp(-p.theta2 * a)) - p.theta3 * a)
+    if not _is_casadi(lam):
+        a = np.minimum(np.abs(lam), p.lam_sat)
+        return np.sign(lam) * (p.theta1 * (1 - np.exp(-p.theta2 * a)) - p.theta3 * a)
+    a = ca.fmin(ca.fmax(lam, -p.lam_sat), p.lam_sat)
+    # branch on the sign instead of sign(λ)·f(|λ|): AD of the latter gives slope 0 at λ = 0
+    rise = ca.if_else(a >= 0, 1 - ca.exp(-p.theta2 * a), ca.exp(p.theta2 * a) - 1)
+    return p.theta1 * rise - p.theta3 * a
 
 
 def burckhardt_peak(p: BurckhardtParams | None = None) -> tuple[float, float]:
@@ -240,7 +244,7 @@ class LookupTableTyre:
         to the grid's extent, and the nearest sample outside the samples' convex hull (test
         data cover only some slip-angle and load planes; the table says so by being flat
         there, not by extrapolating)."""
-        from scipy.interpolate import griddata
+        from scipy.interpolate import LinearNDInterpolator, NearestNDInterpolator
 
         pts = np.column_stack([np.asarray(a, dtype=float).ravel() for a in (lam, alpha, Fz)])
         n = pts.shape[0]
@@ -262,11 +266,11 @@ class LookupTableTyre:
         G = np.stack(np.meshgrid(*grids, indexing="ij"), axis=-1).reshape(-1, 3)
         Q = (G - lo) / span
         shape = tuple(len(g) for g in grids)
-        tables = {}
-        for fname, a in vals.items():
-            lin = griddata(P, a[keep], Q, method="linear")
-            near = griddata(P, a[keep], Q, method="nearest")
-            tables[fname] = np.where(np.isfinite(lin), lin, near).reshape(shape)
+        V = np.column_stack([vals[k][keep] for k in ("Fx", "Fy", "Mz")])
+        lin = LinearNDInterpolator(P, V)(Q)  # one triangulation for the three channels
+        near = NearestNDInterpolator(P, V)(Q)
+        out = np.where(np.isfinite(lin), lin, near)
+        tables = {k: out[:, j].reshape(shape) for j, k in enumerate(("Fx", "Fy", "Mz"))}
         return cls(grids[0], grids[1], grids[2], tables["Fx"], tables["Fy"], tables["Mz"],
                    method=method)
 
