@@ -75,6 +75,11 @@ quick:
   realisations: 1
   noise: [0.0, 0.01]
 options:
+  # the sampling-rate trade-off behind dt = 2 ms: the same realisations at other rates
+  sweep:
+    option: dt
+    values: [0.0005, 0.001, 0.002, 0.005]
+    labels: [LS, LS-acc-excl]
   published_ranges:
     M1: "0.0002 to 0.0011 % (≤ 0.001 %)"
     M2: "−1.09 to −1.05 % (≈ −1.1 %)"
@@ -111,8 +116,10 @@ options:
     With the accelerometer z̈, k and b stay within 0.1 % on average at every noise level
     (spread ≤ 0.14 %); with a differentiated ż their spread at 1 % is about ±1.2 %. Sampling faster lowers the central-difference
     error but raises the differentiated noise, and sampling slower does the opposite; 500 Hz is
-    the compromise we chose. We do not reproduce the thesis's M2 ≈ −1.05 % and M3 4.3 % at 1 %
-    noise under SPEC's noise model (1 % of every signal's RMS, accelerations differentiated).
+    the compromise we chose (sweep table: with LS-acc-excl at 1 % noise M2 is −37 % at
+    1 kHz and −4 ± 14 % at 200 Hz, where M3 scatters by ±50 %). We do not reproduce the
+    thesis's M2 ≈ −1.05 % and M3 4.3 % at 1 % noise under SPEC's noise model (1 % of every
+    signal's RMS, accelerations differentiated).
 
     **LS vs RLS.** RLS from Θ0 = 0 with P0 = 1e3 I is exactly least squares plus the prior
     ‖Θ‖²/1e3 (tested), and the prior's pull on the large M1 and k is absorbed by the weakly

@@ -187,5 +187,7 @@ def test_identification_job_reports_error_pct(tmp_path) -> None:
     assert {r["variable"] for r in rows} == {"M1", "M2", "M3", "k", "b"}
     ls = {r["variable"]: r for r in rows if r["label"] == "LS-acc-excl" and r["noise"] == 0.0}
     assert abs(ls["k"]["mean"]) < 0.1 and ls["k"]["published"] == -0.7981
+    sweep = [r for r in doc["sweep"] if r["label"] == "LS-acc-excl" and r["variable"] == "k"]
+    assert {r["value"] for r in sweep} == {0.0005, 0.001, 0.002, 0.005}
     report = (tmp_path / "report.md").read_text()
     assert "## Noise 1 % of each signal's RMS" in report and "rls_convergence.png" in report

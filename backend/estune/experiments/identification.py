@@ -30,6 +30,7 @@ from .runner import (
     build_model,
     expand,
     results_document,
+    summarise,
 )
 from .spec import JobSpec
 
@@ -69,25 +70,61 @@ def execute_identification_run(run: RunSpec) -> RunResult:
 
 def run_identification_job(job: JobSpec, out_dir: Path | None, progress: Progress | None = None,
                            executor: Executor | None = None) -> list[RunResult]:
-    """Expand the job (noise × estimator × seed), run everything, write outputs to out_dir."""
+    """Expand the job (noise × estimator × seed), run everything, write outputs to out_dir.
+
+    ``options.sweep = {option, values, labels}`` also reruns the listed estimator labels with
+    the dataset option (e.g. the sampling interval ``dt``) set to each value; the mean errors
+    go into ``results.json`` under ``sweep`` and into a table of the report."""
     runs = expand(job)
+    results = _execute(runs, executor, progress)
+    sweep = _sweep(job, executor) if "sweep" in job.options else None
+    if out_dir is not None:
+        write_identification_outputs(job, results, out_dir, sweep=sweep)
+    return results
+
+
+def _execute(runs: list[RunSpec], executor: Executor | None,
+             progress: Progress | None = None) -> list[RunResult]:
     mapper = executor.map if executor is not None else map
     results: list[RunResult] = []
     for res in mapper(execute_identification_run, runs):
         results.append(res)
         if progress is not None:
             progress(len(results), len(runs), res)
-    if out_dir is not None:
-        write_identification_outputs(job, results, out_dir)
     return results
+
+
+def _sweep(job: JobSpec, executor: Executor | None) -> list[dict[str, Any]]:
+    spec = dict(job.options["sweep"])
+    option, values = str(spec.get("option", "")), list(spec.get("values", []))
+    labels = list(spec.get("labels", [e.label for e in job.estimators]))
+    known = {e.label for e in job.estimators}
+    if not option or not values or any(lab not in known for lab in labels):
+        # reported, not raised: the main runs are done and must still be written
+        return [{"error": "options.sweep: give 'option', a non-empty 'values' list and "
+                          f"'labels' among {sorted(known)}"}]
+    rows: list[dict[str, Any]] = []
+    for value in values:
+        data = job.model_dump()
+        data["dataset"]["options"] = {**data["dataset"]["options"], option: value}
+        data["estimators"] = [e for e in data["estimators"] if e["label"] in labels]
+        data["published"], data["options"] = [], {}
+        sub = JobSpec.model_validate(data)
+        for row in summarise(sub, _execute(expand(sub), executor)):
+            if row["metric"] == "error_pct":
+                rows.append({"option": option, "value": value, **row})
+    return rows
 
 
 # ---- outputs ---------------------------------------------------------------------------------
 def write_identification_outputs(job: JobSpec, results: list[RunResult], out_dir: str | Path,
-                                 figures: bool = True) -> dict[str, Any]:
+                                 figures: bool = True,
+                                 sweep: list[dict[str, Any]] | None = None) -> dict[str, Any]:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     doc = results_document(job, results)
+    if sweep is not None:
+        doc["sweep"] = sweep
     _atomic_write(out / "results.json", json.dumps(doc, indent=1, allow_nan=False))
     truth = _true_parameters(job)
     figs = _figures(job, results, out, truth) if figures else []
@@ -153,12 +190,36 @@ def render_identification_report(job: JobSpec, doc: dict[str, Any], figures: lis
         lines += ["Time per regressor sample (setup = building Φ excluded): "
                   + ", ".join(f"{r['label']} {fmt(r['mean'])} s" for r in timing
                               if r["noise"] == job.noise[0]) + ".", ""]
+    sweep = doc.get("sweep") or []
+    if sweep and "error" in sweep[0]:
+        lines += [f"Sweep skipped: {sweep[0]['error']}", ""]
+    elif sweep:
+        lines += _sweep_table(sweep, names)
     notes = job.options.get("discussion")
     if notes:
         lines += ["## Discussion", "", str(notes).strip(), ""]
     for f in figures:
         lines += [f"![{f}]({f})", ""]
     return "\n".join(lines)
+
+
+def _sweep_table(rows: list[dict[str, Any]], names: list[str]) -> list[str]:
+    option = rows[0]["option"]
+    lines = [f"## Sweep of the dataset option `{option}`", "",
+             "Mean ± std of the error in % over the same realisations, per estimator and "
+             "noise level.", "",
+             "| estimator | " + option + " | noise | " + " | ".join(names) + " |",
+             "|" + "---|" * (3 + len(names))]
+    cells: dict[tuple[str, Any, float], dict[str, dict[str, Any]]] = {}
+    for r in rows:
+        cells.setdefault((r["label"], r["value"], r["noise"]), {})[r["variable"]] = r
+    for (label, value, noise), per in sorted(cells.items(), key=lambda kv: (kv[0][0],
+                                                                           kv[0][2], kv[0][1])):
+        vals = [f"{fmt(per[n]['mean'])} ± {fmt(per[n]['std'])}" if n in per else "–"
+                for n in names]
+        lines.append(f"| {label} | {fmt(value)} | {100 * noise:g} % | " + " | ".join(vals)
+                     + " |")
+    return lines + [""]
 
 
 def _figures(job: JobSpec, results: list[RunResult], out: Path,
