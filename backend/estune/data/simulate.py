@@ -46,7 +46,19 @@ def simulator(name: str) -> Callable[..., Dataset]:
 
 def simulate(name: str, seed: int = 0, noise: float = 0.0, **options: Any) -> Dataset:
     """Run simulator ``name``; unknown options are an error naming the option."""
-    return simulator(name)(seed=seed, noise=noise, **options)
+    import inspect
+
+    fn = simulator(name)
+    params = inspect.signature(fn).parameters
+    if not any(p.kind is p.VAR_KEYWORD for p in params.values()):
+        unknown = sorted(set(options) - set(params) - {"seed", "noise"})
+        if unknown:
+            known = sorted(k for k in params if k not in ("seed", "noise"))
+            raise ValueError(f"options.{unknown[0]}: unknown option of simulator {name!r}; "
+                             f"known: {known}")
+    if not (isinstance(noise, int | float) and noise >= 0 and math.isfinite(noise)):
+        raise ValueError("noise: must be a finite number >= 0")
+    return fn(seed=int(seed), noise=float(noise), **options)
 
 
 # ---- shared pieces ------------------------------------------------------------------------------
