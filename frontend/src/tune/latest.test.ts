@@ -5,7 +5,7 @@ describe("LatestRequest", () => {
   beforeEach(() => vi.useFakeTimers());
   afterEach(() => vi.useRealTimers());
 
-  it("debounces a burst into one request with the last arguments", async () => {
+  it("runs the first change at once and collapses the rest of a burst into one trailing call", async () => {
     const calls: number[] = [];
     const results: number[] = [];
     const lr = new LatestRequest<number, number>(
@@ -17,11 +17,18 @@ describe("LatestRequest", () => {
       100,
     );
     lr.request(1);
+    expect(calls).toEqual([1]); // leading edge: no debounce delay for a single step
     lr.request(2);
     lr.request(3);
-    await vi.advanceTimersByTimeAsync(150);
-    expect(calls).toEqual([3]);
-    expect(results).toEqual([30]);
+    await vi.advanceTimersByTimeAsync(50);
+    expect(calls).toEqual([1]);
+    await vi.advanceTimersByTimeAsync(100);
+    expect(calls).toEqual([1, 3]);
+    expect(results).toEqual([10, 30]);
+    // after a quiet period the next change runs at once again
+    await vi.advanceTimersByTimeAsync(200);
+    lr.request(4);
+    expect(calls).toEqual([1, 3, 4]);
   });
 
   it("aborts the request in flight and never shows a stale answer", async () => {
@@ -69,8 +76,10 @@ describe("LatestRequest", () => {
   it("cancel() stops a pending debounce and an active request", async () => {
     const fetcher = vi.fn(async () => 1);
     const lr = new LatestRequest<number, number>(fetcher, { onResult: () => {}, onError: () => {} }, 50);
-    lr.request(1);
+    lr.request(1); // leading call
+    lr.request(2); // pending trailing call
     lr.cancel();
+    fetcher.mockClear();
     await vi.advanceTimersByTimeAsync(100);
     expect(fetcher).not.toHaveBeenCalled();
     expect(lr.pending).toBe(false);

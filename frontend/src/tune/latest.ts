@@ -1,5 +1,7 @@
-// "Only the latest request counts": debounce a burst of slider moves, abort the request still in
-// flight when a newer one starts, and never let a stale answer overwrite a newer one.
+// "Only the latest request counts": the first change of a quiet period runs at once (leading
+// edge, so a single step is not delayed), further changes within the debounce window collapse
+// into one trailing request, the request still in flight is aborted when a newer one starts,
+// and a stale answer never overwrites a newer one.
 
 export type Fetcher<A, R> = (args: A, signal: AbortSignal) => Promise<R>;
 
@@ -13,6 +15,7 @@ export class LatestRequest<A, R> {
   private timer: ReturnType<typeof setTimeout> | null = null;
   private controller: AbortController | null = null;
   private seq = 0;
+  private lastFire = -Infinity;
   /** number of requests aborted because a newer one replaced them (for tests and the UI) */
   aborted = 0;
 
@@ -22,11 +25,12 @@ export class LatestRequest<A, R> {
     private readonly debounceMs = 120,
   ) {}
 
-  /** Schedule a request; a call within the debounce window replaces the pending one. */
+  /** Run now if nothing ran within the debounce window, else replace the pending trailing call. */
   request(args: A, immediate = false): void {
     if (this.timer !== null) clearTimeout(this.timer);
     this.timer = null;
-    if (immediate || this.debounceMs <= 0) {
+    const quiet = performance.now() - this.lastFire >= this.debounceMs;
+    if (immediate || this.debounceMs <= 0 || quiet) {
       void this.fire(args);
       return;
     }
@@ -37,6 +41,7 @@ export class LatestRequest<A, R> {
   }
 
   private async fire(args: A): Promise<void> {
+    this.lastFire = performance.now();
     if (this.controller) {
       this.controller.abort();
       this.aborted += 1;
