@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -176,3 +177,4 @@ def test_registry_builds_the_model() -> None:
     model = get_model("landing_gear")
     assert model.state_names() == ["z", "theta", "phi", "zdot", "thetadot", "phidot"]
     assert "Fz" in model.output_names() and "slip" in model.derived_names
+    assert json.loads(json.dumps(model.describe()))["params"]["L"] == 2.0
