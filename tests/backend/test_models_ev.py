@@ -148,3 +148,16 @@ def test_slip_guard_finite_at_standstill() -> None:
     x_sym, u_sym = m.symbols
     J = ca.Function("J", [x_sym, u_sym], [ca.jacobian(m.F(x_sym, u_sym), x_sym)])
     assert np.all(np.isfinite(np.array(J(x, u))))
+
+
+def test_load_split_shifts_the_braking_force_but_not_the_total_weight() -> None:
+    m = get_model("ev_longitudinal", {"front_share": 0.6})
+    loads = m.wheel_loads()
+    assert sum(loads) == pytest.approx(m.p.m * m.p.g)
+    assert loads[0] == pytest.approx(0.3 * m.p.m * m.p.g)
+    even = get_model("ev_longitudinal")
+    assert even.wheel_loads() == pytest.approx([even.p.m * even.p.g / 4] * 4)
+    # same slip on every wheel: the vehicle force does not depend on the split
+    x = np.array([10.0, 35.0, 35.0, 35.0, 35.0, 1.0])
+    assert float(m.f_cont(x, np.zeros(4))[0]) == pytest.approx(
+        float(even.f_cont(x, np.zeros(4))[0]), rel=1e-12)

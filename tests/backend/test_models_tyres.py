@@ -178,6 +178,14 @@ def test_lookup_table_reproduces_grid_and_differentiates(method: str) -> None:
     assert float(g(*pt)[1]) == pytest.approx(fd, rel=1e-5)
     f = tyre.function()
     assert float(f(*pt)[0]) == pytest.approx(tyre(*pt)[0])
+    # numpy arrays are evaluated point by point; MX graphs work too
+    lams = np.array([0.13, -0.2, 0.4])
+    fx_vec = tyre(lams, 0.03, 3500.0)[0]
+    assert fx_vec.shape == (3,)
+    np.testing.assert_allclose(fx_vec, [tyre(v, 0.03, 3500.0)[0] for v in lams], rtol=1e-12)
+    xm = ca.MX.sym("x", 3)
+    fm = ca.Function("fm", [xm], [tyre(xm[0], xm[1], xm[2])[0]])
+    assert float(fm(pt)) == pytest.approx(tyre(*pt)[0], rel=1e-12)
 
 
 def test_lookup_table_bspline_is_close_to_the_smooth_truth() -> None:

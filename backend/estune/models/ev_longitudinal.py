@@ -5,7 +5,8 @@ thesis §8.3).
     ω̇i  = K_t ii / J − (μp p(λi) + f_R) r F_zi / J
     μ̇p  = 0
 
-Wheels 1, 2 are the (unpowered) front wheels, 3, 4 the rear in-wheel motors; F_zi = m g / 4.
+Wheels 1, 2 are the (unpowered) front wheels, 3, 4 the rear in-wheel motors; F_zi = m g / 4
+(``front_share`` = 0.5; another static split can be set).
 
 Choices (see docs/models.md):
 - ``c``: Table 8.1 prints c = 0.5 1/m, which would decelerate the car by 12.5 m/s² at 5 m/s.
@@ -40,6 +41,9 @@ class EVParams(ModelParams):
     J: float = Field(default=2.5, gt=0, description="wheel moment of inertia [kg m^2]")
     K_t: float = Field(default=50.0, gt=0, description="motor torque constant [N m/A]")
     g: float = Field(default=9.81, gt=0, description="gravity [m/s^2]")
+    front_share: float = Field(default=0.5, gt=0, lt=1,
+                               description="static share of the weight on the front axle; "
+                                           "0.5 gives the thesis's F_zi = m g / 4")
     shape: EVShapeParams = Field(default_factory=EVShapeParams,
                                  description="friction shape p(λ): C2, C3, C4")
     slip_guard: SlipGuard = Field(default_factory=SlipGuard,
@@ -72,6 +76,13 @@ class EVLongitudinal(Model):
 
     p: EVParams
 
+    def wheel_loads(self) -> list[float]:
+        """Static normal loads [N] of wheels 1..4 (front left/right, rear left/right)."""
+        p = self.p
+        front = p.m * p.g * p.front_share / 2
+        rear = p.m * p.g * (1 - p.front_share) / 2
+        return [front, front, rear, rear]
+
     def _slips(self, x: ca.SX) -> list[ca.SX]:
         v = x[0]
         return [slip(x[i], v, self.p.r, self.p.slip_guard) for i in range(1, _N_WHEELS + 1)]
@@ -79,11 +90,11 @@ class EVLongitudinal(Model):
     def rhs(self, x: ca.SX, u: ca.SX) -> ca.SX:
         p = self.p
         v, mu_p = x[0], x[5]
-        F_z = p.m * p.g / _N_WHEELS
+        F_z = self.wheel_loads()
         mus = [mu_p * ev_shape(lam, p.shape) for lam in self._slips(x)]
         c = p.c_aer / p.m
-        v_dot = sum(mu * F_z for mu in mus) / p.m - c * v**2
-        w_dot = [p.K_t * u[i] / p.J - (mus[i] + p.f_R) * p.r * F_z / p.J
+        v_dot = sum(mu * fz for mu, fz in zip(mus, F_z, strict=True)) / p.m - c * v**2
+        w_dot = [p.K_t * u[i] / p.J - (mus[i] + p.f_R) * p.r * F_z[i] / p.J
                  for i in range(_N_WHEELS)]
         return ca.vertcat(v_dot, *w_dot, 0)
 

@@ -275,11 +275,19 @@ class LookupTableTyre:
                    method=method)
 
     def __call__(self, lam: Any, alpha: Any, F_z: Any) -> tuple[Any, Any, Any]:
-        """``(F_x, F_y, M_z)`` at one point (scalar expressions or floats)."""
+        """``(F_x, F_y, M_z)``: scalar CasADi expressions (SX/MX) give expressions, floats give
+        floats, equal-length numpy arrays give arrays (evaluated point by point)."""
+        if not _is_casadi(lam, alpha, F_z):
+            pts = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (lam, alpha, F_z)))
+            shape = pts[0].shape
+            flat = np.vstack([a.ravel() for a in pts])
+            vals = [np.asarray(self._tables[k].map(flat.shape[1])(flat)).reshape(shape)
+                    for k in ("Fx", "Fy", "Mz")]
+            if not shape:
+                return float(vals[0]), float(vals[1]), float(vals[2])
+            return vals[0], vals[1], vals[2]
         arg = ca.vertcat(lam, alpha, F_z)
         fx, fy, mz = (self._tables[k](arg) for k in ("Fx", "Fy", "Mz"))
-        if not _is_casadi(lam, alpha, F_z):
-            return float(fx), float(fy), float(mz)
         return fx, fy, mz
 
     def function(self) -> ca.Function:
