@@ -10,6 +10,8 @@ from typing import Any
 
 import pytest
 
+REPO_ROOT = Path(__file__).resolve().parents[2]
+
 EKF_BATTERY = {"estimator": "ekf", "P0": [1e-4, 1e-2, 1e-4, 1e-4, 100.0],
                "Q": [1e-10] * 5, "R": [1e-6], "jit": False}
 

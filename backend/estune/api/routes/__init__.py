@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from . import comparisons, datasets, estimators, jobs, models, runs, tunings
+from . import comparisons, datasets, estimators, examples, jobs, models, recordings, runs, tunings
 
 ROUTERS = [models.router, estimators.router, datasets.router, runs.router, jobs.router,
-           comparisons.router, tunings.router]
+           comparisons.router, tunings.router, recordings.router, examples.router]
 UPLOAD_ROUTERS = {id(datasets.router)}

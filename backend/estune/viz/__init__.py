@@ -1,0 +1,1 @@
+"""Visualisation: Rerun recordings, viser scenes, figures (heavy libraries load lazily)."""
