@@ -35,7 +35,7 @@ def test_csv_import_round_trip(tmp_path):
     assert ds.units["U_t"] == "V"
     back = load_dataset("log")
     np.testing.assert_allclose(back.Z[:, 0], 4.0 - 0.01 * np.arange(101) * 0.1)
-    assert [r["name"] for r in list_datasets()] == ["log"]
+    assert [r["name"] for r in list_datasets() if r["source"] == "imported"] == ["log"]
 
 
 def test_parquet_and_mat_import(tmp_path):
@@ -174,3 +174,32 @@ def test_fuzz_malformed_csv_raises_only_import_error(tmp_path, header, rows, jun
     except DatasetImportError:
         return
     assert ds.T >= 2  # a file that passes is a valid dataset
+
+
+@settings(max_examples=100, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(T=st.integers(0, 30), data=st.data(),
+       nonfinite=st.sampled_from(["reject", "interpolate"]))
+def test_fuzz_corrupted_numeric_csv(tmp_path, T, data, nonfinite):
+    """Near-valid logs with random corruption (gaps, NaN/Inf, text, repeated or backward
+    time, dropped cells): either a valid dataset or the importer's own error."""
+    t = np.cumsum(data.draw(st.lists(st.floats(-0.5, 2.0), min_size=T, max_size=T)))
+    cols = {c: [repr(float(x)) for x in (t if c == "time" else np.sin(t + k))]
+            for k, c in enumerate(["time", "current", "voltage", "soc"])}
+    for _ in range(data.draw(st.integers(0, 4))):
+        if T == 0:
+            break
+        c = data.draw(st.sampled_from(list(cols)))
+        k = data.draw(st.integers(0, T - 1))
+        cols[c][k] = data.draw(st.sampled_from(["nan", "inf", "-inf", "", "abc", "1e999",
+                                                cols[c][max(k - 1, 0)]]))
+    lines = [",".join(cols)] + [",".join(cols[c][k] for c in cols) for k in range(T)]
+    if T and data.draw(st.booleans()):
+        lines[-1] = lines[-1].rsplit(",", 1)[0]  # a short last row
+    p = tmp_path / "corrupt.csv"
+    p.write_text("\n".join(lines))
+    try:
+        ds = import_file(p, "corrupt", mapping={**MAP, "nonfinite": nonfinite}, overwrite=True)
+    except DatasetImportError:
+        return
+    assert ds.T >= 2 and np.all(np.isfinite(ds.U)) and np.all(np.diff(ds.t) > 0)

@@ -25,7 +25,7 @@ def _ds(name="a", T=50):
 
 def test_save_list_load_delete_round_trip():
     save_dataset(_ds("cell-1"))
-    rows = list_datasets()
+    rows = [r for r in list_datasets() if r["source"] == "imported"]
     assert [r["name"] for r in rows] == ["cell-1"]
     assert rows[0]["source"] == "imported" and rows[0]["samples"] == 50
     assert rows[0]["dt"] == pytest.approx(0.5)
@@ -35,7 +35,7 @@ def test_save_list_load_delete_round_trip():
     info = dataset_info("cell-1")
     assert info["capacity_ah"] == [2.0, 1.9] and info["samples"] == 50
     delete_dataset("cell-1")
-    assert list_datasets() == []
+    assert [r for r in list_datasets() if r["source"] == "imported"] == []
     with pytest.raises(DatasetNotFoundError, match="^name: no dataset called 'cell-1'"):
         load_dataset("cell-1")
 
@@ -104,5 +104,5 @@ def test_unreadable_imported_file_is_listed_with_error():
     d = registry.imported_dir()
     d.mkdir(parents=True)
     (d / "broken.parquet").write_bytes(b"not parquet")
-    rows = list_datasets()
+    rows = [r for r in list_datasets() if r["source"] == "imported"]
     assert rows[0]["name"] == "broken" and rows[0]["error"].startswith("file:")
