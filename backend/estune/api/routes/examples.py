@@ -58,4 +58,5 @@ def example_job(path: Path) -> dict[str, Any]:
 def list_example_jobs() -> list[dict[str, Any]]:
     """Every ``jobs/*.yaml`` of the checkout, sorted by name, with its YAML text."""
     d = jobs_dir()
-    return [example_job(p) for p in sorted(d.glob("*.yaml"))] if d.is_dir() else []
+    paths = sorted(d.glob("*.yaml"), key=lambda p: p.stem) if d.is_dir() else []
+    return [example_job(p) for p in paths]
