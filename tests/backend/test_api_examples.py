@@ -25,6 +25,8 @@ def test_lists_the_repository_job_files_with_their_tunings(client: Any) -> None:
         ekf = next(e for e in battery["estimators"] if e["estimator"] == "ekf")
         assert ekf["config"]["R"] == [1.0e-3]
         assert battery["model"] == "battery"
+        # the parsed file too, so the dashboard can submit a variant of it as a job
+        assert battery["spec"]["job"] == "battery-soc-sim"
 
 
 def test_a_broken_file_is_reported_not_raised(client: Any, tmp_path: Path,

@@ -9,6 +9,8 @@ from typing import Any
 
 from fastapi import APIRouter
 
+from ..jsonsafe import jsonable
+
 router = APIRouter(prefix="/examples", tags=["examples"])
 
 #: job files are small; anything larger is not one of ours
@@ -50,7 +52,8 @@ def example_job(path: Path) -> dict[str, Any]:
     row.update({"job": raw.get("job"), "title": raw.get("title") or "",
                 "reproduces": raw.get("reproduces") or [],
                 "model": model.get("name") if isinstance(model, dict) else model,
-                "estimators": _estimators(raw), "text": text})
+                "estimators": _estimators(raw), "realisations": raw.get("realisations"),
+                "text": text, "spec": jsonable(raw)})
     return row
 
 
