@@ -16,13 +16,17 @@ It prints the points' count, the residual RMSE and the coefficients to paste int
 from __future__ import annotations
 
 import argparse
+import os
 from pathlib import Path
 
 import numpy as np
 
 from .battery import fit_ocv_polynomial, ocv_poly
 
-DEFAULT_DIR = Path(__file__).resolve().parents[3].parent / "shared" / "datasets" / \
+# the shared datasets folder beside the checkout (as in tests/backend/conftest.py)
+DEFAULT_DIR = Path(os.environ.get(
+    "ESTUNE_SHARED_DATASETS",
+    Path(__file__).resolve().parents[3].parent / "shared" / "datasets")) / \
     "nasa_randomized_battery_rw26"
 
 
