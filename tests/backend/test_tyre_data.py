@@ -95,3 +95,28 @@ def test_tyre_import_as_dataset(shared_datasets):
     assert info["samples"] == 5997
     ds2 = import_file(shared_datasets / TTC / "drivebrake.mat", "ttc-db")  # format guessed
     assert "SL" in ds2.input_names and ds2.T == 76484
+
+
+def test_generated_sweep_uses_the_current_fit(cornering, drivebrake):
+    """The bundled sweep's hard-coded parameters are the fit on the real data (so they
+    cannot drift from docs/results/tyre-fit without this test failing)."""
+    from estune.data import tyre_sweep as sw
+
+    res = tf.analyse(cornering, drivebrake, P=83.0, pso=False)
+    lam = np.linspace(-0.15, 0.15, 61)
+    fit = np.array([res["longitudinal"]["lsq"]["params"][n] for n in tf.MF_NAMES])
+    np.testing.assert_allclose(tf.magic_formula(lam, np.array(sw.MU_X)),
+                               tf.magic_formula(lam, fit), atol=2e-3)
+    assert sw.A_Y == pytest.approx(res["trail"]["a_y"], abs=1e-4)
+    assert sw.MU_Y[4] == pytest.approx(res["lateral"]["params"]["S_Hy"], abs=1e-4)
+
+
+def test_generated_sweep_is_deterministic_and_shaped():
+    from estune.data.tyre_sweep import tyre_sweep
+
+    a, b = tyre_sweep(seed=1), tyre_sweep(seed=1)
+    assert a.checksum() == b.checksum() and a.T == 3 * 2 * 800
+    assert a.input_names == ["SA", "SL", "FZ"] and a.provenance["source"] == "simulated"
+    clean = tyre_sweep(noise=0.0)
+    mu = clean.Z[:, 0] / clean.U[:, 2]
+    assert 1.2 < mu.max() < 1.4  # μx at λ = 0.15 from the fitted curve
