@@ -18,7 +18,7 @@ model:
 dataset:
   simulate: ev-friction
   options:
-    duration: 10.0
+    duration: 8.0
     substeps: 10
     mu_profile_kind: ramp
     mu_dry: 1.0

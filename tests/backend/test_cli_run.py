@@ -58,3 +58,21 @@ def test_bad_job_file_exits_2_with_one_line(tmp_path: Path, text: str, fragment:
     lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1, proc.stderr
     assert fragment in lines[0] and "Traceback" not in proc.stderr
+
+
+def test_real_battery_job_quick(tmp_path: Path) -> None:
+    """The committed battery job with the real compiled EKF, reduced by its quick: section."""
+    out = tmp_path / "bat"
+    res = CliRunner().invoke(app, ["run", str(REPO / "jobs" / "battery-soc-sim.yaml"),
+                                   "--out", str(out), "--quick"])
+    if res.exit_code == 2 and "is not available" in res.output:
+        pytest.skip(res.output)
+    assert res.exit_code == 0, res.output
+    doc = json.loads((out / "results.json").read_text())
+    assert [r["status"] for r in doc["runs"]] == ["ok"] * 4
+    soc = {r["label"]: r for r in doc["summary"] if r["variable"] == "SOC"
+           and r["metric"] == "r2"}
+    # both tunings track the state of charge; the published value sits beside ours
+    assert all(r["mean"] > 0.99 for r in soc.values())
+    assert soc["EKF thesis"]["published"] == 0.9993
+    assert "Table 9.2" in (out / "report.md").read_text()
