@@ -111,3 +111,13 @@ def test_broken_rda_is_a_clear_error(tmp_path):
     p.write_bytes(gzip.compress(b"RDX3\nX\n\x00\x00"))
     with pytest.raises(DatasetImportError, match="^file: truncated"):
         import_file(p, "rw1", format="nasa-rw")
+
+
+def test_unlogged_gaps_are_found_and_refused(rw26):
+    gaps = nasa_rw.record_gaps(rw26)
+    assert len(gaps) == 14 and all(g["duration_s"] > 6000 for g in gaps)
+    assert all(rw26.comments[g["before_step"]] == "pulsed load (rest)" for g in gaps)
+    with pytest.raises(DatasetImportError, match="^selection: the extract spans 1 stretch"):
+        nasa_rw.extract(rw26, {"start_step": 7, "hours": 3})
+    ds = nasa_rw.extract(rw26, {"start_step": 7, "hours": 3, "allow_gaps": True})
+    assert len(ds.meta["gaps"]) == 1

@@ -221,6 +221,16 @@ def _capacity_at(rec: RwRecord, t: np.ndarray) -> np.ndarray:
     return np.interp(t, tc, cc)
 
 
+def record_gaps(rec: RwRecord, min_gap_s: float = 300.0) -> list[dict[str, Any]]:
+    """Stretches without samples longer than ``min_gap_s`` (the regular maximum is 60 s).
+    In RW26 these are the 14 unlogged charges before the pulsed-load tests."""
+    d = np.diff(rec.time)
+    st = rec.step_index()
+    return [{"t_start_s": float(rec.time[k]), "duration_s": float(d[k]),
+             "after_step": int(st[k]), "before_step": int(st[k + 1])}
+            for k in np.flatnonzero(d > min_gap_s)]
+
+
 def full_charge_ends(rec: RwRecord) -> np.ndarray:
     """Sample index of the end of every charge or rest step that ends fully charged
     (>= 4.19 V). Rests count too: some records lack the charge before a pulsed-load test,
@@ -325,6 +335,9 @@ class Selection(BaseModel):
     samples: int | None = Field(default=None, ge=2, description="length in samples")
     dt: float = Field(default=10.0, gt=0, description="grid step [s]")
     ocv_order: int = Field(default=9, ge=1, le=15)
+    allow_gaps: bool = Field(
+        default=False, description="accept an extract spanning a stretch without samples "
+        "(an unlogged charge: its current would read as 0 A)")
 
 
 def parse_selection(raw: dict[str, Any] | Selection | None) -> Selection:
@@ -377,6 +390,13 @@ def extract(rec: RwRecord, selection: dict[str, Any] | Selection | None = None,
     grid = uniform_grid(t0, t1, sel.dt)
     if sel.samples is not None:
         grid = grid[:sel.samples]
+    gaps = [g for g in record_gaps(rec) if t0 <= g["t_start_s"] < grid[-1]]
+    if gaps and not sel.allow_gaps:
+        g = gaps[0]
+        raise DatasetImportError(
+            f"selection: the extract spans {len(gaps)} stretch(es) without samples, the first "
+            f"{g['duration_s']:.0f} s long after step {g['after_step']} (an unlogged charge); "
+            "choose another start or length, or set allow_gaps")
     soc = coulomb_soc(rec)
     if not np.isfinite(soc[i0]):
         raise DatasetImportError("selection.start_step: starts before the first full charge, "
@@ -397,6 +417,7 @@ def extract(rec: RwRecord, selection: dict[str, Any] | Selection | None = None,
         "selection": {**sel.model_dump(exclude_none=True), "start_step": start},
         "t0_record_s": t0, "start_date": rec.dates[start],
         "start_current_a": float(rec.current[i0]),
+        "gaps": [{**g, "t_start_s": g["t_start_s"] - t0} for g in gaps],
         "capacity_ah": [r["capacity_ah"] for r in caps],
         "capacity_table": caps,
         "ocv": ocv,
