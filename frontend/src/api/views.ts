@@ -113,3 +113,29 @@ export interface QuickRunResult {
   elapsed_s: number;
   id?: string;
 }
+
+export interface ExampleJob {
+  name: string;
+  file: string;
+  job?: string;
+  title?: string;
+  reproduces?: string[];
+  model?: string;
+  estimators?: { estimator: string; label: string; config: Record<string, unknown> }[];
+  realisations?: number | null;
+  text?: string;
+  spec?: Record<string, unknown>;
+  error?: string;
+}
+
+export interface Tuning {
+  id: string;
+  name: string;
+  model: string;
+  estimator: string;
+  dataset: string | null;
+  config: Record<string, unknown>;
+  metrics: Partial<RunMetrics> | null;
+  notes: string;
+  created_at: string;
+}

@@ -2,12 +2,14 @@
 // change re-runs the quick estimators and updates the plots and the metrics table in place.
 import { useCallback, useEffect, useMemo, useRef, useState } from "react";
 import { api } from "../api/client";
-import type { DatasetRow, EstimatorInfo, ModelInfo } from "../api/views";
+import type { DatasetRow, EstimatorInfo, ExampleJob, ModelInfo, Tuning } from "../api/views";
 import { Empty, ErrorBox, Loading } from "../components/status";
 import { TimeSeriesPlot } from "../plots/TimeSeriesPlot";
 import { useQueryState } from "../router";
 import { EstimatorCard, configFor, type Column, type RunState } from "../tune/EstimatorCard";
 import { MetricsTable } from "../tune/MetricsTable";
+import { MonteCarloButton } from "../tune/MonteCarlo";
+import { presetsFromJobs, presetsFromTunings } from "../tune/presets";
 import {
   isParameterState,
   nisData,
@@ -79,23 +81,34 @@ export function TunePage() {
   const models = useAsync((signal) => api.get("/api/models", { signal }) as unknown as Promise<ModelInfo[]>, []);
   const estimators = useAsync((signal) => api.get("/api/estimators", { signal }) as unknown as Promise<EstimatorInfo[]>, []);
 
+  const examples = useAsync((signal) => api.get("/api/examples/jobs", { signal }) as unknown as Promise<ExampleJob[]>, []);
   const dsList = datasets.data ?? [];
   const datasetName = q.get("dataset") ?? dsList.find((d) => !d.error)?.name ?? "";
   const ds = dsList.find((d) => d.name === datasetName);
   const modelName = q.get("model") ?? guessModel(ds, models.data ?? []) ?? "";
   const model = models.data?.find((m) => m.name === modelName);
   const ests = estimators.data ?? [];
+  const tunings = useAsync(
+    (signal) => (modelName ? (api.get("/api/tunings", { query: { model: modelName }, signal }) as unknown as Promise<Tuning[]>) : Promise.resolve([])),
+    [modelName],
+  );
+  const presets = useMemo(
+    () => [...presetsFromJobs(examples.data ?? []), ...presetsFromTunings(tunings.data ?? [])],
+    [examples.data, tunings.data],
+  );
 
   const [columns, setColumns] = useState<Column[]>([]);
   const [runs, setRuns] = useState<Record<string, RunState>>({});
 
-  // start with one EKF (or the first quick estimator) whenever the model changes
+  // start with one EKF (or the first quick estimator) whenever the model changes, on the first
+  // preset for it (the job files' tunings come first)
+  const presetsReady = !examples.loading;
   useEffect(() => {
-    if (!model || !ests.length) return;
+    if (!model || !ests.length || !presetsReady) return;
     const first = ests.find((e) => e.name === "ekf") ?? ests.find((e) => e.quick) ?? ests[0];
-    setColumns([{ id: `c${nextId++}`, estimator: first.name, config: configFor(first, model), color: COLORS[0] }]);
+    setColumns([{ id: `c${nextId++}`, estimator: first.name, config: configFor(first, model, presets), color: COLORS[0] }]);
     setRuns({});
-  }, [model?.name, ests.length]); // eslint-disable-line react-hooks/exhaustive-deps
+  }, [model?.name, ests.length, presetsReady]); // eslint-disable-line react-hooks/exhaustive-deps
 
   // the plots' width decides how many points the API sends back
   const [mainEl, setMainEl] = useState<HTMLDivElement | null>(null);
@@ -196,7 +209,8 @@ export function TunePage() {
                 model={model}
                 dataset={datasetName}
                 width={width}
-                extraPresets={[]}
+                presets={presets}
+                onSaved={tunings.reload}
                 canRemove={columns.length > 1}
                 state={runs[c.id]}
                 onRunState={onRunState}
@@ -213,12 +227,13 @@ export function TunePage() {
                 const est = ests.find((e) => e.quick && !columns.some((c) => c.estimator === e.name)) ?? ests.find((e) => e.quick) ?? ests[0];
                 setColumns((cs) => [
                   ...cs,
-                  { id: `c${nextId++}`, estimator: est.name, config: configFor(est, model), color: COLORS.find((x) => !used.has(x)) ?? COLORS[0] },
+                  { id: `c${nextId++}`, estimator: est.name, config: configFor(est, model, presets), color: COLORS.find((x) => !used.has(x)) ?? COLORS[0] },
                 ]);
               }}
             >
               Add estimator ({columns.length}/{MAX_COLUMNS})
             </button>
+            <MonteCarloButton model={model.name} columns={columns} examples={examples.data ?? []} />
           </>
         )}
       </aside>

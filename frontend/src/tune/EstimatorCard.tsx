@@ -6,6 +6,7 @@ import type { EstimatorInfo, ModelInfo, QuickRunResult } from "../api/views";
 import { SchemaForm, type ConfigValue, type ModelDims } from "../forms/SchemaForm";
 import { describeForm } from "../forms/schema";
 import { errorText } from "../components/status";
+import { SaveTuning } from "./SaveTuning";
 import { LatestRequest } from "./latest";
 import { defaultConfig, presetsFor, type Preset } from "./presets";
 
@@ -48,7 +49,9 @@ interface Props {
   model: ModelInfo;
   dataset: string;
   width: number;
-  extraPresets: Preset[];
+  presets: Preset[];
+  /** the last result of this column (saved with a tuning) */
+  onSaved: () => void;
   canRemove: boolean;
   onChange: (c: Column) => void;
   onRemove: () => void;
@@ -70,7 +73,7 @@ export function EstimatorCard(p: Props) {
     () => ({ states: model.states, outputs: model.outputs, inputs: model.inputs }),
     [model],
   );
-  const presets = presetsFor(model.name, column.estimator, p.extraPresets);
+  const presets = presetsFor(model.name, column.estimator, p.presets);
   const [presetId, setPresetId] = useState("");
 
   const onRunState = useRef(p.onRunState);
@@ -117,7 +120,7 @@ export function EstimatorCard(p: Props) {
               aria-label={`Estimator ${p.index + 1} type`}
               onChange={(e) => {
                 const est = estimators.find((x) => x.name === e.target.value);
-                if (est) p.onChange({ ...column, estimator: est.name, config: configFor(est, model, p.extraPresets) });
+                if (est) p.onChange({ ...column, estimator: est.name, config: configFor(est, model, p.presets) });
               }}
             >
               {estimators.map((e) => (
@@ -171,6 +174,9 @@ export function EstimatorCard(p: Props) {
           onChange={(config) => p.onChange({ ...column, config })}
         />
       )}
+      {info ? (
+        <SaveTuning model={model.name} dataset={dataset} config={column.config} metrics={p.state?.result?.metrics} onSaved={p.onSaved} />
+      ) : null}
       {info && !info.quick ? (
         <p className="quick-note">
           {info.name.toUpperCase()} is not a quick estimator: submit it as a job (Jobs page) to see it here.

@@ -1,7 +1,7 @@
-// Starting points for the forms: the thesis's published tunings (SPEC §5, quoted there from the
-// thesis tables) and, when the model has no preset, a neutral default derived from the model's
-// nominal scales. Best stored tunings come from the API and are merged in by the page.
-import type { ModelInfo } from "../api/views";
+// Starting points for the forms: the tunings in the repository's job files (the thesis's
+// published ones among them), the best stored tunings, and a neutral default derived from the
+// model's nominal scales.
+import type { ExampleJob, ModelInfo, Tuning } from "../api/views";
 import type { FieldDescriptor } from "../forms/schema";
 import { initialValue } from "../forms/schema";
 
@@ -15,35 +15,54 @@ export interface Preset {
   config: Record<string, unknown>;
 }
 
-// T9.2, battery simulation: x0 = [0, 0.9, 0.05, 0.05, 500]; EKF P0, Q, R as published.
-const T92 = {
-  x0: [0, 0.9, 0.05, 0.05, 500],
-  P0: [0.1, 0.01, 1e-5, 1e-5, 1e4],
-  Q: [1e-2, 1e-12, 1e-6, 1e-6, 1e-2],
-  R: [1e-3],
-};
+/**
+ * Presets from the repository's job files: every estimator entry of a job on this model (the
+ * thesis tunings live there). Entries with `match_noise` are skipped: their R is set by the job
+ * runner from each simulated dataset's noise, so the file's R is only a placeholder.
+ */
+export function presetsFromJobs(jobs: ExampleJob[]): Preset[] {
+  const out: Preset[] = [];
+  for (const j of jobs) {
+    if (j.error || !j.model) continue;
+    const rawEntries = ((j.spec?.estimators as Record<string, unknown>[] | undefined) ?? []);
+    const x0 = (j.spec?.x0 as { fixed?: number[] } | undefined)?.fixed;
+    (j.estimators ?? []).forEach((e, i) => {
+      if (rawEntries[i]?.match_noise) return;
+      out.push({
+        id: `job:${j.name}:${i}`,
+        title: `${e.label} — ${j.name}${j.reproduces?.length ? ` (${j.reproduces.join(", ")})` : ""}`,
+        source: `${j.file}: ${j.title ?? ""}`,
+        model: j.model!,
+        estimator: e.estimator,
+        config: { ...(x0 && !("x0" in e.config) ? { x0 } : {}), ...e.config, estimator: e.estimator },
+      });
+    });
+  }
+  return out;
+}
 
-export const THESIS_PRESETS: Preset[] = [
-  {
-    id: "thesis-t92-ekf",
-    title: "Thesis T9.2 (battery) EKF",
-    source: "SPEC §5 T9.2 (thesis ch. 9, battery simulation)",
-    model: "battery",
-    estimator: "ekf",
-    config: { estimator: "ekf", ...T92 },
-  },
-  {
-    id: "thesis-t92-ukf",
-    title: "Thesis T9.2 (battery) tuning on the UKF",
-    source: "SPEC §5 T9.2 EKF tuning, applied to the UKF for comparison",
-    model: "battery",
-    estimator: "ukf",
-    config: { estimator: "ukf", ...T92 },
-  },
-];
+/** Mean of a tuning's stored ARMSE values (lower is better), or +∞ when it has none. */
+export function tuningScore(t: Tuning): number {
+  const vals = Object.values(t.metrics?.armse ?? {}).filter((v): v is number => typeof v === "number" && Number.isFinite(v));
+  return vals.length ? vals.reduce((a, b) => a + b, 0) / vals.length : Number.POSITIVE_INFINITY;
+}
 
-export function presetsFor(model: string, estimator: string, extra: Preset[] = []): Preset[] {
-  return [...THESIS_PRESETS, ...extra].filter((p) => p.model === model && p.estimator === estimator);
+/** Stored tunings as presets, best (lowest mean ARMSE) first. */
+export function presetsFromTunings(tunings: Tuning[]): Preset[] {
+  return [...tunings]
+    .sort((a, b) => tuningScore(a) - tuningScore(b) || a.name.localeCompare(b.name))
+    .map((t) => ({
+      id: `tuning:${t.id}`,
+      title: `saved: ${t.name}`,
+      source: `stored tuning${t.dataset ? ` on ${t.dataset}` : ""}, ${t.created_at}`,
+      model: t.model,
+      estimator: t.estimator,
+      config: { ...t.config },
+    }));
+}
+
+export function presetsFor(model: string, estimator: string, all: Preset[]): Preset[] {
+  return all.filter((p) => p.model === model && p.estimator === estimator);
 }
 
 /**
