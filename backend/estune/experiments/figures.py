@@ -45,7 +45,7 @@ def write_figures(job: Any, results: list[Any], out_dir: Path, max_figures: int 
                 if lab in first:
                     ax.plot(first[lab].t, first[lab].estimate[:, j], lw=1.0, label=lab)
             ax.set_ylabel(var)
-            _robust_ylim(ax, ref.truth[:, j])
+            _robust_ylim(ax, ref.truth[:, j], [r.estimate[:, j] for r in first.values()])
         axes[0][0].legend(loc="best", fontsize=8)
         axes[-1][0].set_xlabel("t [s]")
         fig.suptitle(f"{job.job}: estimate vs truth, noise {noise:g} (seed {ref.run.seed})")
@@ -78,11 +78,18 @@ def write_figures(job: Any, results: list[Any], out_dir: Path, max_figures: int 
     return names
 
 
-def _robust_ylim(ax: Any, truth: np.ndarray) -> None:
-    """Keep a diverging estimate from flattening the truth to a line."""
+def _robust_ylim(ax: Any, truth: np.ndarray, estimates: list[np.ndarray]) -> None:
+    """Show the truth and most of each estimate, but keep one diverging estimate from
+    flattening the truth to a line (at most 5 truth spans beyond it)."""
     finite = truth[np.isfinite(truth)]
     if finite.size == 0:
         return
     lo, hi = float(finite.min()), float(finite.max())
-    pad = 0.5 * (hi - lo) if hi > lo else max(abs(hi), 1.0) * 0.5
+    span = hi - lo if hi > lo else max(abs(hi), 1.0) * 0.1
+    for e in estimates:
+        e = e[np.isfinite(e)]
+        if e.size:
+            lo = min(lo, max(float(np.percentile(e, 2)), lo - 5 * span))
+            hi = max(hi, min(float(np.percentile(e, 98)), hi + 5 * span))
+    pad = 0.08 * (hi - lo)
     ax.set_ylim(lo - pad, hi + pad)
