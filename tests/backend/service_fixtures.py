@@ -47,3 +47,27 @@ def client(settings: Any) -> Iterator[Any]:
 
     with TestClient(create_app(settings)) as c:
         yield c
+
+
+@pytest.fixture(params=["sqlite", pytest.param("postgres", marks=pytest.mark.postgres)])
+def store_url(request: Any) -> Iterator[str | None]:
+    """None (SQLite in the data dir) or a fresh schema on ESTUNE_TEST_POSTGRES_URL."""
+    if request.param == "sqlite":
+        yield None
+        return
+    pg = os.environ.get("ESTUNE_TEST_POSTGRES_URL")
+    if not pg:
+        pytest.skip("ESTUNE_TEST_POSTGRES_URL not set (.ci/run starts a PostgreSQL server)")
+    import uuid
+
+    from sqlalchemy import create_engine, text
+
+    schema = "t_" + uuid.uuid4().hex[:10]
+    admin = create_engine(pg)
+    with admin.begin() as c:
+        c.execute(text(f"CREATE SCHEMA {schema}"))
+    sep = "&" if "?" in pg else "?"
+    yield f"{pg}{sep}options=-csearch_path%3D{schema}"
+    with admin.begin() as c:
+        c.execute(text(f"DROP SCHEMA {schema} CASCADE"))
+    admin.dispose()

@@ -160,9 +160,9 @@ def test_bad_jobs_are_rejected_naming_the_field(client: Any, body: Any, field: s
     assert client.get("/api/jobs").json() == []  # nothing was stored
 
 
-def test_worker_lost_is_retried_then_succeeds(tmp_path: Path) -> None:
+def test_worker_lost_is_retried_then_succeeds(tmp_path: Path, store_url: Any) -> None:
     ex = Inline(lose_first=1)
-    m = manager(tmp_path, ex)
+    m = manager(tmp_path, ex, database_url=store_url)
     job_id = m.submit(JOB_YAML)
     assert run_until_done(m, job_id) == "succeeded"
     rows = run_rows(m, job_id)
@@ -180,13 +180,13 @@ def test_worker_lost_beyond_the_limit_fails_with_the_reason(tmp_path: Path) -> N
         assert "worker lost 2 times" in r.error
 
 
-def test_restart_requeues_and_every_run_is_stored_exactly_once(tmp_path: Path) -> None:
-    first = manager(tmp_path, Hanging())
+def test_restart_requeues_and_every_run_is_stored_exactly_once(tmp_path: Path, store_url: Any) -> None:
+    first = manager(tmp_path, Hanging(), database_url=store_url)
     job_id = first.submit(JOB_YAML)
     first.tick()  # dispatches units that will never come back: the server "dies" here
     assert {r.status for r in run_rows(first, job_id)} >= {"running"}
     ex = Inline()
-    second = manager(tmp_path, ex)
+    second = manager(tmp_path, ex, database_url=store_url)
     second.recover()
     assert {r.status for r in run_rows(second, job_id)} == {"pending"}
     assert run_until_done(second, job_id) == "succeeded"
@@ -211,9 +211,9 @@ def _spec(m: Any, job_id: str) -> Any:
         return s.get(Job, job_id).spec
 
 
-def test_cancel_stops_running_units(tmp_path: Path) -> None:
+def test_cancel_stops_running_units(tmp_path: Path, store_url: Any) -> None:
     ex = Hanging()
-    m = manager(tmp_path, ex)
+    m = manager(tmp_path, ex, database_url=store_url)
     job_id = m.submit(JOB_YAML)
     m.tick()
     assert m.cancel(job_id)
@@ -236,8 +236,8 @@ def test_time_limit_fails_the_job(tmp_path: Path) -> None:
 
 
 def test_artifact_writer_raising_fails_the_run_and_keeps_the_store_consistent(
-        tmp_path: Path) -> None:
-    m = manager(tmp_path, Inline())
+        tmp_path: Path, store_url: Any) -> None:
+    m = manager(tmp_path, Inline(), database_url=store_url)
 
     def disk_full(store: Any, rel: str, res: Any) -> str:
         def writer(tmp: Path) -> None:
