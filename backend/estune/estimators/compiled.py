@@ -7,9 +7,10 @@ it returns the Function itself, evaluated by CasADi's virtual machine.
 
 Two cache levels, so that a slider re-run never recompiles:
 - in-process, keyed by a cheap description (model name, params, Ts, substeps, options);
-- on disk under ``$ESTUNE_CACHE_DIR`` (default ``~/.cache/estune``), keyed by a hash of the
-  serialised symbolic function itself, so a change in a model or a filter can never pick up a
-  stale library.
+- on disk under ``$ESTUNE_CACHE_DIR`` (default ``~/.cache/estune``), keyed by that description
+  plus a hash of the source files the function is generated from (model and filter modules),
+  or, when those are unknown, a hash of the serialised symbolic function itself; either way a
+  change in a model or a filter never picks up a stale library.
 """
 
 from __future__ import annotations
@@ -69,39 +70,68 @@ def describe_key(parts: dict[str, Any]) -> str:
     return hashlib.sha256(blob).hexdigest()[:24]
 
 
+def sources_digest(paths: list[Path]) -> str | None:
+    """Hash of the contents of the source files a compiled function was generated from;
+    None when one cannot be read (then the disk cache keys on the symbolic function)."""
+    h = hashlib.sha256()
+    try:
+        for p in sorted(set(paths)):
+            h.update(p.read_bytes())
+    except OSError:
+        return None
+    return h.hexdigest()[:24]
+
+
 def get_compiled(memory_key: dict[str, Any], build: Callable[[str], ca.Function],
-                 jit: bool = True) -> Compiled:
+                 jit: bool = True,
+                 sources: Callable[[], list[Path] | None] | None = None) -> Compiled:
     """Return the function described by ``memory_key``, building it with ``build(name)`` once.
 
     ``build`` must return a Function called ``name`` (a valid C identifier); it is only called on
-    an in-process cache miss.
+    a cache miss. With ``sources`` (a callable giving the files the function is generated from:
+    model and filter code; only called on a miss), a compiled library on disk is found from the
+    key and the sources' contents without building anything; otherwise from a hash of the
+    serialised function (built first).
     """
     t0 = time.perf_counter()
     cc = compiler() if jit else None
-    mkey = describe_key({**memory_key, "backend": "gcc" if cc else "vm",
-                         "casadi": _CASADI_VERSION})
+    backend = "gcc" if cc else "vm"
+    mkey = describe_key({**memory_key, "backend": backend, "casadi": _CASADI_VERSION})
     with _LOCK:
         hit = _MEMORY.get(mkey)
     if hit is not None:
-        return Compiled(hit, time.perf_counter() - t0, "gcc" if cc else "vm", "memory")
-    fn = build(f"estune_{mkey}")
+        return Compiled(hit, time.perf_counter() - t0, backend, "memory")
+    files = sources() if (sources is not None and cc) else None
+    src = sources_digest(files) if files else None
+    fn: ca.Function | None = None
     cache = "new"
-    if cc is not None:
-        fn, cache = _compile(fn, cc)
+    if cc is not None and src is not None:
+        name = f"estune_{describe_key({'key': mkey, 'sources': src, 'cc': cc, 'flags': CFLAGS})}"
+        lib = cache_dir() / f"{name}.so"
+        if lib.exists():
+            fn, cache = ca.external(name, str(lib)), "disk"
+        else:
+            fn, cache = _compile(build(name), cc, lib)
+    elif cc is not None:
+        fn, cache = _compile(build(f"estune_{mkey}"), cc)
+    else:
+        fn = build(f"estune_{mkey}")
     with _LOCK:
         _MEMORY[mkey] = fn
-    return Compiled(fn, time.perf_counter() - t0, "gcc" if cc else "vm", cache)
+    return Compiled(fn, time.perf_counter() - t0, backend, cache)
 
 
-def _compile(fn: ca.Function, cc: str) -> tuple[ca.Function, str]:
-    """Generate C for ``fn``, compile it into the disk cache (atomically) and load it."""
-    digest = hashlib.sha256(
-        (fn.serialize() + _CASADI_VERSION + " ".join(CFLAGS) + cc).encode()).hexdigest()[:32]
+def _compile(fn: ca.Function, cc: str, lib: Path | None = None) -> tuple[ca.Function, str]:
+    """Generate C for ``fn``, compile it into the disk cache (atomically) and load it. Without
+    ``lib`` the library is named by a hash of the serialised function."""
     name = fn.name()
     out_dir = cache_dir()
-    lib = out_dir / f"{name}_{digest}.so"
-    if lib.exists():
-        return ca.external(name, str(lib)), "disk"
+    if lib is None:
+        digest = hashlib.sha256((fn.serialize() + _CASADI_VERSION + " ".join(CFLAGS) + cc)
+                                .encode()).hexdigest()[:32]
+        lib = out_dir / f"{name}_{digest}.so"
+        if lib.exists():
+            return ca.external(name, str(lib)), "disk"
     out_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=out_dir, prefix=".build-") as tmp:
         src_name = f"{name}.c"

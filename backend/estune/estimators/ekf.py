@@ -48,7 +48,7 @@ def build_step(model: Any, covariance_update: str) -> ca.Function:
     # predict (skipped on the first sample, whose prior is x0, P0)
     x_f, A = jac_F(x, u_prev)
     P_f = A @ P @ A.T + Q
-    pred_ok = ca.logic_and(all_finite(x_f), all_finite(P_f))
+    pred_ok = all_finite(x_f, P_f)
     use_pred = ca.logic_and(predict, pred_ok)
     x_p = ca.if_else(use_pred, x_f, x)
     P_p = ca.if_else(use_pred, P_f, P)

@@ -20,15 +20,18 @@ Time convention: ``x_hat[0]`` is the prior x0 updated with z[0]; for k >= 1 the 
 
 from __future__ import annotations
 
+import inspect
 import math
 import time
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import Any
 
 import casadi as ca
 import numpy as np
 from pydantic import Field
 
+from . import compiled
 from .base import KalmanConfig, Status, Trace, as_matrix, initial_state
 from .compiled import get_compiled
 
@@ -47,12 +50,16 @@ class FilterConfig(KalmanConfig):
 
 
 # ---- symbolic helpers ----------------------------------------------------------------------
-def all_finite(e: ca.SX) -> ca.SX:
-    """1 if every entry of ``e`` is finite (NaN and Inf fail ``|v| < inf``), else 0."""
-    ok = ca.SX(1)
-    for v in ca.vertsplit(ca.vec(e)):
-        ok = ca.logic_and(ok, ca.fabs(v) < ca.inf)
-    return ok
+def all_finite(*es: ca.SX) -> ca.SX:
+    """1 if every entry of the arguments is finite, else 0.
+
+    Checks the sum (NaN and ±Inf propagate through it, and ``|NaN| < inf`` is false): one
+    comparison instead of one per entry. Finite entries whose sum overflows (|·| ~ 1e308) also
+    count as non-finite, which is what they are about to become."""
+    total = ca.SX(0)
+    for e in es:
+        total = total + ca.sum1(ca.vec(e))
+    return ca.fabs(total) < ca.inf
 
 
 def any_of(flags: Sequence[ca.SX]) -> ca.SX:
@@ -153,12 +160,11 @@ def finish_step(model: Any, *, x_prior: ca.SX, P_prior: ca.SX, x_post: ca.SX, P_
                 any_missing: ca.SX, lb: ca.SX, ub: ca.SX, floor: ca.SX,
                 flags: dict[Status, ca.SX]) -> tuple[ca.SX, ca.SX, ca.SX]:
     """Common tail of an update: fall-backs, clipping, PD repair, and the output column y."""
-    # singular S: keep the prediction
-    x_u = ca.if_else(S_ok, x_post, x_prior)
-    P_u = ca.if_else(S_ok, P_post, P_prior)
-    fin = ca.logic_and(all_finite(x_u), all_finite(P_u))
-    x_u = ca.if_else(fin, x_u, x_prior)
-    P_u = ca.if_else(fin, P_u, P_prior)
+    # singular S or a non-finite update: keep the prediction
+    fin = all_finite(x_post, P_post)
+    ok = ca.logic_and(S_ok, fin)
+    x_u = ca.if_else(ok, x_post, x_prior)
+    P_u = ca.if_else(ok, P_post, P_prior)
     x_c, clipped = clip(x_u, lb, ub)
     P_u = symmetrise(P_u)
     _, pd = chol_checked(P_u)
@@ -172,7 +178,8 @@ def finish_step(model: Any, *, x_prior: ca.SX, P_prior: ca.SX, x_post: ca.SX, P_
     all_flags[Status.CLIPPED] = ca.logic_or(all_flags.get(Status.CLIPPED, 0), clipped)
     all_flags[Status.NOT_PD] = ca.logic_or(all_flags.get(Status.NOT_PD, 0), 1 - pd)
     all_flags[Status.SINGULAR_S] = ca.logic_and(1 - S_ok, any_meas)
-    all_flags[Status.NONFINITE] = ca.logic_or(all_flags.get(Status.NONFINITE, 0), 1 - fin)
+    all_flags[Status.NONFINITE] = ca.logic_or(all_flags.get(Status.NONFINITE, 0),
+                                              ca.logic_and(S_ok, 1 - fin))
     all_flags[Status.MISSING_MEASUREMENT] = any_missing
     status = sum(int(f) * v for f, v in all_flags.items())
     y = ca.vertcat(x_std, innov_out, nis_out, resid, status)
@@ -207,6 +214,30 @@ def chunk_loop(step: ca.Function, name: str, nx: int) -> ca.Function:
 
 
 # ---- the record driver ---------------------------------------------------------------------
+def source_files(model: Any, filter_module: str) -> list[Path] | None:
+    """The files a filter's compiled loop is generated from (for the disk-cache key): this
+    module, the filter module, the modules of the model's classes and the estune modules those
+    import names from (e.g. the tyre formulas). None when a class has no source file."""
+    import sys
+
+    here = Path(__file__)
+    paths = [here, Path(compiled.__file__), here.with_name(f"{filter_module}.py")]
+    for cls in type(model).__mro__:
+        if cls is object:
+            continue
+        try:
+            paths.append(Path(inspect.getfile(cls)))
+        except (TypeError, OSError):
+            return None
+        for value in vars(sys.modules[cls.__module__]).values():
+            mod = getattr(value, "__module__", None)
+            if isinstance(mod, str) and mod.startswith("estune.") and mod in sys.modules:
+                file = getattr(sys.modules[mod], "__file__", None)
+                if file:
+                    paths.append(Path(file))
+    return paths
+
+
 def model_columns(model: Any, dataset: Any) -> tuple[np.ndarray, np.ndarray]:
     """U and Z of the dataset in the model's input/output order (selected by name)."""
     out = []
@@ -285,13 +316,13 @@ def run_filter(name: str, model: Any, datasets: Sequence[Any], config: FilterCon
     def build(fname: str) -> ca.Function:
         return chunk_loop(build_step(), fname, nx)
 
-    comp = get_compiled(key, build, jit=config.jit)
+    comp = get_compiled(key, build, jit=config.jit, sources=lambda: source_files(model, name))
     fn = comp.fn
     if n_real > 1:
         fn = fn.map(n_real, "thread", MC_THREADS)
     # realisation r occupies columns [r*T_pad, (r+1)*T_pad) of the data
     D_all = [pack_data(U, Z, T_pad) for U, Z in cols]
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     x, P = X0, np.tile(P0, (1, n_real))
     X_parts, Y_parts = [], []
     for c in range(n_chunks):
@@ -303,7 +334,7 @@ def run_filter(name: str, model: Any, datasets: Sequence[Any], config: FilterCon
         x = Xc[:, CHUNK - 1::CHUNK]
         X_parts.append(Xc.reshape(nx, n_real, CHUNK))
         Y_parts.append(Yc.reshape(Yc.shape[0], n_real, CHUNK))
-    elapsed = time.perf_counter() - t0
+    elapsed, cpu = time.perf_counter() - t0, time.process_time() - c0
     X_all = np.concatenate(X_parts, axis=2)[:, :, :T]
     Y_all = np.concatenate(Y_parts, axis=2)[:, :, :T]
     traces = []
@@ -316,5 +347,7 @@ def run_filter(name: str, model: Any, datasets: Sequence[Any], config: FilterCon
             nis=Y[:, nx + nz].copy(), residuals=Y[:, nx + nz + 1:nx + 2 * nz + 1].copy(),
             status=status, time_per_sample_s=elapsed / (T * n_real), setup_s=comp.setup_s,
             extra={"backend": comp.backend, "cache": comp.cache, "batch": n_real,
+                   # process CPU time (all threads) per sample of the loop
+                   "cpu_per_sample_s": cpu / (T * n_real),
                    "P_final": P[:, r * nx:(r + 1) * nx].copy()}))
     return traces

@@ -45,11 +45,12 @@ def _setup(model: Any, dataset: Any, config: KalmanConfig, x0: np.ndarray | None
             "R": as_matrix(config.R, model.nz, "R")}
 
 
-def _trace(name: str, model: Any, xs: list, stds: list, innovs: list, nis: list, elapsed: float,
-           P: np.ndarray) -> Trace:
+def _trace(name: str, model: Any, xs: list, stds: list, innovs: list, nis: list,
+           stamps: list[float], P: np.ndarray) -> Trace:
+    dt = np.diff(np.asarray(stamps))
     return Trace(estimator=f"filterpy-{name}", state_names=model.state_names(),
                  x_hat=np.array(xs), x_std=np.array(stds), innovations=np.array(innovs),
-                 nis=np.array(nis), time_per_sample_s=elapsed / len(xs),
+                 nis=np.array(nis), sample_time_s=dt, time_per_sample_s=float(dt.mean()),
                  extra={"P_final": P})
 
 
@@ -72,7 +73,7 @@ def filterpy_ekf(model: Any, dataset: Any, config: KalmanConfig,
     kf = _EKF(model.nx, nz)
     kf.x, kf.P, kf.Q, kf.R = s["x0"].copy(), s["P0"].copy(), s["Q"], s["R"]
     xs, stds, innovs, nis = [], [], [], []
-    t0 = time.perf_counter()
+    stamps = [time.perf_counter()]
     for k in range(s["U"].shape[0]):
         if k > 0:
             kf.F = np.asarray(jac_F(kf.x, s["U"][k - 1])[1])
@@ -94,7 +95,8 @@ def filterpy_ekf(model: Any, dataset: Any, config: KalmanConfig,
         kf.x = np.clip(kf.x, s["lb"], s["ub"])
         xs.append(kf.x.copy())
         stds.append(np.sqrt(np.diag(kf.P)))
-    return _trace("ekf", model, xs, stds, innovs, nis, time.perf_counter() - t0, kf.P)
+        stamps.append(time.perf_counter())
+    return _trace("ekf", model, xs, stds, innovs, nis, stamps, kf.P)
 
 
 def filterpy_ukf(model: Any, dataset: Any, config: Any, x0: np.ndarray | None = None) -> Trace:
@@ -119,7 +121,7 @@ def filterpy_ukf(model: Any, dataset: Any, config: Any, x0: np.ndarray | None = 
     kf = UnscentedKalmanFilter(dim_x=n, dim_z=nz, dt=model.Ts, hx=hx, fx=fx, points=points)
     kf.x, kf.P, kf.Q, kf.R = s["x0"].copy(), s["P0"].copy(), s["Q"], s["R"]
     xs, stds, innovs, nis = [], [], [], []
-    t0 = time.perf_counter()
+    stamps = [time.perf_counter()]
     for k in range(s["U"].shape[0]):
         if k > 0:
             kf.predict(u=s["U"][k - 1])
@@ -136,7 +138,8 @@ def filterpy_ukf(model: Any, dataset: Any, config: Any, x0: np.ndarray | None = 
         kf.x = np.clip(kf.x, s["lb"], s["ub"])
         xs.append(kf.x.copy())
         stds.append(np.sqrt(np.diag(kf.P)))
-    return _trace("ukf", model, xs, stds, innovs, nis, time.perf_counter() - t0, kf.P)
+        stamps.append(time.perf_counter())
+    return _trace("ukf", model, xs, stds, innovs, nis, stamps, kf.P)
 
 
 def relative_difference(a: np.ndarray, b: np.ndarray) -> float:

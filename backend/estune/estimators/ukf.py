@@ -109,7 +109,7 @@ def build_step(model: Any, centre: bool) -> ca.Function:
     x_f = sum((w * f for w, f in zip(wm, fx, strict=True)), ca.SX.zeros(model.nx))
     P_f = sum(((w * (f - x_f)) @ (f - x_f).T for w, f in zip(wc, fx, strict=True)),
               ca.SX.zeros(model.nx, model.nx)) + Q
-    pred_ok = ca.logic_and(all_finite(x_f), all_finite(P_f))
+    pred_ok = all_finite(x_f, P_f)
     use_pred = ca.logic_and(predict, pred_ok)
     x_p = ca.if_else(use_pred, x_f, x)
     P_p = ca.if_else(use_pred, P_f, P)
