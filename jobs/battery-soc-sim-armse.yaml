@@ -4,6 +4,11 @@
 # (the thesis does not print its range). MHE is added as a further estimator entry.
 job: battery-soc-sim-armse
 title: "Battery SOC ARMSE over random initial estimates (thesis Table 9.3)"
+description: >-
+  Plant: Thevenin cell with the OCV fitted to NASA RW26 (docs/models.md), C_n = 2.1002 Ah,
+  truth R_s 0.055 → 0.060 Ω, R_p 0.045 → 0.040 Ω, C_p 1500 → 1700 F (linear drift; our choice,
+  the thesis does not print its truth), random-walk current (new setpoint every minute, SOC
+  swept between ≈ 0.15 and 0.9). Noise 0.03 % of the rms voltage ≈ 1.1 mV.
 reproduces: [T9.3]
 model:
   name: battery

@@ -9,6 +9,11 @@
 # estimator entry.
 job: battery-soc-sim
 title: "Battery SOC and parameters, simulated random-walk cell (thesis Table 9.2)"
+description: >-
+  Plant: Thevenin cell with the OCV fitted to NASA RW26 (docs/models.md), C_n = 2.1002 Ah,
+  truth R_s 0.055 → 0.060 Ω, R_p 0.045 → 0.040 Ω, C_p 1500 → 1700 F (linear drift; our choice,
+  the thesis does not print its truth), random-walk current (new setpoint every minute, SOC
+  swept between ≈ 0.15 and 0.9). Noise 0.03 % of the rms voltage ≈ 1.1 mV.
 reproduces: [T9.2]
 model:
   name: battery

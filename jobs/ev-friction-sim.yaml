@@ -10,6 +10,12 @@
 # MHE entries (Q = diag(0.1, 1, 1, 1, 1), N = 10) are added as further estimator entries.
 job: ev-friction-sim
 title: "EV friction level μp, simulated dry-to-wet road (thesis Tables 8.2–8.4)"
+description: >-
+  Plant: Table 8.1 constants with c = c_aer/m (SPEC check), 10 RK4 sub-steps per 0.002 s
+  sample in plant and filters, F_z = m g / 4. Inputs: synthetic rear-motor currents around 4 A
+  (the Bucknell currents are not available here), the same for every realisation; start at
+  1 m/s rolling freely; true μp ramps from 1.0 to 0.5 over 1 s at 40 % of the run. Noise on v
+  only, as a fraction of its rms. Initial estimates drawn per realisation from the box in x0.
 reproduces: [T8.2, T8.3, T8.4]
 model:
   name: ev_longitudinal

@@ -3,6 +3,11 @@
 # Same plant and tunings as jobs/quarter-car-slip.yaml; P0 covers the x0 spread.
 job: quarter-car-slip-armse
 title: "Quarter-car slip ARMSE, x0 ~ U[0, 1], five noise levels (thesis Tables 7.2, 7.3)"
+description: >-
+  Same plant as quarter-car-slip. Each realisation draws the initial estimate of v and ω from
+  U[0, 1] (the truth starts at v = 1 m/s, ω = 3.33 rad/s) and its own noise. The truth has no
+  process noise, so a filter that trusts the model more (large R) converges closer; R is
+  noise-matched with a floor of 1e-6.
 reproduces: [T7.2, T7.3]
 model:
   name: quarter_car

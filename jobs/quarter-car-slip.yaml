@@ -6,6 +6,13 @@
 # MHE entries are added as further estimators (label "MHSE").
 job: quarter-car-slip
 title: "Quarter-car slip, known initial state, 1 % noise (thesis Table 7.1)"
+description: >-
+  Plant: quarter of a 1500 kg car on dry asphalt (Burckhardt), m = 375 kg, r = 0.3 m,
+  J = 1 kg m² (our choices, docs/models.md), 50 RK4 sub-steps per 0.01 s sample in the plant
+  and in the filters. Start at v = 1 m/s rolling freely; the P controller (k_p = 80) first
+  spins the wheel (slip up to ≈ 15), then slip settles near 4e-4. Noise: 1 % of the rms of ω
+  (≈ 1.4 rad/s). The thesis gives neither its car constants nor its EKF/UKF covariances for this
+  chapter, so the comparison is of magnitude, not digit for digit.
 reproduces: [T7.1, T7.3]
 model:
   name: quarter_car
