@@ -202,3 +202,17 @@ def test_committed_job_files_are_valid(path: Path) -> None:
         if "is not available" in str(exc):
             pytest.skip(f"an estimator of {path.name} has not landed: {exc}")
         raise
+
+
+def test_executor_map_gives_the_same_results(fake: None) -> None:
+    from concurrent.futures import ThreadPoolExecutor
+
+    job = runner.load_job(fakes.job_dict())
+    seen: list[tuple[int, int]] = []
+    with ThreadPoolExecutor(max_workers=2) as ex:
+        par = runner.run_estimation_job(job, None, progress=lambda d, n, r: seen.append((d, n)),
+                                        executor=ex)
+    ser = runner.run_estimation_job(job, None)
+    assert [r.run_id for r in par] == [r.run_id for r in ser]
+    assert [r.metrics["rmse"] for r in par] == [r.metrics["rmse"] for r in ser]
+    assert seen[-1] == (12, 12) and len(seen) == 12
