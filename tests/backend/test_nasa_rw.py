@@ -121,3 +121,34 @@ def test_unlogged_gaps_are_found_and_refused(rw26):
         nasa_rw.extract(rw26, {"start_step": 7, "hours": 3})
     ds = nasa_rw.extract(rw26, {"start_step": 7, "hours": 3, "allow_gaps": True})
     assert len(ds.meta["gaps"]) == 1
+
+
+def _synthetic_low_current_record():
+    """Two 0.04 A discharges of a cell whose OCV is known (plus a reference discharge)."""
+    from estune.data.ocv import ocv_eval
+
+    true = [3.7, 0.25, 0.05, 0.1]
+    steps = [{"comment": "reference discharge", "type": "D", "date": "", "time": [0.0, 3600.0],
+              "relativeTime": [0.0, 3600.0], "voltage": [4.1, 3.3], "current": [2.0, 2.0],
+              "temperature": [25.0, 25.0]}]
+    t0 = 4000.0
+    for _ in range(2):
+        t = t0 + np.arange(0, 2.0 * 3600 / 0.04, 60.0)
+        soc = 1 - (t - t[0]) * 0.04 / 3600 / 2.0
+        steps.append({"comment": "low current discharge at 0.04A", "type": "D", "date": "",
+                      "time": t, "relativeTime": t - t[0], "voltage": ocv_eval(true, soc)
+                      - 0.04 * 0.05, "current": np.full(t.size, 0.04),
+                      "temperature": np.full(t.size, 25.0)})
+        t0 = t[-1] + 10
+    return nasa_rw._build("RW9", "p", "d", steps), true
+
+
+def test_low_current_discharges_are_preferred_for_the_ocv():
+    rec, true = _synthetic_low_current_record()
+    fit = nasa_rw.fit_record_ocv(rec, order=5)
+    assert fit["source"].startswith("voltage along the low-current")
+    s = np.linspace(0.02, 0.98, 50)
+    # recovers the curve up to the 2 mV ohmic drop of 0.04 A through 50 mΩ
+    np.testing.assert_allclose(ocv_eval(fit["coeffs"], s), ocv_eval(true, s) - 0.002, atol=1e-3)
+    with pytest.raises(DatasetImportError, match="^selection.ocv_source"):
+        nasa_rw.fit_record_ocv(rec, source="bogus")

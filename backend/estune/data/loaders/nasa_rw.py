@@ -12,7 +12,8 @@ time, voltage, current (discharge > 0), temperature), sampled non-uniformly (1 s
   nearest reference discharges (interpolated in time);
 * ``ocv_points(rec)`` / ``fit_record_ocv(rec)``: rest-end voltages of the pulsed-load tests
   (10 min at 1 A, 20 min rest, down to 3.2 V), SOC counted within each test and normalised
-  by the charge that test delivered, and an OCV(SOC) polynomial fitted to them;
+  by the charge that test delivered, and an OCV(SOC) polynomial fitted to them (or, where a
+  cell has low-current discharges, the voltage along them: ``low_current_points``);
 * ``extract(rec, selection)``: a uniform-grid ``Dataset`` (input ``i`` [A], output ``U_t``
   [V], truth ``SOC`` [-] as the only state column) for a selection such as
   ``{"start_step": 37, "hours": 9, "dt": 10}``; current is averaged over each sample
@@ -300,21 +301,64 @@ def ocv_points(rec: RwRecord, include_cutoff: bool = False) -> dict[str, np.ndar
             "test": np.array(group), "t": np.array(tt)}
 
 
-def fit_record_ocv(rec: RwRecord, order: int = 9, holdout_every: int = 4) -> dict[str, Any]:
-    """OCV(SOC) fit from the pulsed-load rests; every ``holdout_every``-th test is held out
-    for the reported RMS, the stored coefficients use all tests. The RMS including the
-    cut-off rests (not fitted) is reported as ``rms_with_cutoff_v``."""
+LOW_CURRENT_RE = re.compile(r"low current discharge", re.IGNORECASE)
+
+
+def low_current_points(rec: RwRecord, per_step: int = 200) -> dict[str, np.ndarray]:
+    """Voltage along every low-current discharge step (some NASA cells have 0.04 A ones),
+    which stays within a few mV of the OCV; SOC = 1 − (charge so far) / (charge of the step).
+    ``per_step`` points are taken evenly in charge from each step."""
+    soc, volt, group, tt = [], [], [], []
+    for k, c in enumerate(rec.comments):
+        if not LOW_CURRENT_RE.search(c) or rec.count[k] < 10:
+            continue
+        sl = rec.step_slice(k)
+        t, i, v = rec.time[sl], rec.current[sl], rec.voltage[sl]
+        q = np.r_[0.0, np.cumsum(0.5 * (i[1:] + i[:-1]) * np.diff(t))]
+        if q[-1] <= 0:
+            continue
+        pick = np.unique(np.searchsorted(q, np.linspace(0, q[-1], per_step)).clip(0, len(q) - 1))
+        soc += list(1.0 - q[pick] / q[-1])
+        volt += list(v[pick])
+        group += [k] * len(pick)
+        tt += list(t[pick])
+    return {"soc": np.array(soc), "ocv": np.array(volt), "test": np.array(group),
+            "t": np.array(tt)}
+
+
+def fit_record_ocv(rec: RwRecord, order: int = 9, holdout_every: int = 4,
+                   source: str = "auto") -> dict[str, Any]:
+    """OCV(SOC) fit from the cell's own data; every ``holdout_every``-th test is held out for
+    the reported RMS, the stored coefficients use all tests.
+
+    ``source``: ``"low-current"`` (voltage along low-current discharges), ``"pulsed"``
+    (rest-end voltages of the pulsed-load tests; the RMS including the cut-off rests, which
+    are not fitted, is reported as ``rms_with_cutoff_v``), or ``"auto"``: low-current
+    discharges where the cell has at least two, else the pulsed-load rests."""
     from estune.data.ocv import ocv_eval
 
-    pts = ocv_points(rec)
-    if len(pts["soc"]) <= order:
+    if source not in ("auto", "pulsed", "low-current"):
+        raise DatasetImportError(f"selection.ocv_source: {source!r} is not auto, pulsed or "
+                                 "low-current")
+    low = low_current_points(rec) if source in ("auto", "low-current") else None
+    use_low = low is not None and len(np.unique(low["test"])) >= 2
+    if source == "low-current" and not use_low:
+        raise DatasetImportError("selection.ocv_source: the cell has fewer than two "
+                                 "low-current discharges")
+    pts = low if use_low and low is not None else ocv_points(rec)
+    kind = "low-current discharges" if use_low else "pulsed-load rests"
+    if len(pts["soc"]) <= order or len(np.unique(pts["test"])) < 2:
         raise DatasetImportError(
-            f"step.comment: {len(pts['soc'])} pulsed-load rest points, too few for an OCV fit")
+            f"step.comment: {len(pts['soc'])} points from {kind}, too few for an OCV fit")
     out = fit_ocv(pts["soc"], pts["ocv"], pts["test"], order=order, holdout_every=holdout_every)
+    out["soc_range"] = [float(pts["soc"].min()), float(pts["soc"].max())]
+    if use_low:
+        out["source"] = ("voltage along the low-current discharges; SOC counted within each "
+                         "discharge and normalised by its total charge")
+        return out
     allp = ocv_points(rec, include_cutoff=True)
     out["rms_with_cutoff_v"] = float(np.sqrt(np.mean(
         (ocv_eval(out["coeffs"], allp["soc"]) - allp["ocv"]) ** 2)))
-    out["soc_range"] = [float(pts["soc"].min()), float(pts["soc"].max())]
     out["source"] = ("rest-end voltages of the pulsed-load tests (1 A, 10 min pulses, 20 min "
                      "rests); SOC counted within each test and normalised by its total charge")
     return out
@@ -335,6 +379,7 @@ class Selection(BaseModel):
     samples: int | None = Field(default=None, ge=2, description="length in samples")
     dt: float = Field(default=10.0, gt=0, description="grid step [s]")
     ocv_order: int = Field(default=9, ge=1, le=15)
+    ocv_source: str = Field(default="auto", description="auto | pulsed | low-current")
     allow_gaps: bool = Field(
         default=False, description="accept an extract spanning a stretch without samples "
         "(an unlogged charge: its current would read as 0 A)")
@@ -409,7 +454,7 @@ def extract(rec: RwRecord, selection: dict[str, Any] | Selection | None = None,
     i_g = resample_mean(t, cur, grid)
     v_g = resample_linear(t, volt, grid)
     s_g = resample_linear(t, soc, grid)
-    ocv = fit_record_ocv(rec, order=sel.ocv_order)
+    ocv = fit_record_ocv(rec, order=sel.ocv_order, source=sel.ocv_source)
     caps = capacity_table(rec)
     c_now = float(_capacity_at(rec, np.array([t0]))[0])
     meta = {
