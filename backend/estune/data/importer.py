@@ -282,12 +282,15 @@ def read_file(path: str | Path, name: str, format: str | None = None,
     fmt = format or guess_format(p)
     if fmt not in FORMATS:
         raise DatasetImportError(f"format: {fmt!r} is not one of {', '.join(FORMATS)}")
-    prov = {"source": "import", "file": source_name or p.name, "format": fmt}
+    # loaders of known sources name the source themselves; a plain table is the user's
+    prov: dict[str, Any] = {"file": source_name or p.name, "format": fmt}
     try:
         if fmt in ("csv", "parquet", "mat"):
             from estune.data.loaders.tabular import load_tabular
 
-            return load_tabular(p, fmt, mapping, name, provenance=prov, nonfinite=nonfinite)
+            return load_tabular(p, fmt, mapping, name, provenance={"source": "user import",
+                                                                   **prov},
+                                nonfinite=nonfinite)
         if fmt == "nasa-rw":
             from estune.data.loaders.nasa_rw import load_extract
 

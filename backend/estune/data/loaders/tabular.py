@@ -133,7 +133,9 @@ def load_tabular(path: Path, fmt: str, mapping: ColumnMapping | dict[str, Any] |
             raise DatasetImportError(
                 f"mapping: {path.name} is not an estune dataset; give a column mapping") from None
         ds.name = name
-        ds.provenance = {**ds.provenance, **(provenance or {})}
+        # an exported estune dataset keeps its own source (NASA cell, simulator, ...)
+        extra = {k: v for k, v in (provenance or {}).items() if k != "source"}
+        ds.provenance = {**ds.provenance, **extra}
         return ds
     if not mapping:
         raise DatasetImportError(
