@@ -57,6 +57,30 @@ function MatrixField({ f, value, onChange, dims, estimator }: {
 }) {
   const vars = varsFor(f, dims);
   const n = dimSize(f.dim, { states: dims.states.length, outputs: dims.outputs.length, inputs: dims.inputs.length });
+  if (value === null || value === undefined) {
+    // optional weight left to the estimator's default
+    return (
+      <fieldset className="matrix-field" data-field={f.name}>
+        <legend title={f.description}>{f.label}</legend>
+        <label className="check">
+          <input type="checkbox" checked={false} onChange={() => onChange(Array.from({ length: n ?? 1 }, () => 1))} /> set {f.name}
+          <span className="muted"> (now: the estimator's default)</span>
+        </label>
+      </fieldset>
+    );
+  }
+  if (typeof value === "number") {
+    // a scalar weight applies to every entry
+    return (
+      <fieldset className="matrix-field" data-field={f.name}>
+        <legend title={f.description}>{f.label} <span className="muted">scalar (every entry)</span></legend>
+        <LogSlider testId={`${estimator}-${f.name}-all`} label={`${f.name} (all)`} value={value} allowZero onChange={onChange} />
+        <button type="button" className="link small" onClick={() => onChange(Array.from({ length: n ?? 1 }, () => value))}>
+          Set per entry
+        </button>
+      </fieldset>
+    );
+  }
   const full = !isDiagonal(value);
   const diag = diagonalOf(value);
   const problem = checkMatrix(value, n, f.name);
@@ -88,6 +112,11 @@ function MatrixField({ f, value, onChange, dims, estimator }: {
       >
         {full ? "Use diagonal only" : "Enter full matrix"}
       </button>
+      {f.nullable ? (
+        <button type="button" className="link small" onClick={() => onChange(null)}>
+          Use the default
+        </button>
+      ) : null}
     </fieldset>
   );
 }

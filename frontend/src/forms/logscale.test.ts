@@ -47,5 +47,7 @@ describe("number entry and display", () => {
     expect(fmt(123456)).toBe("1.23e5");
     expect(fmt(null)).toBe("—");
     expect(fmt(Number.NaN)).toBe("—");
+    expect(fmt("0.0003")).toBe("3.00e-4");
+    expect(fmt("n/a")).toBe("—");
   });
 });

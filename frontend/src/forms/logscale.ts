@@ -33,7 +33,9 @@ export function roundSig(x: number, digits: number): number {
 }
 
 /** Compact number formatting for labels and tables: 1.23e-4, 0.0123, 12.3, 1.23e+5. */
-export function fmt(x: number | null | undefined, digits = 3): string {
+export function fmt(value: number | string | null | undefined, digits = 3): string {
+  // stored records may carry numbers as strings (e.g. a noise level); show them as numbers
+  const x = typeof value === "string" ? (value.trim() === "" ? NaN : Number(value)) : value;
   if (x === null || x === undefined || Number.isNaN(x)) return "—";
   if (!Number.isFinite(x)) return x > 0 ? "∞" : "−∞";
   if (x === 0) return "0";

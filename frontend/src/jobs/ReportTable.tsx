@@ -1,0 +1,85 @@
+// A job's summary rows (results.json "summary") with the published value beside ours.
+import { useState } from "react";
+import { fmt } from "../forms/logscale";
+
+export interface SummaryRow {
+  estimator: string;
+  label: string;
+  variable: string;
+  metric: string;
+  noise: number | null;
+  mean: number | null;
+  std: number | null;
+  n: number;
+  published: number | null | { value?: number; source?: string };
+}
+
+export function publishedValue(p: SummaryRow["published"]): { value: number | null; source?: string } {
+  if (p === null || p === undefined) return { value: null };
+  if (typeof p === "number") return { value: p };
+  return { value: typeof p.value === "number" ? p.value : null, source: p.source };
+}
+
+/** ours / published, when both are finite and the published value is not zero. */
+export function ratio(ours: number | null, published: number | null): number | null {
+  if (ours === null || published === null || !Number.isFinite(ours) || !Number.isFinite(published) || published === 0) return null;
+  return ours / published;
+}
+
+export function ReportTable({ rows: all }: { rows: SummaryRow[] }) {
+  const metrics = [...new Set(all.map((r) => r.metric))];
+  const [metric, setMetric] = useState(() => (metrics.includes("armse") ? "armse" : ""));
+  const [onlyPublished, setOnlyPublished] = useState(false);
+  if (!all.length) return <p className="muted">This job has no summary rows.</p>;
+  const rows = all.filter((r) => (!metric || r.metric === metric) && (!onlyPublished || publishedValue(r.published).value !== null));
+  return (
+    <div className="table-scroll">
+      <div className="toolbar">
+        <label>
+          metric{" "}
+          <select value={metric} onChange={(e) => setMetric(e.target.value)}>
+            <option value="">all</option>
+            {metrics.map((m) => <option key={m} value={m}>{m}</option>)}
+          </select>
+        </label>
+        <label className="check">
+          <input type="checkbox" checked={onlyPublished} onChange={(e) => setOnlyPublished(e.target.checked)} /> only rows with a published value
+        </label>
+        <span className="muted small">{rows.length} of {all.length} rows</span>
+      </div>
+      <table className="data" data-testid="job-report">
+        <thead>
+          <tr>
+            <th scope="col">estimator (tuning)</th>
+            <th scope="col">variable</th>
+            <th scope="col">metric</th>
+            <th scope="col">noise</th>
+            <th scope="col">ours: mean ± std (n)</th>
+            <th scope="col">published</th>
+            <th scope="col">ours / published</th>
+          </tr>
+        </thead>
+        <tbody>
+          {rows.map((r, i) => {
+            const pub = publishedValue(r.published);
+            const q = ratio(r.mean, pub.value);
+            return (
+              <tr key={i}>
+                <td>{r.label || r.estimator}</td>
+                <td>{r.variable}</td>
+                <td>{r.metric}</td>
+                <td>{fmt(r.noise)}</td>
+                <td>
+                  {fmt(r.mean, 4)}
+                  {r.std !== null && r.n > 1 ? ` ± ${fmt(r.std, 2)}` : ""} <span className="muted">({r.n})</span>
+                </td>
+                <td title={pub.source}>{fmt(pub.value, 4)}</td>
+                <td>{q === null ? "—" : fmt(q, 3)}</td>
+              </tr>
+            );
+          })}
+        </tbody>
+      </table>
+    </div>
+  );
+}

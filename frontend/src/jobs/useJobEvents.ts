@@ -1,0 +1,170 @@
+// Live state of one job from the WebSocket /api/jobs/{id}/events: a snapshot first (status,
+// progress, the log so far), then status, progress, log and finished-run events. If the socket
+// cannot be opened the hook polls the REST endpoints instead.
+import { useEffect, useReducer } from "react";
+import { api, wsUrl } from "../api/client";
+
+export interface JobRow {
+  id: string;
+  name: string;
+  kind: string;
+  status: string;
+  progress: Record<string, number>;
+  error: string | null;
+  cancel_requested?: boolean;
+  created_at?: string;
+  started_at?: string | null;
+  finished_at?: string | null;
+}
+
+export interface LogLine {
+  id?: number;
+  ts?: string;
+  level: string;
+  message: string;
+}
+
+export interface PartialTrace {
+  t: number[];
+  estimate: Record<string, (number | null)[]>;
+  truth: Record<string, (number | null)[]>;
+}
+
+export interface RunEvent {
+  run_id: string;
+  status: string;
+  label: string;
+  seed: number | null;
+  noise: number | null;
+  metrics?: Record<string, unknown> | null;
+  error?: string | null;
+  partial?: PartialTrace | null;
+}
+
+export interface JobLive {
+  job?: JobRow;
+  logs: LogLine[];
+  runs: RunEvent[];
+  connected: boolean;
+  error?: string;
+}
+
+type Action =
+  | { type: "reset" }
+  | { type: "connected"; value: boolean }
+  | { type: "snapshot"; job: JobRow; logs: LogLine[] }
+  | { type: "status"; status: string; error?: string | null; progress?: Record<string, number> }
+  | { type: "progress"; progress: Record<string, number> }
+  | { type: "log"; line: LogLine }
+  | { type: "run"; run: RunEvent }
+  | { type: "error"; detail: string };
+
+export const FINAL = ["succeeded", "failed", "cancelled"];
+
+/** Apply one event to the live state (pure; unit-tested). */
+export function reduceJob(s: JobLive, a: Action): JobLive {
+  switch (a.type) {
+    case "reset":
+      return { logs: [], runs: [], connected: false };
+    case "connected":
+      return { ...s, connected: a.value };
+    case "snapshot":
+      return { ...s, job: a.job, logs: a.logs, error: undefined };
+    case "status":
+      return s.job
+        ? { ...s, job: { ...s.job, status: a.status, error: a.error ?? s.job.error, progress: a.progress ?? s.job.progress } }
+        : s;
+    case "progress":
+      return s.job ? { ...s, job: { ...s.job, progress: a.progress } } : s;
+    case "log":
+      return { ...s, logs: [...s.logs, a.line].slice(-2000) };
+    case "run":
+      return { ...s, runs: [...s.runs.filter((r) => r.run_id !== a.run.run_id), a.run] };
+    case "error":
+      return { ...s, error: a.detail };
+  }
+}
+
+/** Parse one WebSocket message into an action (unknown types are ignored). */
+export function eventToAction(msg: Record<string, unknown>): Action | null {
+  switch (msg.type) {
+    case "snapshot":
+      return { type: "snapshot", job: msg.job as JobRow, logs: (msg.logs as LogLine[]) ?? [] };
+    case "status":
+      return { type: "status", status: String(msg.status), error: (msg.error as string | null) ?? null, progress: msg.progress as Record<string, number> | undefined };
+    case "progress":
+      return { type: "progress", progress: msg.progress as Record<string, number> };
+    case "log":
+      return { type: "log", line: { level: String(msg.level ?? "info"), message: String(msg.message ?? "") } };
+    case "run":
+      return { type: "run", run: msg as unknown as RunEvent };
+    case "error":
+      return { type: "error", detail: String(msg.detail ?? "error") };
+    default:
+      return null;
+  }
+}
+
+export function useJobEvents(jobId: string | null): JobLive {
+  const [state, dispatch] = useReducer(reduceJob, { logs: [], runs: [], connected: false });
+  useEffect(() => {
+    dispatch({ type: "reset" });
+    if (!jobId) return;
+    let closed = false;
+    let timer: ReturnType<typeof setTimeout> | null = null;
+    let lastLog = 0;
+
+    // fallback: poll the REST endpoints until the job is final
+    const poll = async () => {
+      if (closed) return;
+      try {
+        const job = (await api.get("/api/jobs/{job_id}", { path: { job_id: jobId } })) as unknown as JobRow;
+        const logs = (await api.get("/api/jobs/{job_id}/logs", { path: { job_id: jobId }, query: { after: lastLog } })) as unknown as LogLine[];
+        if (closed) return;
+        if (lastLog === 0) dispatch({ type: "snapshot", job, logs });
+        else {
+          dispatch({ type: "status", status: job.status, error: job.error, progress: job.progress });
+          logs.forEach((line) => dispatch({ type: "log", line }));
+        }
+        lastLog = logs.length ? Number(logs[logs.length - 1].id ?? lastLog) : lastLog;
+        if (!FINAL.includes(job.status)) timer = setTimeout(poll, 2000);
+      } catch (e) {
+        if (!closed) dispatch({ type: "error", detail: String(e) });
+      }
+    };
+
+    let ws: WebSocket | null = null;
+    try {
+      ws = new WebSocket(wsUrl(`/api/jobs/${encodeURIComponent(jobId)}/events`));
+    } catch {
+      void poll();
+    }
+    if (ws) {
+      let opened = false;
+      ws.onopen = () => {
+        opened = true;
+        dispatch({ type: "connected", value: true });
+      };
+      ws.onmessage = (ev) => {
+        try {
+          const a = eventToAction(JSON.parse(String(ev.data)) as Record<string, unknown>);
+          if (a) dispatch(a);
+        } catch {
+          /* a malformed event is dropped, the stream goes on */
+        }
+      };
+      ws.onerror = () => {
+        if (!opened && !closed) void poll();
+      };
+      ws.onclose = () => {
+        if (!closed) dispatch({ type: "connected", value: false });
+      };
+    }
+    return () => {
+      closed = true;
+      if (timer) clearTimeout(timer);
+      if (ws && ws.readyState <= WebSocket.OPEN) ws.close();
+    };
+  }, [jobId]);
+  return state;
+}
