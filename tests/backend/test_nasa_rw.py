@@ -9,6 +9,8 @@ from estune.data.importer import DatasetImportError, import_file
 from estune.data.loaders import nasa_rw
 from estune.data.ocv import ocv_eval
 from estune.data.registry import dataset_info
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 CELL = "nasa_randomized_battery_rw26"
 
@@ -152,3 +154,25 @@ def test_low_current_discharges_are_preferred_for_the_ocv():
     np.testing.assert_allclose(ocv_eval(fit["coeffs"], s), ocv_eval(true, s) - 0.002, atol=1e-3)
     with pytest.raises(DatasetImportError, match="^selection.ocv_source"):
         nasa_rw.fit_record_ocv(rec, source="bogus")
+
+
+_flags = st.sampled_from([0, 1, 2, 6, 9, 10, 13, 14, 16, 19, 238, 254, 255, 2 | 1 << 9,
+                          2 | 1 << 10, 19 | 1 << 9, 13 | 1 << 8 | 1 << 9, 255 | 1 << 8, -1])
+_ints = st.lists(st.one_of(_flags, st.integers(-2, 4)), max_size=60).map(
+    lambda xs: b"".join(int(x).to_bytes(4, "big", signed=True) for x in xs))
+
+
+@settings(max_examples=150, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(payload=st.one_of(st.binary(max_size=300), _ints),
+       version=st.sampled_from([b"RDX2\nX\n", b"RDX3\nX\n", b"RDX3\nA\n", b"junk"]))
+def test_fuzz_rda_reader_raises_only_import_errors(tmp_path, payload, version):
+    import gzip
+    import struct
+
+    # a plausible header, then random items
+    head = version + struct.pack(">iii", 3, 0x40000, 0x30500) + struct.pack(">i", 5) + b"UTF-8"
+    p = tmp_path / "RW1.Rda"
+    p.write_bytes(gzip.compress(head + payload))
+    with pytest.raises(DatasetImportError):
+        import_file(p, "rw1", format="nasa-rw", overwrite=True)

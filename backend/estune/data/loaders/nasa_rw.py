@@ -99,11 +99,16 @@ def _build(cell: str, procedure: Any, description: Any, steps: list[dict[str, An
     arrays: dict[str, list[np.ndarray]] = {f: [] for f in fields}
     counts = []
     for k, s in enumerate(steps):
+        if not isinstance(s, dict):
+            raise DatasetImportError(f"step: step {k} is not a record")
         n = None
         for f in fields:
             if f not in s:
                 raise DatasetImportError(f"step.{f}: missing in step {k}")
-            a = np.atleast_1d(np.asarray(s[f], dtype=float)).ravel()
+            try:
+                a = np.atleast_1d(np.asarray(s[f], dtype=float)).ravel()
+            except (TypeError, ValueError):
+                raise DatasetImportError(f"step.{f}: not numeric in step {k}") from None
             if n is not None and len(a) != n:
                 raise DatasetImportError(
                     f"step.{f}: {len(a)} samples in step {k}, other fields have {n}")
@@ -151,8 +156,12 @@ def _read_rda(path: Path) -> RwRecord:
     df = to_python(objs["steps"])
     if not isinstance(df, dict) or "time" not in df:
         raise DatasetImportError("steps: not a data frame with a 'time' column")
-    n = len(df["time"])
-    steps = [{k: df[k][i] for k in df} for i in range(n)]
+    try:
+        n = len(df["time"])
+        steps = [{k: df[k][i] for k in df} for i in range(n)]
+    except (TypeError, IndexError, KeyError):
+        raise DatasetImportError("steps: the columns of the steps data frame do not line up") \
+            from None
     return _build(_cell_name(path), to_python(objs.get("procedure")),
                   to_python(objs.get("description")), steps)
 

@@ -184,12 +184,18 @@ def read_rdata(path: str | Path) -> dict[str, Any]:
     if raw[5:7] != b"X\n":
         raise RDataError("file: only the XDR (binary, big-endian) R format is supported")
     r = _Reader(raw[7:])
-    version = r.int32()
-    r.int32()
-    r.int32()
-    if version == 3:
-        r._take(r.int32())  # native encoding name
-    top = r.item()
+    try:
+        version = r.int32()
+        r.int32()
+        r.int32()
+        if version == 3:
+            r._take(r.int32())  # native encoding name
+        top = r.item()
+    except RDataError:
+        raise
+    except (IndexError, TypeError, ValueError, AttributeError, KeyError, RecursionError,
+            struct.error) as exc:  # structurally malformed input
+        raise RDataError(f"file: malformed R data in {Path(path).name} ({exc})") from None
     if not isinstance(top, RObject) or top.type != LISTSXP:
         raise RDataError("file: no object list at the top of the R data file")
     return {k: v for k, v in top.value if k is not None}
