@@ -176,3 +176,31 @@ def test_fuzz_rda_reader_raises_only_import_errors(tmp_path, payload, version):
     p.write_bytes(gzip.compress(head + payload))
     with pytest.raises(DatasetImportError):
         import_file(p, "rw1", format="nasa-rw", overwrite=True)
+
+
+def test_ekf_job_runs_on_an_imported_rw26_extract(shared_datasets):
+    """The dataset contract end to end: import a 2 h RW26 extract, run the battery EKF job on
+    it through the runner; the dataset's OCV fit and capacity reach the model."""
+    from estune.experiments.runner import build_model, execute_run, expand, load_job
+
+    import_file(shared_datasets / CELL / "RW26.mat", "rw26-2h", format="nasa-rw",
+                mapping={"hours": 2, "dt": 10})
+    job = load_job({
+        "job": "rw26-ekf", "title": "EKF on RW26",
+        "model": {"name": "battery", "Ts": 10.0}, "dataset": {"name": "rw26-2h"},
+        "x0": {"fixed": [0.0, 1.0, 0.05, 0.05, 500.0]},
+        "estimators": [{"estimator": "ekf", "config": {
+            "P0": [1e-4, 1e-4, 1e-3, 1e-3, 1e6], "Q": [1e-8, 1e-10, 1e-9, 1e-9, 1e-2],
+            "R": [1e-5]}}],
+        "metrics": {"variables": ["SOC"]}})
+    (run,) = expand(job)
+    res = execute_run(run)
+    assert res.status == "ok", res.reason
+    assert res.failed_samples == 0 and res.samples == 721
+    assert res.metrics["residual_rmse"]["U_t"] < 0.05  # volts: the fitted OCV is in use
+    from estune.data.registry import load_dataset
+
+    ds = load_dataset("rw26-2h")
+    model = build_model(job.model, ds)
+    assert list(model.p.ocv_coeffs) == ds.meta["model_params"]["battery"]["ocv_coeffs"]
+    assert model.p.C_n == pytest.approx(ds.meta["model_params"]["battery"]["C_n"])
