@@ -291,6 +291,37 @@ def lookup_table(drivebrake: TyreTest, cornering: TyreTest, P: float = 83.0, IA:
             "tyre": tyre, "P_kPa": P, "IA_deg": IA}
 
 
+def fit_all_clusters(cornering: TyreTest, drivebrake: TyreTest,
+                     IA: float = 0.0) -> list[dict[str, Any]]:
+    """Least-squares μx (drive/brake, SA = 0) and lateral fits for every load × pressure
+    cluster at camber ``IA``: how the parameters move with the operating point."""
+    dc = cluster_operating_points(drivebrake)
+    cc = cluster_operating_points(cornering)
+    rows = []
+    for P in dc["centres"]["P"]:
+        for fz in dc["centres"]["FZ"]:
+            s = select(drivebrake, dc, FZ=fz, P=P, IA=IA, SA=0.0)
+            if s.sum() < 50:
+                continue
+            lam = drivebrake["SL"][s]
+            lon = fit_longitudinal(lam, drivebrake["FX"][s] / np.abs(drivebrake["FZ"][s]),
+                                   pso=False)["lsq"]
+            rows.append({"test": "drivebrake", "P_kPa": float(P), "FZ_N": float(fz),
+                         "samples": int(s.sum()), "r2": lon["r2"], "mu_max": lon["mu_max"],
+                         **lon["params"]})
+    for P in cc["centres"]["P"]:
+        for fz in cc["centres"]["FZ"]:
+            c = select(cornering, cc, FZ=fz, P=P, IA=IA)
+            if c.sum() < 50:
+                continue
+            lat = fit_lateral(np.deg2rad(cornering["SA"][c]),
+                              cornering["FY"][c] / np.abs(cornering["FZ"][c]))
+            rows.append({"test": "cornering", "P_kPa": float(P), "FZ_N": float(fz),
+                         "samples": int(c.sum()), "r2": lat["r2"], "C_alpha": lat["C_alpha"],
+                         "S_Hy": lat["params"]["S_Hy"], "S_Vy": lat["params"]["S_Vy"]})
+    return rows
+
+
 # ---- report ---------------------------------------------------------------------------------
 THESIS_TABLE_10_1 = {"A": 2.1815, "B": 1.7245, "C": 11.6041, "D": 0.4738, "S_H": 0.0034,
                      "S_V": -0.2145, "C_alpha": 33.7928, "S_Hy": -0.0056, "S_Vy": -0.0756,
@@ -382,6 +413,7 @@ def write_report(cornering: TyreTest, drivebrake: TyreTest, out_dir: str | Path,
     fig.tight_layout()
     fig.savefig(out / "fit.png", dpi=110)
     plt.close(fig)
+    res["all_clusters"] = fit_all_clusters(cornering, drivebrake)
     (out / "params.json").write_text(json.dumps(res, indent=2) + "\n")
     return res
 
