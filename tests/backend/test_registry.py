@@ -106,3 +106,19 @@ def test_unreadable_imported_file_is_listed_with_error():
     (d / "broken.parquet").write_bytes(b"not parquet")
     rows = [r for r in list_datasets() if r["source"] == "imported"]
     assert rows[0]["name"] == "broken" and rows[0]["error"].startswith("file:")
+
+
+def test_concurrent_saves_of_one_name_cannot_both_succeed():
+    from concurrent.futures import ThreadPoolExecutor
+
+    def attempt(k):
+        try:
+            save_dataset(_ds("race", T=10 + k))
+            return "ok"
+        except DatasetExistsError:
+            return "exists"
+
+    with ThreadPoolExecutor(8) as pool:
+        outcomes = list(pool.map(attempt, range(16)))
+    assert outcomes.count("ok") == 1
+    assert sorted(os.listdir(registry.imported_dir())) == ["race.parquet"]

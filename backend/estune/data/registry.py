@@ -191,7 +191,21 @@ def save_dataset(ds: Dataset, overwrite: bool = False) -> Path:
     if path.exists() and not overwrite:
         raise DatasetExistsError(f"name: a dataset called {name!r} exists (use overwrite)")
     ds.validate()
-    return ds.to_parquet(path)
+    if overwrite:
+        return ds.to_parquet(path)
+    # no overwrite: write beside it, then link into place, which fails if another writer
+    # got there first (two uploads of one name cannot both succeed)
+    tmp = path.with_name(f".{path.stem}.{os.getpid()}.{id(ds)}.new")
+    try:
+        ds.to_parquet(tmp)
+        try:
+            os.link(tmp, path)
+        except FileExistsError:
+            raise DatasetExistsError(
+                f"name: a dataset called {name!r} exists (use overwrite)") from None
+    finally:
+        tmp.unlink(missing_ok=True)
+    return path
 
 
 def delete_dataset(name: str) -> None:
