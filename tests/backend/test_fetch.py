@@ -10,6 +10,7 @@ import zipfile
 from pathlib import Path
 from urllib.parse import unquote
 
+import numpy as np
 import pytest
 from estune.data import fetch
 from estune.data.fetch import FetchError
@@ -93,25 +94,29 @@ def test_tyre_demo_download_with_pinned_checksums(server, shared_datasets):
     assert len(server.log) == n_requests
 
 
-def test_truncated_download_is_resumed_with_range(server, shared_datasets):
-    shutil.copy(shared_datasets / "ttc_tire_deidentified" / "cornering.mat",
-                server.root / "cornering.mat")
-    server.truncate_first.add("cornering.mat")
-    remote = fetch.tyre_remotes()[0]
+def _blob(server, name="blob.bin", size=3_000_000):
+    data = np.random.default_rng(0).integers(0, 256, size, dtype=np.uint8).tobytes()
+    (server.root / name).write_bytes(data)
+    return fetch.Remote(name, "unused", "nasa-rw", sha256=hashlib.sha256(data).hexdigest())
+
+
+def test_truncated_download_is_resumed_with_range(server):
+    remote = _blob(server)
+    server.truncate_first.add(remote.filename)
     path = fetch.download(remote, fetch.cache_dir() / "t")
     assert _sha(path) == remote.sha256
-    ranges = [r for n, r in server.log if n == "cornering.mat"]
-    assert ranges[0] is None and ranges[1] is not None and ranges[1].startswith("bytes=")
+    ranges = [r for n, r in server.log if n == remote.filename]
+    assert ranges[0] is None and ranges[1] == "bytes=1000000-"  # a third came through
     assert not path.with_name(path.name + ".part").exists()
 
 
-def test_checksum_mismatch_leaves_nothing(server, shared_datasets):
-    data = bytearray((shared_datasets / "ttc_tire_deidentified" / "cornering.mat").read_bytes())
+def test_checksum_mismatch_leaves_nothing(server):
+    remote = _blob(server)
+    data = bytearray((server.root / remote.filename).read_bytes())
     data[1000] ^= 0xFF
-    (server.root / "cornering.mat").write_bytes(bytes(data))
-    remote = fetch.tyre_remotes()[0]
+    (server.root / remote.filename).write_bytes(bytes(data))
     d = fetch.cache_dir() / "t"
-    with pytest.raises(FetchError, match="^checksum: cornering.mat has SHA-256"):
+    with pytest.raises(FetchError, match="^checksum: blob.bin has SHA-256"):
         fetch.download(remote, d)
     assert list(d.iterdir()) == []
 
