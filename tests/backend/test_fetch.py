@@ -19,6 +19,7 @@ from estune.data.fetch import FetchError
 class _Handler(http.server.BaseHTTPRequestHandler):
     root: Path
     truncate_first: set[str]
+    ignore_range = False
     log: list[tuple[str, str | None]]
 
     def log_message(self, *args):  # keep the test output clean
@@ -34,7 +35,7 @@ class _Handler(http.server.BaseHTTPRequestHandler):
             return
         data = path.read_bytes()
         start = 0
-        if rng:
+        if rng and not self.ignore_range:
             m = re.match(r"bytes=(\d+)-$", rng)
             start = int(m.group(1))
             if start >= len(data):
@@ -108,6 +109,14 @@ def test_truncated_download_is_resumed_with_range(server):
     ranges = [r for n, r in server.log if n == remote.filename]
     assert ranges[0] is None and ranges[1] == "bytes=1000000-"  # a third came through
     assert not path.with_name(path.name + ".part").exists()
+
+
+def test_resume_against_a_server_without_range_support_restarts(server):
+    remote = _blob(server)
+    server.truncate_first.add(remote.filename)
+    server.ignore_range = True
+    path = fetch.download(remote, fetch.cache_dir() / "t")
+    assert _sha(path) == remote.sha256 and len(server.log) == 2
 
 
 def test_checksum_mismatch_leaves_nothing(server):
