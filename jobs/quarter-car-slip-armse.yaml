@@ -61,16 +61,16 @@ published:
   - {estimator: ukf, variable: slip, metric: armse, noise: 0.05, value: 0.0018, stat: std, source: Table 7.2}
   - {estimator: ukf, variable: slip, metric: armse, noise: 0.1, value: 0.0082, source: Table 7.2}
   - {estimator: ukf, variable: slip, metric: armse, noise: 0.1, value: 0.0051, stat: std, source: Table 7.2}
-  - {estimator: ekf, metric: wall_s, noise: 0.0, value: 0.1892, source: Table 7.3}
-  - {estimator: ekf, metric: wall_s, noise: 0.001, value: 0.1828, source: Table 7.3}
-  - {estimator: ekf, metric: wall_s, noise: 0.01, value: 0.1825, source: Table 7.3}
-  - {estimator: ekf, metric: wall_s, noise: 0.05, value: 0.1820, source: Table 7.3}
-  - {estimator: ekf, metric: wall_s, noise: 0.1, value: 0.1839, source: Table 7.3}
-  - {estimator: ukf, metric: wall_s, noise: 0.0, value: 0.6080, source: Table 7.3}
-  - {estimator: ukf, metric: wall_s, noise: 0.001, value: 0.5888, source: Table 7.3}
-  - {estimator: ukf, metric: wall_s, noise: 0.01, value: 0.5875, source: Table 7.3}
-  - {estimator: ukf, metric: wall_s, noise: 0.05, value: 0.5874, source: Table 7.3}
-  - {estimator: ukf, metric: wall_s, noise: 0.1, value: 0.5910, source: Table 7.3}
+  - {estimator: ekf, metric: run_s, noise: 0.0, value: 0.1892, source: Table 7.3}
+  - {estimator: ekf, metric: run_s, noise: 0.001, value: 0.1828, source: Table 7.3}
+  - {estimator: ekf, metric: run_s, noise: 0.01, value: 0.1825, source: Table 7.3}
+  - {estimator: ekf, metric: run_s, noise: 0.05, value: 0.1820, source: Table 7.3}
+  - {estimator: ekf, metric: run_s, noise: 0.1, value: 0.1839, source: Table 7.3}
+  - {estimator: ukf, metric: run_s, noise: 0.0, value: 0.6080, source: Table 7.3}
+  - {estimator: ukf, metric: run_s, noise: 0.001, value: 0.5888, source: Table 7.3}
+  - {estimator: ukf, metric: run_s, noise: 0.01, value: 0.5875, source: Table 7.3}
+  - {estimator: ukf, metric: run_s, noise: 0.05, value: 0.5874, source: Table 7.3}
+  - {estimator: ukf, metric: run_s, noise: 0.1, value: 0.5910, source: Table 7.3}
   - {estimator: mhe, variable: slip, metric: armse, noise: 0.0, value: 6.9993e-16, source: Table 7.2}
   - {estimator: mhe, variable: slip, metric: armse, noise: 0.0, value: 2.8315e-18, stat: std, source: Table 7.2}
   - {estimator: mhe, variable: slip, metric: armse, noise: 0.001, value: 3.3039e-05, source: Table 7.2}
@@ -81,11 +81,11 @@ published:
   - {estimator: mhe, variable: slip, metric: armse, noise: 0.05, value: 0.00091652, stat: std, source: Table 7.2}
   - {estimator: mhe, variable: slip, metric: armse, noise: 0.1, value: 0.0041, source: Table 7.2}
   - {estimator: mhe, variable: slip, metric: armse, noise: 0.1, value: 0.0027, stat: std, source: Table 7.2}
-  - {estimator: mhe, metric: wall_s, noise: 0.0, value: 12.2751, source: Table 7.3}
-  - {estimator: mhe, metric: wall_s, noise: 0.001, value: 24.2039, source: Table 7.3}
-  - {estimator: mhe, metric: wall_s, noise: 0.01, value: 25.9196, source: Table 7.3}
-  - {estimator: mhe, metric: wall_s, noise: 0.05, value: 28.5576, source: Table 7.3}
-  - {estimator: mhe, metric: wall_s, noise: 0.1, value: 30.3289, source: Table 7.3}
+  - {estimator: mhe, metric: run_s, noise: 0.0, value: 12.2751, source: Table 7.3}
+  - {estimator: mhe, metric: run_s, noise: 0.001, value: 24.2039, source: Table 7.3}
+  - {estimator: mhe, metric: run_s, noise: 0.01, value: 25.9196, source: Table 7.3}
+  - {estimator: mhe, metric: run_s, noise: 0.05, value: 28.5576, source: Table 7.3}
+  - {estimator: mhe, metric: run_s, noise: 0.1, value: 30.3289, source: Table 7.3}
 quick:
   realisations: 2
   noise: [0.01]

@@ -49,9 +49,9 @@ published:
   - {estimator: ukf, variable: v, metric: rmse, noise: 0.01, value: 0.0012, source: Table 7.1}
   - {estimator: mhe, variable: slip, metric: rmse, noise: 0.01, value: 1.9675e-4, source: Table 7.1}
   - {estimator: mhe, variable: v, metric: rmse, noise: 0.01, value: 0.0022, source: Table 7.1}
-  - {estimator: ekf, metric: wall_s, noise: 0.01, value: 0.1825, source: Table 7.3}
-  - {estimator: ukf, metric: wall_s, noise: 0.01, value: 0.5875, source: Table 7.3}
-  - {estimator: mhe, metric: wall_s, noise: 0.01, value: 25.9196, source: Table 7.3}
+  - {estimator: ekf, metric: run_s, noise: 0.01, value: 0.1825, source: Table 7.3}
+  - {estimator: ukf, metric: run_s, noise: 0.01, value: 0.5875, source: Table 7.3}
+  - {estimator: mhe, metric: run_s, noise: 0.01, value: 25.9196, source: Table 7.3}
 quick:
   realisations: 2
   options: {duration: 3.0}

@@ -20,7 +20,8 @@ METRIC_TITLES = {
     "r2_raw": "R² (raw)",
     "time_per_sample_s": "time per sample [s] (setup excluded)",
     "setup_s": "setup [s]",
-    "wall_s": "whole-run wall time [s]",
+    "run_s": "whole-run time [s] (setup excluded)",
+    "wall_s": "wall time of the estimator call [s] (setup included)",
     "residual_rmse": "output residual RMSE",
     "nis_mean": "mean NIS",
     "nis_in_band": "fraction of NIS inside the 95 % chi-square band",
@@ -78,8 +79,9 @@ def render_report(job: Any, doc: dict[str, Any], figures: list[str] | None = Non
     index: dict[tuple[str, str, str, float], dict[str, Any]] = {
         (r["label"], r["variable"], r["metric"], float(r["noise"])): r for r in summary}
     variables = list(job.metrics.variables)
-    for metric in (*MAIN_METRICS, "time_per_sample_s", "wall_s"):
-        vars_here = [""] if metric in ("time_per_sample_s", "wall_s") else variables
+    timings = ("time_per_sample_s", "run_s", "setup_s", "wall_s")
+    for metric in (*MAIN_METRICS, *timings):
+        vars_here = [""] if metric in timings else variables
         for var in vars_here:
             cells = {(lab, n): index.get((lab, var, metric, n)) for lab in labels for n in noises}
             if not any(cells.values()):

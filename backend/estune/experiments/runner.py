@@ -126,7 +126,8 @@ def validate_job(job: JobSpec) -> None:
             raise JobError(format_validation_error(exc, f"{where}.config")) from None
         except ValueError as exc:
             raise JobError(f"{where}.{exc}") from None
-        _check_sizes(cfg.model_dump(), model.nx, model.nz, f"{where}.config")
+        _check_sizes(cfg.model_dump(), model.nx, model.nz, f"{where}.config",
+                     getattr(type(cfg), "matrix_sizes", None))
     if job.x0.fixed is not None and len(job.x0.fixed) != model.nx:
         raise JobError(f"x0.fixed: expected {model.nx} values ({model.state_names()}), "
                        f"got {len(job.x0.fixed)}")
@@ -154,10 +155,13 @@ def validate_job(job: JobSpec) -> None:
 _SIZES = {"P0": "nx", "Q": "nx", "R": "nz", "x0": "nx"}
 
 
-def _check_sizes(cfg: dict[str, Any], nx: int, nz: int, where: str) -> None:
+def _check_sizes(cfg: dict[str, Any], nx: int, nz: int, where: str,
+                 sizes: dict[str, str] | None = None) -> None:
+    """Check matrix fields against the model; a config class may declare its own
+    ``matrix_sizes`` (e.g. MHE, whose Q weights the measurements)."""
     from estune.estimators.base import as_matrix
 
-    for name, which in _SIZES.items():
+    for name, which in (sizes or _SIZES).items():
         v = cfg.get(name)
         if v is None:
             continue
@@ -410,6 +414,9 @@ def _finish(run: RunSpec, model: Any, dataset: Any, trace: Any, wall_s: float) -
     metrics: dict[str, Any] = {
         "time_per_sample_s": float(trace.time_per_sample_s),
         "setup_s": float(trace.setup_s),
+        # the whole run without one-time setup (compilation), as the thesis's Table 7.3 times
+        "run_s": float(trace.time_per_sample_s) * T,
+        # measured around the estimator call (a batch's share), setup included
         "wall_s": float(wall_s),
     }
     if not np.any(np.isfinite(X_hat)):
