@@ -95,7 +95,8 @@ export function eventToAction(msg: Record<string, unknown>): Action | null {
     case "progress":
       return { type: "progress", progress: msg.progress as Record<string, number> };
     case "log":
-      return { type: "log", line: { level: String(msg.level ?? "info"), message: String(msg.message ?? "") } };
+      // live log events carry no time stamp: stamp them on arrival
+      return { type: "log", line: { ts: String(msg.ts ?? new Date().toISOString()), level: String(msg.level ?? "info"), message: String(msg.message ?? "") } };
     case "run":
       return { type: "run", run: msg as unknown as RunEvent };
     case "error":

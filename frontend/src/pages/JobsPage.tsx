@@ -146,10 +146,14 @@ function JobList({ selected, onSelect, refresh }: { selected: string | null; onS
   );
 }
 
-function JobDetail({ jobId }: { jobId: string }) {
+function JobDetail({ jobId, onStatus }: { jobId: string; onStatus: (status: string) => void }) {
   const live = useJobEvents(jobId);
   const job = live.job;
   const final = job ? FINAL.includes(job.status) : false;
+  // keep the job list in step with the live status
+  useEffect(() => {
+    if (job?.status) onStatus(job.status);
+  }, [job?.status]); // eslint-disable-line react-hooks/exhaustive-deps
   const [runsTick, setRunsTick] = useState(0);
   const [cancelError, setCancelError] = useState<unknown>(null);
   useEffect(() => {
@@ -260,7 +264,7 @@ function JobDetail({ jobId }: { jobId: string }) {
       <h3>Runs</h3>
       {runs.data?.length ? (
         <div className="table-scroll">
-          <table className="data">
+          <table className="data" data-testid="job-runs">
             <thead>
               <tr>
                 <th scope="col">label</th>
@@ -318,7 +322,7 @@ export default function JobsPage() {
         <JobList selected={jobId} onSelect={(id) => setQ({ job: id })} refresh={refresh} />
       </div>
       <div className="jobs-main">
-        {jobId ? <JobDetail key={jobId} jobId={jobId} /> : <Empty title="No job selected">Submit a job file or pick one from the list to follow it here.</Empty>}
+        {jobId ? <JobDetail key={jobId} jobId={jobId} onStatus={() => setRefresh((r) => r + 1)} /> : <Empty title="No job selected">Submit a job file or pick one from the list to follow it here.</Empty>}
       </div>
     </div>
   );

@@ -1,0 +1,43 @@
+import { describe, expect, it } from "vitest";
+import { eventToAction, reduceJob, type JobLive, type JobRow } from "./useJobEvents";
+
+const job: JobRow = { id: "j", name: "tiny", kind: "estimation", status: "queued", progress: { pending: 2, total: 2 }, error: null };
+
+function apply(events: Record<string, unknown>[]): JobLive {
+  let s: JobLive = { logs: [], runs: [], connected: true };
+  for (const e of events) {
+    const a = eventToAction(e);
+    if (a) s = reduceJob(s, a);
+  }
+  return s;
+}
+
+describe("job events", () => {
+  it("starts from the snapshot and follows status, progress, log and run events", () => {
+    const s = apply([
+      { type: "snapshot", job, logs: [{ id: 1, ts: "2026-01-01T00:00:00", level: "info", message: "submitted: 2 runs" }] },
+      { type: "status", status: "running" },
+      { type: "log", level: "info", message: "started" },
+      { type: "progress", progress: { pending: 1, succeeded: 1, total: 2 } },
+      { type: "run", run_id: "r1", status: "succeeded", label: "EKF", seed: 0, noise: 0, metrics: {} },
+      { type: "run", run_id: "r1", status: "succeeded", label: "EKF", seed: 0, noise: 0, metrics: { again: true } },
+      { type: "status", status: "succeeded", progress: { succeeded: 2, total: 2 } },
+    ]);
+    expect(s.job?.status).toBe("succeeded");
+    expect(s.job?.progress).toEqual({ succeeded: 2, total: 2 });
+    expect(s.logs.map((l) => l.message)).toEqual(["submitted: 2 runs", "started"]);
+    expect(s.logs[1].ts).toMatch(/^\d{4}-\d\d-\d\dT/); // stamped on arrival
+    expect(s.runs).toHaveLength(1); // a repeated run event replaces the earlier one
+    expect(s.runs[0].metrics).toEqual({ again: true });
+  });
+
+  it("ignores events before the snapshot and unknown event types", () => {
+    const s = apply([{ type: "status", status: "running" }, { type: "mystery" }]);
+    expect(s.job).toBeUndefined();
+  });
+
+  it("keeps the error of an unknown job", () => {
+    const s = apply([{ type: "error", detail: "job: no job 'x'" }]);
+    expect(s.error).toBe("job: no job 'x'");
+  });
+});

@@ -1,0 +1,87 @@
+// Jobs end to end: submit a small MHE job from the browser, watch it finish over the live
+// WebSocket, read its report, open a run's recording in the embedded Rerun viewer.
+import assert from "node:assert/strict";
+import { after, before, test } from "node:test";
+import { screenshot, startBrowser, startServer } from "./harness.mjs";
+
+// small enough to finish in seconds: 60 samples, 2 realisations, EKF and MHE (N = 5)
+const TINY_MHE_JOB = `job: e2e-tiny-mhe
+title: "Tiny MHE job (browser test)"
+model: {name: battery, Ts: 10.0}
+dataset:
+  simulate: battery-soc
+  options: {duration: 600.0, soc0: 0.9}
+noise: [0.0003]
+realisations: 2
+x0:
+  fixed: [0.0, 0.9, 0.05, 0.05, 500.0]
+estimators:
+  - estimator: ekf
+    label: EKF
+    config: {P0: [0.1, 0.01, 1.0e-5, 1.0e-5, 1.0e+4], Q: [1.0e-2, 1.0e-12, 1.0e-6, 1.0e-6, 1.0e-2], R: [1.0e-3]}
+  - estimator: mhe
+    label: MHE N=5
+    config: {N: 5}
+metrics:
+  variables: [SOC, U_t]
+  armse_last: 10
+`;
+
+let server;
+let browser;
+
+before(async () => {
+  server = await startServer();
+  browser = await startBrowser({ width: 1366, height: 900 });
+});
+
+after(async () => {
+  await browser?.close();
+  await server?.stop();
+});
+
+test("Jobs: submit an MHE job, watch it finish, open a run's recording", async () => {
+  const { page, problems } = await browser.newPage();
+  try {
+    await page.goto(`${server.url}/#/jobs`);
+    await page.locator("textarea.code").fill(TINY_MHE_JOB);
+    await page.getByRole("button", { name: "Submit job" }).click();
+    const detail = page.locator('[data-testid="job-detail"]');
+    await detail.waitFor({ timeout: 30_000 });
+    await page.waitForFunction(
+      () => ["succeeded", "failed", "cancelled"].includes(document.querySelector('[data-testid="job-detail"]')?.getAttribute("data-status") ?? ""),
+      null,
+      { timeout: 300_000 },
+    );
+    assert.equal(await detail.getAttribute("data-status"), "succeeded");
+    const log = (await page.locator('[data-testid="job-log"]').textContent()) ?? "";
+    assert.match(log, /finished: 4 succeeded, 0 failed/);
+    // the report lists our ARMSE per estimator
+    const report = page.locator('[data-testid="job-report"]');
+    await report.waitFor({ timeout: 30_000 });
+    const reportText = (await report.textContent()) ?? "";
+    assert.match(reportText, /MHE N=5/);
+    assert.match(reportText, /armse/);
+    await screenshot(page, "jobs-mhe-finished");
+
+    // open the recording of the first MHE run
+    const mheRow = page.locator('[data-testid="job-runs"] tr', { hasText: "MHE N=5" }).first();
+    await mheRow.getByRole("link", { name: "open" }).click();
+    await page.locator('[data-testid="rrd-download"]').waitFor({ timeout: 60_000 });
+    const href = await page.locator('[data-testid="rrd-download"]').getAttribute("href");
+    const rrd = await page.evaluate(async (u) => {
+      const r = await fetch(u);
+      const b = new Uint8Array(await r.arrayBuffer());
+      return { status: r.status, type: r.headers.get("content-type"), magic: String.fromCharCode(...b.slice(0, 4)), size: b.length };
+    }, href);
+    assert.equal(rrd.status, 200);
+    assert.equal(rrd.magic, "RRF2", "a Rerun recording file");
+    assert.ok(rrd.size > 1000);
+    await page.locator('[data-testid="rerun-viewer"] canvas').waitFor({ timeout: 120_000 });
+    await page.waitForTimeout(3000); // let the viewer load and lay out the recording
+    assert.deepEqual(problems, [], "no console errors");
+  } finally {
+    await screenshot(page, "jobs-recording");
+    await page.close();
+  }
+});
