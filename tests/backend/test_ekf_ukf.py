@@ -231,6 +231,22 @@ def test_compiled_function_is_cached_in_memory_and_on_disk(tmp_path: Any,
     np.testing.assert_array_equal(first.x_hat, loaded.x_hat)
 
 
+def test_background_compilation_answers_with_the_vm_first(tmp_path: Any,
+                                                          monkeypatch: pytest.MonkeyPatch) -> None:
+    if compiled.compiler() is None:
+        pytest.skip("no C compiler on this machine")
+    monkeypatch.setenv("ESTUNE_CACHE_DIR", str(tmp_path))
+    monkeypatch.setenv("ESTUNE_JIT_BACKGROUND", "1")
+    model, ds = Toy(), toy_dataset(T=200)
+    compiled.clear_memory_cache()
+    first = ukf.run(model, ds, _ukf())
+    assert (first.extra["backend"], first.extra["cache"]) == ("vm", "compiling")
+    compiled.wait_for_background(timeout=300)
+    second = ukf.run(model, ds, _ukf())
+    assert (second.extra["backend"], second.extra["cache"]) == ("gcc", "memory")
+    assert reference.relative_difference(first.x_hat, second.x_hat) < 1e-12
+
+
 @pytest.mark.parametrize("mod", [ekf, ukf], ids=["ekf", "ukf"])
 def test_vm_and_compiled_give_the_same_estimates(mod: Any) -> None:
     model, ds = Toy(), toy_dataset(T=300)

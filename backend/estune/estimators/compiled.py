@@ -32,7 +32,10 @@ import casadi as ca
 
 #: flags for the generated C code; -O2 is what the benchmarks were measured with
 CFLAGS = ("-O2", "-shared", "-fPIC")
-_MEMORY: dict[str, ca.Function] = {}
+#: memory key -> (function, backend)
+_MEMORY: dict[str, tuple[ca.Function, str]] = {}
+#: memory key -> (gcc thread, library path, function name) of background compilations
+_PENDING: dict[str, tuple[threading.Thread, Path, str]] = {}
 _CASADI_VERSION = str(ca.CasadiMeta.version())
 _LOCK = threading.Lock()
 
@@ -45,7 +48,8 @@ class Compiled:
     setup_s: float
     #: "gcc" (compiled shared library) or "vm" (CasADi virtual machine)
     backend: str
-    #: "memory", "disk" (library loaded from the cache dir) or "new" (built now)
+    #: "memory", "disk" (library loaded from the cache dir), "new" (built now) or "compiling"
+    #: (VM answer while gcc runs in the background, see ``background_compilation``)
     cache: str
 
 
@@ -82,6 +86,13 @@ def sources_digest(paths: list[Path]) -> str | None:
     return h.hexdigest()[:24]
 
 
+def background_compilation() -> bool:
+    """``ESTUNE_JIT_BACKGROUND=1``: on a cache miss, answer with the virtual machine at once and
+    compile in a background thread (for interactive use: the first slider run of a big model
+    need not wait for gcc); later calls pick up the library when it is ready."""
+    return os.environ.get("ESTUNE_JIT_BACKGROUND", "").strip().lower() in ("1", "true", "yes")
+
+
 def get_compiled(memory_key: dict[str, Any], build: Callable[[str], ca.Function],
                  jit: bool = True,
                  sources: Callable[[], list[Path] | None] | None = None) -> Compiled:
@@ -95,21 +106,30 @@ def get_compiled(memory_key: dict[str, Any], build: Callable[[str], ca.Function]
     """
     t0 = time.perf_counter()
     cc = compiler() if jit else None
-    backend = "gcc" if cc else "vm"
-    mkey = describe_key({**memory_key, "backend": backend, "casadi": _CASADI_VERSION})
+    mkey = describe_key({**memory_key, "jit": cc is not None, "casadi": _CASADI_VERSION})
     with _LOCK:
+        pending = _PENDING.get(mkey)
+        if pending is not None and not pending[0].is_alive():
+            del _PENDING[mkey]
+            if pending[1].exists():  # the background compilation finished
+                _MEMORY[mkey] = (ca.external(pending[2], str(pending[1])), "gcc")
         hit = _MEMORY.get(mkey)
     if hit is not None:
-        return Compiled(hit, time.perf_counter() - t0, backend, "memory")
+        return Compiled(hit[0], time.perf_counter() - t0, hit[1], "memory")
     files = sources() if (sources is not None and cc) else None
     src = sources_digest(files) if files else None
-    fn: ca.Function | None = None
-    cache = "new"
+    backend, cache = ("gcc" if cc else "vm"), "new"
     if cc is not None and src is not None:
         name = f"estune_{describe_key({'key': mkey, 'sources': src, 'cc': cc, 'flags': CFLAGS})}"
         lib = cache_dir() / f"{name}.so"
         if lib.exists():
             fn, cache = ca.external(name, str(lib)), "disk"
+        elif background_compilation():
+            fn = build(name)
+            thread = _compile_in_background(fn, cc, lib)
+            with _LOCK:
+                _PENDING[mkey] = (thread, lib, name)
+            backend, cache = "vm", "compiling"
         else:
             fn, cache = _compile(build(name), cc, lib)
     elif cc is not None:
@@ -117,13 +137,33 @@ def get_compiled(memory_key: dict[str, Any], build: Callable[[str], ca.Function]
     else:
         fn = build(f"estune_{mkey}")
     with _LOCK:
-        _MEMORY[mkey] = fn
+        _MEMORY[mkey] = (fn, backend)
     return Compiled(fn, time.perf_counter() - t0, backend, cache)
 
 
+def _generate(fn: ca.Function, out_dir: Path) -> Path:
+    """Write the C code of ``fn`` into ``out_dir``; returns the source file."""
+    src_name = f"{fn.name()}.c"
+    gen = ca.CodeGenerator(src_name, {"with_header": False})
+    gen.add(fn)
+    gen.generate(str(out_dir) + os.sep)
+    return out_dir / src_name
+
+
+def _gcc(cc: str, src: Path, lib: Path) -> None:
+    """Compile ``src`` to a temporary library next to it, then move it to ``lib`` atomically
+    (another process may have won the race: either library is the same code)."""
+    tmp_lib = src.with_suffix(".so")
+    proc = subprocess.run([cc, *CFLAGS, "-o", str(tmp_lib), str(src), "-lm"],
+                          capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise RuntimeError(f"compiling {src.stem} with {cc} failed: {proc.stderr.strip()[:2000]}")
+    os.replace(tmp_lib, lib)
+
+
 def _compile(fn: ca.Function, cc: str, lib: Path | None = None) -> tuple[ca.Function, str]:
-    """Generate C for ``fn``, compile it into the disk cache (atomically) and load it. Without
-    ``lib`` the library is named by a hash of the serialised function."""
+    """Generate C for ``fn``, compile it into the disk cache and load it. Without ``lib`` the
+    library is named by a hash of the serialised function."""
     name = fn.name()
     out_dir = cache_dir()
     if lib is None:
@@ -134,18 +174,35 @@ def _compile(fn: ca.Function, cc: str, lib: Path | None = None) -> tuple[ca.Func
             return ca.external(name, str(lib)), "disk"
     out_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=out_dir, prefix=".build-") as tmp:
-        src_name = f"{name}.c"
-        gen = ca.CodeGenerator(src_name, {"with_header": False})
-        gen.add(fn)
-        gen.generate(tmp + os.sep)
-        tmp_lib = Path(tmp) / f"{name}.so"
-        proc = subprocess.run([cc, *CFLAGS, "-o", str(tmp_lib), str(Path(tmp) / src_name), "-lm"],
-                              capture_output=True, text=True)
-        if proc.returncode != 0:
-            raise RuntimeError(f"compiling {name} with {cc} failed: {proc.stderr.strip()[:2000]}")
-        # another process may have won the race: either library is the same code
-        os.replace(tmp_lib, lib)
+        _gcc(cc, _generate(fn, Path(tmp)), lib)
     return ca.external(name, str(lib)), "new"
+
+
+def _compile_in_background(fn: ca.Function, cc: str, lib: Path) -> threading.Thread:
+    """Generate the C code now (CasADi work stays in the calling thread), run gcc in a thread."""
+    lib.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(dir=lib.parent, prefix=".build-"))
+    src = _generate(fn, tmp)
+
+    def work() -> None:
+        try:
+            _gcc(cc, src, lib)
+        except (RuntimeError, OSError):
+            pass  # the VM keeps serving; the next foreground miss reports the error
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
+
+    thread = threading.Thread(target=work, name=f"gcc-{fn.name()}", daemon=True)
+    thread.start()
+    return thread
+
+
+def wait_for_background(timeout: float | None = None) -> None:
+    """Wait for pending background compilations (tests, orderly shutdown)."""
+    with _LOCK:
+        threads = [p[0] for p in _PENDING.values()]
+    for t in threads:
+        t.join(timeout)
 
 
 def clear_memory_cache() -> None:
