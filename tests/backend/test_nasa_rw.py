@@ -204,3 +204,11 @@ def test_ekf_job_runs_on_an_imported_rw26_extract(shared_datasets):
     model = build_model(job.model, ds)
     assert list(model.p.ocv_coeffs) == ds.meta["model_params"]["battery"]["ocv_coeffs"]
     assert model.p.C_n == pytest.approx(ds.meta["model_params"]["battery"]["C_n"])
+
+
+def test_soc_reference_agrees_with_ocv_at_random_walk_rests(rw26):
+    """Rests after random-walk discharges are not used by the OCV fit: OCV(Coulomb SOC) there
+    is an independent check of the SOC reference."""
+    chk = nasa_rw.soc_consistency(rw26, nasa_rw.fit_record_ocv(rw26))
+    assert chk["rests"] == 650
+    assert chk["median_abs_mv"] < 10 and chk["rms_mv_soc_above_0.05"] < 15

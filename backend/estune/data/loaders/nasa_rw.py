@@ -373,6 +373,30 @@ def fit_record_ocv(rec: RwRecord, order: int = 9, holdout_every: int = 4,
     return out
 
 
+def soc_consistency(rec: RwRecord, fit: dict[str, Any],
+                    comment: str = "rest post random walk discharge") -> dict[str, Any]:
+    """Independent check of the SOC reference: at the end of each rest with ``comment``
+    (1 h after every random-walk discharge, never used by the OCV fit), compare the rest
+    voltage with OCV(Coulomb-counting SOC). Errors in mV."""
+    from estune.data.ocv import ocv_eval
+
+    soc = coulomb_soc(rec)
+    ends = np.array([int(rec.first[k] + rec.count[k] - 1)
+                     for k, c in enumerate(rec.comments) if c == comment], dtype=np.int64)
+    ends = ends[np.isfinite(soc[ends])] if ends.size else ends
+    if ends.size == 0:
+        return {"rests": 0}
+    e = (ocv_eval(fit["coeffs"], soc[ends]) - rec.voltage[ends]) * 1e3
+    a = np.abs(e)
+    low = soc[ends] < 0.05
+    return {"rests": int(ends.size), "comment": comment,
+            "median_abs_mv": float(np.median(a)), "p95_abs_mv": float(np.percentile(a, 95)),
+            "rms_mv": float(np.sqrt(np.mean(e ** 2))),
+            "rms_mv_soc_above_0.05": float(np.sqrt(np.mean(e[~low] ** 2))) if (~low).any()
+            else float("nan"),
+            "rests_below_soc_0.05": int(low.sum())}
+
+
 # ---- extracts -------------------------------------------------------------------------------
 class Selection(BaseModel):
     """Which part of a cell's record becomes a dataset."""
@@ -542,7 +566,9 @@ def write_report(rec: RwRecord, out_dir: str | Path, order: int = 9) -> dict[str
     plt.close(fig)
     summary = {"cell": rec.cell, "steps": rec.n_steps, "samples": int(len(rec.time)),
                "capacity_ah": [round(r["capacity_ah"], 4) for r in caps],
-               "ocv": {k: v for k, v in fit.items()}}
+               "ocv": {k: v for k, v in fit.items()},
+               "soc_reference_check": soc_consistency(rec, fit),
+               "gaps": record_gaps(rec)}
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary
 
@@ -560,7 +586,8 @@ def main(argv: list[str] | None = None) -> None:
     caps = s["capacity_ah"]
     print(f"{s['cell']}: {len(caps)} reference discharges, {caps[0]} -> {caps[-1]} Ah; OCV "
           f"order {a.order}: held-out RMS {1e3 * s['ocv']['rms_holdout_v']:.2f} mV, "
-          f"fit RMS {1e3 * s['ocv']['rms_fit_v']:.2f} mV")
+          f"fit RMS {1e3 * s['ocv']['rms_fit_v']:.2f} mV; SOC reference check: "
+          f"{s['soc_reference_check']}")
 
 
 if __name__ == "__main__":
