@@ -13,13 +13,15 @@ NLP path can call it as one compiled function per sample.
 
 from __future__ import annotations
 
+from typing import Any
+
 import casadi as ca
 import numpy as np
 
 from .mhe_problem import ModelFunctions, WindowSymbols, transition
 
 
-def scaled_inverse(A: ca.SX, d: np.ndarray) -> ca.SX:
+def scaled_inverse(A: Any, d: np.ndarray) -> Any:
     """inv(A) for a symmetric PD matrix whose entries span many decades: invert the matrix
     scaled by the nominal values ``d`` (D⁻¹ A D⁻¹) and scale back."""
     Dinv = ca.diag(1.0 / d)
@@ -28,8 +30,8 @@ def scaled_inverse(A: ca.SX, d: np.ndarray) -> ca.SX:
     return Dinv @ ca.inv(As) @ Dinv
 
 
-def ekf_arrival_step(fns: ModelFunctions, Qa: np.ndarray, Ra: np.ndarray, Pi: ca.SX,
-                     x: ca.SX, u: ca.SX, m: ca.SX) -> tuple[ca.SX, ca.SX]:
+def ekf_arrival_step(fns: ModelFunctions, Qa: np.ndarray, Ra: np.ndarray, Pi: Any,
+                     x: Any, u: Any, m: Any) -> tuple[Any, Any]:
     """One EKF covariance update with the measurement that leaves the window (mask ``m``:
     1 = present) at the smoothed estimate ``x`` of that sample, then one prediction. The
     covariance recursion does not need the measured value itself.
@@ -41,7 +43,7 @@ def ekf_arrival_step(fns: ModelFunctions, Qa: np.ndarray, Ra: np.ndarray, Pi: ca
     C = fns.C(x, u) * ca.repmat(m, 1, nx)
     S = C @ Pi @ C.T + Ra
     K = Pi @ C.T @ ca.inv(S)
-    ImKC = ca.SX.eye(nx) - K @ C
+    ImKC = ca.DM.eye(nx) - K @ C
     Pu = ImKC @ Pi @ ImKC.T + K @ Ra @ K.T  # Joseph form: stays PD with rounding
     A = fns.A(x, u)
     Pn = A @ Pu @ A.T + Qa
@@ -49,9 +51,9 @@ def ekf_arrival_step(fns: ModelFunctions, Qa: np.ndarray, Ra: np.ndarray, Pi: ca
     return Pn, scaled_inverse(Pn, fns.d)
 
 
-def window_prior(fns: ModelFunctions, win: WindowSymbols, X_prev: ca.SX, Pi: ca.SX,
-                 x0: ca.SX, P0: ca.SX, ekf: bool, Qa: np.ndarray | None,
-                 Ra: np.ndarray | None) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
+def window_prior(fns: ModelFunctions, win: WindowSymbols, X_prev: Any, Pi: Any,
+                 x0: Any, P0: Any, ekf: bool, Qa: np.ndarray | None,
+                 Ra: np.ndarray | None) -> tuple[Any, Any, Any, Any]:
     """Warm start, arrival prior and arrival weight of the window at sample k, from the
     previous window's solution ``X_prev`` (nx×(N+1)).
 
@@ -69,7 +71,12 @@ def window_prior(fns: ModelFunctions, win: WindowSymbols, X_prev: ca.SX, Pi: ca.
     if not ekf:
         return X_guess, x_bar, P0, Pi
     assert Qa is not None and Ra is not None
-    Pi_up, P_up = ekf_arrival_step(fns, Qa, Ra, Pi, first, win.u_prev, win.m_prev)
+    nx, nu, nz = fns.nx, fns.nu, fns.nz
+    sPi, sx, su, sm = (ca.SX.sym("Pi", nx, nx), ca.SX.sym("x", nx), ca.SX.sym("u", nu),
+                       ca.SX.sym("m", nz))
+    step = ca.Function("mhe_ekf_arrival", [sPi, sx, su, sm],
+                       list(ekf_arrival_step(fns, Qa, Ra, sPi, sx, su, sm)))
+    Pi_up, P_up = step(Pi, first, win.u_prev, win.m_prev)
     Pi_next = win.shift * Pi_up + (1 - win.shift) * Pi
     P = win.shift * P_up + (1 - win.shift) * P0
     return X_guess, x_bar, P, Pi_next

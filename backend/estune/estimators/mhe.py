@@ -27,7 +27,7 @@ measurements are masked and flagged ``MISSING_MEASUREMENT``.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 from pydantic import Field, field_validator, model_validator
@@ -51,6 +51,10 @@ class Config(EstimatorConfig):
     weight ``Q``, optional process-noise weight, solver ``ipopt`` | ``sqp`` | ``gn``."""
 
     estimator: Literal["mhe"] = "mhe"
+    #: sizes of the matrix fields, for job validation (Q weights the measurements here)
+    matrix_sizes: ClassVar[dict[str, str]] = {
+        "rho": "nx", "P": "nx", "Q": "nz", "process_weight": "nx", "arrival_Q": "nx",
+        "arrival_R": "nz", "x0": "nx"}
     #: window length: the window holds the last N+1 samples
     N: int = Field(10, ge=1, le=1000)
     formulation: Literal["multiple_shooting", "single_shooting"] = "multiple_shooting"
@@ -79,7 +83,8 @@ class Config(EstimatorConfig):
     gn_damping: float = Field(1e-10, ge=0)
     #: enforce the model's state bounds
     bounds: bool = True
-    #: compile with the system C compiler (falls back to the CasADi VM without one)
+    #: gn: compile the per-sample step with the system C compiler (cached on disk; falls back
+    #: to the CasADi VM without a compiler)
     jit: bool = True
 
     @field_validator("P", "process_weight", "arrival_R")

@@ -15,9 +15,9 @@ JIT-compiled once; ``mapaccum`` loops it over the record and ``map`` over Monte 
 
 from __future__ import annotations
 
-import json
 import time
-from typing import TYPE_CHECKING
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import casadi as ca
 import numpy as np
@@ -30,7 +30,6 @@ from .mhe_problem import ModelFunctions, WindowSymbols, measurement_error, trans
 if TYPE_CHECKING:
     from .mhe import Config, Weights
 
-_CACHE: dict[str, ca.Function] = {}
 
 
 def _chol_solve(H: ca.SX, b: ca.SX) -> ca.SX:
@@ -52,24 +51,26 @@ def _chol_solve(H: ca.SX, b: ca.SX) -> ca.SX:
     return ca.vertcat(*x)
 
 
-def _gn_iteration(fns: ModelFunctions, win: WindowSymbols, X: ca.SX, x_bar: ca.SX, P: ca.SX,
-                  Q: np.ndarray, damping: float, lifted: bool) -> tuple[ca.SX, ca.SX]:
-    """One Gauss–Newton step on the window trajectory X. Returns (X_new, scaled step size)."""
+def _gn_iteration(fns: ModelFunctions, win: WindowSymbols, X: Any, x_bar: Any, P: Any,
+                  Q: np.ndarray, damping: float, lifted: bool, solve: ca.Function) -> Any:
+    """One Gauss–Newton step on the window trajectory X (MX: the model functions stay calls).
+    Returns (X_new, scaled step size)."""
     nx, N = fns.nx, win.N
     Qd = ca.DM(Q)
-    Ms = ca.SX.eye(nx)
-    cs = ca.SX.zeros(nx)
+    eye = ca.DM.eye(nx)
+    Ms: Any = eye
+    cs: Any = ca.DM.zeros(nx)
     Hm = P
     g = P @ (X[:, 0] - x_bar)
     Mlist, clist = [], []
     for s in range(N + 1):
         if s > 0:
-            A = win.act[s - 1] * fns.A(X[:, s - 1], win.U[:, s - 1]) \
-                + (1 - win.act[s - 1]) * ca.SX.eye(nx)
-            gap = transition(fns, X[:, s - 1], win.U[:, s - 1], win.act[s - 1]) - X[:, s] \
-                if lifted else ca.SX.zeros(nx)
+            a = win.act[s - 1]
+            A = a * fns.A(X[:, s - 1], win.U[:, s - 1]) + (1 - a) * eye
             Ms = A @ Ms
-            cs = A @ cs + gap
+            cs = A @ cs
+            if lifted:
+                cs = cs + transition(fns, X[:, s - 1], win.U[:, s - 1], a) - X[:, s]
         Mlist.append(Ms)
         clist.append(cs)
         C = fns.C(X[:, s], win.U[:, s]) * ca.repmat(win.M[:, s], 1, nx)
@@ -77,41 +78,50 @@ def _gn_iteration(fns: ModelFunctions, win: WindowSymbols, X: ca.SX, x_bar: ca.S
         G = C @ Ms
         Hm = Hm + G.T @ Qd @ G
         g = g - G.T @ Qd @ e
-    Dinv2 = ca.DM(1.0 / fns.d**2)
-    scale = ca.mmax(ca.diag(Hm) * ca.DM(fns.d**2))
-    Hm = Hm + ca.diag(Dinv2) * (damping * scale + 1e-300)
-    delta = _chol_solve(0.5 * (Hm + Hm.T), -g)
-    cols = [X[:, s] + Mlist[s] @ delta + clist[s] for s in range(N + 1)]
-    Xn = ca.horzcat(*cols)
+    delta = solve(Hm, -g)
+    Xn = ca.horzcat(*[X[:, s] + Mlist[s] @ delta + clist[s] for s in range(N + 1)])
     step = ca.mmax(ca.fabs((Xn - X) / ca.repmat(ca.DM(fns.d), 1, N + 1)))
     return Xn, step
 
 
-def _propagate(fns: ModelFunctions, win: WindowSymbols, x0: ca.SX) -> ca.SX:
+def _damped_solver(fns: ModelFunctions, damping: float) -> ca.Function:
+    """``(H, b) -> x``: Levenberg–Marquardt damping in the states' scaling, then Cholesky."""
+    nx = fns.nx
+    H = ca.SX.sym("H", nx, nx)
+    b = ca.SX.sym("b", nx)
+    d2 = ca.DM(fns.d**2)
+    scale = ca.mmax(ca.diag(H) * d2)
+    Hd = H + ca.diag(1.0 / d2) * (damping * scale + 1e-300)
+    return ca.Function("mhe_gn_solve", [H, b], [_chol_solve(0.5 * (Hd + Hd.T), b)])
+
+
+def _propagate(fns: ModelFunctions, win: WindowSymbols, x0: Any) -> Any:
     cols = [x0]
     for s in range(win.N):
         cols.append(transition(fns, cols[-1], win.U[:, s], win.act[s]))
     return ca.horzcat(*cols)
 
 
-def _project(X: ca.SX, lo: np.ndarray, hi: np.ndarray) -> ca.SX:
+def _project(X: Any, lo: np.ndarray, hi: np.ndarray) -> Any:
     n = X.shape[1]
     return ca.fmin(ca.fmax(X, ca.repmat(ca.DM(lo), 1, n)), ca.repmat(ca.DM(hi), 1, n))
 
 
 def build_iteration(fns: ModelFunctions, cfg: Config, w: Weights) -> ca.Function:
     """One GN iteration with projection (and re-propagation for single shooting):
-    ``(X, x̄, P, row) -> (X_new, scaled step)``. Kept as its own function so that the compiled
-    code holds it once, however many iterations the step makes."""
+    ``(X, x̄, P, row) -> (X_new, scaled step)``. An MX graph that calls the model's F, its
+    Jacobians and the small solve, so the generated code holds each of them once however long
+    the window and however many iterations a sample makes."""
     nx, N = fns.nx, cfg.N
-    win = WindowSymbols(N, nx, fns.nu, fns.nz)
-    X = ca.SX.sym("X", nx, N + 1)
-    x_bar = ca.SX.sym("x_bar", nx)
-    P = ca.SX.sym("P", nx, nx)
+    win = WindowSymbols(N, nx, fns.nu, fns.nz, sym=ca.MX)
+    X = ca.MX.sym("X", nx, N + 1)
+    x_bar = ca.MX.sym("x_bar", nx)
+    P = ca.MX.sym("P", nx, nx)
     lo = fns.lower if cfg.bounds else np.full(nx, -np.inf)
     hi = fns.upper if cfg.bounds else np.full(nx, np.inf)
     lifted = cfg.formulation == "multiple_shooting"
-    Xn, step = _gn_iteration(fns, win, X, x_bar, P, w.Q, cfg.gn_damping, lifted)
+    solve = _damped_solver(fns, cfg.gn_damping)
+    Xn, step = _gn_iteration(fns, win, X, x_bar, P, w.Q, cfg.gn_damping, lifted, solve)
     Xn = _project(Xn, lo, hi)
     if not lifted:
         Xn = _propagate(fns, win, Xn[:, 0])
@@ -120,30 +130,23 @@ def build_iteration(fns: ModelFunctions, cfg: Config, w: Weights) -> ca.Function
 
 def build_step(fns: ModelFunctions, cfg: Config, w: Weights) -> ca.Function:
     """The per-sample function ``(X_prev, Π, row, x0, P0) -> (X, Π, x̂, info)``;
-    info = [ok, iterations, last scaled step, finite]."""
+    info = [ok, iterations, last scaled step, finite]. An MX graph of calls, so each
+    sub-function (model step, Jacobians, GN iteration, solve) is generated once."""
     nx, N = fns.nx, cfg.N
-    win = WindowSymbols(N, nx, fns.nu, fns.nz)
-    X_prev = ca.SX.sym("X_prev", nx, N + 1)
-    Pi = ca.SX.sym("Pi", nx, nx)
-    x0 = ca.SX.sym("x0", nx)
-    P0 = ca.SX.sym("P0", nx, nx)
-    prior_out = window_prior(fns, win, X_prev, Pi, x0, P0, cfg.arrival == "ekf", w.Qa, w.Ra)
-    lo = fns.lower if cfg.bounds else np.full(nx, -np.inf)
-    hi = fns.upper if cfg.bounds else np.full(nx, np.inf)
-    Xg = prior_out[0]
-    Xstart = _project(Xg, lo, hi)
-    if cfg.formulation == "single_shooting":
-        Xstart = _propagate(fns, win, Xstart[:, 0])
-    prior = ca.Function("mhe_prior", [X_prev, Pi, win.vec, x0, P0],
-                        [Xg, prior_out[1], prior_out[2], prior_out[3], Xstart])
-    it = build_iteration(fns, cfg, w)
-    # the step itself is an MX graph of calls, so each sub-function is generated once
+    win = WindowSymbols(N, nx, fns.nu, fns.nz, sym=ca.MX)
     mX = ca.MX.sym("X_prev", nx, N + 1)
     mPi = ca.MX.sym("Pi", nx, nx)
-    mrow = ca.MX.sym("row", win.size)
+    mrow = win.vec
     mx0 = ca.MX.sym("x0", nx)
     mP0 = ca.MX.sym("P0", nx, nx)
-    mXg, mxbar, mP, mPin, X = prior(mX, mPi, mrow, mx0, mP0)
+    mXg, mxbar, mP, mPin = window_prior(fns, win, mX, mPi, mx0, mP0, cfg.arrival == "ekf",
+                                        w.Qa, w.Ra)
+    lo = fns.lower if cfg.bounds else np.full(nx, -np.inf)
+    hi = fns.upper if cfg.bounds else np.full(nx, np.inf)
+    X = _project(mXg, lo, hi)
+    if cfg.formulation == "single_shooting":
+        X = _propagate(fns, win, X[:, 0])
+    it = build_iteration(fns, cfg, w)
     steps = []
     for _ in range(cfg.iterations_limit):
         X, step = it(X, mxbar, mP, mrow)
@@ -161,32 +164,41 @@ def build_step(fns: ModelFunctions, cfg: Config, w: Weights) -> ca.Function:
                        [X_out, mPin, X_out[:, N], info])
 
 
-def _cache_key(model: Model, cfg: Config, w: Weights) -> str:
-    return json.dumps({"model": model.name, "params": model.p.model_dump(), "Ts": model.Ts,
-                       "substeps": model.substeps,
-                       "cfg": cfg.model_dump(exclude={"x0"}),
-                       "Q": w.Q.tolist(), "Qa": None if w.Qa is None else w.Qa.tolist(),
-                       "Ra": None if w.Ra is None else w.Ra.tolist()}, sort_keys=True,
-                      default=str)
+def _cache_key(model: Model, cfg: Config, w: Weights) -> dict[str, Any]:
+    return {"kind": "mhe_gn_step", "model": model.name, "params": model.p.model_dump(),
+            "Ts": model.Ts, "substeps": model.substeps,
+            "cfg": cfg.model_dump(exclude={"x0", "jit"}),
+            "Q": w.Q.tolist(), "Qa": None if w.Qa is None else w.Qa.tolist(),
+            "Ra": None if w.Ra is None else w.Ra.tolist()}
+
+
+def _sources(model: Model) -> list[Path] | None:
+    """Files the compiled step is generated from (for the disk cache key)."""
+    import inspect
+
+    try:
+        files = {Path(inspect.getfile(type(model)))}
+        for cls in type(model).__mro__:
+            if cls.__module__.startswith("estune."):
+                files.add(Path(inspect.getfile(cls)))
+    except (TypeError, OSError):
+        return None
+    here = Path(__file__).parent
+    return sorted(files | {here / n for n in ("mhe_gn.py", "mhe_problem.py", "arrival.py")})
 
 
 def compiled_step(model: Model, cfg: Config, w: Weights) -> tuple[ca.Function, float]:
-    """The (cached) compiled per-sample step and the seconds it took to build it."""
-    key = _cache_key(model, cfg, w)
-    t0 = time.perf_counter()
-    if key not in _CACHE:
-        step = build_step(ModelFunctions(model), cfg, w)
-        if cfg.jit:
-            from .mhe_nlp import _has_compiler
+    """The compiled per-sample step (memory and disk cache, see ``compiled.py``) and the
+    seconds it took to get it."""
+    from .compiled import get_compiled
 
-            if _has_compiler():
-                ins = step.mx_in()
-                step = ca.Function(step.name(), ins, step.call(ins), step.name_in(),
-                                   step.name_out(),
-                                   {"jit": True, "compiler": "shell",
-                                    "jit_options": {"flags": ["-O2"], "verbose": False}})
-        _CACHE[key] = step
-    return _CACHE[key], time.perf_counter() - t0
+    def build(name: str) -> ca.Function:
+        f = build_step(ModelFunctions(model), cfg, w)
+        return ca.Function(name, f.mx_in(), f.call(f.mx_in()), f.name_in(), f.name_out())
+
+    got = get_compiled(_cache_key(model, cfg, w), build, jit=cfg.jit,
+                       sources=lambda: _sources(model))
+    return got.fn, got.setup_s
 
 
 def _trace(model: Model, cfg: Config, U: np.ndarray, Z: np.ndarray, X: np.ndarray,

@@ -39,8 +39,9 @@ class NLP:
 
 
 def _solver_options(cfg: Config) -> dict[str, Any]:
-    jit = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"], "verbose": False}}
-    common: dict[str, Any] = jit if cfg.jit and _has_compiler() else {}
+    # no JIT here: CasADi's nlpsol JIT writes its sources into the working directory; the
+    # compiled fast path is solver "gn"
+    common: dict[str, Any] = {}
     if cfg.solver == "ipopt":
         return {**common, "print_time": False, "ipopt": {
             "print_level": 0, "sb": "yes", "max_iter": cfg.iterations_limit, "tol": cfg.tol,
@@ -50,12 +51,6 @@ def _solver_options(cfg: Config) -> dict[str, Any]:
             "max_iter": cfg.iterations_limit, "tol_pr": cfg.tol, "tol_du": cfg.tol,
             "qpsol_options": {"print_iter": False, "print_header": False,
                               "error_on_fail": False}}
-
-
-def _has_compiler() -> bool:
-    import shutil
-
-    return shutil.which("gcc") is not None or shutil.which("cc") is not None
 
 
 def build_nlp(fns: ModelFunctions, cfg: Config, w: Weights) -> NLP:

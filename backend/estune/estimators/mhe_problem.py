@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -74,33 +75,37 @@ class ModelFunctions:
         return self.model.x_upper
 
 
-@dataclass
 class WindowSymbols:
-    """Symbols of one window's static data (see the module docstring for the layout)."""
+    """One symbolic window data row (see the module docstring for the layout) and named views
+    into it. ``sym`` is ``ca.SX`` (inlined expressions) or ``ca.MX`` (graphs of calls)."""
 
-    N: int
-    nx: int
-    nu: int
-    nz: int
+    def __init__(self, N: int, nx: int, nu: int, nz: int, sym: Any = ca.SX) -> None:
+        self.N, self.nx, self.nu, self.nz = N, nx, nu, nz
+        size = 2 * nz * (N + 1) + nu * (N + 1) + N + nu + nz + 1
+        self.row = sym.sym("row", size)
+        o = 0
 
-    def __post_init__(self) -> None:
-        N, nu, nz = self.N, self.nu, self.nz
-        self.Z = ca.SX.sym("Z", nz, N + 1)
-        self.M = ca.SX.sym("M", nz, N + 1)
-        self.U = ca.SX.sym("U", nu, N + 1)
-        self.act = ca.SX.sym("act", N)
-        self.u_prev = ca.SX.sym("u_prev", nu)
-        self.m_prev = ca.SX.sym("m_prev", nz)
-        self.shift = ca.SX.sym("shift")
+        def take(n: int) -> Any:
+            nonlocal o
+            v = self.row[o:o + n]
+            o += n
+            return v
+
+        self.Z = ca.reshape(take(nz * (N + 1)), nz, N + 1)
+        self.M = ca.reshape(take(nz * (N + 1)), nz, N + 1)
+        self.U = ca.reshape(take(nu * (N + 1)), nu, N + 1)
+        self.act = take(N)
+        self.u_prev = take(nu)
+        self.m_prev = take(nz)
+        self.shift = take(1)
 
     @property
-    def vec(self) -> ca.SX:
-        return ca.vertcat(ca.vec(self.Z), ca.vec(self.M), ca.vec(self.U), self.act,
-                          self.u_prev, self.m_prev, self.shift)
+    def vec(self) -> Any:
+        return self.row
 
     @property
     def size(self) -> int:
-        return int(self.vec.numel())
+        return int(self.row.numel())
 
 
 def transition(fns: ModelFunctions, x: ca.SX, u: ca.SX, active: ca.SX) -> ca.SX:
