@@ -30,7 +30,7 @@ def scaled_inverse(A: Any, d: np.ndarray) -> Any:
     return Dinv @ ca.inv(As) @ Dinv
 
 
-def ekf_arrival_step(fns: ModelFunctions, Qa: np.ndarray, Ra: np.ndarray, Pi: Any,
+def ekf_arrival_step(fns: ModelFunctions, Qa: Any, Ra: Any, Pi: Any,
                      x: Any, u: Any, m: Any) -> tuple[Any, Any]:
     """One EKF covariance update with the measurement that leaves the window (mask ``m``:
     1 = present) at the smoothed estimate ``x`` of that sample, then one prediction. The
@@ -52,8 +52,8 @@ def ekf_arrival_step(fns: ModelFunctions, Qa: np.ndarray, Ra: np.ndarray, Pi: An
 
 
 def window_prior(fns: ModelFunctions, win: WindowSymbols, X_prev: Any, Pi: Any,
-                 x0: Any, P0: Any, ekf: bool, Qa: np.ndarray | None,
-                 Ra: np.ndarray | None) -> tuple[Any, Any, Any, Any]:
+                 x0: Any, P0: Any, ekf: bool, Qa: Any = None,
+                 Ra: Any = None) -> tuple[Any, Any, Any, Any]:
     """Warm start, arrival prior and arrival weight of the window at sample k, from the
     previous window's solution ``X_prev`` (nx×(N+1)).
 
@@ -74,9 +74,10 @@ def window_prior(fns: ModelFunctions, win: WindowSymbols, X_prev: Any, Pi: Any,
     nx, nu, nz = fns.nx, fns.nu, fns.nz
     sPi, sx, su, sm = (ca.SX.sym("Pi", nx, nx), ca.SX.sym("x", nx), ca.SX.sym("u", nu),
                        ca.SX.sym("m", nz))
-    step = ca.Function("mhe_ekf_arrival", [sPi, sx, su, sm],
-                       list(ekf_arrival_step(fns, Qa, Ra, sPi, sx, su, sm)))
-    Pi_up, P_up = step(Pi, first, win.u_prev, win.m_prev)
+    sQa, sRa = ca.SX.sym("Qa", nx, nx), ca.SX.sym("Ra", nz, nz)
+    step = ca.Function("mhe_ekf_arrival", [sPi, sx, su, sm, sQa, sRa],
+                       list(ekf_arrival_step(fns, sQa, sRa, sPi, sx, su, sm)))
+    Pi_up, P_up = step(Pi, first, win.u_prev, win.m_prev, Qa, Ra)
     Pi_next = win.shift * Pi_up + (1 - win.shift) * Pi
     P = win.shift * P_up + (1 - win.shift) * P0
     return X_guess, x_bar, P, Pi_next

@@ -52,11 +52,11 @@ def _chol_solve(H: ca.SX, b: ca.SX) -> ca.SX:
 
 
 def _gn_iteration(fns: ModelFunctions, win: WindowSymbols, X: Any, x_bar: Any, P: Any,
-                  Q: np.ndarray, damping: float, lifted: bool, solve: ca.Function) -> Any:
+                  Q: Any, damping: float, lifted: bool, solve: ca.Function) -> Any:
     """One Gauss–Newton step on the window trajectory X (MX: the model functions stay calls).
     Returns (X_new, scaled step size)."""
     nx, N = fns.nx, win.N
-    Qd = ca.DM(Q)
+    Qd = Q
     eye = ca.DM.eye(nx)
     Ms: Any = eye
     cs: Any = ca.DM.zeros(nx)
@@ -121,15 +121,17 @@ def build_iteration(fns: ModelFunctions, cfg: Config, w: Weights) -> ca.Function
     hi = fns.upper if cfg.bounds else np.full(nx, np.inf)
     lifted = cfg.formulation == "multiple_shooting"
     solve = _damped_solver(fns, cfg.gn_damping)
-    Xn, step = _gn_iteration(fns, win, X, x_bar, P, w.Q, cfg.gn_damping, lifted, solve)
+    Qm = ca.MX.sym("Q", fns.nz, fns.nz)
+    Xn, step = _gn_iteration(fns, win, X, x_bar, P, Qm, cfg.gn_damping, lifted, solve)
     Xn = _project(Xn, lo, hi)
     if not lifted:
         Xn = _propagate(fns, win, Xn[:, 0])
-    return ca.Function("mhe_gn_iteration", [X, x_bar, P, win.vec], [Xn, step])
+    return ca.Function("mhe_gn_iteration", [X, x_bar, P, win.vec, Qm], [Xn, step])
 
 
 def build_step(fns: ModelFunctions, cfg: Config, w: Weights) -> ca.Function:
-    """The per-sample function ``(X_prev, Π, row, x0, P0) -> (X, Π, x̂, info)``;
+    """The per-sample function ``(X_prev, Π, row, x0, P0, Q, Qa, Ra) -> (X, Π, x̂, info)``
+    (the weights are inputs, so changing them never recompiles);
     info = [ok, iterations, last scaled step, finite]. An MX graph of calls, so each
     sub-function (model step, Jacobians, GN iteration, solve) is generated once."""
     nx, N = fns.nx, cfg.N
@@ -139,8 +141,11 @@ def build_step(fns: ModelFunctions, cfg: Config, w: Weights) -> ca.Function:
     mrow = win.vec
     mx0 = ca.MX.sym("x0", nx)
     mP0 = ca.MX.sym("P0", nx, nx)
+    mQ = ca.MX.sym("Q", fns.nz, fns.nz)
+    mQa = ca.MX.sym("Qa", nx, nx)
+    mRa = ca.MX.sym("Ra", fns.nz, fns.nz)
     mXg, mxbar, mP, mPin = window_prior(fns, win, mX, mPi, mx0, mP0, cfg.arrival == "ekf",
-                                        w.Qa, w.Ra)
+                                        mQa, mRa)
     lo = fns.lower if cfg.bounds else np.full(nx, -np.inf)
     hi = fns.upper if cfg.bounds else np.full(nx, np.inf)
     X = _project(mXg, lo, hi)
@@ -149,7 +154,7 @@ def build_step(fns: ModelFunctions, cfg: Config, w: Weights) -> ca.Function:
     it = build_iteration(fns, cfg, w)
     steps = []
     for _ in range(cfg.iterations_limit):
-        X, step = it(X, mxbar, mP, mrow)
+        X, step = it(X, mxbar, mP, mrow, mQ)
         steps.append(step)
     last = steps[-1]
     # NaN/Inf compare false against a finite bound
@@ -160,16 +165,22 @@ def build_step(fns: ModelFunctions, cfg: Config, w: Weights) -> ca.Function:
         iters = iters + ca.if_else(st > cfg.tol, 1, 0)
     X_out = ca.if_else(ok, X, mXg)
     info = ca.vertcat(ok, iters, last, finite)
-    return ca.Function("mhe_gn_step", [mX, mPi, mrow, mx0, mP0],
+    return ca.Function("mhe_gn_step", [mX, mPi, mrow, mx0, mP0, mQ, mQa, mRa],
                        [X_out, mPin, X_out[:, N], info])
 
 
-def _cache_key(model: Model, cfg: Config, w: Weights) -> dict[str, Any]:
+def _cache_key(model: Model, cfg: Config) -> dict[str, Any]:
     return {"kind": "mhe_gn_step", "model": model.name, "params": model.p.model_dump(),
-            "Ts": model.Ts, "substeps": model.substeps,
-            "cfg": cfg.model_dump(exclude={"x0", "jit"}),
-            "Q": w.Q.tolist(), "Qa": None if w.Qa is None else w.Qa.tolist(),
-            "Ra": None if w.Ra is None else w.Ra.tolist()}
+            "Ts": model.Ts, "substeps": model.substeps, "N": cfg.N,
+            "formulation": cfg.formulation, "arrival": cfg.arrival,
+            "iterations": cfg.iterations_limit, "tol": cfg.tol,
+            "accept": cfg.gn_accept_tol, "damping": cfg.gn_damping, "bounds": cfg.bounds}
+
+
+def _weights_in(model: Model, w: Weights) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    Qa = w.Qa if w.Qa is not None else np.zeros((model.nx, model.nx))
+    Ra = w.Ra if w.Ra is not None else np.eye(model.nz)
+    return w.Q, Qa, Ra
 
 
 def _sources(model: Model) -> list[Path] | None:
@@ -196,7 +207,7 @@ def compiled_step(model: Model, cfg: Config, w: Weights) -> tuple[ca.Function, f
         f = build_step(ModelFunctions(model), cfg, w)
         return ca.Function(name, f.mx_in(), f.call(f.mx_in()), f.name_in(), f.name_out())
 
-    got = get_compiled(_cache_key(model, cfg, w), build, jit=cfg.jit,
+    got = get_compiled(_cache_key(model, cfg), build, jit=cfg.jit,
                        sources=lambda: _sources(model))
     return got.fn, got.setup_s
 
@@ -228,7 +239,7 @@ def run_gn(model: Model, U: np.ndarray, Z: np.ndarray, cfg: Config, w: Weights,
     Pi0 = np.linalg.inv(w.P0)
     setup = time.perf_counter() - t_setup
     t0 = time.perf_counter()
-    out = loop(X0, Pi0, rows.T, x0, w.P0)
+    out = loop(X0, Pi0, rows.T, x0, w.P0, *_weights_in(model, w))
     total = time.perf_counter() - t0
     X = np.asarray(out[2]).T
     info = np.asarray(out[3])
@@ -248,7 +259,7 @@ def run_gn_batch(model: Model, data: list[tuple[np.ndarray, np.ndarray]], cfg: C
     x0m = np.column_stack(x0s)
     setup = time.perf_counter() - t_setup
     t0 = time.perf_counter()
-    out = loop(X0, Pi0, rows, x0m, w.P0)
+    out = loop(X0, Pi0, rows, x0m, w.P0, *_weights_in(model, w))
     total = (time.perf_counter() - t0) / R
     Xall = np.asarray(out[2])
     info_all = np.asarray(out[3])
