@@ -35,23 +35,30 @@ LONG_R, LONG_T = 100, 10_000
 _FILTERS = {"ekf": (ekf, reference.filterpy_ekf), "ukf": (ukf, reference.filterpy_ukf)}
 
 
-def _setup_times(mod: Any, model: Any, ds: Any, cfg: Any) -> tuple[float, float, float]:
-    """(compile, load from disk, in-memory hit) in seconds, with a fresh cache directory."""
+def _setup_times(mod: Any, model: Any, ds: Any, cfg: Any) -> dict[str, float]:
+    """Compile, load from disk and in-memory hit times [s] with a fresh cache directory, and
+    the CPU time per sample of the same loop in CasADi's VM (no compiler; what
+    ESTUNE_JIT_BACKGROUND serves while gcc runs)."""
     old = os.environ.get("ESTUNE_CACHE_DIR")
+    short = ds.slice(0, 10)
     with tempfile.TemporaryDirectory() as tmp:
         os.environ["ESTUNE_CACHE_DIR"] = tmp
         try:
             compiled.clear_memory_cache()
-            t_new = mod.run(model, ds.slice(0, 10), cfg).setup_s
+            t_new = mod.run(model, short, cfg).setup_s
             compiled.clear_memory_cache()
-            t_disk = mod.run(model, ds.slice(0, 10), cfg).setup_s
-            t_mem = mod.run(model, ds.slice(0, 10), cfg).setup_s
+            t_disk = mod.run(model, short, cfg).setup_s
+            t_mem = mod.run(model, short, cfg).setup_s
         finally:
             if old is None:
                 os.environ.pop("ESTUNE_CACHE_DIR", None)
             else:
                 os.environ["ESTUNE_CACHE_DIR"] = old
-    return t_new, t_disk, t_mem
+    vm_cfg = cfg.model_copy(update={"jit": False})
+    t_vm = mod.run(model, short, vm_cfg).setup_s
+    vm_cpu = mod.run(model, ds, vm_cfg).extra["cpu_per_sample_s"]
+    return {"compile_s": t_new, "disk_s": t_disk, "memory_s": t_mem, "vm_setup_s": t_vm,
+            "vm_cpu_us": 1e6 * vm_cpu}
 
 
 def _timed(fn: Any, *args: Any) -> tuple[Any, float]:
@@ -80,9 +87,8 @@ def measure(quick: bool = False) -> dict[str, Any]:
         for fname, (mod, ref_run) in _FILTERS.items():
             cfg = mod.Config(**case.settings)
             print(f"  {case_name} {fname}: compile", flush=True)
-            t_new, t_disk, t_mem = _setup_times(mod, model, ds, cfg)
-            setups.append({"model": case_name, "filter": fname, "compile_s": t_new,
-                           "disk_s": t_disk, "memory_s": t_mem})
+            setups.append({"model": case_name, "filter": fname,
+                           **_setup_times(mod, model, ds, cfg)})
             ours = [_timed(mod.run, model, ds, cfg) for _ in range(REPEATS)]
             print(f"  {case_name} {fname}: filterpy single run", flush=True)
             ref_run(model, ds.slice(0, 5), cfg)  # imports filterpy outside the timing
@@ -144,13 +150,17 @@ def render(res: dict[str, Any]) -> str:
         lines.append(f"| {r['model']} | {r['filter']} | {r['run']} | {r['ours_wall_us']:.2f} | "
                      f"{r['ours_cpu_us']:.2f} | {r['ref_wall_us']:.1f} | {r['ref_cpu_us']:.1f} | "
                      f"{r['speedup_wall']:.0f}× | {r['speedup_cpu']:.0f}× | {r['diff']:.1e} |")
-    lines += ["", ("Setup (seconds): compile = empty cache (CasADi code generation + gcc -O2); "
-              "disk = load the cached library (a new process); memory = in-process hit "
-              "(a slider re-run)."), "",
-              "| model | filter | compile | disk | memory |", "|---|---|---:|---:|---:|"]
+    lines += ["", ("Setup [s]: compile = empty cache (CasADi code generation + gcc -O2); "
+                   "disk = load the cached library (a new process); memory = in-process hit "
+                   "(a slider re-run). VM = the same loop in CasADi's virtual machine, no "
+                   "compiler: its setup [s] and CPU time [µs/sample] (what "
+                   "`ESTUNE_JIT_BACKGROUND=1` serves while gcc runs)."), "",
+              "| model | filter | compile | disk | memory | VM setup | VM CPU |",
+              "|---|---|---:|---:|---:|---:|---:|"]
     for s in res["setups"]:
         lines.append(f"| {s['model']} | {s['filter']} | {s['compile_s']:.2f} | "
-                     f"{s['disk_s']:.4f} | {s['memory_s']:.5f} |")
+                     f"{s['disk_s']:.4f} | {s['memory_s']:.5f} | {s['vm_setup_s']:.2f} | "
+                     f"{s['vm_cpu_us']:.1f} |")
     lg = res["long"]
     lines += ["", (f"Battery EKF Monte Carlo, {lg['R']} realisations × {lg['T']} samples "
               f"(one mapped call per chunk, {compiled_threads()} threads): "

@@ -17,6 +17,9 @@ from estune.data.schema import Dataset
 from estune.estimators import Status, compiled, ekf, kalman, reference, ukf
 from estune.models import get_model
 from estune.models.base import Model, Var
+from hypothesis import HealthCheck, given
+from hypothesis import settings as hypothesis_settings
+from hypothesis import strategies as st
 
 TOL = 1e-8
 UKF_POINTS = [{"sigma_points": "julier"}, {"sigma_points": "julier", "kappa": 1.0},
@@ -62,6 +65,20 @@ def test_ukf_matches_filterpy_on_toy(points: dict[str, Any]) -> None:
     model, ds = Toy(), toy_dataset(T=400)
     cfg = _ukf(**points)
     _assert_agree(ukf.run(model, ds, cfg), reference.filterpy_ukf(model, ds, cfg), str(points))
+
+
+_scale = st.floats(min_value=-3.0, max_value=3.0)
+
+
+@hypothesis_settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(q=_scale, r=_scale, p=_scale, name=st.sampled_from(["ekf", "ukf"]))
+def test_agreement_holds_across_tunings(q: float, r: float, p: float, name: str) -> None:
+    """Q, R and P0 scaled by 10^±3 (inputs of the compiled step: no recompilation)."""
+    model, ds = Toy(), toy_dataset(T=120)
+    mod, ref = (ekf, reference.filterpy_ekf) if name == "ekf" else (ukf, reference.filterpy_ukf)
+    cfg = mod.Config(P0=[0.1 * 10**p, 0.1 * 10**p, 10**p], Q=[1e-6 * 10**q] * 3,
+                     R=[1e-4 * 10**r] * 2, x0=KALMAN_SETTINGS["x0"])
+    _assert_agree(mod.run(model, ds, cfg), ref(model, ds, cfg), f"{name} q={q} r={r} p={p}")
 
 
 @pytest.mark.parametrize("name", ["ekf", "ukf"])
