@@ -10,10 +10,12 @@ export ESTUNE_REPO_ROOT := $(CURDIR)
 setup: .venv/.stamp frontend/dist
 
 # Idempotent: re-runs only when the pinned requirements or the package metadata change.
+# --compile-bytecode: uv skips .pyc by default, and compiling every import at start-up
+# doubles the server's cold start.
 .venv/.stamp: backend/requirements.txt backend/pyproject.toml
 	test -x $(PY) || python3 -m venv .venv
 	$(PY) -m pip install -q --disable-pip-version-check uv==0.13.8
-	$(UV) pip install -q --python $(PY) -r backend/requirements.txt
+	$(UV) pip install -q --compile-bytecode --python $(PY) -r backend/requirements.txt
 	$(UV) pip install -q --python $(PY) --no-deps -e backend
 	-.venv/bin/rerun analytics disable >/dev/null 2>&1
 	touch $@

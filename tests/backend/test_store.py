@@ -59,6 +59,18 @@ def test_migrate_twice_is_a_no_op(db: Any) -> None:
         assert c.execute(text("select version_num from alembic_version")).scalar() == "0001"
 
 
+def test_schema_head_constant_is_the_newest_migration(db: Any) -> None:
+    from alembic.config import Config
+    from alembic.script import ScriptDirectory
+
+    from estune.store.db import MIGRATIONS, SCHEMA_HEAD, schema_version
+
+    cfg = Config()
+    cfg.set_main_option("script_location", str(MIGRATIONS))
+    assert ScriptDirectory.from_config(cfg).get_current_head() == SCHEMA_HEAD
+    assert schema_version(db.engine) == SCHEMA_HEAD
+
+
 def test_sqlite_uses_wal(tmp_path: Path) -> None:
     d = Database(f"sqlite:///{tmp_path / 'x' / 'wal.db'}")
     with d.engine.connect() as c:

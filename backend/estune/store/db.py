@@ -12,6 +12,9 @@ from sqlalchemy import Engine, create_engine, event
 from sqlalchemy.orm import Session, sessionmaker
 
 MIGRATIONS = Path(__file__).with_name("migrations")
+#: the newest Alembic revision (a test checks it against the migrations folder); when the
+#: database is already there, start-up skips importing Alembic
+SCHEMA_HEAD = "0001"
 
 
 def make_engine(url: str) -> Engine:
@@ -37,9 +40,21 @@ def make_engine(url: str) -> Engine:
     return create_engine(url, pool_pre_ping=True)
 
 
+def schema_version(engine: Engine) -> str | None:
+    """The Alembic revision recorded in the database (None for a new database)."""
+    from sqlalchemy import inspect, text
+
+    with engine.connect() as conn:
+        if not inspect(conn).has_table("alembic_version"):
+            return None
+        return conn.execute(text("select version_num from alembic_version")).scalar()
+
+
 def migrate(engine: Engine) -> None:
     """Bring the schema to the newest Alembic revision (run at every start; a no-op when
     current)."""
+    if schema_version(engine) == SCHEMA_HEAD:
+        return
     from alembic import command
     from alembic.config import Config
 
