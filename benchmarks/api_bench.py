@@ -12,7 +12,6 @@ from __future__ import annotations
 import os
 import random
 import socket
-import statistics
 import subprocess
 import sys
 import tempfile
@@ -36,7 +35,7 @@ def _free_port() -> int:
 
 def _pct(xs: list[float], q: float) -> float:
     xs = sorted(xs)
-    return xs[min(len(xs) - 1, int(round(q * (len(xs) - 1))))]
+    return xs[min(len(xs) - 1, round(q * (len(xs) - 1)))]
 
 
 def _cpu_seconds(pid: int) -> float:
@@ -141,25 +140,25 @@ def run(quick: bool = False) -> str:
     ms = 1000.0
     lines = [
         f"## {TITLE}", "",
-        f"`estune serve` (uvicorn, one process, local executor idle) on 127.0.0.1; dataset: "
+        (f"`estune serve` (uvicorn, one process, local executor idle) on 127.0.0.1; dataset: "
         f"simulated battery cell, {SAMPLES} samples; EKF (compiled, JIT) with R drawn per "
         "request; traces downsampled (min/max envelope) to 1 000 points; response "
-        f"{size / 1024:.0f} KiB of JSON. Load average after the run: {load}.", "",
+        f"{size / 1024:.0f} KiB of JSON. Load average after the run: {load}."), "",
         "| measure | value |", "|---|---|",
-        f"| cold start (process start → first `/api/health`): wall / CPU | {cold:.2f} s / "
-        f"{cold_cpu:.2f} s |",
+        (f"| cold start (process start → first `/api/health`): wall / CPU | {cold:.2f} s / "
+        f"{cold_cpu:.2f} s |"),
         f"| first quick run (builds and compiles the filter) | {first_s:.2f} s |",
-        f"| quick run, sequential, n = {n}: p50 / p95 / max | {_pct(seq, .5) * ms:.0f} / "
-        f"{_pct(seq, .95) * ms:.0f} / {max(seq) * ms:.0f} ms |",
-        f"| of which in the handler (run + metrics + downsampling), p50 / p95 | "
-        f"{_pct(server, .5) * ms:.0f} / {_pct(server, .95) * ms:.0f} ms |",
+        (f"| quick run, sequential, n = {n}: p50 / p95 / max | {_pct(seq, .5) * ms:.0f} / "
+        f"{_pct(seq, .95) * ms:.0f} / {max(seq) * ms:.0f} ms |"),
+        (f"| of which in the handler (run + metrics + downsampling), p50 / p95 | "
+        f"{_pct(server, .5) * ms:.0f} / {_pct(server, .95) * ms:.0f} ms |"),
         f"| load: {clients} clients × {seconds:.0f} s: requests / errors | {total} / {errors} |",
         f"| load: throughput | {len(lat) / seconds:.1f} requests/s |",
         f"| load: latency p50 / p95 / max | {_pct(lat, .5) * ms:.0f} / "
         f"{_pct(lat, .95) * ms:.0f} / {max(lat) * ms:.0f} ms |" if lat else "| load | no "
         "successful request |",
-        "", "Targets (issue 5): quick run p95 ≤ 150 ms; 20 clients for 30 s with no errors and "
-        "p95 ≤ 1 s; cold start ≤ 3 s.",
+        "", ("Targets (issue 5): quick run p95 ≤ 150 ms; 20 clients for 30 s with no errors and "
+        "p95 ≤ 1 s; cold start ≤ 3 s."),
     ]
     return "\n".join(lines) + "\n"
 

@@ -62,7 +62,6 @@ def test_migrate_twice_is_a_no_op(db: Any) -> None:
 def test_schema_head_constant_is_the_newest_migration(db: Any) -> None:
     from alembic.config import Config
     from alembic.script import ScriptDirectory
-
     from estune.store.db import MIGRATIONS, SCHEMA_HEAD, schema_version
 
     cfg = Config()
