@@ -4,7 +4,6 @@ generated, mostly malformed requests; none may produce a 5xx or a non-JSON error
 from __future__ import annotations
 
 import math
-import os
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
@@ -17,7 +16,6 @@ from hypothesis import HealthCheck, settings
 TOTAL_EXAMPLES = 200
 
 _data = Path(tempfile.mkdtemp(prefix="estune-schemathesis-"))
-os.environ.setdefault("ESTUNE_DATA_DIR", str(_data))
 
 
 def _app() -> Any:

@@ -99,3 +99,35 @@ def test_server_killed_mid_job_restarts_and_stores_every_run_once(tmp_path: Path
     stored = [m for m in logs if m.startswith("run ") and m.endswith("succeeded")]
     assert len(stored) == N_RUNS and len(set(stored)) == N_RUNS  # each result written once
     assert any(m.startswith("server restarted") for m in logs)
+
+
+def test_estune_submit_prints_the_job_id_and_follows_it(tmp_path: Path) -> None:
+    import httpx
+    from test_jobs_service import JOB_YAML as SMALL
+
+    data = tmp_path / "data"
+    port = _free_port()
+    job_file = tmp_path / "job.yaml"
+    job_file.write_text(SMALL)
+    proc = _start(data, port)
+    try:
+        with httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=30) as c:
+            _wait_up(c, proc)
+        exe = Path(sys.executable).with_name("estune")
+        env = {k: v for k, v in os.environ.items() if k != "ESTUNE_API_TOKEN"}
+        r = subprocess.run([str(exe), "submit", str(job_file), "--server",
+                            f"http://127.0.0.1:{port}"], capture_output=True, text=True,
+                           timeout=600, env=env, check=False)
+        assert r.returncode == 0, r.stdout + r.stderr
+        lines = r.stdout.splitlines()
+        assert len(lines[0]) == 32 and all(ch in "0123456789abcdef" for ch in lines[0])
+        assert lines[-1].startswith("succeeded: 8/8 done")
+        bad = job_file.with_name("bad.yaml")
+        bad.write_text(SMALL.replace("R: [1.0e-6]", "R: [-1.0]", 1))
+        r = subprocess.run([str(exe), "submit", str(bad), "--server",
+                            f"http://127.0.0.1:{port}"], capture_output=True, text=True,
+                           timeout=120, env=env, check=False)
+        assert r.returncode == 1 and r.stderr.startswith("error: estimators[0].config.R")
+        assert "Traceback" not in r.stderr
+    finally:
+        _kill_group(proc)
