@@ -76,3 +76,23 @@ def test_real_battery_job_quick(tmp_path: Path) -> None:
     assert all(r["mean"] > 0.99 for r in soc.values())
     assert soc["EKF thesis"]["published"] == 0.9993
     assert "Table 9.2" in (out / "report.md").read_text()
+
+
+def test_reproduce_writes_results_and_index(monkeypatch: pytest.MonkeyPatch,
+                                            tmp_path: Path) -> None:
+    from estune.experiments import reproduce
+
+    fakes.install(monkeypatch)
+    job = tmp_path / "tiny.yaml"
+    job.write_text(yaml.safe_dump(fakes.job_dict()))
+    out = tmp_path / "results"
+    (out / "some-analysis").mkdir(parents=True)
+    (out / "some-analysis" / "README.md").write_text("# notes\n")
+    assert reproduce.main([str(job), "--out", str(out), "--quick"]) == 0
+    doc = json.loads((out / "tiny" / "results.json").read_text())
+    assert doc["wall_s"] > 0 and len(doc["runs"]) == 8
+    index = (out / "README.md").read_text()
+    assert "| tiny | T0 | 8 | 0 |" in index
+    assert "[tiny/report.md](tiny/report.md)" in index
+    assert "- [some-analysis](some-analysis/README.md)" in index
+    assert "--quick" in (out / "tiny" / "report.md").read_text()
