@@ -56,23 +56,28 @@ class NMPCConfig(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    N: int = Field(10, ge=1, le=500, description="prediction horizon [samples]")
-    Ts: float | None = Field(None, gt=0,
+    N: int = Field(default=10, ge=1, le=500, description="prediction horizon [samples]")
+    Ts: float | None = Field(default=None, gt=0,
                              description="controller sampling time [s] (None: the model's Ts)")
-    Q: MatrixOrScalar = Field(1.0, description="weight of the output tracking error")
-    R: MatrixOrScalar = Field(0.0, description="weight of u − u_r")
-    S: MatrixOrScalar = Field(0.0, description="weight of the input increment Δu")
+    Q: MatrixOrScalar = Field(default=1.0, description="weight of the output tracking error")
+    R: MatrixOrScalar = Field(default=0.0, description="weight of u − u_r")
+    S: MatrixOrScalar = Field(default=0.0, description="weight of the input increment Δu")
     Q_N: MatrixOrScalar | None = Field(
-        None, description="extra weight on the last predicted output (terminal cost)")
+        default=None, description="extra weight on the last predicted output (terminal cost)")
     solver: Literal["ipopt", "sqpmethod"] = Field(
-        "ipopt", description="ipopt, or sqpmethod with qrqp (fast path)")
-    max_iter: int = Field(100, ge=1, le=10000)
-    tol: float = Field(1e-8, gt=0, description="solver tolerance")
-    warm_start: bool = Field(True, description="start from the shifted previous solution")
-    u_lower: list[float] | None = Field(None, description="input lower bounds (None: model's)")
-    u_upper: list[float] | None = Field(None, description="input upper bounds (None: model's)")
-    x_lower: list[float] | None = Field(None, description="state lower bounds (None: model's)")
-    x_upper: list[float] | None = Field(None, description="state upper bounds (None: model's)")
+        default="ipopt", description="ipopt, or sqpmethod with qrqp (fast path)")
+    max_iter: int = Field(default=100, ge=1, le=10000)
+    tol: float = Field(default=1e-8, gt=0, description="solver tolerance")
+    warm_start: bool = Field(default=True,
+                             description="start from the shifted previous solution")
+    u_lower: list[float] | None = Field(default=None,
+                                    description="input lower bounds (None: model's)")
+    u_upper: list[float] | None = Field(default=None,
+                                    description="input upper bounds (None: model's)")
+    x_lower: list[float] | None = Field(default=None,
+                                    description="state lower bounds (None: model's)")
+    x_upper: list[float] | None = Field(default=None,
+                                    description="state upper bounds (None: model's)")
 
     @field_validator("Q", "R", "S", "Q_N")
     @classmethod
@@ -290,3 +295,41 @@ def _vec(override: list[float] | None, default: np.ndarray, n: int, name: str) -
     if np.any(np.isnan(a)):
         raise ValueError(f"{name}: contains NaN")
     return a
+
+
+class NMPCController:
+    """Closed-loop wrapper: solves every ``every`` plant samples (the NMPC's ``Ts`` over the
+    plant's) with the reference previewed over the horizon, and holds the first input.
+
+    ``reference(t) -> (len(t), nz)`` gives the tracked outputs' references at times t;
+    ``u_ref`` is a constant input reference (the R term)."""
+
+    def __init__(self, mpc: NMPC, reference: Any, plant_Ts: float,
+                 u_ref: np.ndarray | None = None) -> None:
+        if mpc.Ts is None:
+            raise ValueError("Ts: the NMPC needs a sampling time")
+        ratio = mpc.Ts / plant_Ts
+        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            raise ValueError(f"Ts: the NMPC's Ts = {mpc.Ts:g} s must be a whole multiple of "
+                             f"the plant's {plant_Ts:g} s")
+        self.mpc, self.reference, self.every = mpc, reference, int(round(ratio))
+        self.u_ref = u_ref
+        self.reset()
+
+    def reset(self) -> None:
+        self.mpc.reset()
+        self.u = np.zeros(self.mpc.nu)
+        self.last: NMPCSolution | None = None
+
+    def __call__(self, k: int, t: float, x: np.ndarray) -> tuple[np.ndarray, dict[str, float]]:
+        sig: dict[str, float] = {}
+        if k % self.every == 0:
+            Ts = float(self.mpc.Ts)  # type: ignore[arg-type]
+            r = self.reference(t + Ts * np.arange(1, self.mpc.N + 1))
+            sol = self.mpc.solve(x, r, u_prev=self.u, u_ref=self.u_ref)
+            self.last = sol
+            if np.all(np.isfinite(sol.u0)):
+                self.u = np.clip(sol.u0, self.mpc.u_lower, self.mpc.u_upper)
+            sig = {"mpc_s": sol.solve_s, "mpc_ok": float(sol.success),
+                   "mpc_iter": float(sol.iterations)}
+        return self.u.copy(), sig

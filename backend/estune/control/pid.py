@@ -22,14 +22,14 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 class PIDConfig(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    kp: float = Field(1.0, ge=0, description="proportional gain")
-    ki: float = Field(0.0, ge=0, description="integral gain [1/s]")
-    kd: float = Field(0.0, ge=0, description="derivative gain [s]")
-    tau_d: float = Field(0.0, ge=0, description="derivative filter time constant [s]")
-    u_min: float = Field(-np.inf, description="output lower limit")
-    u_max: float = Field(np.inf, description="output upper limit")
+    kp: float = Field(default=1.0, ge=0, description="proportional gain")
+    ki: float = Field(default=0.0, ge=0, description="integral gain [1/s]")
+    kd: float = Field(default=0.0, ge=0, description="derivative gain [s]")
+    tau_d: float = Field(default=0.0, ge=0, description="derivative filter time constant [s]")
+    u_min: float = Field(default=-np.inf, description="output lower limit")
+    u_max: float = Field(default=np.inf, description="output upper limit")
     anti_windup: Literal["back_calculation", "clamping", "none"] = "back_calculation"
-    k_aw: float | None = Field(None, ge=0,
+    k_aw: float | None = Field(default=None, ge=0,
                                description="back-calculation gain [1/s] (None: ki / kp)")
 
     @model_validator(mode="after")

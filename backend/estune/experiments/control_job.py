@@ -1,0 +1,315 @@
+"""Job kind ``control``: closed-loop runs of NMPC / HMPC controllers against a plant model.
+
+The plant is the job's ``model`` (its ``Ts`` and ``substeps`` are the simulation step); each
+entry of ``options.controllers`` is run from the same initial state against the same
+reference. Job options::
+
+    options:
+      scenario: quarter_car          # the only scenario implemented so far
+      duration: 20.0                 # [s]
+      x0: [20.0, 66.667]             # plant initial state (default: v0 rolling freely)
+      reference: {steps: [[0, 20], [10, 25], [15, 15]]}   # speed [m/s] from time [s]
+      controller_params: {}          # what the controllers believe (default: the plant's)
+      controllers:
+        - {label: NMPC, kind: nmpc, mpc: {N: 10, Q: 1.0e4, R: 0, S: 1.0e-3}}
+        - {label: HMPC, kind: hmpc, mpc: {...}, pid: {kp: 50, ki: 100}}
+
+``quick.options`` override these options in a ``--quick`` run (the job schema merges the
+quick options into the simulated dataset's options, which this kind does not use otherwise;
+that is how the quick version is recognised). The job's ``dataset`` entry is required by the
+schema but not used: the closed loop generates its own record.
+
+Writes ``results.json`` (kind ``control``), ``report.md`` and figures; returns one record
+per controller.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from estune.control.hmpc import QuarterCarHMPCConfig
+from estune.control.nmpc import NMPCConfig
+from estune.control.pid import PIDConfig
+
+from .spec import JobError, JobSpec, format_validation_error
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class SteppedReference(_Strict):
+    steps: list[tuple[float, float]] = Field(min_length=1,
+                                             description="(time [s], value) pairs")
+
+
+class ControllerEntry(_Strict):
+    label: str
+    kind: Literal["nmpc", "hmpc"]
+    mpc: NMPCConfig = Field(default_factory=NMPCConfig)
+    #: hmpc: wheel-speed PID and feedforward
+    pid: PIDConfig | None = None
+    feedforward: bool = True
+    #: nmpc: bound the predicted slip to the stable branch [λmin, λmax] of the controller's tyre
+    slip_constraint: bool = True
+
+
+class ControlOptions(_Strict):
+    scenario: Literal["quarter_car"] = "quarter_car"
+    duration: float = Field(default=20.0, gt=0, le=600)
+    x0: list[float] | None = None
+    reference: SteppedReference = Field(
+        default_factory=lambda: SteppedReference(steps=[(0.0, 20.0)]))
+    controller_params: dict[str, Any] = Field(default_factory=dict)
+    controllers: list[ControllerEntry] = Field(min_length=1)
+
+
+def _options(job: JobSpec) -> ControlOptions:
+    data = dict(job.options)
+    quick = job.quick.options
+    if quick and job.dataset.options and all(job.dataset.options.get(k) == v
+                                             for k, v in quick.items()):
+        data.update(quick)
+    try:
+        opts = ControlOptions.model_validate(data)
+    except ValidationError as exc:
+        raise JobError(format_validation_error(exc, "options")) from None
+    labels = [c.label for c in opts.controllers]
+    if len(set(labels)) != len(labels):
+        raise JobError("options.controllers: labels must be unique")
+    return opts
+
+
+def _stats(a: np.ndarray) -> dict[str, float]:
+    a = np.asarray(a, dtype=float)
+    a = a[np.isfinite(a)]
+    if a.size == 0:
+        return {"mean": float("nan"), "p50": float("nan"), "p95": float("nan"),
+                "max": float("nan"), "n": 0}
+    return {"mean": float(a.mean()), "p50": float(np.median(a)),
+            "p95": float(np.percentile(a, 95)), "max": float(a.max()), "n": int(a.size)}
+
+
+def run_control_job(job: JobSpec, out_dir: Path | None, progress: Any = None,
+                    executor: Any = None) -> list[dict[str, Any]]:
+    from estune.models import get_model
+
+    opts = _options(job)
+    if job.model.name != "quarter_car":
+        raise JobError("model.name: the quarter_car scenario needs the quarter_car plant")
+    try:
+        plant = get_model("quarter_car", job.model.params, Ts=job.model.Ts,
+                          substeps=job.model.substeps)
+        ctrl_model = get_model("quarter_car", {**job.model.params, **opts.controller_params},
+                               Ts=job.model.Ts, substeps=job.model.substeps)
+    except (ValidationError, ValueError) as exc:
+        raise JobError(f"options.controller_params: {exc}".splitlines()[0]) from None
+    records, traces = [], {}
+    for i, entry in enumerate(opts.controllers):
+        rec, tr = _run_quarter_car(job, opts, entry, plant, ctrl_model)
+        records.append(rec)
+        traces[entry.label] = tr
+        if progress is not None:
+            progress(i + 1, len(opts.controllers), rec)
+    comparison = _compare(records)
+    if out_dir is not None:
+        from .runner import _atomic_write, _clean
+
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        figs = _figures_quarter_car(traces, records, plant.Ts, out)
+        load = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
+        doc = {"job": job.job, "title": job.title, "kind": job.kind,
+               "reproduces": job.reproduces, "spec": job.model_dump(mode="json"),
+               "scenario": opts.scenario, "sample_time_s": plant.Ts,
+               "load_average": list(load), "cpu_count": os.cpu_count(),
+               "runs": records, "comparison": comparison}
+        _atomic_write(out / "results.json", json.dumps(_clean(doc), indent=1, allow_nan=False))
+        (out / "report.md").write_text(_report(job, opts, records, comparison, plant, figs,
+                                               load))
+    return records
+
+
+def _run_quarter_car(job: JobSpec, opts: ControlOptions, entry: ControllerEntry, plant: Any,
+                     ctrl_model: Any) -> tuple[dict[str, Any], dict[str, Any]]:
+    import casadi as ca
+
+    from estune.control.closed_loop import simulate_closed_loop
+    from estune.control.hmpc import QuarterCarHMPC
+    from estune.control.nmpc import NMPC, NMPCController, PathConstraint
+    from estune.control.references import stepped
+    from estune.control.static_relation import StableBranch
+
+    steps = opts.reference.steps
+
+    def reference(t: np.ndarray) -> np.ndarray:
+        return stepped(t, steps)[:, None]
+
+    r0 = float(reference(np.array([0.0]))[0, 0])
+    x0 = np.array(opts.x0 if opts.x0 is not None else [r0, r0 / plant.p.r])
+    if x0.size != plant.nx:
+        raise JobError(f"options.x0: expected {plant.nx} values, got {x0.size}")
+    branch = StableBranch(ctrl_model.friction)
+    plant_branch = StableBranch(plant.friction)
+    try:
+        if entry.kind == "nmpc":
+            cons = []
+            if entry.slip_constraint:
+                x, u = ctrl_model.symbols
+                c = ca.Function("slip", [x, u], [ctrl_model.derived(x, u)["slip"]])
+                cons.append(PathConstraint(c, np.array([branch.lam_min]),
+                                           np.array([branch.lam_max])))
+            mpc = NMPC.from_model(ctrl_model, entry.mpc, outputs=["v"], constraints=cons)
+            controller: Any = NMPCController(mpc, reference, plant.Ts)
+        else:
+            cfg = QuarterCarHMPCConfig(mpc=entry.mpc, pid=entry.pid or PIDConfig(),
+                                       feedforward=entry.feedforward)
+            controller = QuarterCarHMPC(ctrl_model, cfg, reference, plant.Ts)
+    except ValueError as exc:
+        raise JobError(f"options.controllers[{entry.label}]: {exc}") from None
+    res = simulate_closed_loop(plant, controller, x0, opts.duration)
+    ok = np.all(np.isfinite(res.X), axis=1)
+    lam = np.full(len(res.t), np.nan)
+    lam[ok] = plant.variable("slip", res.X[ok], res.U[ok])
+    e = res.X[:, 0] - reference(res.t)[:, 0]
+    mpc_ok = res.signals.get("mpc_ok", np.array([]))
+    mpc_ok = mpc_ok[np.isfinite(mpc_ok)]
+    metrics = {
+        "tracking_rmse": {"v": float(np.sqrt(np.nanmean(e**2)))},
+        "tracking_mean_abs": {"v": float(np.nanmean(np.abs(e)))},
+        "tracking_max_abs": {"v": float(np.nanmax(np.abs(e)))},
+        "slip_min": float(np.nanmin(lam)), "slip_max": float(np.nanmax(lam)),
+        "lambda_min": plant_branch.lam_min, "lambda_max": plant_branch.lam_max,
+        "lambda_max_controller": branch.lam_max, "lambda_min_controller": branch.lam_min,
+        "lambda_max_published": 0.1481,
+        # to 1e-6: an active slip constraint puts the plant on the bound to solver tolerance
+        "slip_within_stable_branch": bool(np.nanmin(lam) >= plant_branch.lam_min - 1e-6
+                                          and np.nanmax(lam) <= plant_branch.lam_max + 1e-6),
+        "compute_s": _stats(res.step_s),
+        "mpc_solve_s": _stats(res.signals.get("mpc_s", np.array([]))),
+        "low_level_s": _stats(res.signals.get("low_level_s", np.array([]))),
+        "steps_over_sample_time": float(np.mean(res.step_s > plant.Ts)),
+        "mpc_calls": int(mpc_ok.size),
+        "solver_failures": int(np.sum(mpc_ok < 0.5)),
+        "torque_min": float(np.nanmin(res.U[:, 0])), "torque_max": float(np.nanmax(res.U[:, 0])),
+        "time_per_sample_s": float(np.nanmean(res.step_s)),
+    }
+    # "estimator", "noise", "seed": the keys the CLI's summary table groups by
+    rec = {"run_id": f"{job.job}-{_slug(entry.label)}", "label": entry.label,
+           "controller": entry.kind, "estimator": entry.kind, "noise": 0.0,
+           "seed": job.base_seed, "config": entry.model_dump(mode="json"),
+           "status": "ok" if res.completed else "failed", "reason": res.reason,
+           "samples": int(len(res.t)), "metrics": metrics}
+    tr = {"t": res.t, "v": res.X[:, 0], "omega": res.X[:, 1], "T": res.U[:, 0], "slip": lam,
+          "v_ref": reference(res.t)[:, 0], "step_s": res.step_s,
+          "omega_ref": res.signals.get("omega_ref")}
+    return rec, tr
+
+
+def _slug(s: str) -> str:
+    out = "".join(ch.lower() if ch.isalnum() else "-" for ch in s).strip("-")
+    while "--" in out:
+        out = out.replace("--", "-")
+    return out or "controller"
+
+
+def _compare(records: list[dict[str, Any]]) -> dict[str, Any]:
+    """Compute-time ratios of every NMPC run over every HMPC run (mean and median)."""
+    rows = []
+    for a in records:
+        if a["controller"] != "nmpc":
+            continue
+        for b in records:
+            if b["controller"] != "hmpc":
+                continue
+            ca_, cb = a["metrics"]["compute_s"], b["metrics"]["compute_s"]
+            rows.append({"nmpc": a["label"], "hmpc": b["label"],
+                         "ratio_mean": ca_["mean"] / cb["mean"] if cb["mean"] else None,
+                         "ratio_p50": ca_["p50"] / cb["p50"] if cb["p50"] else None})
+    return {"compute_ratio_nmpc_over_hmpc": rows}
+
+
+def _figures_quarter_car(traces: dict[str, dict[str, Any]], records: list[dict[str, Any]],
+                         Ts: float, out: Path) -> list[str]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    lam_max = records[0]["metrics"]["lambda_max"]
+    lam_min = records[0]["metrics"]["lambda_min"]
+    fig, axes = plt.subplots(5, 1, figsize=(9, 13), sharex=True)
+    first = next(iter(traces.values()))
+    axes[0].plot(first["t"], first["v_ref"], "k--", lw=1, label="reference")
+    for label, tr in traces.items():
+        axes[0].plot(tr["t"], tr["v"], lw=1, label=label)
+        axes[1].plot(tr["t"], tr["v"] - tr["v_ref"], lw=1, label=label)
+        axes[2].plot(tr["t"], tr["slip"], lw=1, label=label)
+        axes[3].semilogy(tr["t"], tr["step_s"], ".", ms=1.5, label=label)
+        axes[4].plot(tr["t"], tr["T"], lw=1, label=label)
+    axes[2].axhline(lam_max, color="r", ls=":", lw=1, label=f"λmax = {lam_max:.4f}")
+    axes[2].axhline(lam_min, color="r", ls="-.", lw=1, label=f"λmin = {lam_min:.4f}")
+    axes[2].axhline(0.1481, color="grey", ls=":", lw=1, label="published λmax = 0.1481")
+    axes[3].axhline(Ts, color="r", ls="--", lw=1, label=f"sample time {Ts:g} s")
+    for ax, yl in zip(axes, ("v [m/s]", "v − v_ref [m/s]", "slip λ [-]",
+                             "compute per step [s]", "torque T [N m]"), strict=True):
+        ax.set_ylabel(yl)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="best")
+    axes[-1].set_xlabel("t [s]")
+    fig.tight_layout()
+    name = "quarter_car.png"
+    fig.savefig(out / name, dpi=110)
+    plt.close(fig)
+    return [name]
+
+
+def _report(job: JobSpec, opts: ControlOptions, records: list[dict[str, Any]],
+            comparison: dict[str, Any], plant: Any, figs: list[str],
+            load: tuple[float, ...]) -> str:
+    Ts = plant.Ts
+    m0 = records[0]["metrics"]
+    lines = [f"# {job.title or job.job}", "", job.description.strip(), "",
+             f"Plant: `quarter_car` ({plant.p.tyre} tyre), Ts = {Ts:g} s, {plant.substeps} RK4 "
+             f"sub-steps; {opts.duration:g} s; speed reference steps "
+             f"{[tuple(s) for s in opts.reference.steps]}. Full state feedback, no noise.",
+             f"Stable branch of the plant's tyre curve: λ ∈ [{m0['lambda_min']:.4f}, "
+             f"{m0['lambda_max']:.4f}] (computed; the thesis prints "
+             "λmax = 0.1481 for the same Table 10.1 parameters, see docs/models.md).", "",
+             "| controller | status | RMSE v [m/s] | max \\|e\\| [m/s] | slip min | slip max | "
+             "in stable branch | compute/step mean [ms] | p50 | p95 | max | "
+             "steps > Ts | solver failures |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in records:
+        m = r["metrics"]
+        c = m["compute_s"]
+        lines.append(
+            f"| {r['label']} | {r['status']} | {m['tracking_rmse']['v']:.4f} | "
+            f"{m['tracking_max_abs']['v']:.3f} | {m['slip_min']:.4f} | {m['slip_max']:.4f} | "
+            f"{'yes' if m['slip_within_stable_branch'] else 'NO'} | {1e3 * c['mean']:.3f} | "
+            f"{1e3 * c['p50']:.3f} | {1e3 * c['p95']:.3f} | {1e3 * c['max']:.2f} | "
+            f"{100 * m['steps_over_sample_time']:.1f} % | {m['solver_failures']}"
+            f"/{m['mpc_calls']} |")
+    lines += ["", "Compute per step is the wall time of the whole controller call (MPC solve, "
+              "static relation, PID, Python overhead), measured with `time.perf_counter` on a "
+              f"shared machine ({os.cpu_count()} cores, load average "
+              f"{', '.join(f'{x:.1f}' for x in load)} at the end): the median is the least "
+              "load-sensitive figure; the mean and the tail include time slices lost to other "
+              "processes.", ""]
+    rows = comparison["compute_ratio_nmpc_over_hmpc"]
+    if rows:
+        lines += ["| NMPC | HMPC | compute ratio (mean) | ratio (median) |", "|---|---|---|---|"]
+        lines += [f"| {r['nmpc']} | {r['hmpc']} | {r['ratio_mean']:.1f}× | "
+                  f"{r['ratio_p50']:.1f}× |" for r in rows]
+        lines.append("")
+    lines += ["Thesis (F10.5–F10.9): similar tracking for NMPC and HMPC, errors at the 10 s "
+              "and 15 s steps limited by friction, slip inside the stable region for both, "
+              "HMPC below the 0.01 s sample and NMPC above it (MATLAB).", ""]
+    lines += [f"![{f}]({f})" for f in figs]
+    return "\n".join(lines) + "\n"
