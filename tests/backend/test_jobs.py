@@ -216,3 +216,30 @@ def test_executor_map_gives_the_same_results(fake: None) -> None:
     assert [r.run_id for r in par] == [r.run_id for r in ser]
     assert [r.metrics["rmse"] for r in par] == [r.metrics["rmse"] for r in ser]
     assert seen[-1] == (12, 12) and len(seen) == 12
+
+
+def test_registered_dataset_with_slice_and_real_ekf() -> None:
+    """A job on a bundled dataset (registry), sliced, with the dataset's model params merged."""
+    from estune.data.registry import dataset_exists
+
+    if not dataset_exists("battery-soc-sim"):
+        pytest.skip("bundled battery sample not found")
+    job = runner.load_job({
+        "job": "bat-registry", "model": {"name": "battery"},
+        "dataset": {"name": "battery-soc-sim", "slice": {"start": 10, "stop": 310}},
+        "x0": {"truth": True},
+        "estimators": [{"estimator": "ekf", "config": {
+            "P0": [1e-4, 1e-4, 1e-6, 1e-6, 1.0], "Q": [1e-10, 1e-12, 1e-12, 1e-12, 1e-6],
+            "R": [1.3e-6]}}],
+        "metrics": {"variables": ["SOC", "U_t"], "armse_last": 50},
+    })
+    (run,) = runner.expand(job)
+    prep = runner._prepare(run)
+    assert prep.dataset.T == 300
+    ocv = prep.dataset.meta["model_params"]["battery"]["ocv_coeffs"]
+    assert list(prep.model.p.ocv_coeffs) == ocv
+    res = runner.execute_run(run)
+    assert res.status == "ok", res.reason
+    # started at the truth with a matched filter: SOC stays within a few 1e-4
+    assert res.metrics["rmse"]["SOC"] < 1e-3
+    assert res.metrics["r2"]["U_t"] > 0.99
