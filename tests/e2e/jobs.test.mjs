@@ -40,7 +40,7 @@ after(async () => {
   await server?.stop();
 });
 
-test("Jobs: submit an MHE job, watch it finish, open a run's recording", async () => {
+test("Jobs: submit an MHE job, watch it finish, open a run's recording, compare its runs", async () => {
   const { page, problems } = await browser.newPage();
   try {
     await page.goto(`${server.url}/#/jobs`);
@@ -79,9 +79,21 @@ test("Jobs: submit an MHE job, watch it finish, open a run's recording", async (
     assert.ok(rrd.size > 1000);
     await page.locator('[data-testid="rerun-viewer"] canvas').waitFor({ timeout: 120_000 });
     await page.waitForTimeout(3000); // let the viewer load and lay out the recording
+    await screenshot(page, "jobs-recording");
+
+    // the finished job's runs are in the comparison store: table, scatter, RMSE(t) overlay
+    await page.goto(`${server.url}/#/compare?metric=armse&variable=SOC`);
+    const table = page.locator('[data-testid="compare-table"]');
+    await table.waitFor({ timeout: 30_000 });
+    const labels = await table.locator("tbody tr").allTextContents();
+    assert.equal(labels.length, 2, "EKF and MHE rows for SOC");
+    assert.equal(await page.locator('[data-testid="scatter"] circle').count(), 2);
+    await table.locator("tbody tr input[type=checkbox]").first().check();
+    await page.locator('[data-testid="compare-rmse"] canvas').waitFor({ timeout: 60_000 });
+    assert.match(page.url(), /sel=/, "the selection is part of the shareable URL");
     assert.deepEqual(problems, [], "no console errors");
   } finally {
-    await screenshot(page, "jobs-recording");
+    await screenshot(page, "jobs-compare");
     await page.close();
   }
 });
