@@ -61,6 +61,26 @@ def simulate(name: str, seed: int = 0, noise: float = 0.0, **options: Any) -> Da
     return fn(seed=int(seed), noise=float(noise), **options)
 
 
+def expected_samples(name: str, options: dict[str, Any]) -> int | None:
+    """Samples a simulator will produce, from its ``duration`` and ``Ts`` (options over the
+    defaults of its signature); None when it has no such parameters. Cheap: no simulation."""
+    import inspect
+
+    params = inspect.signature(simulator(name)).parameters
+
+    def value(key: str) -> Any:
+        if key in options:
+            return options[key]
+        p = params.get(key)
+        return None if p is None or p.default is inspect.Parameter.empty else p.default
+
+    duration, Ts = value("duration"), value("Ts")
+    try:
+        return int(round(float(duration) / float(Ts))) + 1
+    except (TypeError, ValueError, ZeroDivisionError):
+        return None
+
+
 # ---- shared pieces ------------------------------------------------------------------------------
 def add_noise(Z: np.ndarray, names: Sequence[str], noise: float, rng: np.random.Generator,
               channels: Sequence[str] | None = None) -> tuple[np.ndarray, dict[str, float]]:

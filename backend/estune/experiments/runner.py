@@ -110,6 +110,15 @@ def validate_job(job: JobSpec) -> None:
         raise JobError(format_validation_error(exc, "model.params")) from None
     except ValueError as exc:
         raise JobError(f"model: {exc}") from None
+    if job.dataset.simulate is not None:
+        from estune.data.simulate import expected_samples
+
+        n = expected_samples(job.dataset.simulate, job.dataset.options)
+        if n is not None and job.dataset.slice is not None:
+            n = len(range(n)[job.dataset.slice.start:job.dataset.slice.stop])
+        if n is not None and n > job.limits.max_samples:
+            raise JobError(f"limits.max_samples: the simulated dataset has {n} samples, more "
+                           f"than {job.limits.max_samples}; shorten dataset.options.duration")
     if job.kind not in JOB_KINDS:
         raise JobError(f"kind: unknown job kind {job.kind!r}; known: {sorted(JOB_KINDS)}")
     if job.kind == "estimation" and not job.estimators:
