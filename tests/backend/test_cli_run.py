@@ -69,11 +69,14 @@ def test_real_battery_job_quick(tmp_path: Path) -> None:
         pytest.skip(res.output)
     assert res.exit_code == 0, res.output
     doc = json.loads((out / "results.json").read_text())
-    assert [r["status"] for r in doc["runs"]] == ["ok"] * 4
+    from estune.experiments.runner import expand, load_job
+
+    expected = len(expand(load_job(REPO / "jobs" / "battery-soc-sim.yaml").quick_version()))
+    assert [r["status"] for r in doc["runs"]] == ["ok"] * expected
     soc = {r["label"]: r for r in doc["summary"] if r["variable"] == "SOC"
-           and r["metric"] == "r2"}
-    # both tunings track the state of charge; the published value sits beside ours
-    assert all(r["mean"] > 0.99 for r in soc.values())
+           and r["metric"] == "r2" and r["estimator"] == "ekf"}
+    # both EKF tunings track the state of charge; the published value sits beside ours
+    assert len(soc) == 2 and all(r["mean"] > 0.99 for r in soc.values())
     assert soc["EKF thesis"]["published"] == 0.9993
     assert "Table 9.2" in (out / "report.md").read_text()
 
