@@ -75,6 +75,10 @@ def render_report(job: Any, doc: dict[str, Any], figures: list[str] | None = Non
     if command:
         out += [f"- produced by: `{command}`"]
     out += ["", "Cells: ours mean ± std over realisations [published; ratio ours/published].",
+            "Per run, RMSE is the thesis's time mean of RMSE(t) (eq. 4-46 with one realisation, "
+            "i.e. the mean of |e|) and ARMSE its mean over the last S+1 samples (eq. 4-47); "
+            "`rmse_total` = sqrt(mean e²). `rmse_mc`/`armse_mc` use RMSE(t) over all "
+            "realisations. Outputs (e.g. U_t) are scored noise-free.",
             "Thesis timings are MATLAB on a 2.6 GHz i7 (the speed to beat, not to match).", ""]
     index: dict[tuple[str, str, str, float], dict[str, Any]] = {
         (r["label"], r["variable"], r["metric"], float(r["noise"])): r for r in summary}
