@@ -78,9 +78,10 @@ def _read_source(source: str | Path | dict[str, Any]) -> dict[str, Any]:
 
     text: str
     p = Path(source) if isinstance(source, Path) or "\n" not in str(source) else None
-    if p is not None and p.suffix in (".yaml", ".yml", ".json"):
+    if p is not None and (isinstance(source, Path) or p.suffix in (".yaml", ".yml", ".json")):
         if not p.is_file():
-            raise JobError(f"job file: {p} does not exist")
+            raise JobError(f"job file: {p} " + ("is not a file" if p.exists()
+                                                 else "does not exist"))
         text = p.read_text()
     else:
         text = str(source)
