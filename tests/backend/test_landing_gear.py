@@ -178,3 +178,48 @@ def test_registry_builds_the_model() -> None:
     assert model.state_names() == ["z", "theta", "phi", "zdot", "thetadot", "phidot"]
     assert "Fz" in model.output_names() and "slip" in model.derived_names
     assert json.loads(json.dumps(model.describe()))["params"]["L"] == 2.0
+
+
+def test_relative_sample_noise_scales_with_each_sample() -> None:
+    clean = drop_test(seed=3, noise=0.0, duration=0.3)
+    rel = drop_test(seed=3, noise=0.01, duration=0.3, noise_model="relative_sample")
+    rms = drop_test(seed=3, noise=0.01, duration=0.3)
+    assert rel.provenance["noise_model"] == "relative_sample"
+    assert rms.provenance["noise_model"] == "relative_rms"
+    assert "multiplicative" in rel.provenance["noise_definition"]
+    assert rel.provenance["noise_std"] == rms.provenance["noise_std"]  # record-average std
+    ratio = (rel.Z - clean.Z) / np.where(clean.Z == 0, np.nan, clean.Z)
+    j = rel.output_names.index("Fz")
+    in_flight = clean.Z[:, j] == 0
+    assert in_flight.any() and np.all(rel.Z[in_flight, j] == 0)  # no force, no noise
+    assert np.nanstd(ratio) == pytest.approx(0.01, rel=0.1)
+    # the same draws, shaped differently: relative = additive / std * noise * |z|
+    std = np.array([rms.provenance["noise_std"][n] for n in rms.output_names])
+    draws = np.divide(rms.Z - clean.Z, np.where(std == 0, 1.0, std))
+    np.testing.assert_allclose(rel.Z, clean.Z * (1 + 0.01 * draws), rtol=1e-12, atol=1e-12)
+    with pytest.raises(ValueError, match="noise_model"):
+        drop_test(noise_model="gaussian-ish")
+
+
+def test_savitzky_golay_derivative_is_exact_on_cubics_and_smooths_noise() -> None:
+    from estune.data.differentiate import derivative, stencil_half_width
+
+    dt = 1e-3
+    t = np.arange(200) * dt
+    v = 3 * t**3 - t**2 + 2 * t
+    exact = 9 * t**2 - 2 * t + 2
+    np.testing.assert_allclose(derivative(v, dt, "savitzky_golay", 0.01, 3), exact, atol=1e-8)
+    cd = derivative(v, dt)
+    assert np.isnan(cd[0]) and np.isnan(cd[-1])
+    np.testing.assert_allclose(cd[1:-1], exact[1:-1], atol=1e-5)
+    assert stencil_half_width("central_difference", dt) == 1
+    assert stencil_half_width("savitzky_golay", dt, 0.01) == 5
+    rng = np.random.default_rng(0)
+    noise = rng.normal(size=5000)
+    # a cubic's slope over 21 points has about 0.13 of the central difference's noise gain
+    assert np.nanstd(derivative(noise, dt, "savitzky_golay", 0.02)) < \
+        0.2 * np.nanstd(derivative(noise, dt))
+    with pytest.raises(ValueError, match="differentiator"):
+        derivative(v, dt, "spline")
+    with pytest.raises(ValueError, match="savgol_window_s"):
+        derivative(v, dt, "savitzky_golay", 1.0)

@@ -128,13 +128,53 @@ def test_wrong_sizes_and_models_are_clear_errors() -> None:
                                           "regressor": {"exclude_force_steps_s": 0.01}}))
 
 
+def _eiv_toy(T: int = 4000, noise: float = 0.5, seed: int = 0) -> _ToyData:
+    """Smooth true regressors observed with white noise (errors in variables)."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(2 * T) * 0.01
+    theta = np.array([2.0, -1.0, 0.5])
+    clean = np.column_stack([np.sin(t), np.cos(0.7 * t), np.sin(0.3 * t + 1)])
+    F = clean @ theta + 0.05 * rng.normal(size=2 * T)
+    Phi = clean + noise * rng.normal(size=clean.shape)
+    return _ToyData(Phi, F, meta={"true_params": dict(zip("abc", theta, strict=True))})
+
+
+def test_lagged_instruments_remove_the_errors_in_variables_bias() -> None:
+    d = _eiv_toy()
+    ls = run(_ToyModel(), d, parse_config({"estimator": "ls"})).extra["error_pct"]
+    iv_tr = run(_ToyModel(), d, parse_config({"estimator": "ls", "instrument": "lagged_regressor"}))
+    iv = iv_tr.extra["error_pct"]
+    # least squares shrinks every coefficient (noise variance 0.25 against signal 0.5)
+    assert all(ls[n] < -20 for n in "abc"), ls
+    assert all(abs(iv[n]) < 5 for n in "abc"), iv
+    assert iv_tr.extra["estimator_kind"] == "instrumental variables"
+    assert iv_tr.extra["instrument_lag"] == 3  # 2h + 1 with the central-difference stencil h = 1
+    assert all(np.isfinite(v) and v > 0 for v in iv_tr.extra["std_error"].values())
+
+
+def test_instrument_options_are_checked() -> None:
+    d = _eiv_toy(T=100)
+    with pytest.raises(ValueError, match="instrument_lag"):
+        run(_ToyModel(), d, parse_config({"estimator": "ls", "instrument": "lagged_regressor",
+                                          "instrument_lag": 2}))
+    with pytest.raises(ValidationError, match="instrument"):
+        parse_config({"estimator": "ls", "instrument": "magic"})
+    with pytest.raises(ValidationError, match="instrument"):  # IV is batch LS only
+        parse_config({"estimator": "rls", "instrument": "lagged_regressor"})
+    with pytest.raises(ValidationError, match="differentiator"):
+        parse_config({"estimator": "ls", "regressor": {"differentiator": "psychic"}})
+    with pytest.raises(ValidationError, match="savgol_window_s"):
+        parse_config({"estimator": "ls", "regressor": {"savgol_window_s": 0.0}})
+
+
 # ---- the landing-gear drop test (SPEC T6) ----------------------------------------------------
 CLEAN = {"acceleration": "accelerometer", "exclude_force_steps_s": 0.01}
 
 
 def _errors(noise: float, estimator: str, regressor: dict[str, Any] | None = None,
-            seed: int = 0, **cfg: Any) -> dict[str, float]:
-    d = drop_test(seed=seed, noise=noise)
+            seed: int = 0, dataset: dict[str, Any] | None = None, **cfg: Any
+            ) -> dict[str, float]:
+    d = drop_test(seed=seed, noise=noise, **(dataset or {}))
     model = LandingGear(d.meta["model_params"]["landing_gear"], Ts=d.dt)
     config = parse_config({"estimator": estimator, "regressor": regressor or {}, **cfg})
     tr = run(model, d, config)
@@ -165,12 +205,37 @@ def test_landing_gear_ls_and_rls_agree() -> None:
         assert abs(ls[name] - rls_thesis[name]) < 0.2, (name, ls, rls_thesis)
 
 
-def test_landing_gear_one_percent_noise() -> None:
-    """1 % noise: M1, k and b stay within the published magnitudes (< 2 %). M2 and M3 do not
-    (errors-in-variables from differentiating noisy θ̇; see docs/results/landing-gear-id)."""
-    err = _errors(0.01, "ls", CLEAN, seed=1)
+#: the configuration that meets the issue-2 targets at 1 % noise (docs/results/landing-gear-id)
+SG = {**CLEAN, "differentiator": "savitzky_golay", "savgol_window_s": 0.01}
+FAST = {"dt": 5e-5, "noise_model": "relative_sample"}
+
+
+def test_savitzky_golay_and_instruments_are_exact_without_noise() -> None:
+    err = _errors(0.0, "ls", SG, instrument="lagged_regressor")
+    for name, e in err.items():
+        assert abs(e) < 0.01, (name, err)
+
+
+def test_landing_gear_one_percent_noise_meets_the_targets_at_20_khz() -> None:
+    """Issue-2 targets at 1 % noise (of each sample), mean over three realisations:
+    |error| < 2 % for M1, M2, k, b and < 5 % for M3. Met by instrumental variables on a
+    Savitzky–Golay regressor sampled at 20 kHz; the same data by least squares is not."""
+    iv = np.mean([list(_errors(0.01, "ls", SG, seed=s, dataset=FAST,
+                               instrument="lagged_regressor").values()) for s in (1, 2, 3)], 0)
+    ls = np.mean([list(_errors(0.01, "ls", SG, seed=s, dataset=FAST).values())
+                  for s in (1, 2, 3)], 0)
+    limits = np.array([2.0, 2.0, 5.0, 2.0, 2.0])
+    assert np.all(np.abs(iv) < limits), dict(zip(("M1", "M2", "M3", "k", "b"), iv, strict=True))
+    assert abs(ls[2]) > 10  # errors in variables: least squares misses M3 on the same data
+
+
+def test_landing_gear_one_percent_noise_at_500_hz() -> None:
+    """At the default 500 Hz, M1, k and b stay within 2 % at 1 % noise; M2 does not (the
+    differentiated θ̇ noise; see docs/results/landing-gear-id)."""
+    err = _errors(0.01, "ls", CLEAN, seed=1, dataset={"noise_model": "relative_sample"})
     for name in ("M1", "k", "b"):
         assert abs(err[name]) < 2.0, (name, err)
+    assert abs(err["M2"]) > 2.0, err
 
 
 def test_identification_job_reports_error_pct(tmp_path) -> None:
@@ -187,7 +252,17 @@ def test_identification_job_reports_error_pct(tmp_path) -> None:
     assert {r["variable"] for r in rows} == {"M1", "M2", "M3", "k", "b"}
     ls = {r["variable"]: r for r in rows if r["label"] == "LS-acc-excl" and r["noise"] == 0.0}
     assert abs(ls["k"]["mean"]) < 0.1 and ls["k"]["published"] == -0.7981
-    sweep = [r for r in doc["sweep"] if r["label"] == "LS-acc-excl" and r["variable"] == "k"]
-    assert {r["value"] for r in sweep} == {0.0005, 0.001, 0.002, 0.005}
+    sweep = [r for r in doc["sweep"] if r["label"] == "LS-acc-excl" and r["variable"] == "k"
+             and r["option"] == "dt"]
+    assert {r["value"] for r in sweep} == {0.00005, 0.0001, 0.0005, 0.001, 0.002, 0.005}
+    models = {(r["value"], r["fixed"].get("dt")) for r in doc["sweep"]
+              if r["option"] == "noise_model"}
+    assert models == {("relative_rms", None), ("relative_rms", 5e-5), ("relative_sample", 5e-5)}
+    channels = [r for r in doc["sweep"] if r["option"] == "noise_channels"]
+    assert {json.dumps(r["value"]) for r in channels} == {
+        '["theta"]', '["thetadot"]', '["zddot"]', '["Fz"]', '["Fb"]'}
     report = (tmp_path / "report.md").read_text()
-    assert "## Noise 1 % of each signal's RMS" in report and "rls_convergence.png" in report
+    assert "## Noise 1 % of each sample (multiplicative)" in report
+    assert "## How ours differs from the thesis, and why" in report
+    assert "## Sweep of the dataset option `noise_model`" in report
+    assert "rls_convergence.png" in report

@@ -4,9 +4,17 @@ The gear is held at rest in the rig with the wheel spun backwards (the tread the
 forwards over the ground at touchdown, as in a spin-up drop test, so the tyre drag loads the
 strut), and released from a height with vertical motion only. The model's equations are
 integrated with CVODES (BDF, tight tolerances): in contact the regularised tyre friction is
-stiff, far beyond what explicit RK4 at the sampling rate could follow. Measurements are the
-model outputs plus Gaussian noise whose standard deviation is ``noise`` times each signal's
-RMS over the record.
+stiff, far beyond what explicit RK4 at the sampling rate could follow.
+
+Measurement noise, ``noise_model``:
+
+* ``relative_rms`` (default, the project's definition in :mod:`estune.data.simulate`):
+  additive Gaussian noise of std ``noise · rms(z_j)`` on every output channel j.
+* ``relative_sample``: each sample scaled by ``1 + noise · ε_k`` (ε standard normal), i.e. a
+  std of ``noise`` relative to that sample. This is the most literal reading of the thesis's
+  "normal distribution with a standard deviation of 0.1 % / 1 %" (§6.3). The record-average
+  std is the same ``noise · rms(z_j)`` (stored in ``provenance["noise_std"]``), but the noise
+  vanishes where a signal does (a strut at rest, no ground force in flight).
 """
 
 from __future__ import annotations
@@ -18,6 +26,12 @@ import numpy as np
 
 from estune.data.schema import Dataset
 from estune.models.landing_gear import LandingGear
+
+NOISE_MODELS: dict[str, str] = {
+    "relative_rms": "additive Gaussian, std = noise * rms(noise-free channel)",
+    "relative_sample": "multiplicative Gaussian, z_k * (1 + noise * e_k): std = noise * |z_k| "
+                       "per sample",
+}
 
 
 def held_equilibrium_angle(model: LandingGear) -> float:
@@ -39,6 +53,7 @@ def held_equilibrium_angle(model: LandingGear) -> float:
 def drop_test(seed: int = 0, noise: float = 0.0, *, height: float = 0.3,
               spin: float = -60.0, duration: float = 1.5, dt: float = 2e-3,
               brake_torque: float = 0.0, params: dict[str, Any] | None = None,
+              noise_model: str = "relative_rms", noise_channels: list[str] | None = None,
               rtol: float = 1e-10, atol: float = 1e-10) -> Dataset:
     """Simulate one drop test and return it as a Dataset with ground truth.
 
@@ -53,6 +68,9 @@ def drop_test(seed: int = 0, noise: float = 0.0, *, height: float = 0.3,
         dt: sampling interval of the record [s] (500 Hz default; see docs/results).
         brake_torque: constant braking torque T [N m].
         params: overrides of ``LandingGearParams``.
+        noise_model: ``"relative_rms"`` or ``"relative_sample"`` (module docstring).
+        noise_channels: outputs that get noise (None = all), e.g. to see which signal's noise
+            spoils which parameter.
         rtol, atol: CVODES tolerances.
     """
     for name, val in (("height", height), ("duration", duration), ("dt", dt)):
@@ -60,6 +78,9 @@ def drop_test(seed: int = 0, noise: float = 0.0, *, height: float = 0.3,
             raise ValueError(f"{name}: must be a positive number, got {val!r}")
     if not np.isfinite(noise) or noise < 0:
         raise ValueError(f"noise: must be a non-negative number, got {noise!r}")
+    if noise_model not in NOISE_MODELS:
+        raise ValueError(f"noise_model: must be one of {list(NOISE_MODELS)}, "
+                         f"got {noise_model!r}")
     if not np.isfinite(spin):
         raise ValueError(f"spin: must be finite, got {spin!r}")
     T = int(round(duration / dt)) + 1
@@ -85,11 +106,21 @@ def drop_test(seed: int = 0, noise: float = 0.0, *, height: float = 0.3,
     from estune.data.simulate import _provenance, add_noise
 
     names_out = model.output_names()
-    Z, stds = add_noise(Z_clean, names_out, noise, np.random.default_rng(seed))
+    Z, stds = add_noise(Z_clean, names_out, noise, np.random.default_rng(seed),
+                        channels=noise_channels)
+    if noise_model == "relative_sample":
+        # the same draws as relative_rms (one stream, fixed order), scaled per sample: the
+        # two models differ only in how the noise is shaped
+        draws = np.divide(Z - Z_clean, [stds[n] or 1.0 for n in names_out])
+        Z = Z_clean * (1.0 + noise * draws)
     units = {v.name: v.unit for v in model.states + model.inputs + model.outputs}
     options = {"height": height, "spin": spin, "duration": duration, "dt": dt,
-               "brake_torque": brake_torque, "params": params or {}}
+               "brake_torque": brake_torque, "params": params or {}, "noise_model": noise_model}
+    if noise_channels is not None:
+        options["noise_channels"] = list(noise_channels)
     provenance = _provenance("landing-gear-drop", seed, noise, options, stds, model)
+    provenance["noise_model"] = noise_model
+    provenance["noise_definition"] = NOISE_MODELS[noise_model]
     provenance["integrator"] = f"cvodes (BDF) rtol={rtol:g} atol={atol:g}"
     return Dataset(
         name=f"landing-gear-drop-s{seed}-n{noise:g}",

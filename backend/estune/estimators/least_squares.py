@@ -6,7 +6,9 @@ see :mod:`estune.models.landing_gear`). Two estimators:
 
 * ``ls``: batch least squares ``Θ = argmin ‖Φ Θ − F‖`` solved by ``numpy.linalg.lstsq`` (SVD)
   on column-scaled Φ, never through an explicit inverse. The trace repeats the final
-  estimate at every sample (it is one batch estimate, not a running one).
+  estimate at every sample (it is one batch estimate, not a running one). Option
+  ``instrument: lagged_regressor`` solves the instrumental-variable equations instead (for
+  noise in Φ, where least squares is biased).
 * ``rls``: recursive least squares / Kalman parameter estimator, one update per sample with
   that sample's rows: ``ε = F − ΦΘ``, ``K = PΦᵀ(I + ΦPΦᵀ)⁻¹`` (a linear solve),
   ``P ← P − KΦP + R1``, ``Θ ← Θ + Kε``; defaults ``P0 = 1e3·I``, ``Θ0 = 0``, ``R1 = 0``.
@@ -24,6 +26,7 @@ from typing import Any, ClassVar, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
+from ..data.differentiate import stencil_half_width
 from .base import EstimatorConfig, MatrixSpec, Status, Trace, as_matrix, check_psd_spec
 
 
@@ -39,6 +42,28 @@ class RegressorOptions(BaseModel):
     exclude_force_steps_s: float = Field(default=0.0, ge=0)
     #: a sample-to-sample change larger than this fraction of a force's peak is a step
     step_fraction: float = Field(default=0.05, gt=0, le=1)
+    #: how velocities are differentiated: "central_difference" (SPEC §1.6) or
+    #: "savitzky_golay" (slope of a local cubic over savgol_window_s: a smoothing
+    #: differentiator, a departure from SPEC for noisy data; estune.data.differentiate)
+    differentiator: Literal["central_difference", "savitzky_golay"] = "central_difference"
+    savgol_window_s: float = Field(default=0.01, gt=0)
+    savgol_order: int = Field(default=3, ge=1, le=6)
+
+    def model_kwargs(self) -> dict[str, Any]:
+        """The options the model's regressor takes (only those off their defaults, so models
+        without them keep working)."""
+        kwargs: dict[str, Any] = {}
+        if self.acceleration != "central_difference":
+            kwargs["acceleration"] = self.acceleration
+        if self.differentiator != "central_difference":
+            kwargs.update(differentiator=self.differentiator,
+                          savgol_window_s=self.savgol_window_s, savgol_order=self.savgol_order)
+        return kwargs
+
+    def half_width(self, dt: float) -> int:
+        """Samples on each side that one regressor row is computed from."""
+        return stencil_half_width(self.differentiator, dt, self.savgol_window_s,
+                                  self.savgol_order)
 
 
 class _LSBase(EstimatorConfig):
@@ -56,6 +81,14 @@ class LSConfig(_LSBase):
     scale_columns: bool = True
     #: relative cut-off of small singular values passed to lstsq (None = machine default)
     rcond: float | None = Field(None, gt=0)
+    #: "none": ordinary least squares. "lagged_regressor": instrumental variables, Θ solves
+    #: Wᵀ(ΦΘ − F) = 0 with W_k = (Φ_{k−m} + Φ_{k+m})/2, rows built from samples that share no
+    #: noise with row k. Consistent when the noise is white and in Φ (errors in variables,
+    #: e.g. differentiated noisy velocities), where least squares is biased.
+    instrument: Literal["none", "lagged_regressor"] = "none"
+    #: m in samples; None = 2h + 1 with h the regressor's stencil half-width (the least that
+    #: keeps the instrument's samples apart from the row's)
+    instrument_lag: int | None = Field(None, ge=1)
 
 
 class RLSConfig(_LSBase):
@@ -107,10 +140,7 @@ class _Regression:
             if not hasattr(model, attr):
                 raise ValueError(f"model: {getattr(model, 'name', model)!r} has no "
                                  f"identification regressor ({attr})")
-        kwargs: dict[str, Any] = {}
-        if opts.acceleration != "central_difference":
-            kwargs["acceleration"] = opts.acceleration
-        Phi, F = model.regressor(dataset, **kwargs)
+        Phi, F = model.regressor(dataset, **opts.model_kwargs())
         self.names = list(model.parameter_names)
         self.n_eq = int(getattr(model, "regressor_rows_per_sample", 1))
         Phi = np.asarray(Phi, dtype=float)
@@ -133,7 +163,10 @@ class _Regression:
         self.finite = np.all(np.isfinite(self.Phi), axis=(1, 2)) & np.all(np.isfinite(self.F),
                                                                           axis=1)
         signals = tuple(getattr(model, "regressor_step_signals", ()))
-        self.used = self.finite & ~_near_steps(dataset, self.index, signals, opts)
+        dt = float(getattr(dataset, "dt", 1.0) or 1.0)
+        self.half_width = opts.half_width(dt)
+        self.used = self.finite & ~_near_steps(dataset, self.index, signals, opts,
+                                               self.half_width)
 
     def status(self) -> np.ndarray:
         st = np.zeros(self.T, dtype=np.int64)
@@ -142,9 +175,10 @@ class _Regression:
 
 
 def _near_steps(dataset: Any, index: np.ndarray, signals: tuple[str, ...],
-                opts: RegressorOptions) -> np.ndarray:
+                opts: RegressorOptions, half_width: int = 1) -> np.ndarray:
     """Samples of ``index`` within ``exclude_force_steps_s`` of a step in one of the measured
-    ``signals`` (the model's ``regressor_step_signals``, e.g. the ground forces)."""
+    ``signals`` (the model's ``regressor_step_signals``, e.g. the ground forces), the
+    distance widened by a differentiator stencil longer than the central difference's."""
     out = np.zeros(index.size, dtype=bool)
     if opts.exclude_force_steps_s <= 0:
         return out
@@ -165,7 +199,8 @@ def _near_steps(dataset: Any, index: np.ndarray, signals: tuple[str, ...],
         return out
     t_step = 0.5 * (t[:-1] + t[1:])[steps]
     dist = np.min(np.abs(t[index][:, None] - t_step[None, :]), axis=1)
-    return np.asarray(dist <= opts.exclude_force_steps_s + 0.5 * dataset.dt)
+    reach = opts.exclude_force_steps_s + (half_width - 0.5) * dataset.dt
+    return np.asarray(dist <= reach)
 
 
 def _errors(names: list[str], theta: np.ndarray, dataset: Any) -> dict[str, float] | None:
@@ -194,23 +229,43 @@ def _extra(reg: _Regression, theta: np.ndarray, dataset: Any, **more: Any) -> di
 # ---- batch least squares ---------------------------------------------------------------------
 def _run_ls(reg: _Regression, dataset: Any, config: LSConfig) -> Trace:
     t0 = time.perf_counter()
-    A = reg.Phi[reg.used].reshape(-1, len(reg.names))
-    y = reg.F[reg.used].reshape(-1)
+    if config.instrument == "lagged_regressor":
+        rows, W = _lagged_instruments(reg, config)
+        A = reg.Phi[rows].reshape(-1, len(reg.names))
+        y = reg.F[rows].reshape(-1)
+    else:
+        rows, W = reg.used, None
+        A = reg.Phi[rows].reshape(-1, len(reg.names))
+        y = reg.F[rows].reshape(-1)
     if A.shape[0] < A.shape[1]:
         raise ValueError(f"dataset: {A.shape[0]} usable regressor rows for "
                          f"{A.shape[1]} parameters")
     scale = np.linalg.norm(A, axis=0) if config.scale_columns else np.ones(A.shape[1])
     scale[scale == 0] = 1.0
-    sol, _, rank, sv = np.linalg.lstsq(A / scale, y, rcond=config.rcond)
+    As = A / scale
+    if W is None:
+        sol, _, rank, sv = np.linalg.lstsq(As, y, rcond=config.rcond)
+        # covariance factor from the SVD of the scaled matrix: S⁻¹ V Σ⁻² Vᵀ S⁻¹
+        _, s, Vt = np.linalg.svd(As, full_matrices=False)
+        cov_unit = (Vt.T / s**2) @ Vt
+    else:
+        Ws = W / scale
+        WA = Ws.T @ As
+        sol, _, rank, sv = np.linalg.lstsq(WA, Ws.T @ y, rcond=config.rcond)
+        # IV covariance factor: (WᵀA)⁻¹ WᵀW (AᵀW)⁻¹ (solved, not inverted)
+        left = np.linalg.lstsq(WA, Ws.T, rcond=config.rcond)[0]
+        cov_unit = left @ left.T
     theta = sol / scale
     resid = y - A @ theta
     dof = max(A.shape[0] - A.shape[1], 1)
     sigma2 = float(resid @ resid / dof)
-    # standard errors from the SVD of the scaled matrix: cov = σ² S⁻¹ V Σ⁻² Vᵀ S⁻¹
-    _, s, Vt = np.linalg.svd(A / scale, full_matrices=False)
-    std = np.sqrt(sigma2 * np.sum((Vt / s[:, None]) ** 2, axis=0)) / scale
+    std = np.sqrt(np.clip(sigma2 * np.diag(cov_unit), 0.0, None)) / scale
     wall = time.perf_counter() - t0
     x_hat = np.tile(theta, (reg.T, 1))
+    more: dict[str, Any] = {}
+    if W is not None:
+        more["instrument_lag"] = _lag(reg, config)
+        more["samples_used"] = int(rows.sum())
     return Trace(
         estimator="ls", state_names=list(reg.names), x_hat=x_hat,
         x_std=np.tile(std, (reg.T, 1)), status=reg.status(),
@@ -219,7 +274,33 @@ def _run_ls(reg: _Regression, dataset: Any, config: LSConfig) -> Trace:
                      condition_number=float(sv[0] / sv[-1]) if sv[-1] > 0 else float("inf"),
                      residual_rms=float(np.sqrt(np.mean(resid**2))),
                      std_error={n: float(std[i]) for i, n in enumerate(reg.names)},
-                     x_hat_kind="final batch estimate repeated at every sample"))
+                     estimator_kind="instrumental variables" if W is not None
+                     else "least squares",
+                     x_hat_kind="final batch estimate repeated at every sample", **more))
+
+
+def _lag(reg: _Regression, config: LSConfig) -> int:
+    least = 2 * reg.half_width + 1
+    lag = least if config.instrument_lag is None else int(config.instrument_lag)
+    if lag < least:
+        raise ValueError(f"instrument_lag: must be at least {least} samples (2h + 1 for a "
+                         f"stencil of ±{reg.half_width}), got {lag}")
+    return lag
+
+
+def _lagged_instruments(reg: _Regression, config: LSConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Rows j that have usable rows at j ± m, and the instruments (Φ_{j−m} + Φ_{j+m})/2."""
+    m = _lag(reg, config)
+    n = reg.used.size
+    if np.any(np.diff(reg.index) != 1):
+        raise ValueError("instrument: lagged instruments need regressor rows of consecutive "
+                         "samples")
+    j = np.arange(n)
+    ok = reg.used & (j - m >= 0) & (j + m < n)
+    ok[ok] &= reg.used[j[ok] - m] & reg.used[j[ok] + m]
+    sel = j[ok]
+    W = 0.5 * (reg.Phi[sel - m] + reg.Phi[sel + m]).reshape(-1, len(reg.names))
+    return ok, W
 
 
 # ---- recursive least squares -----------------------------------------------------------------

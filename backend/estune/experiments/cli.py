@@ -84,7 +84,7 @@ def _print_table(job: Any, results: list[Any]) -> None:
     from .runner import summarise
 
     rows = [r for r in summarise(job, results)
-            if r["metric"] in ("armse", "time_per_sample_s")
+            if r["metric"] in ("armse", "error_pct", "time_per_sample_s")
             or (r["metric"] in ("rmse", "r2") and r.get("published") is not None)]
     table = Table(title=job.title or job.job)
     for col in ("label", "noise", "variable", "metric", "mean", "std", "n", "published",

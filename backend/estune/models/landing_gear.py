@@ -30,6 +30,7 @@ import casadi as ca
 import numpy as np
 from pydantic import Field
 
+from ..data.differentiate import derivative
 from .base import Model, ModelParams, Var
 from .tyres import BurckhardtParams, burckhardt
 
@@ -270,15 +271,18 @@ class LandingGear(Model):
         """Samples that have a regressor row pair: 1 … T−2 (central differences)."""
         return np.arange(1, T - 1)
 
-    def regressor(self, dataset: Any, acceleration: str = "central_difference"
-                  ) -> tuple[np.ndarray, np.ndarray]:
+    def regressor(self, dataset: Any, acceleration: str = "central_difference",
+                  differentiator: str = "central_difference", savgol_window_s: float = 0.01,
+                  savgol_order: int = 3) -> tuple[np.ndarray, np.ndarray]:
         """``(Phi (2T'×5), F (2T'))`` from measured angle, velocities and ground forces.
 
         Accelerations are ``q̈_k = (q̇_{k+1} − q̇_{k−1}) / (2Δt)`` (SPEC §1.6). With
         ``acceleration="accelerometer"`` the sprung-mass z̈ is the measured ``zddot`` instead
-        (the rig's accelerometer, thesis §6.2); θ̈ is always a central difference. T' = T − 2
-        and rows ``2j, 2j+1`` are the z and θ equations of sample ``j + 1``. Non-finite
-        measurements give non-finite rows (the estimators skip and flag them).
+        (the rig's accelerometer, thesis §6.2). ``differentiator="savitzky_golay"`` replaces
+        the central differences of the velocities by the slope of a local polynomial over
+        ``savgol_window_s`` (a departure from SPEC, see :mod:`estune.data.differentiate`).
+        T' = T − 2 and rows ``2j, 2j+1`` are the z and θ equations of sample ``j + 1``.
+        Non-finite measurements give non-finite rows (the estimators skip and flag them).
         """
         if acceleration not in ("central_difference", "accelerometer"):
             raise ValueError("acceleration: must be 'central_difference' or 'accelerometer', "
@@ -298,11 +302,11 @@ class LandingGear(Model):
             raise ValueError("dataset: the regressor needs at least 3 samples")
         dt = float(dataset.dt)
         k = self.regressor_sample_index(T)
-        if acceleration == "accelerometer":
-            zdd = col["zddot"][k]
-        else:
-            zdd = (col["zdot"][k + 1] - col["zdot"][k - 1]) / (2 * dt)
-        thdd = (col["thetadot"][k + 1] - col["thetadot"][k - 1]) / (2 * dt)
+        def ddt(v: np.ndarray) -> np.ndarray:
+            return derivative(v, dt, differentiator, savgol_window_s, savgol_order)[k]
+
+        zdd = col["zddot"][k] if acceleration == "accelerometer" else ddt(col["zdot"])
+        thdd = ddt(col["thetadot"])
         n = len(k)
         zeros = np.zeros(n)
         q = np.vstack([zeros, col["theta"][k], zeros])  # z and φ do not enter the z/θ rows
