@@ -135,7 +135,8 @@ export function TunePage() {
   const shownResults = useStableArray(
     columns.map((c) => {
       const r = runs[c.id]?.result;
-      return r && r.model === modelName && r.dataset === datasetName ? r : undefined;
+      // an answer for another dataset, model or estimator type is not this column's any more
+      return r && r.model === modelName && r.dataset === datasetName && r.estimator === c.estimator ? r : undefined;
     }),
   );
   const colorKey = columns.map((c) => `${c.id}:${c.color}:${c.estimator}`).join(",");
@@ -157,6 +158,8 @@ export function TunePage() {
   }, [model]);
 
   const withTruth = Boolean(views[0]?.result.traces.channels.some((c) => c.role === "truth"));
+  const hasRole = (role: string) => views.some((v) => v.result.traces.channels.some((c) => c.role === role));
+  const anyElapsed = columns.some((c) => runs[c.id]?.elapsedMs !== undefined);
   const plain = (model?.states ?? []).filter((s) => !isParameterState(s.name, s.description));
   const params = (model?.states ?? []).filter((s) => isParameterState(s.name, s.description));
   const [rmseVar, setRmseVar] = useState("");
@@ -214,7 +217,11 @@ export function TunePage() {
                 canRemove={columns.length > 1}
                 state={runs[c.id]}
                 onRunState={onRunState}
-                onChange={(nc) => setColumns((cs) => cs.map((x) => (x.id === nc.id ? nc : x)))}
+                onChange={(nc) => {
+                  // another estimator type starts afresh: no stale result, no "change" against it
+                  if (nc.estimator !== c.estimator) setRuns((r) => ({ ...r, [nc.id]: { busy: false } }));
+                  setColumns((cs) => cs.map((x) => (x.id === nc.id ? nc : x)));
+                }}
                 onRemove={() => setColumns((cs) => cs.filter((x) => x.id !== c.id))}
               />
             ))}
@@ -240,7 +247,7 @@ export function TunePage() {
       <div className="tune-main" ref={setMainEl}>
         <div className="run-status" aria-live="polite" data-testid="run-status">
           {busy ? <span className="busy"><span className="spinner" aria-hidden="true" /> running…</span> : null}
-          {!busy && views.length ? <span>last run {lastMs.toFixed(0)} ms (request to answer)</span> : null}
+          {!busy && views.length && anyElapsed ? <span>last run {lastMs.toFixed(0)} ms (request to answer)</span> : null}
           {ds ? <span>{ds.samples} samples{ds.dt ? ` at ${ds.dt} s` : ""}{ds.has_truth ? ", with ground truth" : ", no ground truth"}</span> : null}
         </div>
         {model && !views.length ? (
@@ -255,7 +262,7 @@ export function TunePage() {
                 <Plot key={s.name} title={`${s.name}: estimate ±2σ${withTruth ? " vs truth" : ""}`} yLabel={`${s.name} [${s.unit || "–"}]`} views={views} compute={(v) => stateData(v, s.name)} testId={`plot-state-${s.name}`} />
               ))}
             </div>
-            <h2>Outputs and residuals</h2>
+            {hasRole("measurement") || hasRole("residual") ? <h2>Outputs and residuals</h2> : null}
             <div className="plots two">
               {model.outputs.map((o) => (
                 <Plot key={`o-${o.name}`} title={`${o.name}: measured and h(x̂)`} yLabel={`${o.name} [${o.unit || "–"}]`} views={views} compute={(v) => outputData(v, o.name)} testId={`plot-output-${o.name}`} />
@@ -293,7 +300,7 @@ export function TunePage() {
                 </div>
               </>
             ) : null}
-            <h2>Consistency: NIS</h2>
+            {hasRole("nis") ? <h2>Consistency: NIS</h2> : null}
             <Plot title="Normalised innovation squared with the 95 % χ² band" yLabel="NIS [–]" views={views} compute={(v) => nisData(v, model.outputs.length)} testId="plot-nis" />
           </>
         ) : null}

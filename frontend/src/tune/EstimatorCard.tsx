@@ -7,6 +7,7 @@ import { SchemaForm, type ConfigValue, type ModelDims } from "../forms/SchemaFor
 import { describeForm } from "../forms/schema";
 import { errorText } from "../components/status";
 import { SaveTuning } from "./SaveTuning";
+import { SlowRun } from "./SlowRun";
 import { LatestRequest } from "./latest";
 import { defaultConfig, presetsFor, type Preset } from "./presets";
 
@@ -61,8 +62,9 @@ interface Props {
 
 export function configFor(est: EstimatorInfo, model: ModelInfo, extra: Preset[] = []): ConfigValue {
   const preset = presetsFor(model.name, est.name, extra)[0];
-  if (preset) return { ...preset.config };
-  return defaultConfig(est.name, describeForm(est.schema, est.name), model);
+  const base = defaultConfig(est.name, describeForm(est.schema, est.name), model);
+  // a preset names only what it changes: the schema's defaults fill in the rest of the form
+  return preset ? { ...base, ...preset.config } : base;
 }
 
 export function EstimatorCard(p: Props) {
@@ -150,7 +152,7 @@ export function EstimatorCard(p: Props) {
               p.onChange({ ...column, config: defaultConfig(info.name, fields, model) });
             }
             const pr = presets.find((x) => x.id === e.target.value);
-            if (pr) p.onChange({ ...column, config: { ...pr.config } });
+            if (pr && info) p.onChange({ ...column, config: { ...defaultConfig(info.name, fields, model), ...pr.config } });
           }}
         >
           <option value="">choose a preset…</option>
@@ -178,9 +180,15 @@ export function EstimatorCard(p: Props) {
         <SaveTuning model={model.name} dataset={dataset} config={column.config} metrics={p.state?.result?.metrics} onSaved={p.onSaved} />
       ) : null}
       {info && !info.quick ? (
-        <p className="quick-note">
-          {info.name.toUpperCase()} is not a quick estimator: submit it as a job (Jobs page) to see it here.
-        </p>
+        <SlowRun
+          model={model.name}
+          dataset={dataset}
+          estimator={info.name}
+          config={column.config}
+          width={width}
+          variables={model.states.map((v) => v.name)}
+          onResult={(result) => p.onRunState(column.id, { result, busy: false, error: undefined })}
+        />
       ) : null}
       {p.state?.error && !(p.state.error instanceof ApiError && Object.keys(fieldErrors).length) ? (
         <div className="field-error" role="alert">

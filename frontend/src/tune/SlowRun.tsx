@@ -1,0 +1,105 @@
+// Slow estimators (MHE, NNMHE) on the Tune page: "Run as a job" submits a one-run job on the
+// same dataset and settings, follows it live, and hands the finished run's trace (downsampled to
+// the plots' width) to the page like a quick run's answer.
+import { useEffect, useState } from "react";
+import { api } from "../api/client";
+import type { QuickRunResult, RunMetrics, Traces } from "../api/views";
+import { errorText } from "../components/status";
+import { FINAL, useJobEvents } from "../jobs/useJobEvents";
+
+export function singleRunJob(model: string, dataset: string, estimator: string, config: Record<string, unknown>, stamp: string, variables: string[]) {
+  return {
+    job: `tune-${estimator}-${stamp}`,
+    title: `Tune page: ${estimator.toUpperCase()} on ${dataset}`,
+    model: { name: model },
+    dataset: { name: dataset },
+    // x0 from the settings, else the dataset's truth at t0 (the estimator's own default)
+    x0: { truth: true },
+    estimators: [{ estimator, label: `${estimator.toUpperCase()} (Tune page)`, config }],
+    // the stored trace keeps the scored variables: all states, so every plot can show them
+    metrics: { variables },
+  };
+}
+
+interface StoredRun {
+  id: string;
+  status: string;
+  estimator: string;
+  config: Record<string, unknown>;
+  metrics: Partial<RunMetrics> | null;
+  error: string | null;
+}
+
+export function SlowRun({ model, dataset, estimator, config, width, variables, onResult }: {
+  model: string;
+  variables: string[];
+  dataset: string;
+  estimator: string;
+  config: Record<string, unknown>;
+  width: number;
+  onResult: (r: QuickRunResult) => void;
+}) {
+  const [jobId, setJobId] = useState<string | null>(null);
+  const [error, setError] = useState<unknown>(null);
+  const [busy, setBusy] = useState(false);
+  const live = useJobEvents(jobId);
+  const status = live.job?.status;
+
+  useEffect(() => {
+    if (!jobId || status !== "succeeded") return;
+    const ctl = new AbortController();
+    (async () => {
+      const runs = (await api.get("/api/jobs/{job_id}/runs", { path: { job_id: jobId }, signal: ctl.signal })) as unknown as StoredRun[];
+      const run = runs.find((r) => r.status === "succeeded");
+      if (!run) throw new Error("job: the run did not succeed");
+      const traces = (await api.get("/api/runs/{run_id}/trace", { path: { run_id: run.id }, query: { width }, signal: ctl.signal })) as unknown as Traces;
+      const m = run.metrics ?? {};
+      onResult({
+        model, dataset, estimator, config: run.config, samples: traces.samples, dataset_checksum: "",
+        metrics: {
+          rmse: m.rmse ?? {}, armse: m.armse ?? {}, r2: m.r2 ?? {}, residual_rmse: m.residual_rmse ?? {},
+          time_per_sample_s: m.time_per_sample_s ?? null, setup_s: m.setup_s ?? null, failed_samples: m.failed_samples ?? 0,
+        },
+        status_counts: {}, traces, elapsed_s: 0, id: run.id,
+      });
+    })().catch((e: unknown) => {
+      if (!ctl.signal.aborted) setError(e);
+    });
+    return () => ctl.abort();
+  }, [jobId, status]); // eslint-disable-line react-hooks/exhaustive-deps
+
+  const submit = async () => {
+    setBusy(true);
+    setError(null);
+    try {
+      const stamp = new Date().toISOString().replace(/[-:.TZ]/g, "").slice(0, 17);
+      const job = (await api.post("/api/jobs", { body: { spec: singleRunJob(model, dataset, estimator, config, stamp, variables) } })) as unknown as { id: string };
+      setJobId(job.id);
+    } catch (e) {
+      setError(e);
+    } finally {
+      setBusy(false);
+    }
+  };
+  const running = Boolean(jobId && status && !FINAL.includes(status));
+  const last = live.logs[live.logs.length - 1]?.message;
+  return (
+    <div className="slow-run" data-testid={`slow-run-${estimator}`}>
+      <p className="quick-note">{estimator.toUpperCase()} is not a quick estimator: it runs as a job on the server.</p>
+      <div className="toolbar">
+        <button type="button" disabled={busy || running} onClick={() => void submit()}>
+          {running ? "Running…" : jobId ? "Run again as a job" : "Run as a job"}
+        </button>
+        {jobId ? <a href={`#/jobs?job=${jobId}`}>job {status ?? "…"}</a> : null}
+      </div>
+      {running ? (
+        <div role="status" className="small">
+          <progress aria-label="job progress" />
+          {last ? <span className="muted"> {last}</span> : null}
+        </div>
+      ) : null}
+      {status === "failed" || status === "cancelled" ? <div className="field-error" role="alert">job {status}: {live.job?.error ?? last ?? ""}</div> : null}
+      {error ? <div className="field-error" role="alert">{errorText(error)}</div> : null}
+    </div>
+  );
+}
