@@ -103,3 +103,139 @@ class QuarterCarHMPC:
         sig.update({"low_level_s": time.perf_counter() - t0, "Fx_d": self.Fx,
                     "slip_ref": lam_d, "omega_ref": omega_d})
         return np.array([T]), sig
+
+
+# ---- single-track car ------------------------------------------------------------------------
+class SingleTrackHMPCConfig(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    mpc: NMPCConfig = Field(default_factory=lambda: NMPCConfig(
+        N=20, Ts=0.05, Q=[10.0, 1.0, 10.0, 1.0, 100.0, 100.0], R=1e-8, S=1e-7,
+        solver="sqpmethod"), description="chassis NMPC on [vx, vy, ωz, X, Y, ψ]")
+    wheel_pid: PIDConfig = Field(default_factory=lambda: PIDConfig(
+        kp=200.0, ki=2000.0, u_min=-3000.0, u_max=3000.0), description="wheel-speed PIDs")
+    steer_pid: PIDConfig = Field(default_factory=lambda: PIDConfig(
+        kp=3000.0, ki=3000.0, kd=60.0, u_min=-500.0, u_max=500.0),
+        description="steering-angle PIDs")
+    feedforward: bool = Field(default=True,
+                              description="add r F_wx + f_R r F_z and M_zw(δ^d) to the PIDs")
+    mu_x_limit: float = Field(default=0.8, gt=0, description="|F_x,i| ≤ μ F_z,i in the NMPC")
+    mu_y_limit: float = Field(default=0.6, gt=0, description="|F_y,i| ≤ μ F_z,i in the NMPC")
+    slip_limit: float | None = Field(
+        default=None, gt=0, description="cap of |λ^d| below the tyre curve's peak (e.g. the "
+                                        "largest slip of the tyre data)")
+    chassis_substeps: int = Field(default=5, ge=1)
+
+
+def single_track_chassis(p: Any, Ts: float, substeps: int) -> ca.Function:
+    """Discrete rigid-body chassis ``F(z, f) -> z+``, z = [vx, vy, ωz, X, Y, ψ], f = body-frame
+    forces [F_x1, F_y1, F_x2, F_y2] of the front and rear axle (RK4)."""
+    z, f = ca.SX.sym("z", 6), ca.SX.sym("f", 4)
+
+    def rhs(s: ca.SX) -> ca.SX:
+        vx, vy, wz, psi = s[0], s[1], s[2], s[5]
+        speed = ca.sqrt(vx**2 + vy**2 + 1e-6)
+        Fx, Fy = f[0] + f[2], f[1] + f[3]
+        return ca.vertcat((Fx - p.c_aer * speed * vx + p.m * wz * vy) / p.m,
+                          (Fy - p.c_aer * speed * vy - p.m * wz * vx) / p.m,
+                          (p.a * f[1] - p.b * f[3]) / p.Iz,
+                          vx * ca.cos(psi) - vy * ca.sin(psi),
+                          vx * ca.sin(psi) + vy * ca.cos(psi), wz)
+
+    h = Ts / substeps
+    s = z
+    for _ in range(substeps):
+        k1 = rhs(s)
+        k2 = rhs(s + h / 2 * k1)
+        k3 = rhs(s + h / 2 * k2)
+        k4 = rhs(s + h * k3)
+        s = s + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return ca.Function("chassis", [z, f], [s])
+
+
+CHASSIS_STATES = (0, 1, 2, 9, 10, 11)  # vx, vy, ωz, X, Y, ψ in the single-track state
+
+
+class SingleTrackHMPC:
+    """HMPC of the single-track car: chassis NMPC (slow) → per-axle static relation and
+    stable-branch slip → wheel-speed and steering PIDs (every plant sample).
+
+    ``model`` is the controller's single-track model (its tyre parameters are what the
+    controller believes); ``reference(t) -> (len(t), 6)`` the chassis references."""
+
+    def __init__(self, model: Any, config: SingleTrackHMPCConfig, reference: Any,
+                 plant_Ts: float) -> None:
+        from .static_relation import StableBranch
+
+        self.m, self.p, self.config, self.reference = model, model.p, config, reference
+        Ts_mpc = config.mpc.Ts if config.mpc.Ts is not None else plant_Ts
+        ratio = Ts_mpc / plant_Ts
+        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            raise ValueError(f"mpc.Ts: {Ts_mpc:g} s must be a whole multiple of the plant's "
+                             f"{plant_Ts:g} s")
+        self.every, self.Ts_mpc = int(round(ratio)), Ts_mpc
+        self.Fz = np.array(model.axle_loads)
+        mf = self.p.magic_formula
+        from estune.models.tyres import magic_formula
+
+        self.branch = StableBranch(lambda lam: magic_formula(lam, mf))
+        F = single_track_chassis(self.p, Ts_mpc, config.chassis_substeps)
+        z = ca.SX.sym("z", 6)
+        h = ca.Function("h", [z, ca.SX.sym("f", 4)], [z])
+        fx = config.mu_x_limit * self.Fz
+        fy = config.mu_y_limit * self.Fz
+        lim = np.array([fx[0], fy[0], fx[1], fy[1]])
+        self.mpc = NMPC(F, h, config.mpc.model_copy(update={"Ts": Ts_mpc}),
+                        u_lower=-lim, u_upper=lim,
+                        x_lower=np.array([0.0, -np.inf, -np.inf, -np.inf, -np.inf, -np.inf]),
+                        x_upper=np.full(6, np.inf))
+        self.wheel = [PID(config.wheel_pid, plant_Ts) for _ in range(2)]
+        self.steer = [PID(config.steer_pid, plant_Ts) for _ in range(2)]
+        self.reset()
+
+    def reset(self) -> None:
+        self.mpc.reset()
+        for c in (*self.wheel, *self.steer):
+            c.reset()
+        self.f = np.zeros(4)
+
+    def __call__(self, k: int, t: float, x: np.ndarray) -> tuple[np.ndarray, dict[str, float]]:
+        from estune.models.tyres import lateral_force
+
+        from .static_relation import wheel_commands
+
+        p, cfg = self.p, self.config
+        sig: dict[str, float] = {}
+        if k % self.every == 0:
+            r = self.reference(t + self.Ts_mpc * np.arange(1, self.mpc.N + 1))
+            sol = self.mpc.solve(x[list(CHASSIS_STATES)], r, u_prev=self.f)
+            if np.all(np.isfinite(sol.u0)):
+                self.f = np.clip(sol.u0, self.mpc.u_lower, self.mpc.u_upper)
+            sig = {"mpc_s": sol.solve_s, "mpc_ok": float(sol.success),
+                   "mpc_iter": float(sol.iterations)}
+        t0 = time.perf_counter()
+        vx, vy, wz = float(x[0]), float(x[1]), float(x[2])
+        u = np.zeros(4)
+        for i, pos in enumerate((p.a, -p.b)):
+            vxi, vyi = vx, vy + wz * pos
+            beta = float(np.arctan2(vyi, max(vxi, p.slip_guard.v_min)))
+            Fz = float(self.Fz[i])
+            fwx_a, delta_a = wheel_commands(self.f[2 * i], self.f[2 * i + 1], beta, Fz,
+                                            p.lateral)
+            F_wx, delta = float(fwx_a), float(np.clip(delta_a, -0.5, 0.5))
+            lam = float(self.branch(F_wx / Fz))
+            if cfg.slip_limit is not None:
+                lam = float(np.clip(lam, -cfg.slip_limit, cfg.slip_limit))
+            v_wx = vxi * float(np.cos(delta)) + vyi * float(np.sin(delta))
+            omega_d = v_wx * (1 + lam) / p.r
+            iw, idl = (3, 4) if i == 0 else (6, 7)
+            ff_t = ff_s = 0.0
+            if cfg.feedforward:
+                ff_t = p.r * F_wx + p.f_R * p.r * Fz
+                ff_s = p.lateral.a_y * float(lateral_force(beta - delta, Fz, p.lateral))
+            u[2 * i] = self.wheel[i].step(omega_d, float(x[iw]), ff_t)
+            u[2 * i + 1] = self.steer[i].step(delta, float(x[idl]), ff_s)
+            sig.update({f"omega{i + 1}_ref": omega_d, f"delta{i + 1}_ref": delta,
+                        f"slip{i + 1}_ref": lam, f"F_wx{i + 1}": F_wx})
+        sig["low_level_s"] = time.perf_counter() - t0
+        return u, sig

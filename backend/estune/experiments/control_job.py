@@ -60,14 +60,39 @@ class ControllerEntry(_Strict):
     slip_constraint: bool = True
 
 
+class DLCOptions(_Strict):
+    """Double lane change settings (scenario ``double_lane_change``)."""
+
+    vehicle_width: float = Field(default=1.8, gt=0, description="for the ISO cone lanes [m]")
+    vehicle_length: float = Field(default=4.5, gt=0,
+                                  description="footprint length for the lane check [m]")
+    plant_tyre: Literal["lookup_table", "magic_formula"] = Field(
+        default="lookup_table",
+        description="plant tyres: lookup table of the tyre test data, or the controller's fit")
+    tyre_data: str | None = Field(
+        default=None, description="folder with drivebrake.mat and cornering.mat (default: "
+                                  "$ESTUNE_SHARED_DATASETS/ttc_tire_deidentified)")
+    pressure_kpa: float = Field(default=83.0, gt=0, description="tyre-data cluster pressure")
+    manoeuvre_s: float = Field(default=10.0, gt=0,
+                               description="time to drive the whole track (sets the speed)")
+
+
+class SingleTrackControllerEntry(_Strict):
+    label: str
+    kind: Literal["hmpc"] = "hmpc"
+    hmpc: dict[str, Any] = Field(default_factory=dict,
+                                 description="SingleTrackHMPCConfig fields")
+
+
 class ControlOptions(_Strict):
-    scenario: Literal["quarter_car"] = "quarter_car"
+    scenario: Literal["quarter_car", "double_lane_change"] = "quarter_car"
     duration: float = Field(default=20.0, gt=0, le=600)
     x0: list[float] | None = None
     reference: SteppedReference = Field(
         default_factory=lambda: SteppedReference(steps=[(0.0, 20.0)]))
     controller_params: dict[str, Any] = Field(default_factory=dict)
-    controllers: list[ControllerEntry] = Field(min_length=1)
+    controllers: list[ControllerEntry] | list[SingleTrackControllerEntry] = Field(min_length=1)
+    dlc: DLCOptions = Field(default_factory=DLCOptions)
 
 
 def _options(job: JobSpec) -> ControlOptions:
@@ -101,6 +126,10 @@ def run_control_job(job: JobSpec, out_dir: Path | None, progress: Any = None,
     from estune.models import get_model
 
     opts = _options(job)
+    if opts.scenario == "double_lane_change":
+        from .control_dlc import run_dlc
+
+        return run_dlc(job, opts, out_dir, progress)
     if job.model.name != "quarter_car":
         raise JobError("model.name: the quarter_car scenario needs the quarter_car plant")
     try:
@@ -112,6 +141,9 @@ def run_control_job(job: JobSpec, out_dir: Path | None, progress: Any = None,
         raise JobError(f"options.controller_params: {exc}".splitlines()[0]) from None
     records, traces = [], {}
     for i, entry in enumerate(opts.controllers):
+        if not isinstance(entry, ControllerEntry):
+            raise JobError("options.controllers: the quarter_car scenario takes nmpc/hmpc "
+                           "entries with mpc/pid settings")
         rec, tr = _run_quarter_car(job, opts, entry, plant, ctrl_model)
         records.append(rec)
         traces[entry.label] = tr
