@@ -41,6 +41,20 @@ estimators:
       P0: [1.0e-3, 1.0e-2, 1.0e-3, 1.0e-3, 1.0e+6]
       Q: [1.0e-10, 1.0e-12, 1.0e-10, 1.0e-10, 1.0e-2]
       R: [1.0]
+  # MHE: "MHSE thesis" is the published tuning (N = 20, ρ = [1e-8, 10, 1e-8, 1e-8, 1e-8]);
+  # "MHSE strong SOC prior" raises ρ_SOC to 1e4 (SPEC: the published SOC RMSE needs it);
+  # "MHSE EKF arrival" weights the voltage by 1/σ² (σ ≈ 1.16 mV) and updates the arrival weight
+  # with the EKF covariance recursion (Q as the noise-matched EKF's). Compiled Gauss–Newton.
+  - estimator: mhe
+    label: MHSE thesis
+    config: {N: 20, rho: [1.0e-8, 10.0, 1.0e-8, 1.0e-8, 1.0e-8], solver: gn}
+  - estimator: mhe
+    label: MHSE strong SOC prior
+    config: {N: 20, rho: [1.0e-8, 1.0e+4, 1.0e-8, 1.0e-8, 1.0e-8], solver: gn}
+  - estimator: mhe
+    label: MHSE EKF arrival
+    config: {N: 20, P: [1.0e+4, 1.0e+4, 1.0e+4, 1.0e+4, 1.0e-6], Q: [7.5e+5], solver: gn,
+             arrival: ekf, arrival_Q: [1.0e-10, 1.0e-12, 1.0e-10, 1.0e-10, 1.0e-2]}
 metrics:
   variables: [SOC, U_t, U_p, R_s, R_p, C_p]
   armse_last: 100

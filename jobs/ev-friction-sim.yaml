@@ -68,6 +68,21 @@ estimators:
       P0: [0.25, 1.0, 1.0, 1.0, 1.0, 0.25]
       Q: [1.0e-8, 1.0e-8, 1.0e-8, 1.0e-8, 1.0e-8, 1.0e-6]
       R: [1.0, 1.0, 1.0, 1.0, 1.0]
+  # MHE: "MHSE thesis weights" uses the thesis's N = 10, Q = diag(0.1, 1, 1, 1, 1) on
+  # (v, ω1..ω4) and the arrival weight P = diag(1, 1, 1, 1, 1, 100) (the F8.6 value; the sim
+  # tables print none). With those the arrival term dominates and μp follows the ramp slowly.
+  # "MHSE wheel-weighted EKF arrival" weights the (noise-free) wheel speeds by 1e4 and updates
+  # the arrival weight by the EKF covariance recursion (random-walk variance 1e-4 on μp).
+  # Compiled Gauss–Newton, 3 iterations per sample (the 500 Hz warm start is close).
+  - estimator: mhe
+    label: MHSE thesis weights
+    config: {N: 10, P: [1.0, 1.0, 1.0, 1.0, 1.0, 100.0], Q: [0.1, 1.0, 1.0, 1.0, 1.0],
+             solver: gn, max_iter: 3}
+  - estimator: mhe
+    label: MHSE wheel-weighted EKF arrival
+    config: {N: 10, P: [1.0, 1.0, 1.0, 1.0, 1.0, 100.0],
+             Q: [0.1, 1.0e+4, 1.0e+4, 1.0e+4, 1.0e+4], solver: gn, max_iter: 3,
+             arrival: ekf, arrival_Q: [1.0e-6, 1.0e-6, 1.0e-6, 1.0e-6, 1.0e-6, 1.0e-4]}
 metrics:
   variables: [mu_p, v, omega4]
   armse_last: 1000

@@ -37,6 +37,15 @@ estimators:
       P0: [1.0, 10.0]
       Q: [1.0e-8, 1.0e-2]
       R: [1.0]
+  # MHE (ours): N = 10, Q = 0.5 for every noise level, a weak arrival weight matching the
+  # x0 spread (as P0 above), fixed or updated by the EKF covariance recursion.
+  - estimator: mhe
+    label: MHSE
+    config: {N: 10, rho: [1.0, 0.1], Q: [0.5], solver: gn}
+  - estimator: mhe
+    label: MHSE EKF arrival
+    config: {N: 10, rho: [1.0, 0.1], Q: [0.5], solver: gn, arrival: ekf,
+             arrival_Q: [1.0e-8, 1.0e-4]}
 metrics:
   variables: [slip, v]
   armse_last: 200

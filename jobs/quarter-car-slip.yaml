@@ -39,6 +39,16 @@ estimators:
       P0: [0.01, 0.01]
       Q: [1.0e-8, 1.0e-2]
       R: [1.0]
+  # MHE (ours; the thesis prints no MHSE weights for this chapter): window N = 10, measurement
+  # weight Q ≈ 1/σ² at 1 % noise (σ ≈ 1.4 rad/s), arrival weight from a known x0, fixed or
+  # updated by the EKF covariance recursion; compiled Gauss–Newton solver.
+  - estimator: mhe
+    label: MHSE
+    config: {N: 10, rho: [1.0e+4, 1.0e+4], Q: [0.5], solver: gn}
+  - estimator: mhe
+    label: MHSE EKF arrival
+    config: {N: 10, rho: [1.0e+4, 1.0e+4], Q: [0.5], solver: gn, arrival: ekf,
+             arrival_Q: [1.0e-8, 1.0e-4]}
 metrics:
   variables: [slip, v, omega]
   armse_last: 200

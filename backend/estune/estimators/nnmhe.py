@@ -1,0 +1,282 @@
+"""Neural-network moving-horizon estimator (NNMHE, thesis §4.x and §9.4.2).
+
+A feed-forward network with two hidden layers maps the information vector of the window,
+``I_v(k) = [x⁺_{k−N}, z_{k−N..k}, u_{k−N..k}]``, to the MHE's estimate x̂_k (all states). It is
+trained offline on MHE estimates (``train``), with inputs and outputs normalised by the
+training set's mean and standard deviation, a split by time (the first part trains, the rest
+validates) and early stopping on the validation loss.
+
+As an estimator (``run``), the prior ``x⁺_{k−N} = F(x̂_{k−N−1}, u_{k−N−1})`` comes from the
+network's own earlier estimates. x̂_k depends only on estimates at least N+1 samples older, so
+the record is processed in blocks of N+1 samples, each one batched forward pass. Before the
+window is full, z and u are padded with the first sample and the prior is the initial state
+(the training set is built the same way).
+
+Files (``save``/``load``): ``model.pt`` (a torch state dict, loaded with
+``weights_only=True``: tensors only, no pickled code), ``normalisation.json`` and
+``config.json``. torch is imported only inside these functions.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from pydantic import Field
+
+from ..models.base import Model
+from .base import EstimatorConfig, Trace, initial_state
+
+
+class Config(EstimatorConfig):
+    """NNMHE inference with a trained network saved in ``model_dir``."""
+
+    estimator: Literal["nnmhe"] = "nnmhe"
+    #: folder with model.pt, normalisation.json and config.json (written by ``save``)
+    model_dir: str
+    #: clip the estimates to the model's state bounds
+    clip_to_bounds: bool = True
+
+
+class TrainConfig(EstimatorConfig):
+    """How a network is trained on MHE estimates."""
+
+    estimator: Literal["nnmhe"] = "nnmhe"
+    N: int = Field(20, ge=1, le=500)
+    hidden: int = Field(10, ge=1, le=4096)
+    activation: Literal["tanh", "relu"] = "tanh"
+    #: fraction of the record (from its start) used for training; the rest validates
+    train_fraction: float = Field(0.6157, gt=0.05, lt=0.98)
+    max_epochs: int = Field(3000, ge=1)
+    patience: int = Field(200, ge=1)
+    lr: float = Field(3e-3, gt=0)
+    seed: int = 0
+
+
+def information_vectors(model: Model, U: np.ndarray, Z: np.ndarray, X_prior: np.ndarray,
+                        N: int, x0: np.ndarray) -> np.ndarray:
+    """Rows ``[x⁺_{k−N}, z_{k−N..k}, u_{k−N..k}]`` for every k, shape (T, nx + (N+1)(nz+nu)).
+
+    ``X_prior[k]`` is the prior of the window starting at k − N, i.e. ``F(x̂_{k−N−1}, u)``;
+    rows with k − N ≤ 0 use ``x0``. NaN measurements are replaced by the previous value."""
+    T = U.shape[0]
+    Zf = _ffill(np.asarray(Z, dtype=float))
+    idx = np.clip(np.arange(T)[:, None] - N + np.arange(N + 1)[None, :], 0, None)
+    zw = Zf[idx].reshape(T, -1)
+    uw = np.asarray(U, dtype=float)[idx].reshape(T, -1)
+    prior = np.where((np.arange(T) - N <= 0)[:, None], x0[None, :], X_prior)
+    return np.hstack([prior, zw, uw])
+
+
+def _ffill(Z: np.ndarray) -> np.ndarray:
+    Z = Z.copy()
+    for j in range(Z.shape[1]):
+        col = Z[:, j]
+        ok = np.isfinite(col)
+        if not ok.any():
+            col[:] = 0.0
+            continue
+        first = int(np.argmax(ok))
+        col[:first] = col[first]
+        idx = np.where(ok, np.arange(len(col)), 0)
+        np.maximum.accumulate(idx, out=idx)
+        Z[:, j] = col[idx]
+    return Z
+
+
+def priors_from_estimates(model: Model, X_hat: np.ndarray, U: np.ndarray, N: int) -> np.ndarray:
+    """``X_prior[k] = F(x̂_{k−N−1}, u_{k−N−1})`` (rows with k − N − 1 < 0 are left as NaN)."""
+    T = X_hat.shape[0]
+    out = np.full_like(X_hat, np.nan)
+    j = np.arange(T) - N - 1
+    ok = j >= 0
+    if ok.any():
+        out[ok] = np.asarray(model.F.map(int(ok.sum()))(X_hat[j[ok]].T, U[j[ok]].T)).T
+    return out
+
+
+@dataclass
+class Normalisation:
+    x_mean: list[float]
+    x_std: list[float]
+    y_mean: list[float]
+    y_std: list[float]
+
+    @classmethod
+    def fit(cls, Xin: np.ndarray, Y: np.ndarray) -> Normalisation:
+        def std(a: np.ndarray) -> np.ndarray:
+            s = a.std(axis=0)
+            return np.where(s > 1e-12 * np.maximum(1.0, np.abs(a).max(axis=0)), s, 1.0)
+
+        return cls(Xin.mean(axis=0).tolist(), std(Xin).tolist(), Y.mean(axis=0).tolist(),
+                   std(Y).tolist())
+
+
+@dataclass
+class NNMHE:
+    """A trained network with its normalisation and the settings that produced it."""
+
+    model_name: str
+    state_names: list[str]
+    N: int
+    hidden: int
+    activation: str
+    norm: Normalisation
+    net: Any  # torch.nn.Sequential
+    history: dict[str, Any] = field(default_factory=dict)
+
+    def forward(self, Iv: np.ndarray) -> np.ndarray:
+        """Batched inference on information vectors (rows)."""
+        import torch
+
+        xm = np.asarray(self.norm.x_mean)
+        xs = np.asarray(self.norm.x_std)
+        with torch.no_grad():
+            inp = torch.from_numpy(((Iv - xm) / xs).astype(np.float32))
+            out = self.net(inp).numpy().astype(float)
+        return out * np.asarray(self.norm.y_std) + np.asarray(self.norm.y_mean)
+
+    def save(self, folder: str | Path, extra: dict[str, Any] | None = None) -> Path:
+        import torch
+
+        path = Path(folder)
+        path.mkdir(parents=True, exist_ok=True)
+        torch.save(self.net.state_dict(), path / "model.pt")
+        (path / "normalisation.json").write_text(json.dumps(self.norm.__dict__, indent=1))
+        (path / "config.json").write_text(json.dumps({
+            "model": self.model_name, "state_names": self.state_names, "N": self.N,
+            "hidden": self.hidden, "activation": self.activation,
+            "n_inputs": len(self.norm.x_mean), "history": self.history, **(extra or {})},
+            indent=1))
+        return path
+
+    @classmethod
+    def load(cls, folder: str | Path) -> NNMHE:
+        import torch
+
+        path = Path(folder)
+        for name in ("model.pt", "normalisation.json", "config.json"):
+            if not (path / name).is_file():
+                raise ValueError(f"model_dir: {path} has no {name}")
+        cfg = json.loads((path / "config.json").read_text())
+        norm = Normalisation(**json.loads((path / "normalisation.json").read_text()))
+        net = _network(int(cfg["n_inputs"]), int(cfg["hidden"]), len(cfg["state_names"]),
+                       str(cfg["activation"]))
+        net.load_state_dict(torch.load(path / "model.pt", weights_only=True))
+        net.eval()
+        return cls(cfg["model"], list(cfg["state_names"]), int(cfg["N"]), int(cfg["hidden"]),
+                   str(cfg["activation"]), norm, net, cfg.get("history", {}))
+
+
+def _network(n_in: int, hidden: int, n_out: int, activation: str) -> Any:
+    import torch
+
+    act = torch.nn.Tanh if activation == "tanh" else torch.nn.ReLU
+    return torch.nn.Sequential(torch.nn.Linear(n_in, hidden), act(),
+                               torch.nn.Linear(hidden, hidden), act(),
+                               torch.nn.Linear(hidden, n_out))
+
+
+def train(model: Model, U: np.ndarray, Z: np.ndarray, X_mhe: np.ndarray, x0: np.ndarray,
+          cfg: TrainConfig) -> tuple[NNMHE, dict[str, Any]]:
+    """Train on the MHE estimates ``X_mhe`` of one record (teacher forcing: the priors come
+    from the MHE). Returns the network and a report with train/validation R² and RMSE per
+    state (against the MHE) and the epochs run."""
+    import torch
+
+    torch.manual_seed(cfg.seed)
+    priors = priors_from_estimates(model, X_mhe, U, cfg.N)
+    Iv = information_vectors(model, U, Z, priors, cfg.N, x0)
+    T = Iv.shape[0]
+    n_tr = int(round(cfg.train_fraction * T))
+    if n_tr < 10 or T - n_tr < 10:
+        raise ValueError("train_fraction: leaves fewer than 10 samples for training or "
+                         "validation")
+    norm = Normalisation.fit(Iv[:n_tr], X_mhe[:n_tr])
+    xm, xs = np.asarray(norm.x_mean), np.asarray(norm.x_std)
+    ym, ys = np.asarray(norm.y_mean), np.asarray(norm.y_std)
+    Xt = torch.from_numpy(((Iv - xm) / xs).astype(np.float32))
+    Yt = torch.from_numpy(((X_mhe - ym) / ys).astype(np.float32))
+    net = _network(Iv.shape[1], cfg.hidden, model.nx, cfg.activation)
+    opt = torch.optim.Adam(net.parameters(), lr=cfg.lr)
+    best = (np.inf, 0, None)
+    t0 = time.perf_counter()
+    epoch = 0
+    for epoch in range(cfg.max_epochs):
+        opt.zero_grad()
+        loss = torch.mean((net(Xt[:n_tr]) - Yt[:n_tr]) ** 2)
+        loss.backward()
+        opt.step()
+        with torch.no_grad():
+            val = float(torch.mean((net(Xt[n_tr:]) - Yt[n_tr:]) ** 2))
+        if val < best[0]:
+            best = (val, epoch, {k: v.clone() for k, v in net.state_dict().items()})
+        elif epoch - best[1] > cfg.patience:
+            break
+    assert best[2] is not None
+    net.load_state_dict(best[2])
+    net.eval()
+    nn = NNMHE(model.name, model.state_names(), cfg.N, cfg.hidden, cfg.activation, norm, net)
+    pred = nn.forward(Iv)
+    report = {"epochs": epoch + 1, "best_epoch": best[1] + 1, "train_s":
+              time.perf_counter() - t0, "n_train": n_tr, "n_val": T - n_tr,
+              "train": _scores(pred[:n_tr], X_mhe[:n_tr], model.state_names()),
+              "val": _scores(pred[n_tr:], X_mhe[n_tr:], model.state_names())}
+    nn.history = {k: report[k] for k in ("epochs", "best_epoch", "n_train", "n_val")}
+    return nn, report
+
+
+def _scores(pred: np.ndarray, ref: np.ndarray, names: list[str]) -> dict[str, Any]:
+    err = pred - ref
+    ss_res = (err**2).sum(axis=0)
+    ss_tot = ((ref - ref.mean(axis=0)) ** 2).sum(axis=0)
+    r2 = np.where(ss_tot > 0, 1 - ss_res / np.where(ss_tot > 0, ss_tot, 1.0), np.nan)
+    return {"rmse": dict(zip(names, np.sqrt((err**2).mean(axis=0)).tolist(), strict=True)),
+            "r2": dict(zip(names, r2.tolist(), strict=True))}
+
+
+def infer(nn: NNMHE, model: Model, U: np.ndarray, Z: np.ndarray, x0: np.ndarray) -> np.ndarray:
+    """Closed-loop estimates over a record: blocks of N+1 samples, one forward pass each."""
+    T, N = U.shape[0], nn.N
+    X = np.empty((T, model.nx))
+    Zf = _ffill(np.asarray(Z, dtype=float))
+    idx_all = np.clip(np.arange(T)[:, None] - N + np.arange(N + 1)[None, :], 0, None)
+    zw = Zf[idx_all].reshape(T, -1)
+    uw = np.asarray(U, dtype=float)[idx_all].reshape(T, -1)
+    block = N + 1
+    for b0 in range(0, T, block):
+        b1 = min(T, b0 + block)
+        ks = np.arange(b0, b1)
+        j = ks - N - 1
+        prior = np.tile(x0, (len(ks), 1))
+        ok = j >= 0
+        if ok.any():
+            prior[ok] = np.asarray(model.F.map(int(ok.sum()))(X[j[ok]].T, U[j[ok]].T)).T
+        X[b0:b1] = nn.forward(np.hstack([prior, zw[b0:b1], uw[b0:b1]]))
+    return X
+
+
+def run(model: Model, dataset: Any, config: Config, x0: np.ndarray | None = None) -> Trace:
+    """NNMHE over a dataset with the network in ``config.model_dir``."""
+    t_setup = time.perf_counter()
+    nn = NNMHE.load(config.model_dir)
+    if nn.model_name != model.name or nn.state_names != model.state_names():
+        raise ValueError(f"model_dir: the network was trained for model {nn.model_name!r} "
+                         f"with states {nn.state_names}, not {model.name!r}")
+    x_init = initial_state(model, dataset, config, x0)
+    U = np.asarray(dataset.U, dtype=float)
+    Z = np.asarray(dataset.Z, dtype=float)
+    setup = time.perf_counter() - t_setup
+    t0 = time.perf_counter()
+    X = infer(nn, model, U, Z, x_init)
+    if config.clip_to_bounds:
+        X = model.clip(X)
+    total = time.perf_counter() - t0
+    Z_hat = np.asarray(model.H.map(len(X))(X.T, U.T)).T
+    return Trace(estimator="nnmhe", state_names=model.state_names(), x_hat=X,
+                 residuals=Z - Z_hat, time_per_sample_s=total / len(X), setup_s=setup,
+                 extra={"N": nn.N, "hidden": nn.hidden, "model_dir": config.model_dir})
