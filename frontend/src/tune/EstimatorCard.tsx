@@ -76,7 +76,10 @@ export function EstimatorCard(p: Props) {
     [model],
   );
   const presets = presetsFor(model.name, column.estimator, p.presets);
-  const [presetId, setPresetId] = useState("");
+  // show which preset the column started from (its values all still in the settings)
+  const [presetId, setPresetId] = useState(
+    () => presets.find((pr) => Object.entries(pr.config).every(([k, v]) => JSON.stringify(column.config[k]) === JSON.stringify(v)))?.id ?? "",
+  );
 
   const onRunState = useRef(p.onRunState);
   onRunState.current = p.onRunState;
