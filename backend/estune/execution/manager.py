@@ -267,6 +267,10 @@ class JobManager:
         from estune.experiments.runner import group_runs
 
         by_id = {r.run_id: r for r in pending}
+        lost = [r.id for r in pending if r.run_id not in plan.runs]
+        if lost:  # the stored job no longer expands to these ids (e.g. the code changed)
+            self._fail_runs(pending[0].job_id or "", lost, "run: the job file no longer "
+                            "expands to this run id; resubmit the job")
         specs = [plan.runs[r.run_id] for r in pending if r.run_id in plan.runs]
         units = []
         for group in group_runs(specs):
@@ -275,9 +279,10 @@ class JobManager:
         return units
 
     def _start_unit(self, job_id: str, plan: _JobPlan, runs: list[Run]) -> None:
-        from .tasks import run_estimation_units, run_whole_job
+        from .tasks import call, run_estimation_units, run_whole_job
 
         key = f"{job_id[:8]}-{next(self._counter)}"
+        data_dir = str(self.settings.data_dir)
         ids = [r.id for r in runs]
         now = utcnow()
         with self.db.session() as s:
@@ -288,11 +293,14 @@ class JobManager:
                 job.status = "running"
                 job.started_at = now
                 self._log(s, JobLog(job_id=job_id, message="started"))
+        payload: tuple[Any, tuple[Any, ...], dict[str, Any]]
         if plan.spec.kind == "estimation":
-            fut = self.executor.submit(key, run_estimation_units,
-                                       [plan.runs[r.run_id] for r in runs])
+            payload = (run_estimation_units, ([plan.runs[r.run_id] for r in runs],),
+                       {"data_dir": data_dir})
         else:
-            fut = self.executor.submit(key, run_whole_job, plan.spec.model_dump(mode="json"))
+            payload = (run_whole_job, (plan.spec.model_dump(mode="json"),),
+                       {"data_dir": data_dir})
+        fut = self.executor.submit(key, call, payload)
         unit = _Unit(key, job_id, ids, fut)
         self._units[key] = unit
         fut.add_done_callback(lambda _f: self._wake.set())

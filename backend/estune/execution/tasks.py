@@ -1,16 +1,28 @@
-"""The units of work sent to workers. Module-level functions of plain picklable payloads, so
-the local pool and Dask run exactly the same code as ``estune run``."""
+"""The units of work sent to workers. Module-level functions of plain picklable payloads
+(``(args, kwargs)`` via :func:`call`), so the local pool and Dask run exactly the same code
+as ``estune run``."""
 
 from __future__ import annotations
 
+import os
 from typing import Any
 
 
-def run_estimation_units(runs: list[Any]) -> list[tuple[Any, str | None]]:
+def _use_data_dir(data_dir: str | None) -> None:
+    # registry datasets are found through ESTUNE_DATA_DIR; a Dask worker started elsewhere
+    # (same machine or a shared volume) gets the API's folder from the task itself
+    if data_dir:
+        os.environ["ESTUNE_DATA_DIR"] = data_dir
+
+
+def run_estimation_units(runs: list[Any], data_dir: str | None = None
+                         ) -> list[tuple[Any, str | None]]:
     """Runs of one estimation job that share their data source, as ``(RunResult, dataset
     checksum)`` pairs. experiments.runner.execute_group builds each realisation once and
     batches Monte Carlo runs through CasADi map."""
     from estune.experiments.runner import build_dataset, execute_group
+
+    _use_data_dir(data_dir)
 
     checksums: dict[str, str | None] = {}
     for r in runs:
@@ -25,12 +37,14 @@ def run_estimation_units(runs: list[Any]) -> list[tuple[Any, str | None]]:
             for r, res in zip(runs, results, strict=True)]
 
 
-def run_whole_job(spec: dict[str, Any]) -> list[dict[str, Any]]:
+def run_whole_job(spec: dict[str, Any], data_dir: str | None = None) -> list[dict[str, Any]]:
     """A job kind without per-run expansion: its JOB_KINDS handler runs as one unit and its
     results come back as JSON records."""
     import importlib
 
     from estune.experiments.runner import JOB_KINDS, load_job
+
+    _use_data_dir(data_dir)
 
     job = load_job(spec)
     module, fn = JOB_KINDS[job.kind].split(":")
@@ -41,3 +55,9 @@ def run_whole_job(spec: dict[str, Any]) -> list[dict[str, Any]]:
         rec.setdefault("run_id", f"{job.job}-{i}")
         out.append(rec)
     return out
+
+
+def call(payload: tuple[Any, tuple[Any, ...], dict[str, Any]]) -> Any:
+    """``fn(*args, **kwargs)`` from one picklable payload (executors take one argument)."""
+    fn, args, kwargs = payload
+    return fn(*args, **kwargs)
