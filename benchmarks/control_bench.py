@@ -49,7 +49,6 @@ def _loop(plant: Any, controller: Any, steps: int) -> dict[str, Any]:
 
 def _estune_nmpc(model: Any) -> Any:
     import casadi as ca
-
     from estune.control.nmpc import NMPC, NMPCConfig, NMPCController, PathConstraint
     from estune.control.static_relation import StableBranch
 
@@ -91,7 +90,7 @@ def _do_mpc(model: Any) -> Any:
     v = m.set_variable("_x", "v")
     w = m.set_variable("_x", "omega")
     T = m.set_variable("_u", "T")
-    v_ref = m.set_variable("_tvp", "v_ref")
+    m.set_variable("_tvp", "v_ref")
     xn = model.F(ca.vertcat(v, w), T)
     m.set_rhs("v", xn[0])
     m.set_rhs("omega", xn[1])
@@ -144,16 +143,16 @@ def run(quick: bool = False) -> str:
         rows.append((label, setup, res))
     base = rows[0][2]["p50"]
     lines = [f"## {TITLE}", "",
-             f"{steps} closed-loop samples at 100 Hz (Ts = 0.01 s), N = 10, Q = 1e4, R = 0, "
-             "S = 1e-3, slip bounded to the stable branch; see the module docstring.", "",
-             "| controller | setup [s] | wall / step p50 [ms] | p95 [ms] | CPU / step mean [ms] "
-             "| vs estune NMPC (p50) | tracking RMSE [m/s] |",
+             (f"{steps} closed-loop samples at 100 Hz (Ts = 0.01 s), N = 10, Q = 1e4, R = 0, "
+             "S = 1e-3, slip bounded to the stable branch; see the module docstring."), "",
+             ("| controller | setup [s] | wall / step p50 [ms] | p95 [ms] | CPU / step mean [ms] "
+             "| vs estune NMPC (p50) | tracking RMSE [m/s] |"),
              "|---|---|---|---|---|---|---|"]
     for label, setup, r in rows:
         lines.append(f"| {label} | {setup:.2f} | {1e3 * r['p50']:.3f} | {1e3 * r['p95']:.3f} | "
                      f"{1e3 * r['cpu_mean']:.3f} | {r['p50'] / base:.3g}× | {r['rmse']:.4f} |")
-    lines += ["", "The 0.01 s sample time is the budget of one step. do-mpc's step includes its "
+    lines += ["", ("The 0.01 s sample time is the budget of one step. do-mpc's step includes its "
               "own bookkeeping (data object, time-varying-parameter callback); the NLPs have the "
               "same size (N = 10 shooting intervals of the same RK4 transition). One run per "
-              "controller on a shared machine: the load average is in the header."]
+              "controller on a shared machine: the load average is in the header.")]
     return "\n".join(lines) + "\n"
