@@ -47,6 +47,9 @@ class Settings(BaseSettings):
     #: comma-separated origins allowed by CORS; empty = closed
     cors_origins: Annotated[list[str], NoDecode] = Field(default_factory=list)
     frontend_dist: Path = Field(default_factory=_repo_frontend_dist)
+    #: Host header values accepted (DNS-rebinding protection); empty = any. ``estune serve``
+    #: on a loopback address fills in the loopback names when this is empty.
+    allowed_hosts: Annotated[list[str], NoDecode] = Field(default_factory=list)
 
     # ---- limits ------------------------------------------------------------------------------
     max_upload_bytes: int = Field(default=50 * 1024 * 1024, gt=0)
@@ -66,7 +69,7 @@ class Settings(BaseSettings):
     #: wall-clock limit of a job unless the job file sets a smaller one [s]
     job_time_limit_s: float = Field(default=6 * 3600.0, gt=0)
 
-    @field_validator("cors_origins", mode="before")
+    @field_validator("cors_origins", "allowed_hosts", mode="before")
     @classmethod
     def _split_origins(cls, v: Any) -> Any:
         if isinstance(v, str):

@@ -104,3 +104,28 @@ def test_serve_refuses_a_public_host_without_a_token(monkeypatch: pytest.MonkeyP
     assert r.exit_code == 2 and "ESTUNE_API_TOKEN" in r.output
     assert is_loopback("127.0.0.1") and is_loopback("::1") and is_loopback("localhost")
     assert not is_loopback("0.0.0.0") and not is_loopback("192.168.1.2")
+
+
+def test_websocket_refuses_pages_of_other_sites(client: Any) -> None:
+    from starlette.websockets import WebSocketDisconnect
+
+    job = "0" * 32
+    with pytest.raises(WebSocketDisconnect) as exc, client.websocket_connect(
+            f"/api/jobs/{job}/events", headers={"Origin": "http://evil.example"}) as ws:
+        ws.receive_json()
+    assert exc.value.code == 4403
+    with client.websocket_connect(f"/api/jobs/{job}/events",
+                                  headers={"Origin": "http://testserver"}) as ws:
+        assert ws.receive_json()["type"] == "error"  # same origin: accepted (unknown job)
+
+
+def test_allowed_hosts_reject_rebound_names(tmp_path: Path) -> None:
+    from estune.api.app import create_app
+    from fastapi.testclient import TestClient
+
+    s = make_settings(tmp_path, allowed_hosts="127.0.0.1,localhost")
+    with TestClient(create_app(s), base_url="http://127.0.0.1:8000") as c:
+        assert c.get("/api/health").status_code == 200
+        r = c.get("/api/health", headers={"Host": "evil.example"})
+        assert r.status_code == 400 and r.json()["detail"].startswith("host:")
+        assert c.get("/api/health", headers={"Host": "localhost:8000"}).status_code == 200

@@ -45,6 +45,31 @@ class _SpaFiles(StaticFiles):
             return await super().get_response("index.html", scope)
 
 
+class _AllowedHosts:
+    """Refuse requests whose Host header is not one of ours (DNS rebinding), with JSON."""
+
+    def __init__(self, app: Any, hosts: list[str]) -> None:
+        self.app = app
+        self.hosts = {h.lower() for h in hosts}
+
+    async def __call__(self, scope: Any, receive: Any, send: Any) -> None:
+        if scope["type"] in ("http", "websocket"):
+            raw = dict(scope.get("headers") or []).get(b"host", b"").decode("latin-1").lower()
+            # "name:port" or "[v6]:port" -> the name without the port
+            host = raw[: raw.find("]") + 1] if raw.startswith("[") else raw.split(":", 1)[0]
+            if host not in self.hosts:
+                if scope["type"] == "websocket":
+                    await send({"type": "websocket.close", "code": 4400})
+                    return
+                resp = SafeJSONResponse({"detail": f"host: {raw!r} is not an allowed host "
+                                         "(ESTUNE_ALLOWED_HOSTS)", "errors": [
+                                             {"field": "host", "message": "not allowed"}]},
+                                        status_code=400)
+                await resp(scope, receive, send)
+                return
+        await self.app(scope, receive, send)
+
+
 def create_app(settings: Settings | None = None, *, start_jobs: bool = True) -> FastAPI:
     """Build the app. ``start_jobs=False`` keeps the job manager from executing anything
     (read-only tools, tests of the HTTP layer)."""
@@ -75,6 +100,8 @@ def create_app(settings: Settings | None = None, *, start_jobs: bool = True) -> 
                   default_response_class=SafeJSONResponse,
                   max_body_size=settings.max_job_bytes)
     errors.install(app)
+    if settings.allowed_hosts:
+        app.add_middleware(_AllowedHosts, hosts=settings.allowed_hosts)
     if settings.cors_origins:
         from fastapi.middleware.cors import CORSMiddleware
 

@@ -43,6 +43,9 @@ def serve(host: str = typer.Option("127.0.0.1", help="interface to bind (loopbac
         typer.echo(f"error: --host {host} is not a loopback address; set ESTUNE_API_TOKEN "
                    "so that write endpoints need a bearer token", err=True)
         raise typer.Exit(2)
+    if is_loopback(host) and not settings.allowed_hosts:
+        # a page on another site must not reach us through a rebound DNS name
+        settings.allowed_hosts = ["127.0.0.1", "localhost", "::1", "[::1]"]
     import uvicorn
 
     from .app import create_app

@@ -50,6 +50,17 @@ def _put(q: asyncio.Queue[Any], event: dict[str, Any]) -> None:
     q.put_nowait(event)
 
 
+def same_origin(ws: WebSocket, allowed: list[str]) -> bool:
+    """WebSockets are not covered by CORS: accept clients without an Origin (CLI, scripts),
+    pages of our own host, and the configured CORS origins."""
+    from urllib.parse import urlsplit
+
+    origin = ws.headers.get("origin")
+    if not origin or origin in allowed:
+        return True
+    return urlsplit(origin).netloc == ws.headers.get("host", "")
+
+
 @router.websocket("/jobs/{job_id}/events")
 async def job_events(ws: WebSocket, job_id: str) -> None:
     from estune.store.tables import JOB_FINAL
@@ -58,6 +69,9 @@ async def job_events(ws: WebSocket, job_id: str) -> None:
     from .routes.jobs import job_logs, job_row
 
     svc = ws.app.state.service
+    if not same_origin(ws, svc.settings.cors_origins):
+        await ws.close(code=4403)  # a browser page of another site: no cross-site reads
+        return
     await ws.accept()
     hub: EventHub = svc.events
     q = hub.subscribe(job_id)
