@@ -264,7 +264,8 @@ export function TunePage() {
             </div>
             {hasRole("measurement") || hasRole("residual") ? <h2>Outputs and residuals</h2> : null}
             <div className="plots two">
-              {model.outputs.map((o) => (
+              {/* an output that is a state is already drawn, with its measurements, above */}
+              {model.outputs.filter((o) => !model.states.some((s) => s.name === o.name)).map((o) => (
                 <Plot key={`o-${o.name}`} title={`${o.name}: measured and h(x̂)`} yLabel={`${o.name} [${o.unit || "–"}]`} views={views} compute={(v) => outputData(v, o.name)} testId={`plot-output-${o.name}`} />
               ))}
               {model.outputs.map((o) => (

@@ -65,7 +65,7 @@ function buildOptions(p: TimeSeriesPlotProps, width: number): uPlot.Options {
     bands: (p.bands ?? []).map((b) => ({ series: [b.upper + 1, b.lower + 1], fill: b.fill })),
     scales: {
       x: { time: false },
-      y: p.yRange ? { range: p.yRange } : { auto: true },
+      y: p.yRange ? { range: p.yRange } : { range: (u) => dataRange(u, p.series) },
     },
     axes: [
       { label: p.xLabel, values: (_u, splits) => splits.map(fmtTick) },
@@ -85,6 +85,33 @@ function buildOptions(p: TimeSeriesPlotProps, width: number): uPlot.Options {
       ],
     },
   };
+}
+
+/**
+ * y range from the drawn lines only: band edges (helper series) may be far wider than the
+ * estimate (a large P0), and letting them set the scale would flatten every line.
+ */
+export function seriesRange(data: ArrayLike<number | null | undefined>[], series: SeriesSpec[]): [number, number] {
+  let lo = Infinity;
+  let hi = -Infinity;
+  series.forEach((s, i) => {
+    if (s.helper) return;
+    const ys = data[i + 1] ?? [];
+    for (let k = 0; k < ys.length; k++) {
+      const v = ys[k];
+      if (v !== null && v !== undefined && Number.isFinite(v)) {
+        if (v < lo) lo = v;
+        if (v > hi) hi = v;
+      }
+    }
+  });
+  if (!Number.isFinite(lo)) return [0, 1];
+  const pad = hi > lo ? 0.05 * (hi - lo) : Math.max(Math.abs(hi) * 0.05, 1e-12);
+  return [lo - pad, hi + pad];
+}
+
+function dataRange(u: uPlot, series: SeriesSpec[]): [number, number] {
+  return seriesRange(u.data as unknown as (number | null)[][], series);
 }
 
 export function fmtTick(v: number): string {

@@ -40,6 +40,15 @@ describe("Tune plot data", () => {
     expect(pd.data[3][0]).toBeCloseTo(0.5);
   });
 
+  it("adds the measurements of a state that is also an output", () => {
+    const r = run("a", [1, 2, 3]);
+    r.result.traces.channels.push({ name: "measurement:SOC", role: "measurement", variable: "SOC", unit: "", y: [1.1, 2.1, 2.9] });
+    const pd = stateData([r], "SOC")!;
+    expect(pd.series.map((s) => s.label)).toEqual(["measured", "truth", "a", "a +2σ", "a −2σ"]);
+    expect(pd.data[1]).toEqual([1.1, 2.1, 2.9]);
+    expect(pd.bands[0]).toMatchObject({ upper: 3, lower: 4 });
+  });
+
   it("skips runs whose time axis differs (an answer for an older width)", () => {
     const pd = stateData([run("a", [1, 2, 3]), run("b", [1, 2])], "SOC")!;
     expect(pd.series.filter((s) => !s.helper).map((s) => s.label)).toEqual(["truth", "a"]);

@@ -51,6 +51,12 @@ export function stateData(runs: RunView[], variable: string): PlotData | null {
   const series: SeriesSpec[] = [];
   const data: (number | null)[][] = [al.t];
   const bands: BandSpec[] = [];
+  // a state that is also measured (a wheel speed, a velocity) shows its measurements too
+  const meas = al.runs.map((r) => channel(r.result.traces, `measurement:${variable}`)).find(Boolean);
+  if (meas) {
+    series.push({ label: "measured", color: "#9aa0a8", width: 1 });
+    data.push(meas.y);
+  }
   const truth = al.runs.map((r) => channel(r.result.traces, `truth:${variable}`)).find(Boolean);
   if (truth) {
     series.push({ label: "truth", color: "#111111", width: 1.5, dash: [6, 3] });
