@@ -308,3 +308,17 @@ def test_local_pool_survives_a_killed_worker_and_can_stop_a_task() -> None:
             err.result(timeout=60)
     finally:
         pool.close()
+
+
+def test_executor_failure_puts_runs_back_in_the_queue(tmp_path: Path) -> None:
+    class Broken(Inline):
+        def submit(self, key: str, fn: Any, arg: Any) -> Future[Any]:
+            raise ConnectionError("scheduler unreachable")
+
+    m = manager(tmp_path, Broken())
+    job_id = m.submit(JOB_YAML)
+    with pytest.raises(ConnectionError):
+        m.tick()
+    assert {r.status for r in run_rows(m, job_id)} == {"pending"}
+    m._executor = Inline()  # the cluster is back
+    assert run_until_done(m, job_id) == "succeeded"

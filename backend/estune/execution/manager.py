@@ -181,8 +181,8 @@ class JobManager:
             for key in ("N", "horizon", "window"):
                 v = e.config.get(key)
                 if isinstance(v, int | float) and v > st.max_horizon:
-                    raise JobRejectedError(f"estimators[{i}].config.{key}: horizon {v} is over the "
-                                      f"server's limit of {st.max_horizon}")
+                    raise JobRejectedError(f"estimators[{i}].config.{key}: horizon {v} is over "
+                                           f"the server's limit of {st.max_horizon}")
 
     def cancel(self, job_id: str) -> bool:
         """Ask a job to stop; False if it had already finished."""
@@ -300,7 +300,15 @@ class JobManager:
         else:
             payload = (run_whole_job, (plan.spec.model_dump(mode="json"),),
                        {"data_dir": data_dir})
-        fut = self.executor.submit(key, call, payload)
+        try:
+            fut = self.executor.submit(key, call, payload)
+        except Exception as exc:  # executor gone (e.g. Dask unreachable): back to the queue
+            with self.db.session() as s:
+                s.execute(update(Run).where(Run.id.in_(ids), Run.status == "running")
+                          .values(status="pending"))
+                self._log(s, JobLog(job_id=job_id, level="warning",
+                                    message=f"executor: cannot submit ({exc}); will retry"))
+            raise
         unit = _Unit(key, job_id, ids, fut)
         self._units[key] = unit
         fut.add_done_callback(lambda _f: self._wake.set())
