@@ -203,7 +203,7 @@ def train(model: Model, U: np.ndarray, Z: np.ndarray, X_mhe: np.ndarray, x0: np.
     Yt = torch.from_numpy(((X_mhe - ym) / ys).astype(np.float32))
     net = _network(Iv.shape[1], cfg.hidden, model.nx, cfg.activation)
     opt = torch.optim.Adam(net.parameters(), lr=cfg.lr)
-    best = (np.inf, 0, None)
+    best: tuple[float, int, dict[str, Any] | None] = (np.inf, 0, None)
     t0 = time.perf_counter()
     epoch = 0
     for epoch in range(cfg.max_epochs):
@@ -248,15 +248,16 @@ def infer(nn: NNMHE, model: Model, U: np.ndarray, Z: np.ndarray, x0: np.ndarray)
     zw = Zf[idx_all].reshape(T, -1)
     uw = np.asarray(U, dtype=float)[idx_all].reshape(T, -1)
     block = N + 1
+    fmap = model.F.map(block)  # built once: one call per block
     for b0 in range(0, T, block):
         b1 = min(T, b0 + block)
-        ks = np.arange(b0, b1)
-        j = ks - N - 1
-        prior = np.tile(x0, (len(ks), 1))
-        ok = j >= 0
-        if ok.any():
-            prior[ok] = np.asarray(model.F.map(int(ok.sum()))(X[j[ok]].T, U[j[ok]].T)).T
-        X[b0:b1] = nn.forward(np.hstack([prior, zw[b0:b1], uw[b0:b1]]))
+        ks = np.arange(b0, b0 + block)
+        j = np.clip(ks - N - 1, 0, T - 1)
+        prior = np.asarray(fmap(X[j].T if b0 > 0 else np.tile(x0[:, None], (1, block)),
+                                U[j].T)).T
+        prior[(ks - N - 1) < 0] = x0
+        n = b1 - b0
+        X[b0:b1] = nn.forward(np.hstack([prior[:n], zw[b0:b1], uw[b0:b1]]))
     return X
 
 

@@ -43,6 +43,7 @@ JOB_KINDS: dict[str, str] = {
     "estimation": "estune.experiments.runner:run_estimation_job",
     "identification": "estune.experiments.identification:run_identification_job",
     "observability": "estune.experiments.observability_job:run_observability_job",
+    "nnmhe": "estune.experiments.nnmhe_job:run_nnmhe_job",
     "control": "estune.experiments.control_job:run_control_job",
 }
 
