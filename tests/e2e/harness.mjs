@@ -53,6 +53,11 @@ async function waitHealthy(url, proc, timeoutMs) {
   throw new Error(`estune serve did not answer /api/health within ${timeoutMs} ms`);
 }
 
+/** The environment without the caller's ESTUNE_* settings (token, database, Dask, limits). */
+function isolatedEnv() {
+  return Object.fromEntries(Object.entries(process.env).filter(([k]) => !k.startsWith("ESTUNE_")));
+}
+
 /** Start `estune serve` on a free loopback port with its own data folder. */
 export async function startServer({ env = {} } = {}) {
   const dataDir = mkdtempSync(path.join(tmpdir(), "estune-e2e-"));
@@ -60,7 +65,7 @@ export async function startServer({ env = {} } = {}) {
   const log = [];
   const proc = spawn(path.join(ROOT, ".venv/bin/estune"), ["serve", "--host", "127.0.0.1", "--port", String(port), "--log-level", "warning"], {
     cwd: ROOT,
-    env: { ...process.env, ESTUNE_DATA_DIR: dataDir, ESTUNE_REPO_ROOT: ROOT, ESTUNE_API_TOKEN: "", ...env },
+    env: { ...isolatedEnv(), ESTUNE_DATA_DIR: dataDir, ESTUNE_REPO_ROOT: ROOT, ...env },
     stdio: ["ignore", "pipe", "pipe"],
   });
   proc.stdout.on("data", (d) => log.push(String(d)));

@@ -57,3 +57,26 @@ test("Tune: moving the EKF R slider updates the plot and the metrics", async (t)
     await page.close();
   }
 });
+
+test("Tune: Save tuning stores the settings and offers them as a preset", async () => {
+  const { page, problems } = await browser.newPage();
+  try {
+    await page.goto(`${server.url}/#/tune?dataset=${dataset.name}&model=battery`);
+    await page.waitForSelector('[data-testid="metrics-table"]', { timeout: 180_000 });
+    await page.getByRole("button", { name: "Save tuning…" }).click();
+    await page.getByLabel("Name").fill("e2e low R");
+    await page.getByRole("button", { name: "Save", exact: true }).click();
+    await page.getByText("saved as “e2e low R”").waitFor({ timeout: 30_000 });
+    const stored = await (await fetch(`${server.url}/api/tunings?model=battery`)).json();
+    const t = stored.find((x) => x.name === "e2e low R");
+    assert.ok(t, "stored on the server");
+    assert.equal(t.estimator, "ekf");
+    assert.ok(t.metrics?.rmse, "with the metrics of the last run");
+    const preset = page.locator('select[id$="-preset"] option', { hasText: "saved: e2e low R" });
+    await preset.waitFor({ state: "attached", timeout: 30_000 });
+    assert.deepEqual(problems, [], "no console errors");
+  } finally {
+    await screenshot(page, "tune-save-tuning");
+    await page.close();
+  }
+});
