@@ -54,13 +54,20 @@ function Plot({ title, yLabel, views, compute, testId, height }: {
   height?: number;
 }) {
   // recompute only when the runs change, so a re-render never pushes the same data again
-  const pd = useMemo(() => compute(views), [views]); // eslint-disable-line react-hooks/exhaustive-deps
+  const pd = useMemo(() => {
+    const out = compute(views);
+    // records longer than three hours read better in hours
+    const t = out?.data[0] ?? [];
+    const last = t[t.length - 1];
+    if (!out || last === null || last === undefined || last <= 3 * 3600) return out ? { ...out, xLabel: "time [s]" } : null;
+    return { ...out, xLabel: "time [h]", data: [t.map((x) => (x === null ? null : x / 3600)), ...out.data.slice(1)] };
+  }, [views]); // eslint-disable-line react-hooks/exhaustive-deps
   if (!pd) return null;
   return (
     <div>
       <TimeSeriesPlot
         title={title}
-        xLabel="time [s]"
+        xLabel={pd.xLabel}
         yLabel={yLabel}
         series={pd.series}
         data={pd.data}
