@@ -37,9 +37,12 @@ class ClosedLoopResult:
 
 
 def simulate_closed_loop(plant: Any, controller: Controller, x0: np.ndarray,
-                         duration: float) -> ClosedLoopResult:
+                         duration: float,
+                         disturbance: Any = None) -> ClosedLoopResult:
     """Run ``controller`` against ``plant`` (an estune Model; its ``Ts`` and ``substeps``
-    set the simulation step) from ``x0`` for ``duration`` seconds."""
+    set the simulation step) from ``x0`` for ``duration`` seconds. ``disturbance(k, t, x)
+    -> x`` may change the plant state before each sample (e.g. set an augmented friction
+    state to a road profile)."""
     Ts = plant.Ts
     n = int(round(duration / Ts)) + 1
     if n < 2:
@@ -53,6 +56,8 @@ def simulate_closed_loop(plant: Any, controller: Controller, x0: np.ndarray,
     controller.reset()
     completed, reason = True, ""
     for k in range(n):
+        if disturbance is not None:
+            X[k] = disturbance(k, k * Ts, X[k].copy())
         t0 = time.perf_counter()
         u, sig = controller(k, k * Ts, X[k])
         step_s[k] = time.perf_counter() - t0

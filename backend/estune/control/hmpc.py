@@ -239,3 +239,115 @@ class SingleTrackHMPC:
                         f"slip{i + 1}_ref": lam, f"F_wx{i + 1}": F_wx})
         sig["low_level_s"] = time.perf_counter() - t0
         return u, sig
+
+
+# ---- four-wheel EV with an estimated friction level ------------------------------------------
+class EVHMPCConfig(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    mpc: NMPCConfig = Field(default_factory=lambda: NMPCConfig(
+        N=10, Ts=0.02, Q=1e4, R=0.0, S=1e-3, solver="sqpmethod"))
+    pid: PIDConfig = Field(default_factory=lambda: PIDConfig(
+        kp=20.0, ki=50.0, u_min=-10000.0, u_max=10000.0))
+    feedforward: bool = Field(default=True,
+                              description="add r μ̂ p(λ^d) F_z + f_R r F_z to the PID torque")
+    chassis_substeps: int = Field(default=2, ge=1)
+
+
+class EVHMPC:
+    """HMPC of the rear-driven four-wheel EV (``ev_longitudinal``): chassis NMPC for the
+    traction force, split equally on the two rear wheels, μ^d = F / (2 μ̂ F_z) inverted on the
+    stable branch of p(λ), wheel-speed PIDs giving the motor currents (T / K_t).
+
+    μ̂ is ``mu_fixed`` or, with an ``estimator`` (an :class:`OnlineMHE` on the same model),
+    the estimate of the augmented state μp from the measured outputs, updated every sample.
+    The controller never reads the plant's true μp."""
+
+    def __init__(self, model: Any, config: EVHMPCConfig, reference: Any, plant_Ts: float,
+                 estimator: Any = None, mu_fixed: float = 1.0) -> None:
+        from estune.models.tyres import ev_shape
+
+        from .static_relation import StableBranch
+
+        self.m, self.p, self.config, self.reference = model, model.p, config, reference
+        Ts_mpc = config.mpc.Ts if config.mpc.Ts is not None else plant_Ts
+        ratio = Ts_mpc / plant_Ts
+        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            raise ValueError(f"mpc.Ts: {Ts_mpc:g} s must be a whole multiple of the plant's "
+                             f"{plant_Ts:g} s")
+        self.every, self.Ts_mpc = int(round(ratio)), Ts_mpc
+        shape = self.p.shape
+        self.shape = lambda lam: ev_shape(lam, shape)
+        self.branch = StableBranch(self.shape)
+        self.Fz_rear = float(model.wheel_loads()[2])
+        c_aer = self.p.c_aer
+        F = chassis_model(self.p.m, c_aer, Ts_mpc, config.chassis_substeps)
+        v = ca.SX.sym("v")
+        h = ca.Function("h", [v, ca.SX.sym("Fx")], [v])
+        self._mpc_cfg = config.mpc.model_copy(update={"Ts": Ts_mpc})
+        self.mpc = NMPC(F, h, self._mpc_cfg, u_lower=np.array([-1.0]),
+                        u_upper=np.array([1.0]), x_lower=np.array([0.0]),
+                        x_upper=np.array([np.inf]))
+        self.pids = [PID(config.pid, plant_Ts) for _ in range(2)]
+        self.estimator, self.mu_fixed = estimator, mu_fixed
+        self.reset()
+
+    def reset(self) -> None:
+        self.mpc.reset()
+        for c in self.pids:
+            c.reset()
+        if self.estimator is not None:
+            self.estimator.reset()
+        self.F = 0.0
+        self.u = np.zeros(4)
+        self.mu_hat = self.mu_fixed if self.estimator is None else float(
+            self.estimator.x_hat[5])
+
+    def _force_bound(self) -> float:
+        return 2 * self.mu_hat * self.branch.mu_max * self.Fz_rear
+
+    def __call__(self, k: int, t: float, x: np.ndarray) -> tuple[np.ndarray, dict[str, float]]:
+        p = self.p
+        sig: dict[str, float] = {}
+        if self.estimator is not None:
+            z = np.asarray(self.m.H(x, self.u)).ravel()  # noise-free v, ω1..ω4
+            t0 = time.perf_counter()
+            xh = self.estimator.update(self.u, z)
+            sig["estimator_s"] = time.perf_counter() - t0
+            sig["estimator_ok"] = float(self.estimator.ok)
+            if np.isfinite(xh[5]):
+                self.mu_hat = float(np.clip(xh[5], 0.05, 1.5))
+        sig["mu_hat"] = self.mu_hat
+        v = float(x[0])
+        if k % self.every == 0:
+            Fmax = self._force_bound()
+            self.mpc.u_lower[:] = -Fmax
+            self.mpc.u_upper[:] = Fmax
+            # the NLP's bounds are arrays passed at each solve: a new μ̂ needs no rebuild
+            self.mpc.lbw, self.mpc.ubw = _stage_bounds(self.mpc)
+            r = self.reference(t + self.Ts_mpc * np.arange(1, self.mpc.N + 1))
+            sol = self.mpc.solve(np.array([v]), r, u_prev=np.array([self.F]))
+            if np.isfinite(sol.u0[0]):
+                self.F = float(np.clip(sol.u0[0], -Fmax, Fmax))
+            sig.update({"mpc_s": sol.solve_s, "mpc_ok": float(sol.success)})
+        t0 = time.perf_counter()
+        mu_d = self.F / (2 * self.mu_hat * self.Fz_rear)
+        lam_d = float(self.branch(mu_d))
+        omega_d = v * (1 + lam_d) / p.r
+        u = np.zeros(4)
+        for j, iw in enumerate((3, 4)):  # rear wheels: states omega3, omega4
+            ff = 0.0
+            if self.config.feedforward:
+                ff = p.r * self.Fz_rear * (self.mu_hat * float(self.shape(lam_d)) + p.f_R)
+            T = self.pids[j].step(omega_d, float(x[iw]), ff)
+            u[2 + j] = float(np.clip(T / p.K_t, -200.0, 200.0))
+        self.u = u
+        sig.update({"low_level_s": time.perf_counter() - t0, "F_d": self.F,
+                    "slip_ref": lam_d, "omega_ref": omega_d})
+        return u, sig
+
+
+def _stage_bounds(mpc: NMPC) -> tuple[np.ndarray, np.ndarray]:
+    lo = np.concatenate([np.concatenate([mpc.x_lower, mpc.u_lower])] * mpc.N + [mpc.x_lower])
+    hi = np.concatenate([np.concatenate([mpc.x_upper, mpc.u_upper])] * mpc.N + [mpc.x_upper])
+    return lo, hi

@@ -77,6 +77,23 @@ class DLCOptions(_Strict):
                                description="time to drive the whole track (sets the speed)")
 
 
+class FrictionOptions(_Strict):
+    """Friction-change settings (scenario ``friction_change``, rear-driven EV)."""
+
+    profile: list[tuple[float, float]] = Field(
+        default_factory=lambda: [(0.0, 1.0), (2.5, 0.3)],
+        description="road friction level μp from time [s] (piecewise constant)")
+    mu_assumed: float = Field(default=1.0, gt=0, description="μ of the fixed-μ controllers")
+
+
+class EVControllerEntry(_Strict):
+    label: str
+    kind: Literal["hmpc_fixed_mu", "hmpc_mhe"]
+    hmpc: dict[str, Any] = Field(default_factory=dict, description="EVHMPCConfig fields")
+    mhe: dict[str, Any] = Field(default_factory=dict,
+                                description="MHE config (solver gn) for hmpc_mhe")
+
+
 class SingleTrackControllerEntry(_Strict):
     label: str
     kind: Literal["hmpc"] = "hmpc"
@@ -85,14 +102,16 @@ class SingleTrackControllerEntry(_Strict):
 
 
 class ControlOptions(_Strict):
-    scenario: Literal["quarter_car", "double_lane_change"] = "quarter_car"
+    scenario: Literal["quarter_car", "double_lane_change", "friction_change"] = "quarter_car"
     duration: float = Field(default=20.0, gt=0, le=600)
     x0: list[float] | None = None
     reference: SteppedReference = Field(
         default_factory=lambda: SteppedReference(steps=[(0.0, 20.0)]))
     controller_params: dict[str, Any] = Field(default_factory=dict)
-    controllers: list[ControllerEntry] | list[SingleTrackControllerEntry] = Field(min_length=1)
+    controllers: (list[ControllerEntry] | list[SingleTrackControllerEntry]
+                  | list[EVControllerEntry]) = Field(min_length=1)
     dlc: DLCOptions = Field(default_factory=DLCOptions)
+    friction: FrictionOptions = Field(default_factory=FrictionOptions)
 
 
 def _options(job: JobSpec) -> ControlOptions:
@@ -130,6 +149,10 @@ def run_control_job(job: JobSpec, out_dir: Path | None, progress: Any = None,
         from .control_dlc import run_dlc
 
         return run_dlc(job, opts, out_dir, progress)
+    if opts.scenario == "friction_change":
+        from .control_friction import run_friction
+
+        return run_friction(job, opts, out_dir, progress)
     if job.model.name != "quarter_car":
         raise JobError("model.name: the quarter_car scenario needs the quarter_car plant")
     try:
