@@ -15,7 +15,7 @@ import pytest
 from _toy_model import KALMAN_SETTINGS, Toy, ToyFirstOutput, toy_dataset
 from estune.data.schema import Dataset
 from estune.estimators import Status, compiled, ekf, kalman, reference, ukf
-from estune.models import get_model
+from estune.models import get_model, model_names
 from estune.models.base import Model, Var
 from hypothesis import HealthCheck, given
 from hypothesis import settings as hypothesis_settings
@@ -147,6 +147,45 @@ def test_battery_ekf_converges_to_the_true_soc() -> None:
     err = np.abs(tr.x_hat[:, 1] - ds.X[:, 1])
     assert abs(settings["x0"][1] - ds.X[0, 1]) > 0.05  # the prior is 0.1 off
     assert err[-200:].max() < 5e-3
+
+
+# ---- the transition Jacobian -----------------------------------------------------------------
+@pytest.mark.parametrize("name", ["toy", *model_names()])
+def test_transition_jacobian_equals_ad_of_the_transition(name: str) -> None:
+    """The RK4 variational Jacobian is the Jacobian of the model's F (checked against CasADi AD
+    of the unrolled transition at random states around the nominal one); discrete models and
+    models that override F use AD itself."""
+    model = Toy(substeps=3) if name == "toy" else get_model(name)
+    xs, us = model.symbols
+    F_ad = ca.Function("F_ad", [xs, us], [model.F(xs, us), ca.jacobian(model.F(xs, us), xs)])
+    F_ekf = ca.Function("F_ekf", [xs, us], list(ekf.transition_and_jacobian(model, xs, us)))
+    assert ekf.uses_base_rk4(model) == model.continuous
+    rng = np.random.default_rng(3)
+    nominal = np.where(model.x_nominal > 0, model.x_nominal, 1.0)
+    for _ in range(5):
+        x = nominal * rng.uniform(0.5, 1.5, model.nx)
+        u = rng.uniform(-1.0, 1.0, model.nu)
+        (xa, Ja), (xb, Jb) = F_ad(x, u), F_ekf(x, u)
+        np.testing.assert_allclose(np.asarray(xb), np.asarray(xa), rtol=1e-13, atol=1e-300)
+        Ja, Jb = np.asarray(Ja), np.asarray(Jb)
+        assert np.max(np.abs(Jb - Ja)) <= 1e-11 * max(1.0, np.max(np.abs(Ja))), name
+
+
+def test_a_model_overriding_F_gets_ad_jacobians() -> None:
+    class Euler(Toy):
+        @property
+        def F(self) -> ca.Function:  # type: ignore[override]
+            x, u = self.symbols
+            return ca.Function("F", [x, u], [x + self.Ts * self.rhs(x, u)])
+
+    model = Euler()
+    assert not ekf.uses_base_rk4(model)
+    xs, us = model.symbols
+    _, A = ekf.transition_and_jacobian(model, xs, us)
+    A_fn = ca.Function("A", [xs, us], [A])
+    expected = np.eye(3) + model.Ts * np.asarray(ca.Function(
+        "J", [xs, us], [ca.jacobian(model.rhs(xs, us), xs)])([1.0, 0.5, 2.0], [0.1]))
+    np.testing.assert_allclose(np.asarray(A_fn([1.0, 0.5, 2.0], [0.1])), expected, rtol=1e-14)
 
 
 # ---- missing and failing samples ------------------------------------------------------------

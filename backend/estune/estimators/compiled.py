@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Any
 
 import casadi as ca
+import numpy as np
 
 #: flags for the generated C code; -O2 is what the benchmarks were measured with
 CFLAGS = ("-O2", "-shared", "-fPIC")
@@ -203,6 +204,54 @@ def wait_for_background(timeout: float | None = None) -> None:
         threads = [p[0] for p in _PENDING.values()]
     for t in threads:
         t.join(timeout)
+
+
+class BufferedCall:
+    """``fn`` evaluated through CasADi's buffer interface on numpy arrays bound once.
+
+    Calling a Function with numpy arguments converts every argument to a DM and every result
+    back, element by element: for a filter's chunk loop that costs about as much as the
+    filter itself (≈ 1 µs per sample each way on the EV EKF). Here the inputs are copied into
+    flat column-major buffers that CasADi reads directly and the outputs are written into
+    buffers it owns; one object per run (not thread-safe)."""
+
+    def __init__(self, fn: ca.Function) -> None:
+        for kind, n, sp in (("input", fn.n_in(), fn.sparsity_in),
+                            ("output", fn.n_out(), fn.sparsity_out)):
+            for i in range(n):
+                if not sp(i).is_dense():
+                    raise ValueError(f"BufferedCall: {kind} {i} of {fn.name()} is not dense")
+        self._shapes_in = [fn.size_in(i) for i in range(fn.n_in())]
+        self._shapes_out = [fn.size_out(i) for i in range(fn.n_out())]
+        self._args = [np.zeros(fn.nnz_in(i)) for i in range(fn.n_in())]
+        self._res = [np.zeros(fn.nnz_out(i)) for i in range(fn.n_out())]
+        # Any: the casadi stubs predate the buffer interface's memoryview-only calls
+        self._buffer: Any
+        self._buffer, self._evaluate = fn.buffer()
+        for i, a in enumerate(self._args):
+            self._buffer.set_arg(i, memoryview(a))  # type: ignore[arg-type]
+        for i, r in enumerate(self._res):
+            self._buffer.set_res(i, memoryview(r))  # type: ignore[arg-type]
+        self._name = fn.name()
+
+    def __call__(self, *args: Any) -> list[np.ndarray]:
+        """Evaluate on numpy arrays (any layout); returns new arrays of the output shapes.
+        An argument with the input's rows and a divisor of its columns is repeated
+        horizontally, as a call of a mapped Function does."""
+        for dst, a, (rows, cols) in zip(self._args, args, self._shapes_in, strict=True):
+            a = np.asarray(a, float)
+            if a.ndim < 2 and a.size == rows:
+                a = a.reshape(rows, 1)
+            if a.ndim == 2 and a.shape[0] == rows and a.shape[1] != cols and a.shape[1] > 0 \
+                    and cols % a.shape[1] == 0:
+                a = np.tile(a, (1, cols // a.shape[1]))
+            dst[:] = a.ravel(order="F")
+        self._evaluate()
+        if self._buffer.ret() != 0:
+            raise RuntimeError(f"evaluating {self._name} failed (return code "
+                               f"{self._buffer.ret()})")
+        return [r.reshape(shape, order="F").copy()
+                for r, shape in zip(self._res, self._shapes_out, strict=True)]
 
 
 def clear_memory_cache() -> None:

@@ -1,11 +1,21 @@
 """Extended Kalman filter, compiled: one symbolic step looped by CasADi over the whole record.
 
-Predict ``x⁻ = F(x̂, u_prev)``, ``P⁻ = A P Aᵀ + Q`` with ``A = ∂F/∂x`` by CasADi's automatic
-differentiation of the model's discrete transition; clip x⁻ to the state bounds; update with
+Predict ``x⁻ = F(x̂, u_prev)``, ``P⁻ = A P Aᵀ + Q`` with ``A = ∂F/∂x``; clip x⁻ to the state
+bounds; update with
 ``H = ∂h/∂x`` at x⁻: ``S = H P⁻ Hᵀ + R``, ``K = P⁻ Hᵀ S⁻¹`` (through the Cholesky factor of S),
 ``x̂ = x⁻ + K ν`` clipped again, and the Joseph form ``(I − KH) P⁻ (I − KH)ᵀ + K R Kᵀ`` (default)
 or the simple form ``P⁻ − K S Kᵀ``, symmetrised. The thesis (eq. 4-11) writes H at the previous
 estimate; like every standard EKF (and filterpy) we linearise h at the prediction.
+
+``A`` for a continuous model (the base class's RK4 transition) is propagated through the RK4
+sub-steps with the state: the variational equations discretised by the same RK4, i.e. the exact
+chain rule through the stages, ``dk_s = J(x_s) (Φ + c_s dk_{s-1})`` and
+``Φ ← Φ + h/6 (dk_1 + 2 dk_2 + 2 dk_3 + dk_4)`` with ``J = ∂f/∂x`` of the continuous
+dynamics. This is the Jacobian of the RK4 map (equal to CasADi's AD of the unrolled transition
+up to rounding) at about two thirds of the operations, because each stage's tyre/slip terms
+feed f and J once. Discrete models, and models that override ``F``, use AD of ``F``.
+The symmetric products ``A P Aᵀ``, ``(I − KH) P (I − KH)ᵀ`` and ``K R Kᵀ`` are formed on one
+triangle and mirrored.
 """
 
 from __future__ import annotations
@@ -15,6 +25,7 @@ from typing import Any, Literal
 import casadi as ca
 import numpy as np
 
+from ..models.base import Model
 from .base import Status, Trace
 from .kalman import (
     FilterConfig,
@@ -27,6 +38,7 @@ from .kalman import (
     split_data,
     step_function,
     step_symbols,
+    symmetric_product,
 )
 
 
@@ -36,18 +48,50 @@ class Config(FilterConfig):
     estimator: Literal["ekf"] = "ekf"
 
 
+def uses_base_rk4(model: Any) -> bool:
+    """True when ``model.F`` is the base class's RK4 integration of ``model.rhs``."""
+    return bool(model.continuous) and type(model).F is Model.F
+
+
+def transition_and_jacobian(model: Any, x: ca.SX, u: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """``(F(x, u), ∂F/∂x)``: by RK4 variational equations for the base RK4 transition (see the
+    module docstring), else by automatic differentiation of ``model.F``."""
+    if not uses_base_rk4(model):
+        xs, us = model.symbols
+        Fx = model.F(xs, us)
+        x_next, A = ca.Function("jac_F", [xs, us], [Fx, ca.jacobian(Fx, xs)])(x, u)
+        return x_next, A
+    xs, us = model.symbols
+    f = model.rhs(xs, us)
+    stage = ca.Function("stage", [xs, us], [f, ca.jacobian(f, xs)])
+    # the same stage points, in the same order, as Model.F
+    h = model.Ts / model.substeps
+    xk, Phi = x, ca.SX.eye(model.nx)
+    for _ in range(model.substeps):
+        k1, J1 = stage(xk, u)
+        d1 = J1 @ Phi
+        k2, J2 = stage(xk + h / 2 * k1, u)
+        d2 = J2 @ (Phi + h / 2 * d1)
+        k3, J3 = stage(xk + h / 2 * k2, u)
+        d3 = J3 @ (Phi + h / 2 * d2)
+        k4, J4 = stage(xk + h * k3, u)
+        d4 = J4 @ (Phi + h * d3)
+        xk = xk + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        Phi = Phi + h / 6 * (d1 + 2 * d2 + 2 * d3 + d4)
+    return xk, Phi
+
+
 def build_step(model: Any, covariance_update: str) -> ca.Function:
     """The symbolic EKF step (see ``kalman`` for its signature)."""
     s = step_symbols(model, 0)
     x, P, Q, R = s["x"], s["P"], s["Q"], s["R"]
     u_prev, u, z, predict = split_data(s["d"], model.nu, model.nz)
     xs, us = model.symbols
-    jac_F = ca.Function("jac_F", [xs, us], [model.F(xs, us), ca.jacobian(model.F(xs, us), xs)])
     jac_H = ca.Function("jac_H", [xs, us], [model.H(xs, us), ca.jacobian(model.H(xs, us), xs)])
 
     # predict (skipped on the first sample, whose prior is x0, P0)
-    x_f, A = jac_F(x, u_prev)
-    P_f = A @ P @ A.T + Q
+    x_f, A = transition_and_jacobian(model, x, u_prev)
+    P_f = symmetric_product(A, P) + Q
     pred_ok = all_finite(x_f, P_f)
     use_pred = ca.logic_and(predict, pred_ok)
     x_p = ca.if_else(use_pred, x_f, x)
@@ -65,7 +109,7 @@ def build_step(model: Any, covariance_update: str) -> ca.Function:
     x_u = x_p + K @ innov
     if covariance_update == "joseph":
         I_KH = ca.SX.eye(model.nx) - K @ Hm
-        P_u = I_KH @ P_p @ I_KH.T + K @ Rm @ K.T
+        P_u = symmetric_product(I_KH, P_p) + symmetric_product(K, Rm)
     else:
         P_u = P_p - K @ S @ K.T
     flags = {Status.CLIPPED: clipped,

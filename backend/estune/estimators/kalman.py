@@ -33,7 +33,7 @@ from pydantic import Field
 
 from . import compiled
 from .base import KalmanConfig, Status, Trace, as_matrix, initial_state
-from .compiled import get_compiled
+from .compiled import BufferedCall, get_compiled
 
 #: samples per compiled loop call; records are processed in chunks of this length
 CHUNK = 1024
@@ -71,6 +71,20 @@ def any_of(flags: Sequence[ca.SX]) -> ca.SX:
 
 def symmetrise(P: ca.SX) -> ca.SX:
     return (P + P.T) / 2
+
+
+def symmetric_product(A: ca.SX, P: ca.SX) -> ca.SX:
+    """``A P Aᵀ`` for a symmetric P: the upper triangle is computed (keeping A's structural
+    zeros) and mirrored, so the result is exactly symmetric at about half the operations."""
+    AP = A @ P
+    n = A.shape[0]
+    out = ca.SX(n, n)
+    for i in range(n):
+        for j in range(i, n):
+            out[i, j] = AP[i, :] @ A[j, :].T
+            if j != i:
+                out[j, i] = out[i, j]
+    return out
 
 
 def clip(x: ca.SX, lb: ca.SX, ub: ca.SX) -> tuple[ca.SX, ca.SX]:
@@ -209,7 +223,9 @@ def chunk_loop(step: ca.Function, name: str, nx: int) -> ca.Function:
     args = [ca.MX.sym(n, *step.size_in(i)) for i, n in enumerate(STEP_INPUTS)]
     args[2] = ca.MX.sym("D", step.size1_in(2), CHUNK)
     X, P_all, Y = acc(*args)
-    return ca.Function(name, args, [X, P_all[:, (CHUNK - 1) * nx:], Y],
+    # dense outputs: the driver reads them as flat buffers (compiled.BufferedCall)
+    outs = [ca.densify(e) for e in (X, P_all[:, (CHUNK - 1) * nx:], Y)]
+    return ca.Function(name, args, outs,
                        list(STEP_INPUTS), ["X", "P_end", "Y"])
 
 
@@ -320,6 +336,7 @@ def run_filter(name: str, model: Any, datasets: Sequence[Any], config: FilterCon
     fn = comp.fn
     if n_real > 1:
         fn = fn.map(n_real, "thread", MC_THREADS)
+    call = BufferedCall(fn)
     # realisation r occupies columns [r*T_pad, (r+1)*T_pad) of the data
     D_all = [pack_data(U, Z, T_pad) for U, Z in cols]
     t0, c0 = time.perf_counter(), time.process_time()
@@ -328,9 +345,7 @@ def run_filter(name: str, model: Any, datasets: Sequence[Any], config: FilterCon
     for c in range(n_chunks):
         sl = slice(c * CHUNK, (c + 1) * CHUNK)
         D = np.hstack([Dr[:, sl] for Dr in D_all]) if n_real > 1 else D_all[0][:, sl]
-        Xc, P_dm, Yc = fn(x, P, D, Q, R, lb, ub, floor, theta)
-        Xc, Yc = np.asarray(Xc), np.asarray(Yc)
-        P = np.asarray(P_dm)
+        Xc, P, Yc = call(x, P, D, Q, R, lb, ub, floor, theta)
         x = Xc[:, CHUNK - 1::CHUNK]
         X_parts.append(Xc.reshape(nx, n_real, CHUNK))
         Y_parts.append(Yc.reshape(Yc.shape[0], n_real, CHUNK))
