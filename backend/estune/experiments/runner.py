@@ -44,6 +44,7 @@ JOB_KINDS: dict[str, str] = {
     "identification": "estune.experiments.identification:run_identification_job",
     "observability": "estune.experiments.observability_job:run_observability_job",
     "nnmhe": "estune.experiments.nnmhe_job:run_nnmhe_job",
+    "window_sweep": "estune.experiments.window_sweep_job:run_window_sweep_job",
     "control": "estune.experiments.control_job:run_control_job",
 }
 

@@ -1,0 +1,152 @@
+"""Job kind ``window_sweep``: accuracy and compute time of the MHE against its window N (and
+a scale of the arrival weight), over Monte Carlo realisations — the curve a user tunes N on.
+
+Job options::
+
+    options:
+      windows: [2, 5, 10, 20, 40]
+      arrival_scales: [1.0]       # multiply rho / P by each factor
+      mhe: {rho: [...], Q: [...], solver: gn}   # the base config (N is swept)
+
+Realisations are the job's seeds at each noise level (one dataset per seed); the variables
+and the ARMSE horizon come from ``metrics``. ARMSE is eq. 4-47: the RMSE(t) curve over the
+realisations, averaged over the last ``armse_last`` + 1 samples. Writes ``results.json``
+(one record per N × scale × noise, like any job), ``report.md`` and ``window_sweep.png``.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from .spec import JobError, JobSpec
+
+
+class WindowSweepOptions(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    windows: list[int] = Field(default_factory=lambda: [2, 5, 10, 20])
+    arrival_scales: list[float] = Field(default_factory=lambda: [1.0])
+    mhe: dict[str, Any] = Field(default_factory=dict)
+
+
+def _scaled(cfg: dict[str, Any], factor: float) -> dict[str, Any]:
+    out = dict(cfg)
+    for key in ("rho", "P"):
+        if out.get(key) is not None:
+            out[key] = (np.asarray(out[key], dtype=float) * factor).tolist()
+    if out.get("rho") is None and out.get("P") is None:
+        out["rho"] = factor
+    return out
+
+
+def run_window_sweep_job(job: JobSpec, out_dir: Path | None, progress: Any = None,
+                         executor: Any = None) -> list[dict[str, Any]]:
+    from estune.analysis import metrics as M  # noqa: N812
+    from estune.estimators import mhe
+
+    from .runner import _atomic_write, _clean, build_dataset, build_model, draw_x0
+
+    try:
+        opts = WindowSweepOptions.model_validate(job.options)
+        for N in opts.windows:
+            mhe.Config.model_validate({**opts.mhe, "N": N})
+    except Exception as exc:
+        raise JobError(f"options: {str(exc).splitlines()[-1]}") from None
+    if any(s <= 0 for s in opts.arrival_scales):
+        raise JobError("options.arrival_scales: factors must be positive")
+    variables = job.metrics.variables
+    records: list[dict[str, Any]] = []
+    total = len(job.noise) * len(opts.windows) * len(opts.arrival_scales)
+    done = 0
+    for noise in job.noise:
+        data = [build_dataset(job.dataset, noise, s, job.limits.max_samples)
+                for s in job.seed_list]
+        model = build_model(job.model, data[0])
+        truth = [np.column_stack([model.variable(v, d.X[:, [d.state_names.index(n) for n in
+                                                           model.state_names()]], d.U)
+                                  for v in variables]) for d in data]
+        x0s = [draw_x0(job.x0, model, d, s) for d, s in zip(data, job.seed_list, strict=True)]
+        for scale in opts.arrival_scales:
+            for N in opts.windows:
+                cfg = mhe.Config.model_validate({**_scaled(opts.mhe, scale), "N": N})
+                traces = mhe.run_batch(model, data, cfg, x0s)
+                E = np.stack([np.column_stack([model.variable(v, tr.x_hat, d.U)
+                                               for v in variables]) - t
+                              for tr, d, t in zip(traces, data, truth, strict=True)])
+                armse = {v: M.armse(M.rmse_t(E[:, :, j]), job.metrics.armse_last)
+                         for j, v in enumerate(variables)}
+                tps = float(np.mean([tr.time_per_sample_s for tr in traces]))
+                failed = int(sum(tr.failed_samples for tr in traces))
+                records.append({
+                    "run_id": f"{job.job}-N{N}-a{scale:g}-n{noise:g}", "status": "ok",
+                    "estimator": "mhe", "label": f"N = {N}" + (
+                        f", arrival × {scale:g}" if len(opts.arrival_scales) > 1 else ""),
+                    "noise": noise, "seed": job.base_seed, "N": N, "arrival_scale": scale,
+                    "realisations": len(data),
+                    "metrics": {"armse": armse, "time_per_sample_s": tps,
+                                "setup_s": float(traces[0].setup_s),
+                                "failed_samples": failed}})
+                done += 1
+                if progress is not None:
+                    progress(done, total, type("R", (), {"status": "ok"})())
+    if out_dir is not None:
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        fig = _figure(records, variables, out / "window_sweep.png")
+        doc = {"job": job.job, "title": job.title, "kind": job.kind,
+               "reproduces": job.reproduces, "spec": job.model_dump(mode="json"),
+               "runs": records}
+        _atomic_write(out / "results.json", json.dumps(_clean(doc), indent=1,
+                                                       allow_nan=False))
+        (out / "report.md").write_text(_report(job, records, variables, fig))
+    return records
+
+
+def _figure(records: list[dict[str, Any]], variables: list[str], path: Path) -> str:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(variables) + 1, figsize=(4 * (len(variables) + 1), 3.4),
+                             constrained_layout=True)
+    groups: dict[tuple[float, float], list[dict[str, Any]]] = {}
+    for r in records:
+        groups.setdefault((r["noise"], r["arrival_scale"]), []).append(r)
+    for (noise, scale), rs in groups.items():
+        Ns = [r["N"] for r in rs]
+        lab = f"noise {noise:g}" + (f", ×{scale:g}" if scale != 1.0 else "")
+        for j, v in enumerate(variables):
+            axes[j].semilogy(Ns, [max(r["metrics"]["armse"][v], 1e-300) for r in rs],
+                             marker="o", label=lab)
+        axes[-1].semilogy(Ns, [r["metrics"]["time_per_sample_s"] for r in rs], marker="o",
+                          label=lab)
+    for j, v in enumerate(variables):
+        axes[j].set_title(f"ARMSE {v}")
+        axes[j].set_xlabel("N")
+    axes[-1].set_title("time per sample [s]")
+    axes[-1].set_xlabel("N")
+    axes[-1].legend(fontsize=7)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path.name
+
+
+def _report(job: JobSpec, records: list[dict[str, Any]], variables: list[str],
+            fig: str) -> str:
+    lines = [f"# {job.title or job.job}", "", job.description.strip(), "",
+             "| noise | arrival × | N | " + " | ".join(f"ARMSE {v}" for v in variables)
+             + " | time/sample [s] | failed samples |",
+             "|---|---|---|" + "---|" * len(variables) + "---|---|"]
+    for r in records:
+        a = r["metrics"]["armse"]
+        lines.append(f"| {r['noise']:g} | {r['arrival_scale']:g} | {r['N']} | "
+                     + " | ".join(f"{a[v]:.3e}" for v in variables)
+                     + f" | {r['metrics']['time_per_sample_s']:.3e} | "
+                     f"{r['metrics']['failed_samples']} |")
+    lines += ["", f"![window sweep]({fig})", ""]
+    return "\n".join(lines)
