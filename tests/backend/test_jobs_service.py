@@ -115,11 +115,25 @@ def done_lines(m: Any, job_id: str) -> list[str]:
                 if x.message.startswith("run ")]
 
 
-def test_job_over_http_on_the_process_pool(client: Any) -> None:
+def test_job_over_http_on_the_process_pool_with_live_events(client: Any) -> None:
     r = client.post("/api/jobs", json={"yaml": JOB_YAML})
     assert r.status_code == 201, r.text
     job = r.json()
     assert job["progress"]["total"] == N_RUNS  # stored before anything ran
+    events = []
+    with client.websocket_connect(f"/api/jobs/{job['id']}/events") as ws:
+        while True:
+            ev = ws.receive_json()
+            events.append(ev)
+            if ev["type"] == "snapshot" and ev["job"]["status"] in ("succeeded", "failed"):
+                break
+            if ev["type"] == "status" and ev["status"] in ("succeeded", "failed", "cancelled"):
+                break
+    assert events[0]["type"] == "snapshot"
+    if events[-1]["type"] != "snapshot":  # the job ran while we listened
+        assert {"run", "progress", "log"} <= {e["type"] for e in events}
+        run_ev = next(e for e in events if e["type"] == "run")
+        assert run_ev["partial"]["estimate"]["SOC"] and run_ev["metrics"]["armse"]["SOC"]
     deadline = time.monotonic() + 240
     while time.monotonic() < deadline:
         job = client.get(f"/api/jobs/{job['id']}").json()
@@ -144,6 +158,7 @@ def test_job_over_http_on_the_process_pool(client: Any) -> None:
     assert {c["role"] for c in tr["channels"]} >= {"estimate", "truth"}
     logs = client.get(f"/api/jobs/{job['id']}/logs").json()
     assert logs[0]["message"].startswith("submitted") and "finished" in logs[-1]["message"]
+    assert client.get("/api/jobs/" + "0" * 32).status_code == 404
 
 
 @pytest.mark.parametrize("body, field", [
@@ -255,27 +270,6 @@ def test_artifact_writer_raising_fails_the_run_and_keeps_the_store_consistent(
     leftovers = [p for p in m.artifacts.root.rglob("*") if p.is_file()
                  and p.name != "results.json"]
     assert leftovers == []
-
-
-def test_websocket_pushes_snapshot_progress_runs_and_final_status(client: Any) -> None:
-    job = client.post("/api/jobs", json={"yaml": JOB_YAML}).json()
-    events = []
-    with client.websocket_connect(f"/api/jobs/{job['id']}/events") as ws:
-        while True:
-            ev = ws.receive_json()
-            events.append(ev)
-            if ev["type"] == "snapshot" and ev["job"]["status"] in ("succeeded", "failed"):
-                break
-            if ev["type"] == "status" and ev["status"] in ("succeeded", "failed", "cancelled"):
-                break
-    assert events[0]["type"] == "snapshot"
-    kinds = {e["type"] for e in events}
-    if events[-1]["type"] != "snapshot":  # the job ran while we listened
-        assert {"run", "progress", "log"} <= kinds
-        run_ev = next(e for e in events if e["type"] == "run")
-        assert run_ev["partial"]["estimate"]["SOC"]
-    r = client.get("/api/jobs/" + "0" * 32)
-    assert r.status_code == 404
 
 
 def test_local_pool_survives_a_killed_worker_and_can_stop_a_task() -> None:
