@@ -8,6 +8,7 @@ import {
   dimSize,
   fullFromDiagonal,
   isDiagonal,
+  STRICT_MATRICES,
   type FieldDescriptor,
 } from "./schema";
 
@@ -83,8 +84,8 @@ function MatrixField({ f, value, onChange, dims, estimator }: {
   }
   const full = !isDiagonal(value);
   const diag = diagonalOf(value);
-  const problem = checkMatrix(value, n, f.name);
-  const allowZero = !["P0", "R"].includes(f.name);
+  const allowZero = !STRICT_MATRICES.has(f.name);
+  const problem = checkMatrix(value, n, f.name, !allowZero);
   return (
     <fieldset className="matrix-field" data-field={f.name}>
       <legend title={f.description}>

@@ -100,5 +100,10 @@ describe("matrix values", () => {
     expect(checkMatrix([[1, 2], [3, 1]], 2, "P0")).toMatch(/^P0: the matrix must be symmetric/);
     expect(checkMatrix([[1, 0.5], [0.5, 1]], 2, "P0")).toBeNull();
     expect(checkMatrix([[1, 0]], 2, "P0")).toBe("P0: 1 rows, expected 2");
+    expect(checkMatrix([[1, 2], [2, 1]], 2, "P0", true)).toBe("P0: the matrix must be positive definite");
+    expect(checkMatrix([[1, 1], [1, 1]], 2, "Q")).toBeNull(); // semi-definite is fine for Q
+    expect(checkMatrix([[1, 1], [1, 1]], 2, "P0", true)).toMatch(/positive definite/);
+    expect(checkMatrix([[-1]], 1, "R", true)).toMatch(/positive definite/);
+    expect(checkMatrix([0, 1], 2, "R", true)).toMatch(/> 0/);
   });
 });

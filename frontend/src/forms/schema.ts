@@ -209,11 +209,36 @@ export function fullFromDiagonal(d: number[]): number[][] {
   return d.map((x, i) => d.map((_, j) => (i === j ? x : 0)));
 }
 
-/** Check a matrix value against its expected size; returns an error message or null. */
-export function checkMatrix(v: unknown, n: number | undefined, label: string): string | null {
+/** Cholesky test: is the symmetric matrix positive definite (semi-definite with `semi`)? */
+export function isPositiveDefinite(a: number[][], semi = false): boolean {
+  const n = a.length;
+  const L = a.map(() => new Array<number>(n).fill(0));
+  const scale = Math.max(1e-300, ...a.map((r, i) => Math.abs(r[i])));
+  for (let i = 0; i < n; i++) {
+    for (let j = 0; j <= i; j++) {
+      let sum = a[i][j];
+      for (let k = 0; k < j; k++) sum -= L[i][k] * L[j][k];
+      if (i === j) {
+        if (sum <= (semi ? -1e-12 * scale : 0)) return false;
+        L[i][i] = Math.sqrt(Math.max(sum, 0));
+      } else {
+        L[i][j] = L[j][j] > 0 ? sum / L[j][j] : 0;
+      }
+    }
+  }
+  return true;
+}
+
+/**
+ * Check a matrix value against its expected size and definiteness (`strict`: positive
+ * definite, as P0 and R must be; else semi-definite, as Q may be); an error message or null.
+ */
+export function checkMatrix(v: unknown, n: number | undefined, label: string, strict = false): string | null {
   if (isDiagonal(v)) {
     if (n !== undefined && v.length !== n) return `${label}: ${v.length} entries, expected ${n}`;
-    if (v.some((x) => !Number.isFinite(x) || x < 0)) return `${label}: entries must be finite and ≥ 0`;
+    if (v.some((x) => !Number.isFinite(x) || x < 0 || (strict && x === 0))) {
+      return `${label}: entries must be finite and ${strict ? "> 0" : "≥ 0"}`;
+    }
     return null;
   }
   if (!Array.isArray(v)) return `${label}: give a diagonal or a matrix`;
@@ -230,5 +255,11 @@ export function checkMatrix(v: unknown, n: number | undefined, label: string): s
       }
     }
   }
+  if (!isPositiveDefinite(rows as number[][], !strict)) {
+    return `${label}: the matrix must be positive ${strict ? "definite" : "semi-definite"}`;
+  }
   return null;
 }
+
+/** Matrix fields whose P0/R-style strictness the Kalman configs require. */
+export const STRICT_MATRICES = new Set(["P0", "R"]);

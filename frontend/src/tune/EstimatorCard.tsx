@@ -4,7 +4,7 @@ import { useEffect, useMemo, useRef, useState } from "react";
 import { ApiError, api } from "../api/client";
 import type { EstimatorInfo, ModelInfo, QuickRunResult } from "../api/views";
 import { SchemaForm, type ConfigValue, type ModelDims } from "../forms/SchemaForm";
-import { describeForm } from "../forms/schema";
+import { STRICT_MATRICES, checkMatrix, describeForm } from "../forms/schema";
 import { errorText } from "../components/status";
 import { SaveTuning } from "./SaveTuning";
 import { SlowRun } from "./SlowRun";
@@ -97,11 +97,18 @@ export function EstimatorCard(p: Props) {
   }
   useEffect(() => () => lr.current?.cancel(), []);
 
+  // settings the browser can already tell are invalid are not sent (the form shows why)
+  const invalid = fields.some((f) => {
+    if (f.kind !== "matrix" || column.config[f.name] === null || column.config[f.name] === undefined) return false;
+    if (typeof column.config[f.name] === "number") return false;
+    const n = f.dim === "states" ? model.states.length : f.dim === "outputs" ? model.outputs.length : f.dim === "inputs" ? model.inputs.length : undefined;
+    return checkMatrix(column.config[f.name], n, f.name, STRICT_MATRICES.has(f.name)) !== null;
+  });
   const configKey = JSON.stringify(column.config);
   useEffect(() => {
-    if (!info?.quick || !dataset || width <= 0) return;
+    if (!info?.quick || !dataset || width <= 0 || invalid) return;
     lr.current?.request({ dataset, model: model.name, config: column.config, width });
-  }, [configKey, dataset, model.name, width, info?.quick]); // eslint-disable-line react-hooks/exhaustive-deps
+  }, [configKey, dataset, model.name, width, info?.quick, invalid]); // eslint-disable-line react-hooks/exhaustive-deps
 
   const fieldErrors: Record<string, string> = {};
   if (p.state?.error instanceof ApiError) {
