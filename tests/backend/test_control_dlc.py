@@ -95,3 +95,11 @@ def test_missing_tyre_data_is_a_job_error(tmp_path: Path,
     monkeypatch.setenv("ESTUNE_SHARED_DATASETS", str(tmp_path / "nowhere"))
     with pytest.raises(JobError, match="options.dlc.tyre_data"):
         run_job(_quick_job(0.1, "lookup_table"), tmp_path)  # type: ignore[arg-type]
+
+
+def test_dlc_job_writes_a_rerun_recording(tmp_path: Path) -> None:
+    job = _quick_job(0.3, "magic_formula")
+    spec = job.model_copy(update={"options": {**job.options, "recording": True}})  # type: ignore[attr-defined]
+    run_job(spec, tmp_path)
+    data = (tmp_path / "control.rrd").read_bytes()
+    assert data[:4] == b"RRF2" and len(data) > 1000

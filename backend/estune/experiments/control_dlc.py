@@ -87,6 +87,20 @@ def run_dlc(job: JobSpec, opts: Any, out_dir: Path | None, progress: Any) -> lis
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         figs = _figures(traces, ref, opts, out)
+        if opts.recording:
+            from .control_job import write_recording
+
+            first = next(iter(traces.values()))
+            write_recording(out, job, {
+                label: {"t": tr["t"], "pose": tr["X"][:, [9, 10, 11]], "series": {
+                    "speed": {"vx": tr["X"][:, 0]}, "yaw": {"psi": tr["X"][:, 11]},
+                    "wheel_speed": {"omega1": tr["X"][:, 3], "omega2": tr["X"][:, 6]},
+                    "steering": {"delta1": tr["X"][:, 4], "delta2": tr["X"][:, 7]},
+                    "path_error": {"e": tr["path_err"]}, "compute": {"step_s": tr["step_s"]}}}
+                for label, tr in traces.items()},
+                references={"speed/vx": first["R"][:, 0], "yaw/psi": first["R"][:, 5]},
+                path={"lanes": ref.lanes, "reference": first["R"][:, 3:5],
+                      "width": opts.dlc.vehicle_width, "length": opts.dlc.vehicle_length})
         load = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
         doc = {"job": job.job, "title": job.title, "kind": job.kind,
                "reproduces": job.reproduces, "spec": job.model_dump(mode="json"),

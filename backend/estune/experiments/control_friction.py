@@ -58,6 +58,17 @@ def run_friction(job: JobSpec, opts: Any, out_dir: Path | None,
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         figs = _figures(traces, records, out)
+        if opts.recording:
+            from .control_job import write_recording
+
+            first = next(iter(traces.values()))
+            write_recording(out, job, {
+                label: {"t": tr["t"], "series": {
+                    "speed": {"v": tr["X"][:, 0]}, "slip": {"slip3": tr["slip3"]},
+                    "friction": {"mu_hat": tr["mu_hat"], "mu_true": tr["X"][:, 5]},
+                    "current": {"i3": tr["U"][:, 2]}}}
+                for label, tr in traces.items()},
+                references={"speed/v": first["v_ref"]})
         load = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
         doc = {"job": job.job, "title": job.title, "kind": job.kind,
                "reproduces": job.reproduces, "spec": job.model_dump(mode="json"),
@@ -196,6 +207,10 @@ def _figures(traces: dict[str, Any], records: list[dict[str, Any]], out: Path) -
     return ["friction_change.png"]
 
 
+def _f(x: float | None) -> str:
+    return "–" if x is None else f"{x:.4f}"
+
+
 def _report(job: JobSpec, opts: Any, records: list[dict[str, Any]], plant: Any,
             figs: list[str], load: tuple[float, ...]) -> str:
     lines = [f"# {job.title or job.job}", "", job.description.strip(), "",
@@ -213,7 +228,7 @@ def _report(job: JobSpec, opts: Any, records: list[dict[str, Any]], plant: Any,
         est = m["estimator_s"]
         lines.append(
             f"| {r['label']} | {r['status']} | {m['tracking_rmse']['v']:.3f} | "
-            f"{m['slip_abs_max_before']:.4f} | {m['slip_abs_max_after']:.4f} | "
+            f"{_f(m['slip_abs_max_before'])} | {_f(m['slip_abs_max_after'])} | "
             f"{'yes' if m['slip_within_stable_branch_after'] else 'NO'} | "
             f"{m['samples_over_lambda_max']} | {m['mu_hat_rmse']:.4f} | "
             f"{1e3 * m['mpc_solve_s']['p50']:.3f} | "

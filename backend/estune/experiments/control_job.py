@@ -112,6 +112,8 @@ class ControlOptions(_Strict):
                   | list[EVControllerEntry]) = Field(min_length=1)
     dlc: DLCOptions = Field(default_factory=DLCOptions)
     friction: FrictionOptions = Field(default_factory=FrictionOptions)
+    #: also write a Rerun recording ``control.rrd`` of every controller's signals
+    recording: bool = False
 
 
 def _options(job: JobSpec) -> ControlOptions:
@@ -128,6 +130,19 @@ def _options(job: JobSpec) -> ControlOptions:
     if len(set(labels)) != len(labels):
         raise JobError("options.controllers: labels must be unique")
     return opts
+
+
+def write_recording(out: Path, job: JobSpec, runs: dict[str, dict[str, Any]],
+                    references: dict[str, np.ndarray] | None = None,
+                    path: dict[str, Any] | None = None) -> str:
+    """Write ``control.rrd`` (see ``control.recording``) and return its file name."""
+    from estune.control.recording import control_recording
+
+    data = control_recording(job.job, runs, references, path)
+    tmp = out / ".control.rrd.tmp"
+    tmp.write_bytes(data)
+    tmp.replace(out / "control.rrd")
+    return "control.rrd"
 
 
 def _stats(a: np.ndarray) -> dict[str, float]:
@@ -179,6 +194,13 @@ def run_control_job(job: JobSpec, out_dir: Path | None, progress: Any = None,
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         figs = _figures_quarter_car(traces, records, plant.Ts, out)
+        if opts.recording:
+            write_recording(out, job, {
+                label: {"t": tr["t"], "series": {
+                    "speed": {"v": tr["v"]}, "slip": {"slip": tr["slip"]},
+                    "torque": {"T": tr["T"]}, "compute": {"step_s": tr["step_s"]}}}
+                for label, tr in traces.items()},
+                references={"speed/v": next(iter(traces.values()))["v_ref"]})
         load = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
         doc = {"job": job.job, "title": job.title, "kind": job.kind,
                "reproduces": job.reproduces, "spec": job.model_dump(mode="json"),
