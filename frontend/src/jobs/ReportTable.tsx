@@ -12,6 +12,11 @@ export interface SummaryRow {
   std: number | null;
   n: number;
   published: number | null | { value?: number; source?: string };
+  published_std?: number | null;
+  /** where the published value comes from (e.g. "Table 9.2") */
+  source?: string | null;
+  /** ours / published, as the server computed it */
+  ratio?: number | null;
 }
 
 export function publishedValue(p: SummaryRow["published"]): { value: number | null; source?: string } {
@@ -62,7 +67,8 @@ export function ReportTable({ rows: all }: { rows: SummaryRow[] }) {
         <tbody>
           {rows.map((r, i) => {
             const pub = publishedValue(r.published);
-            const q = ratio(r.mean, pub.value);
+            const q = r.ratio ?? ratio(r.mean, pub.value);
+            const source = r.source ?? pub.source;
             return (
               <tr key={i}>
                 <td>{r.label || r.estimator}</td>
@@ -73,7 +79,11 @@ export function ReportTable({ rows: all }: { rows: SummaryRow[] }) {
                   {fmt(r.mean, 4)}
                   {r.std !== null && r.n > 1 ? ` ± ${fmt(r.std, 2)}` : ""} <span className="muted">({r.n})</span>
                 </td>
-                <td title={pub.source}>{fmt(pub.value, 4)}</td>
+                <td title={source ?? undefined}>
+                  {fmt(pub.value, 4)}
+                  {r.published_std ? ` ± ${fmt(r.published_std, 2)}` : ""}
+                  {source ? <span className="muted small"> ({source})</span> : null}
+                </td>
                 <td>{q === null ? "—" : fmt(q, 3)}</td>
               </tr>
             );
