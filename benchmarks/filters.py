@@ -150,7 +150,8 @@ def render(res: dict[str, Any]) -> str:
         lines.append(f"| {r['model']} | {r['filter']} | {r['run']} | {r['ours_wall_us']:.2f} | "
                      f"{r['ours_cpu_us']:.2f} | {r['ref_wall_us']:.1f} | {r['ref_cpu_us']:.1f} | "
                      f"{r['speedup_wall']:.0f}× | {r['speedup_cpu']:.0f}× | {r['diff']:.1e} |")
-    lines += ["", ("Setup [s]: compile = empty cache (CasADi code generation + gcc -O2); "
+    lines += ["", ("Setup [s]: compile = empty cache (CasADi code generation + gcc with "
+                   "`compiled.CFLAGS`); "
                    "disk = load the cached library (a new process); memory = in-process hit "
                    "(a slider re-run). VM = the same loop in CasADi's virtual machine, no "
                    "compiler: its setup [s] and CPU time [µs/sample] (what "

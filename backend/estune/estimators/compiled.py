@@ -2,8 +2,9 @@
 
 A filter describes its loop as a CasADi Function built on demand. ``get_compiled`` returns it
 compiled to a shared library with the system C compiler (C code from CasADi's code generator,
-``gcc -O2``), loaded through ``casadi.external``; without a compiler, or with ``jit=False``,
-it returns the Function itself, evaluated by CasADi's virtual machine.
+``gcc -O2``, see ``CFLAGS``), loaded through ``casadi.external``; without a compiler, or with
+``jit=False``, it returns the Function itself, evaluated by CasADi's virtual machine.
+``BufferedCall`` evaluates such a function on numpy arrays without per-call conversions.
 
 Two cache levels, so that a slider re-run never recompiles:
 - in-process, keyed by a cheap description (model name, params, Ts, substeps, options);
@@ -31,8 +32,10 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-#: flags for the generated C code; -O2 is what the benchmarks were measured with
-CFLAGS = ("-O2", "-shared", "-fPIC")
+#: flags for the generated C code (what the benchmarks were measured with); -fno-math-errno
+#: lets gcc inline sqrt (no errno bookkeeping; results unchanged). -O3 and -march=native
+#: measured no faster on the filters.
+CFLAGS = ("-O2", "-fno-math-errno", "-shared", "-fPIC")
 #: memory key -> (function, backend)
 _MEMORY: dict[str, tuple[ca.Function, str]] = {}
 #: memory key -> (gcc thread, library path, function name) of background compilations

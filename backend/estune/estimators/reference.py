@@ -45,13 +45,37 @@ def _setup(model: Any, dataset: Any, config: KalmanConfig, x0: np.ndarray | None
             "R": as_matrix(config.R, model.nz, "R")}
 
 
-def _trace(name: str, model: Any, xs: list, stds: list, innovs: list, nis: list,
-           stamps: list[float], P: np.ndarray) -> Trace:
-    dt = np.diff(np.asarray(stamps))
-    return Trace(estimator=f"filterpy-{name}", state_names=model.state_names(),
-                 x_hat=np.array(xs), x_std=np.array(stds), innovations=np.array(innovs),
-                 nis=np.array(nis), sample_time_s=dt, time_per_sample_s=float(dt.mean()),
-                 extra={"P_final": P})
+class _Recorder:
+    """The per-sample outputs of a filterpy run and the clock between samples."""
+
+    def __init__(self, nz: int) -> None:
+        self.nz = nz
+        self.xs: list[np.ndarray] = []
+        self.stds: list[np.ndarray] = []
+        self.innovs: list[np.ndarray] = []
+        self.nis: list[float] = []
+        self.stamps = [time.perf_counter()]
+
+    def no_update(self) -> None:
+        self.innovs.append(np.full(self.nz, np.nan))
+        self.nis.append(np.nan)
+
+    def updated(self, kf: Any) -> None:
+        self.innovs.append(np.asarray(kf.y, float).ravel())
+        self.nis.append(float(kf.y @ kf.SI @ kf.y))
+
+    def end_sample(self, kf: Any) -> None:
+        self.xs.append(kf.x.copy())
+        self.stds.append(np.sqrt(np.diag(kf.P)))
+        self.stamps.append(time.perf_counter())
+
+    def trace(self, name: str, model: Any, P: np.ndarray) -> Trace:
+        dt = np.diff(np.asarray(self.stamps))
+        return Trace(estimator=f"filterpy-{name}", state_names=model.state_names(),
+                     x_hat=np.array(self.xs), x_std=np.array(self.stds),
+                     innovations=np.array(self.innovs), nis=np.array(self.nis),
+                     sample_time_s=dt, time_per_sample_s=float(dt.mean()),
+                     extra={"P_final": P})
 
 
 def filterpy_ekf(model: Any, dataset: Any, config: KalmanConfig,
@@ -72,8 +96,7 @@ def filterpy_ekf(model: Any, dataset: Any, config: KalmanConfig,
 
     kf = _EKF(model.nx, nz)
     kf.x, kf.P, kf.Q, kf.R = s["x0"].copy(), s["P0"].copy(), s["Q"], s["R"]
-    xs, stds, innovs, nis = [], [], [], []
-    stamps = [time.perf_counter()]
+    rec = _Recorder(nz)
     for k in range(s["U"].shape[0]):
         if k > 0:
             kf.F = np.asarray(jac_F(kf.x, s["U"][k - 1])[1])
@@ -81,8 +104,7 @@ def filterpy_ekf(model: Any, dataset: Any, config: KalmanConfig,
             kf.x = np.clip(kf.x, s["lb"], s["ub"])
         z, u = s["Z"][k], s["U"][k]
         if np.all(np.isnan(z)):
-            innovs.append(np.full(nz, np.nan))
-            nis.append(np.nan)
+            rec.no_update()
         else:
             P_prior = kf.P.copy()
             kf.update(z, lambda x, u=u: np.asarray(jac_H(x, u)[1]),
@@ -90,13 +112,10 @@ def filterpy_ekf(model: Any, dataset: Any, config: KalmanConfig,
             if config.covariance_update == "symmetrised":
                 P = P_prior - kf.K @ kf.S @ kf.K.T
                 kf.P = (P + P.T) / 2
-            innovs.append(np.asarray(kf.y, float).ravel())
-            nis.append(float(kf.y @ kf.SI @ kf.y))
+            rec.updated(kf)
         kf.x = np.clip(kf.x, s["lb"], s["ub"])
-        xs.append(kf.x.copy())
-        stds.append(np.sqrt(np.diag(kf.P)))
-        stamps.append(time.perf_counter())
-    return _trace("ekf", model, xs, stds, innovs, nis, stamps, kf.P)
+        rec.end_sample(kf)
+    return rec.trace("ekf", model, kf.P)
 
 
 def filterpy_ukf(model: Any, dataset: Any, config: Any, x0: np.ndarray | None = None) -> Trace:
@@ -120,8 +139,7 @@ def filterpy_ukf(model: Any, dataset: Any, config: Any, x0: np.ndarray | None = 
 
     kf = UnscentedKalmanFilter(dim_x=n, dim_z=nz, dt=model.Ts, hx=hx, fx=fx, points=points)
     kf.x, kf.P, kf.Q, kf.R = s["x0"].copy(), s["P0"].copy(), s["Q"], s["R"]
-    xs, stds, innovs, nis = [], [], [], []
-    stamps = [time.perf_counter()]
+    rec = _Recorder(nz)
     for k in range(s["U"].shape[0]):
         if k > 0:
             kf.predict(u=s["U"][k - 1])
@@ -129,17 +147,13 @@ def filterpy_ukf(model: Any, dataset: Any, config: Any, x0: np.ndarray | None = 
         kf.sigmas_f = points.sigma_points(kf.x, kf.P)
         z = s["Z"][k]
         if np.all(np.isnan(z)):
-            innovs.append(np.full(nz, np.nan))
-            nis.append(np.nan)
+            rec.no_update()
         else:
             kf.update(z, u=s["U"][k])
-            innovs.append(np.asarray(kf.y, float).ravel())
-            nis.append(float(kf.y @ kf.SI @ kf.y))
+            rec.updated(kf)
         kf.x = np.clip(kf.x, s["lb"], s["ub"])
-        xs.append(kf.x.copy())
-        stds.append(np.sqrt(np.diag(kf.P)))
-        stamps.append(time.perf_counter())
-    return _trace("ukf", model, xs, stds, innovs, nis, stamps, kf.P)
+        rec.end_sample(kf)
+    return rec.trace("ukf", model, kf.P)
 
 
 def relative_difference(a: np.ndarray, b: np.ndarray) -> float:
