@@ -35,6 +35,9 @@ export interface SchemaFormProps {
   errors?: Record<string, string>;
 }
 
+/** Estimators whose matrices are covariances (a unit²); MHE/NNMHE weights are unitless here. */
+const COVARIANCE_ESTIMATORS = new Set(["ekf", "ukf"]);
+
 /** "V" -> "V²", "m/s" -> "(m/s)²": the unit of a variance of that signal. */
 export function unitSquared(unit: string): string {
   if (!unit) return "";
@@ -90,7 +93,7 @@ function MatrixField({ f, value, onChange, dims, estimator }: {
     <fieldset className="matrix-field" data-field={f.name}>
       <legend title={f.description}>
         {f.label}
-        <span className="muted"> {full ? "full matrix" : "diagonal"}</span>
+        <span className="muted"> {full ? "full matrix" : f.diagonalOnly ? "per entry" : "diagonal"}</span>
       </legend>
       {!full
         ? diag.map((x, i) => (
@@ -98,7 +101,7 @@ function MatrixField({ f, value, onChange, dims, estimator }: {
               key={i}
               testId={`${estimator}-${f.name}-${i}`}
               label={`${f.name} ${entryLabel(vars, i)}`}
-              unit={vars ? unitSquared(vars[i]?.unit ?? "") : undefined}
+              unit={vars && COVARIANCE_ESTIMATORS.has(estimator) ? unitSquared(vars[i]?.unit ?? "") : undefined}
               value={x}
               allowZero={allowZero}
               onChange={(v) => onChange(diag.map((d, j) => (j === i ? v : d)))}
@@ -106,13 +109,15 @@ function MatrixField({ f, value, onChange, dims, estimator }: {
           ))
         : <MatrixGrid value={value as number[][]} vars={vars} name={f.name} onChange={onChange} />}
       {problem ? <div className="field-error" role="alert">{problem}</div> : null}
-      <button
-        type="button"
-        className="link small"
-        onClick={() => onChange(full ? diagonalOf(value) : fullFromDiagonal(diag))}
-      >
-        {full ? "Use diagonal only" : "Enter full matrix"}
-      </button>
+      {!f.diagonalOnly || full ? (
+        <button
+          type="button"
+          className="link small"
+          onClick={() => onChange(full ? diagonalOf(value) : fullFromDiagonal(diag))}
+        >
+          {full ? "Use diagonal only" : "Enter full matrix"}
+        </button>
+      ) : null}
       {f.nullable ? (
         <button type="button" className="link small" onClick={() => onChange(null)}>
           Use the default

@@ -79,6 +79,14 @@ describe("describeForm", () => {
     expect(alpha).toMatchObject({ kind: "number", minimum: 0, exclusiveMinimum: 0, maximum: 1 });
   });
 
+  it("treats 'a number or one per entry' as a weight vector on log sliders", () => {
+    const schema: JsonSchema = {
+      properties: { rho: { anyOf: [{ type: "number" }, { type: "array", items: { type: "number" } }, { type: "null" }], default: null } },
+    };
+    const [rho] = describeForm(schema, "mhe");
+    expect(rho).toMatchObject({ kind: "matrix", diagonalOnly: true, nullable: true, dim: "states" });
+  });
+
   it("honours an explicit x-dim hint over the name", () => {
     expect(guessDim("Q", { "x-dim": "states" }, "mhe")).toBe("states");
     expect(guessDim("Q", {}, "mhe")).toBe("outputs");

@@ -52,6 +52,8 @@ export interface FieldDescriptor {
   dim: Dim;
   /** true for fields an ordinary user rarely changes (shown collapsed) */
   advanced: boolean;
+  /** a weight vector (scalar or per entry, never a full matrix), e.g. MHE's arrival ρ */
+  diagonalOnly?: boolean;
 }
 
 const ADVANCED = new Set(["jit", "covariance_update", "clip_to_bounds", "solver_options"]);
@@ -145,6 +147,9 @@ export function describeField(
   const hasMatrix = inner.some((a) => isMatrixArray(a, root));
   const hasVector = inner.some((a) => isNumberArray(a, root));
   if (hasMatrix && hasVector) return { ...base, kind: "matrix", dim };
+  // "a number or one per entry": a weight vector, tuned on a log scale like a covariance
+  const hasScalar = inner.some((a) => types(a).includes("number") && !types(a).includes("array"));
+  if (hasVector && hasScalar) return { ...base, kind: "matrix", dim, diagonalOnly: true };
   if (hasVector && inner.length === 1) return { ...base, kind: "vector", dim };
   const one = inner.length === 1 ? inner[0] : undefined;
   const options = one?.enum ?? (inner.every((a) => a.const !== undefined) ? inner.map((a) => a.const) : undefined);
