@@ -78,8 +78,6 @@ def covered() -> list[str]:
 #: (estimator, check) -> reason: known contract violations, visible as strict xfails (they turn
 #: into failures once fixed, so the entry gets removed)
 KNOWN_FAILURES: dict[tuple[str, str], str] = {
-    ("mhe", "bounds"): "MHE returns x0 unclipped on the first samples when x0 is out of bounds",
-    ("nnmhe", "nan"): "NNMHE forward-fills NaN measurements without flagging them",
 }
 
 

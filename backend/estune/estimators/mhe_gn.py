@@ -163,7 +163,7 @@ def build_step(fns: ModelFunctions, cfg: Config, w: Weights) -> ca.Function:
     iters: ca.MX = ca.MX(1)
     for st in steps[:-1]:
         iters = iters + ca.if_else(st > cfg.tol, 1, 0)
-    X_out = ca.if_else(ok, X, mXg)
+    X_out = ca.if_else(ok, X, _project(mXg, lo, hi))  # fallback: the bounded prediction
     info = ca.vertcat(ok, iters, last, finite)
     return ca.Function("mhe_gn_step", [mX, mPi, mrow, mx0, mP0, mQ, mQa, mRa],
                        [X_out, mPin, X_out[:, N], info])

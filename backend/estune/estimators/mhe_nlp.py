@@ -202,6 +202,8 @@ def run_nlp(model: Model, U: np.ndarray, Z: np.ndarray, cfg: Config, w: Weights,
             if X is not None and not np.all(np.isfinite(X)):
                 status[k] |= int(Status.NONFINITE)
             X = np.asarray(Xg)  # fall back to the prediction from the previous window
+            if cfg.bounds:
+                X = np.clip(X, model.x_lower[:, None], model.x_upper[:, None])
         X_prev = X
         X_hat[k] = X[:, N]
         times[k] = time.perf_counter() - t0

@@ -29,7 +29,7 @@ import numpy as np
 from pydantic import Field
 
 from ..models.base import Model
-from .base import EstimatorConfig, Trace, initial_state
+from .base import EstimatorConfig, Status, Trace, initial_state
 
 
 class Config(EstimatorConfig):
@@ -278,6 +278,10 @@ def run(model: Model, dataset: Any, config: Config, x0: np.ndarray | None = None
         X = model.clip(X)
     total = time.perf_counter() - t0
     Z_hat = np.asarray(model.H.map(len(X))(X.T, U.T)).T
+    status = np.zeros(len(X), dtype=np.int64)
+    # NaN measurements are forward-filled in the information vector: flag them
+    status[~np.all(np.isfinite(Z), axis=1)] |= int(Status.MISSING_MEASUREMENT)
     return Trace(estimator="nnmhe", state_names=model.state_names(), x_hat=X,
-                 residuals=Z - Z_hat, time_per_sample_s=total / len(X), setup_s=setup,
+                 residuals=Z - Z_hat, status=status, time_per_sample_s=total / len(X),
+                 setup_s=setup,
                  extra={"N": nn.N, "hidden": nn.hidden, "model_dir": config.model_dir})
