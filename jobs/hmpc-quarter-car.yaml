@@ -12,7 +12,8 @@ description: >
   Speed tracking of a quarter car with the Magic Formula tyre (Table 10.1): NMPC on the full
   model (torque input, slip bounded to the stable branch, IPOPT) against the HMPC (chassis
   NMPC for the force, static relation to a wheel-speed reference on the stable branch, PID
-  on the wheel speed with the steady-state torque feedforward).
+  on the wheel speed with the steady-state torque feedforward, and with the PID alone as in
+  the thesis).
 reproduces: [F10.5-F10.9]
 model:
   name: quarter_car
@@ -36,5 +37,12 @@ options:
       feedforward: true
       mpc: {N: 10, Q: 1.0e4, R: 0.0, S: 1.0e-3, solver: sqpmethod, tol: 1.0e-8}
       pid: {kp: 50.0, ki: 100.0, u_min: -3000.0, u_max: 3000.0, anti_windup: back_calculation}
+    # the thesis's low level: the PID alone gives the torque (no feedforward), so it needs
+    # far higher gains (the integrator carries the whole steady torque)
+    - label: HMPC, PID only
+      kind: hmpc
+      feedforward: false
+      mpc: {N: 10, Q: 1.0e4, R: 0.0, S: 1.0e-3, solver: sqpmethod, tol: 1.0e-8}
+      pid: {kp: 200.0, ki: 5000.0, u_min: -3000.0, u_max: 3000.0, anti_windup: back_calculation}
 quick:
   options: {duration: 1.0}

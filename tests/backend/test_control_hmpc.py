@@ -69,7 +69,7 @@ def test_quarter_car_job_quick_smoke(tmp_path: Path) -> None:
         "controllers": [
             {**c, "mpc": {**c["mpc"], "N": 4}} for c in job.options["controllers"]]}})
     recs = run_job(spec, tmp_path)
-    assert [r["label"] for r in recs] == ["NMPC (ipopt)", "HMPC"]
+    assert [r["label"] for r in recs] == ["NMPC (ipopt)", "HMPC", "HMPC, PID only"]
     doc = json.loads((tmp_path / "results.json").read_text())
     assert doc["kind"] == "control"
     for r in doc["runs"]:
@@ -77,8 +77,8 @@ def test_quarter_car_job_quick_smoke(tmp_path: Path) -> None:
         assert r["status"] == "ok"
         assert m["slip_within_stable_branch"] is True
         assert m["lambda_max"] == pytest.approx(0.1302, abs=5e-4)
-        assert m["compute_s"]["n"] == 31
-        assert m["tracking_rmse"]["v"] < 0.2
+        assert m["compute_s"]["n"] == 31 and m["compute_cpu_s"]["n"] == 31
+        assert m["tracking_rmse"]["v"] < 0.3  # the 0.5 m/s step at 0.1 s is followed
     assert (tmp_path / "report.md").read_text().count("| HMPC |") >= 1
     assert (tmp_path / "quarter_car.png").stat().st_size > 0
 

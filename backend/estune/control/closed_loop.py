@@ -31,6 +31,8 @@ class ClosedLoopResult:
     X: np.ndarray  # (T, nx): X[k] is the state at t[k]
     U: np.ndarray  # (T, nu): U[k] applied on [t[k], t[k+1]); last row repeats
     step_s: np.ndarray  # (T,) wall time of each controller call
+    #: (T,) process CPU time of each call: less sensitive to other processes' load
+    step_cpu_s: np.ndarray = field(default_factory=lambda: np.array([]))
     signals: dict[str, np.ndarray] = field(default_factory=dict)
     completed: bool = True
     reason: str = ""
@@ -51,6 +53,7 @@ def simulate_closed_loop(plant: Any, controller: Controller, x0: np.ndarray,
     X = np.full((n, plant.nx), np.nan)
     U = np.full((n, plant.nu), np.nan)
     step_s = np.full(n, np.nan)
+    step_cpu = np.full(n, np.nan)
     logs: dict[str, np.ndarray] = {}
     X[0] = np.asarray(x0, dtype=float)
     controller.reset()
@@ -58,9 +61,10 @@ def simulate_closed_loop(plant: Any, controller: Controller, x0: np.ndarray,
     for k in range(n):
         if disturbance is not None:
             X[k] = disturbance(k, k * Ts, X[k].copy())
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         u, sig = controller(k, k * Ts, X[k])
         step_s[k] = time.perf_counter() - t0
+        step_cpu[k] = time.process_time() - c0
         U[k] = u
         for name, val in sig.items():
             if name not in logs:
@@ -72,5 +76,6 @@ def simulate_closed_loop(plant: Any, controller: Controller, x0: np.ndarray,
                 completed, reason = False, f"non-finite plant state at t = {(k + 1) * Ts:g} s"
                 break
             X[k + 1] = xn
-    return ClosedLoopResult(t=np.arange(n) * Ts, X=X, U=U, step_s=step_s, signals=logs,
+    return ClosedLoopResult(t=np.arange(n) * Ts, X=X, U=U, step_s=step_s,
+                            step_cpu_s=step_cpu, signals=logs,
                             completed=completed, reason=reason)

@@ -280,8 +280,9 @@ class NMPC:
             self._lam_g = np.asarray(sol["lam_g"]).ravel()
         else:
             self.reset()
-        X = np.stack([w[k * (nx + nu): k * (nx + nu) + nx] for k in range(N + 1)])
-        U = np.stack([w[k * (nx + nu) + nx: (k + 1) * (nx + nu)] for k in range(N)])
+        blk = w[:N * (nx + nu)].reshape(N, nx + nu)
+        X = np.vstack([blk[:, :nx], w[-nx:][None, :]])
+        U = blk[:, nx:].copy()
         iters = int(st.get("iter_count", 0))
         return NMPCSolution(u0=U[0].copy(), U=U, X=X, success=ok,
                             status=str(st.get("return_status", "")), iterations=iters,

@@ -269,6 +269,7 @@ def _run_quarter_car(job: JobSpec, opts: ControlOptions, entry: ControllerEntry,
         "slip_within_stable_branch": bool(np.nanmin(lam) >= plant_branch.lam_min - 1e-6
                                           and np.nanmax(lam) <= plant_branch.lam_max + 1e-6),
         "compute_s": _stats(res.step_s),
+        "compute_cpu_s": _stats(res.step_cpu_s),
         "mpc_solve_s": _stats(res.signals.get("mpc_s", np.array([]))),
         "low_level_s": _stats(res.signals.get("low_level_s", np.array([]))),
         "steps_over_sample_time": float(np.mean(res.step_s > plant.Ts)),
@@ -306,9 +307,11 @@ def _compare(records: list[dict[str, Any]]) -> dict[str, Any]:
             if b["controller"] != "hmpc":
                 continue
             ca_, cb = a["metrics"]["compute_s"], b["metrics"]["compute_s"]
+            pa, pb = a["metrics"]["compute_cpu_s"], b["metrics"]["compute_cpu_s"]
             rows.append({"nmpc": a["label"], "hmpc": b["label"],
                          "ratio_mean": ca_["mean"] / cb["mean"] if cb["mean"] else None,
-                         "ratio_p50": ca_["p50"] / cb["p50"] if cb["p50"] else None})
+                         "ratio_p50": ca_["p50"] / cb["p50"] if cb["p50"] else None,
+                         "ratio_cpu_mean": pa["mean"] / pb["mean"] if pb["mean"] else None})
     return {"compute_ratio_nmpc_over_hmpc": rows}
 
 
@@ -360,9 +363,9 @@ def _report(job: JobSpec, opts: ControlOptions, records: list[dict[str, Any]],
              f"{m0['lambda_max']:.4f}] (computed; the thesis prints "
              "λmax = 0.1481 for the same Table 10.1 parameters, see docs/models.md).", "",
              "| controller | status | RMSE v [m/s] | max \\|e\\| [m/s] | slip min | slip max | "
-             "in stable branch | compute/step mean [ms] | p50 | p95 | max | "
+             "in stable branch | compute/step mean [ms] | p50 | p95 | max | CPU/step mean [ms] | "
              "steps > Ts | solver failures |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in records:
         m = r["metrics"]
         c = m["compute_s"]
@@ -371,19 +374,21 @@ def _report(job: JobSpec, opts: ControlOptions, records: list[dict[str, Any]],
             f"{m['tracking_max_abs']['v']:.3f} | {m['slip_min']:.4f} | {m['slip_max']:.4f} | "
             f"{'yes' if m['slip_within_stable_branch'] else 'NO'} | {1e3 * c['mean']:.3f} | "
             f"{1e3 * c['p50']:.3f} | {1e3 * c['p95']:.3f} | {1e3 * c['max']:.2f} | "
+            f"{1e3 * m['compute_cpu_s']['mean']:.3f} | "
             f"{100 * m['steps_over_sample_time']:.1f} % | {m['solver_failures']}"
             f"/{m['mpc_calls']} |")
     lines += ["", "Compute per step is the wall time of the whole controller call (MPC solve, "
               "static relation, PID, Python overhead), measured with `time.perf_counter` on a "
               f"shared machine ({os.cpu_count()} cores, load average "
               f"{', '.join(f'{x:.1f}' for x in load)} at the end): the median is the least "
-              "load-sensitive figure; the mean and the tail include time slices lost to other "
-              "processes.", ""]
+              "load-sensitive wall figure; the mean and the tail include time slices lost to "
+              "other processes. The process CPU time per step is steadier.", ""]
     rows = comparison["compute_ratio_nmpc_over_hmpc"]
     if rows:
-        lines += ["| NMPC | HMPC | compute ratio (mean) | ratio (median) |", "|---|---|---|---|"]
+        lines += ["| NMPC | HMPC | compute ratio (wall mean) | (wall median) | (CPU mean) |",
+                  "|---|---|---|---|---|"]
         lines += [f"| {r['nmpc']} | {r['hmpc']} | {r['ratio_mean']:.1f}× | "
-                  f"{r['ratio_p50']:.1f}× |" for r in rows]
+                  f"{r['ratio_p50']:.1f}× | {r['ratio_cpu_mean']:.1f}× |" for r in rows]
         lines.append("")
     lines += ["Thesis (F10.5–F10.9): similar tracking for NMPC and HMPC, errors at the 10 s "
               "and 15 s steps limited by friction, slip inside the stable region for both, "
