@@ -14,6 +14,7 @@ const opt = (name, dflt) => {
 const SAMPLES = Number(opt("samples", 25));
 const WIDTH = Number(opt("width", 1366));
 const PLOT = "plot-residual-U_t";
+const DRAGS = Number(opt("drags", 5));
 
 function quantile(xs, q) {
   const s = [...xs].sort((a, b) => a - b);
@@ -68,6 +69,43 @@ try {
     }
     await page.waitForTimeout(150);
   }
+  // a drag: 10 steps 16 ms apart (60 Hz); time from the last step until the plot shows the
+  // answer for the final setting and nothing is pending (stale requests aborted on the way)
+  const drags = [];
+  for (let d = 0; d < DRAGS; d++) {
+    const ms = await page.evaluate(
+      ([plot, dir]) =>
+        new Promise((resolve) => {
+          const input = document.querySelector('[data-testid="ekf-R-0"] input[type="range"]');
+          const fig = document.querySelector(`[data-testid="${plot}"]`);
+          const setter = Object.getOwnPropertyDescriptor(HTMLInputElement.prototype, "value").set;
+          let k = 0;
+          let tLast = 0;
+          let vLast = 0;
+          const step = () => {
+            setter.call(input, String(Number(input.value) + dir));
+            input.dispatchEvent(new Event("input", { bubbles: true }));
+            if (++k < 10) return setTimeout(step, 16);
+            tLast = performance.now();
+            vLast = Number(fig.getAttribute("data-version"));
+            const check = () => {
+              const busy = document.querySelector('[data-testid="run-status"] .busy');
+              // after 100 ms the trailing request (80 ms after the last step) has started, so
+              // "not busy and new data" means its answer is on screen, not an earlier one
+              if (!busy && Number(fig.getAttribute("data-version")) > vLast && performance.now() - tLast > 100) {
+                requestAnimationFrame(() => requestAnimationFrame(() => resolve(performance.now() - tLast)));
+              } else setTimeout(check, 1);
+            };
+            // the answer for the last step arrives after the trailing debounce
+            setTimeout(check, 1);
+          };
+          step();
+        }),
+      [PLOT, d % 2 === 0 ? -1 : 1],
+    );
+    drags.push(ms);
+    await page.waitForTimeout(300);
+  }
   const samples = await page.evaluate(() => document.querySelector('[data-testid="run-status"]')?.textContent ?? "");
   out = {
     dataset: ds.note,
@@ -79,6 +117,9 @@ try {
     min_ms: Math.min(...total),
     max_ms: Math.max(...total),
     answer_median_ms: answer.length ? quantile(answer, 0.5) : null,
+    drag_median_ms: quantile(drags, 0.5),
+    drag_max_ms: Math.max(...drags),
+    drags: drags.length,
     console_errors: problems.length,
   };
 } finally {
@@ -100,6 +141,11 @@ Data: ${out.dataset}. Target: median ≤ 300 ms.
 | steps | median [ms] | p90 [ms] | min [ms] | max [ms] | request → answer, median [ms] | console errors |
 |---:|---:|---:|---:|---:|---:|---:|
 | ${out.n} | **${f(out.median_ms)}** | ${f(out.p90_ms)} | ${f(out.min_ms)} | ${f(out.max_ms)} | ${f(out.answer_median_ms)} | ${out.console_errors} |
+
+A drag (10 steps, 16 ms apart, as a mouse drag at 60 Hz): from the last step until the plot
+holds the answer for the final setting and no request is pending — median **${f(out.drag_median_ms)} ms**,
+max ${f(out.drag_max_ms)} ms over ${out.drags} drags (the 80 ms debounce collapses the steps;
+the request in flight is aborted when a newer one starts).
 
 Command: \`node tests/e2e/bench-slider.mjs --samples ${out.n} --markdown\`.`);
 } else {
