@@ -5,7 +5,7 @@ import { after, before, test } from "node:test";
 import { screenshot, startBrowser, startServer } from "./harness.mjs";
 
 const PAGES = [
-  { hash: "#/tune", ready: '[data-testid="metrics-table"], .state-empty' },
+  { hash: "#/tune", ready: '[data-testid="metrics-table"]' },
   { hash: "#/jobs", ready: 'textarea.code' },
   { hash: "#/compare", ready: '.state-empty, [data-testid="compare-table"]' },
   { hash: "#/datasets", ready: '[data-testid="dataset-list"], .state-empty' },
