@@ -198,6 +198,9 @@ def test_ekf_job_runs_on_an_imported_rw26_extract(shared_datasets):
     assert res.status == "ok", res.reason
     assert res.failed_samples == 0 and res.samples == 721
     assert res.metrics["residual_rmse"]["U_t"] < 0.05  # volts: the fitted OCV is in use
+    # the truth covers only SOC (Coulomb counting): metrics are computed for what it has
+    assert res.variables == ["SOC"]
+    assert 0 < res.metrics["rmse"]["SOC"] < 0.05
     from estune.data.registry import load_dataset
 
     ds = load_dataset("rw26-2h")

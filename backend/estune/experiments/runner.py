@@ -409,15 +409,20 @@ def _series(model: Any, name: str, X: np.ndarray, U: np.ndarray) -> np.ndarray:
 
 
 def _truth_states(model: Any, dataset: Any) -> np.ndarray | None:
+    """The truth in the model's state order; states the dataset lacks are NaN columns (a NASA
+    extract has only the Coulomb-counting SOC), so metrics cover the variables it has."""
     if dataset.X is None:
         return None
     names = list(dataset.state_names)
     if names == model.state_names():
         return np.asarray(dataset.X, dtype=float)
-    missing = [n for n in model.state_names() if n not in names]
-    if missing:
-        return None  # the truth does not cover the model's states: no state metrics
-    return np.column_stack([dataset.X[:, names.index(n)] for n in model.state_names()])
+    if not any(n in names for n in model.state_names()):
+        return None
+    X = np.full((dataset.T, model.nx), np.nan)
+    for i, n in enumerate(model.state_names()):
+        if n in names:
+            X[:, i] = dataset.X[:, names.index(n)]
+    return X
 
 
 def _finish(run: RunSpec, model: Any, dataset: Any, trace: Any, wall_s: float) -> RunResult:
@@ -437,13 +442,16 @@ def _finish(run: RunSpec, model: Any, dataset: Any, trace: Any, wall_s: float) -
                          metrics=metrics, samples=T, failed_samples=int(trace.failed_samples))
     X = _truth_states(model, dataset)
     variables = list(run.metrics.variables)
-    truth_cols, est_cols, std_cols = [], [], []
+    truth_cols, est_cols, std_cols, covered = [], [], [], []
     if X is not None and variables:
         S = run.metrics.armse_last
         per: dict[str, dict[str, float]] = {k: {} for k in
                                             ("rmse", "rmse_total", "armse", "r2", "r2_raw")}
         for var in variables:
             xt = _series(model, var, X, U)
+            if not np.all(np.isfinite(xt)):
+                continue  # the truth does not cover this variable
+            covered.append(var)
             xe = _series(model, var, X_hat, U)
             e = xe - xt
             curve = np.abs(e)
@@ -472,7 +480,7 @@ def _finish(run: RunSpec, model: Any, dataset: Any, trace: Any, wall_s: float) -
             metrics["whiteness"] = dict(zip(outs, M.whiteness(trace.innovations), strict=False))
     return RunResult(
         run=run, status="ok", metrics=metrics, failed_samples=int(trace.failed_samples),
-        samples=T, t=np.asarray(dataset.t), variables=variables if truth_cols else [],
+        samples=T, t=np.asarray(dataset.t), variables=covered,
         truth=np.column_stack(truth_cols) if truth_cols else None,
         estimate=np.column_stack(est_cols) if est_cols else None,
         std=np.column_stack(std_cols) if std_cols else None,
