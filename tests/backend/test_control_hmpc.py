@@ -92,3 +92,18 @@ def test_control_job_options_errors_name_the_field(tmp_path: Path) -> None:
         {"label": "x", "kind": "lqr"}]}})
     with pytest.raises(JobError, match="options.controllers"):
         run_job(bad, tmp_path)
+
+
+def test_cli_reports_bad_control_options_in_one_line(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    text = (REPO / "jobs" / "hmpc-quarter-car.yaml").read_text().replace("kind: nmpc",
+                                                                         "kind: lqr")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(text)
+    proc = subprocess.run([sys.executable, "-m", "estune.cli", "run", str(bad), "--out",
+                           str(tmp_path / "out")], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
+    assert "options.controllers[0].kind" in proc.stderr
+    assert "Traceback" not in proc.stderr

@@ -64,6 +64,9 @@ def run_cmd(
         try:
             results = run_job(job, out_dir, progress=progress, executor=executor, quick=quick,
                               command=command)
+        except JobError as exc:  # job-kind options are checked when the kind runs
+            typer.echo(f"error: {job_file}: {exc}", err=True)
+            raise typer.Exit(2) from None
         finally:
             if executor is not None:
                 executor.shutdown()

@@ -49,7 +49,6 @@ def run_dlc(job: JobSpec, opts: Any, out_dir: Path | None, progress: Any) -> lis
     from estune.control.references import DoubleLaneChange
     from estune.models.single_track import SingleTrack
 
-    from .control_job import SingleTrackControllerEntry
 
     if job.model.name != "single_track":
         raise JobError("model.name: the double_lane_change scenario needs the single_track plant")
@@ -67,10 +66,7 @@ def run_dlc(job: JobSpec, opts: Any, out_dir: Path | None, progress: Any) -> lis
         raise JobError(f"options.controller_params: {exc}".splitlines()[0]) from None
     ref = DoubleLaneChange(opts.dlc.vehicle_width, opts.dlc.manoeuvre_s)
     records, traces = [], {}
-    for i, entry in enumerate(opts.controllers):
-        if not isinstance(entry, SingleTrackControllerEntry):
-            raise JobError("options.controllers: the double_lane_change scenario takes "
-                           "{label, kind: hmpc, hmpc: {...}} entries")
+    for i, entry in enumerate(opts.entries):
         try:
             cfg = SingleTrackHMPCConfig.model_validate(entry.hmpc)
         except ValidationError as exc:
@@ -80,7 +76,7 @@ def run_dlc(job: JobSpec, opts: Any, out_dir: Path | None, progress: Any) -> lis
         records.append(rec)
         traces[entry.label] = tr
         if progress is not None:
-            progress(i + 1, len(opts.controllers), rec)
+            progress(i + 1, len(opts.entries), rec)
     if out_dir is not None:
         from .runner import _atomic_write, _clean
 

@@ -27,7 +27,6 @@ def run_friction(job: JobSpec, opts: Any, out_dir: Path | None,
                  progress: Any) -> list[dict[str, Any]]:
     from estune.models import get_model
 
-    from .control_job import EVControllerEntry
 
     if job.model.name != "ev_longitudinal":
         raise JobError("model.name: the friction_change scenario needs the ev_longitudinal "
@@ -43,15 +42,12 @@ def run_friction(job: JobSpec, opts: Any, out_dir: Path | None,
     except (ValidationError, ValueError) as exc:
         raise JobError(f"options.controller_params: {exc}".splitlines()[0]) from None
     records, traces = [], {}
-    for i, entry in enumerate(opts.controllers):
-        if not isinstance(entry, EVControllerEntry):
-            raise JobError("options.controllers: the friction_change scenario takes "
-                           "{label, kind: hmpc_fixed_mu | hmpc_mhe, hmpc: {...}, mhe: {...}}")
+    for i, entry in enumerate(opts.entries):
         rec, tr = _run_one(job, opts, i, entry, plant, ctrl)
         records.append(rec)
         traces[entry.label] = tr
         if progress is not None:
-            progress(i + 1, len(opts.controllers), rec)
+            progress(i + 1, len(opts.entries), rec)
     if out_dir is not None:
         from .runner import _atomic_write, _clean
 

@@ -108,12 +108,14 @@ class ControlOptions(_Strict):
     reference: SteppedReference = Field(
         default_factory=lambda: SteppedReference(steps=[(0.0, 20.0)]))
     controller_params: dict[str, Any] = Field(default_factory=dict)
-    controllers: (list[ControllerEntry] | list[SingleTrackControllerEntry]
-                  | list[EVControllerEntry]) = Field(min_length=1)
+    #: validated per scenario (ControllerEntry, SingleTrackControllerEntry, EVControllerEntry)
+    controllers: list[dict[str, Any]] = Field(min_length=1)
     dlc: DLCOptions = Field(default_factory=DLCOptions)
     friction: FrictionOptions = Field(default_factory=FrictionOptions)
     #: also write a Rerun recording ``control.rrd`` of every controller's signals
     recording: bool = False
+    #: the controllers validated for the scenario (set by the loader)
+    entries: list[Any] = Field(default_factory=list, exclude=True)
 
 
 def _options(job: JobSpec) -> ControlOptions:
@@ -126,9 +128,21 @@ def _options(job: JobSpec) -> ControlOptions:
         opts = ControlOptions.model_validate(data)
     except ValidationError as exc:
         raise JobError(format_validation_error(exc, "options")) from None
-    labels = [c.label for c in opts.controllers]
+    classes: dict[str, type[BaseModel]] = {"quarter_car": ControllerEntry,
+                                           "double_lane_change": SingleTrackControllerEntry,
+                                           "friction_change": EVControllerEntry}
+    entry_cls = classes[opts.scenario]
+    entries = []
+    for i, c in enumerate(opts.controllers):
+        try:
+            entries.append(entry_cls.model_validate(c))
+        except ValidationError as exc:
+            raise JobError(format_validation_error(exc, f"options.controllers[{i}]")) \
+                from None
+    labels = [c.label for c in entries]  # type: ignore[attr-defined]
     if len(set(labels)) != len(labels):
         raise JobError("options.controllers: labels must be unique")
+    opts.entries = entries
     return opts
 
 
@@ -178,15 +192,12 @@ def run_control_job(job: JobSpec, out_dir: Path | None, progress: Any = None,
     except (ValidationError, ValueError) as exc:
         raise JobError(f"options.controller_params: {exc}".splitlines()[0]) from None
     records, traces = [], {}
-    for i, entry in enumerate(opts.controllers):
-        if not isinstance(entry, ControllerEntry):
-            raise JobError("options.controllers: the quarter_car scenario takes nmpc/hmpc "
-                           "entries with mpc/pid settings")
+    for i, entry in enumerate(opts.entries):
         rec, tr = _run_quarter_car(job, opts, entry, plant, ctrl_model)
         records.append(rec)
         traces[entry.label] = tr
         if progress is not None:
-            progress(i + 1, len(opts.controllers), rec)
+            progress(i + 1, len(opts.entries), rec)
     comparison = _compare(records)
     if out_dir is not None:
         from .runner import _atomic_write, _clean
