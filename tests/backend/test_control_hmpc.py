@@ -103,7 +103,8 @@ def test_cli_reports_bad_control_options_in_one_line(tmp_path: Path) -> None:
     bad = tmp_path / "bad.yaml"
     bad.write_text(text)
     proc = subprocess.run([sys.executable, "-m", "estune.cli", "run", str(bad), "--out",
-                           str(tmp_path / "out")], capture_output=True, text=True, timeout=120)
+                           str(tmp_path / "out")], check=False, capture_output=True,
+                          text=True, timeout=120)
     assert proc.returncode == 2
     assert "options.controllers[0].kind" in proc.stderr
     assert "Traceback" not in proc.stderr
