@@ -252,6 +252,8 @@ class EVHMPCConfig(BaseModel):
     feedforward: bool = Field(default=True,
                               description="add r μ̂ p(λ^d) F_z + f_R r F_z to the PID torque")
     chassis_substeps: int = Field(default=2, ge=1)
+    mu_filter_s: float = Field(default=0.0, ge=0,
+                               description="time constant of a first-order low-pass on μ̂ [s]")
 
 
 class EVHMPC:
@@ -275,7 +277,7 @@ class EVHMPC:
         if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
             raise ValueError(f"mpc.Ts: {Ts_mpc:g} s must be a whole multiple of the plant's "
                              f"{plant_Ts:g} s")
-        self.every, self.Ts_mpc = int(round(ratio)), Ts_mpc
+        self.every, self.Ts_mpc, self.plant_Ts = int(round(ratio)), Ts_mpc, plant_Ts
         shape = self.p.shape
         self.shape = lambda lam: ev_shape(lam, shape)
         self.branch = StableBranch(self.shape)
@@ -316,7 +318,10 @@ class EVHMPC:
             sig["estimator_s"] = time.perf_counter() - t0
             sig["estimator_ok"] = float(self.estimator.ok)
             if np.isfinite(xh[5]):
-                self.mu_hat = float(np.clip(xh[5], 0.05, 1.5))
+                mu = float(np.clip(xh[5], 0.05, 1.5))
+                tau = self.config.mu_filter_s
+                a = 1.0 if tau == 0 else self.plant_Ts / (tau + self.plant_Ts)
+                self.mu_hat += a * (mu - self.mu_hat)
         sig["mu_hat"] = self.mu_hat
         v = float(x[0])
         if k % self.every == 0:
