@@ -246,6 +246,8 @@ def _report(job: JobSpec, opts: Any, records: list[dict[str, Any]], plant: Any,
               f"({os.cpu_count()} cores, load average {', '.join(f'{x:.1f}' for x in load)}); "
               "the online MHE step includes building its window row in Python. An estimator "
               "failure is a sample whose Gauss–Newton step did not reach the acceptance "
-              "tolerance (the estimate is then the model prediction).", ""]
+              "tolerance (the estimate is then the model prediction). On the wet road the loop "
+              "with μ̂ keeps a small oscillation of μ̂ and of the current (figure; "
+              "docs/control.md).", ""]
     lines += [f"![{f}]({f})" for f in figs]
     return "\n".join(lines) + "\n"
