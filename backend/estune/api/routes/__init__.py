@@ -2,8 +2,20 @@
 
 from __future__ import annotations
 
-from . import comparisons, datasets, estimators, examples, jobs, models, recordings, runs, tunings
+from . import (
+    comparisons,
+    datasets,
+    estimators,
+    examples,
+    jobs,
+    models,
+    recordings,
+    runs,
+    scenes,
+    tunings,
+)
 
 ROUTERS = [models.router, estimators.router, datasets.router, runs.router, jobs.router,
-           comparisons.router, tunings.router, recordings.router, examples.router]
+           comparisons.router, tunings.router, recordings.router, examples.router,
+           scenes.router]
 UPLOAD_ROUTERS = {id(datasets.router)}

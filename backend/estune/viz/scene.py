@@ -1,0 +1,183 @@
+"""A viser 3-D scene of one vehicle run: the body as a box, four wheels coloured by their
+longitudinal slip, the travelled path as a line and a time slider that moves the vehicle.
+
+Two kinds of run have a scene:
+
+- ``ev_longitudinal`` (states v, omega1..4, mu_p): a straight line; the position is the
+  integral of v, the slip of wheel i is (ω_i r − v) / max(|ω_i r|, |v|).
+- ``single_track`` (states include X, Y, psi, vx, omega1, delta1, omega2, delta2): the path and
+  heading come from the states; the two wheels of an axle share that axle's slip and steering.
+
+``motion_from_columns`` turns named columns (a dataset's truth or a stored trace) into a
+``VehicleMotion``; ``build_scene`` draws it on a running ``viser.ViserServer``. viser is
+imported lazily (inside ``start_server``) so importing this module stays cheap.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+#: models with a 3-D scene; anything else is refused with a clear message
+SCENE_MODELS = ("ev_longitudinal", "single_track")
+#: the slider has at most this many frames, so a 10 000-sample run stays responsive
+MAX_FRAMES = 1000
+#: |slip| at which a wheel is fully red
+SLIP_RED = 0.2
+_WHEEL_R = 0.3  # both vehicle models' default wheel radius [m]
+
+
+class SceneError(ValueError):
+    """A run that has no 3-D scene; the message names the missing field."""
+
+
+@dataclass
+class VehicleMotion:
+    model: str
+    t: np.ndarray  # (T,)
+    x: np.ndarray  # (T,) world position [m]
+    y: np.ndarray
+    psi: np.ndarray  # (T,) heading [rad]
+    slip: np.ndarray  # (T, 4) longitudinal slip of FL, FR, RL, RR
+    steer: np.ndarray  # (T, 2) front, rear steering angle [rad]
+    length: float = 4.5
+    width: float = 1.8
+
+
+def _slip(omega: np.ndarray, v: np.ndarray, r: float) -> np.ndarray:
+    """Longitudinal slip (ω r − v) / max(|ω r|, |v|), defined as 0 at standstill."""
+    wr = omega * r
+    den = np.maximum(np.maximum(np.abs(wr), np.abs(v)), 0.1)
+    return np.clip((wr - v) / den, -1.0, 1.0)
+
+
+def _integrate(t: np.ndarray, v: np.ndarray) -> np.ndarray:
+    steps = 0.5 * (v[1:] + v[:-1]) * np.diff(t)
+    return np.concatenate([[0.0], np.cumsum(steps)])
+
+
+def motion_from_columns(model: str, t: np.ndarray, cols: Mapping[str, np.ndarray],
+                        wheel_radius: float = _WHEEL_R) -> VehicleMotion:
+    """The motion of a vehicle run from its state columns (name → (T,) array)."""
+    if model not in SCENE_MODELS:
+        raise SceneError(f"model: {model or 'unknown'!r} has no 3-D scene "
+                         f"(scenes exist for {', '.join(SCENE_MODELS)})")
+    t = np.asarray(t, dtype=float)
+
+    def col(name: str) -> np.ndarray:
+        if name not in cols:
+            raise SceneError(f"{name}: the run has no {name!r} column, needed for the "
+                             f"{model} scene")
+        a = np.asarray(cols[name], dtype=float)
+        # a flagged (NaN) sample holds the previous value rather than breaking the scene
+        if not np.all(np.isfinite(a)):
+            a = a.copy()
+            ok = np.isfinite(a)
+            if not ok.any():
+                raise SceneError(f"{name}: every sample is NaN or Inf")
+            idx = np.where(ok, np.arange(len(a)), 0)
+            np.maximum.accumulate(idx, out=idx)
+            a = a[idx]
+            a[: int(np.argmax(ok))] = a[int(np.argmax(ok))]
+        return a
+
+    T = len(t)
+    if model == "ev_longitudinal":
+        v = col("v")
+        slip = np.column_stack([_slip(col(f"omega{i}"), v, wheel_radius) for i in range(1, 5)])
+        return VehicleMotion(model, t, _integrate(t, v), np.zeros(T), np.zeros(T), slip,
+                             np.zeros((T, 2)), length=4.5, width=1.8)
+    vx = col("vx")
+    front, rear = _slip(col("omega1"), vx, wheel_radius), _slip(col("omega2"), vx, wheel_radius)
+    steer = np.column_stack([col("delta1"), col("delta2")])
+    return VehicleMotion(model, t, col("X"), col("Y"), col("psi"),
+                         np.column_stack([front, front, rear, rear]), steer)
+
+
+def decimate(m: VehicleMotion, max_frames: int = MAX_FRAMES) -> VehicleMotion:
+    """Every k-th sample (and the last), so the slider has at most ``max_frames`` stops."""
+    n = len(m.t)
+    if n <= max_frames:
+        return m
+    idx = np.unique(np.r_[np.arange(0, n, int(np.ceil(n / max_frames))), n - 1])
+    return VehicleMotion(m.model, m.t[idx], m.x[idx], m.y[idx], m.psi[idx], m.slip[idx],
+                         m.steer[idx], m.length, m.width)
+
+
+def slip_color(s: float) -> tuple[int, int, int]:
+    """Green at zero slip through yellow to red at |slip| ≥ SLIP_RED."""
+    a = float(min(abs(s) / SLIP_RED, 1.0)) if np.isfinite(s) else 1.0
+    if a < 0.5:
+        return (int(510 * a), 170, 40)
+    return (220, int(170 * (2 - 2 * a)), 40)
+
+
+def _yaw(angle: float) -> tuple[float, float, float, float]:
+    return (float(np.cos(angle / 2)), 0.0, 0.0, float(np.sin(angle / 2)))
+
+
+def build_scene(server: Any, motion: VehicleMotion, title: str) -> None:
+    """Draw ``motion`` on a viser server (z up): path, body, wheels and a time slider."""
+    m = decimate(motion)
+    scene = server.scene
+    span = float(max(np.ptp(m.x), np.ptp(m.y), 10.0))
+    cx, cy = float(m.x.mean()), float(m.y.mean())
+    scene.add_grid("/ground", width=span + 20, height=max(float(np.ptp(m.y)), 0) + 20,
+                   position=(cx, cy, 0.0), cell_size=1.0, section_size=10.0)
+    pts = np.column_stack([m.x, m.y, np.full(len(m.t), 0.02)])
+    if len(pts) >= 2:
+        segs = np.stack([pts[:-1], pts[1:]], axis=1)
+        scene.add_line_segments("/path", segs, colors=(30, 90, 200), thickness=0.08)
+    h = 0.3  # wheel radius drawn [m]
+    vehicle = scene.add_frame("/vehicle", show_axes=False)
+    scene.add_box("/vehicle/body", color=(120, 130, 150),
+                  dimensions=(m.length, m.width * 0.9, 0.8), position=(0.0, 0.0, h + 0.45))
+    wheels = []
+    ax, ay = m.length * 0.32, m.width * 0.5
+    # a cylinder's axis is its local z; a roll of 90° puts it along the body's y (the axle)
+    roll = (float(np.cos(np.pi / 4)), float(np.sin(np.pi / 4)), 0.0, 0.0)
+    for i, (px, py) in enumerate([(ax, ay), (ax, -ay), (-ax, ay), (-ax, -ay)]):
+        hub = scene.add_frame(f"/vehicle/hub{i}", show_axes=False, position=(px, py, h))
+        wheel = scene.add_cylinder(f"/vehicle/hub{i}/wheel", radius=h, height=0.25,
+                                   color=slip_color(float(m.slip[0, i])), wxyz=roll)
+        wheels.append((hub, wheel))
+
+    gui = server.gui
+    gui.add_markdown(f"**{title}**  \nWheel colour: longitudinal slip (green 0, red "
+                     f"≥ {SLIP_RED:g}).")
+    slider = gui.add_slider("time [s]", min=float(m.t[0]), max=float(m.t[-1]),
+                            step=float(np.min(np.diff(m.t))) if len(m.t) > 1 else 1.0,
+                            initial_value=float(m.t[0]))
+    readout = gui.add_markdown("")
+
+    def show(k: int) -> None:
+        vehicle.position = (float(m.x[k]), float(m.y[k]), 0.0)
+        vehicle.wxyz = _yaw(float(m.psi[k]))
+        for i, (hub, wheel) in enumerate(wheels):
+            hub.wxyz = _yaw(float(m.steer[k, 0 if i < 2 else 1]))
+            wheel.color = slip_color(float(m.slip[k, i]))
+        readout.content = ("slip FL {:+.3f} · FR {:+.3f} · RL {:+.3f} · RR {:+.3f}"
+                           .format(*(float(s) for s in m.slip[k])))
+
+    @slider.on_update
+    def _(_event: Any) -> None:
+        show(int(np.clip(np.searchsorted(m.t, slider.value), 0, len(m.t) - 1)))
+
+    show(0)
+
+
+def start_server(motion: VehicleMotion, title: str) -> Any:
+    """A viser server on 127.0.0.1 (never another address) at a free port, showing ``motion``.
+    The caller stops it with ``server.stop()``."""
+    import viser
+
+    server = viser.ViserServer(host="127.0.0.1", port=0, label=title, verbose=False)
+    try:
+        build_scene(server, motion, title)
+    except Exception:
+        server.stop()
+        raise
+    return server
