@@ -10,8 +10,6 @@ import casadi as ca
 import numpy as np
 from estune.estimators import mhe
 
-from .cases import battery_case
-
 TITLE = "MHE: compiled Gauss–Newton, sqpmethod+qrqp, IPOPT vs a plain IPOPT MHE (battery, N = 20)"
 
 N = 20
@@ -61,11 +59,14 @@ def _plain_ipopt(model: Any, U: np.ndarray, Z: np.ndarray, x0: np.ndarray) -> tu
 
 
 def run(quick: bool = False) -> str:
-    case = battery_case()
-    model = case.model
+    from estune.data.simulate import simulate
+    from estune.models import get_model
+
+    # the T9.2 record (random-walk current, drifting parameters, ≈ 1.1 mV noise), thesis x0
     T = 300 if quick else 3000
-    ds = case.dataset(T, seed=0)
-    x0 = np.asarray(case.settings["x0"], dtype=float)
+    ds = simulate("battery-soc", seed=0, noise=0.0003, duration=10.0 * (T - 1))
+    model = get_model("battery")
+    x0 = np.array([0.0, 0.9, 0.05, 0.05, 500.0])
     rows = []
     for solver in ("gn", "sqp", "ipopt"):
         cfg = mhe.Config(N=N, rho=RHO, solver=solver, x0=x0.tolist())
@@ -82,9 +83,25 @@ def run(quick: bool = False) -> str:
     err = Xp[N:, 1] - ds.X[N:, 1]
     rows.append(("plain CasADi/IPOPT MHE, no warm start", per, cpu, float("nan"),
                  float(np.sqrt(np.mean(err**2))), failed))
+    T_dm = 100 if quick else 300
+    short = ds.slice(0, T_dm)
+    try:
+        Xd, wall_d, cpu_d, setup_d = _do_mpc(model, short, x0)
+        err = Xd[N:, 1] - short.X[N:, 1]
+        rows.append(((f"do-mpc MHE (IPOPT, collocation-free discrete model), first {T_dm} "
+                     "samples"), wall_d, cpu_d, setup_d, float(np.sqrt(np.mean(err**2))), 0))
+        cfg = mhe.Config(N=N, rho=RHO, solver="gn", x0=x0.tolist())
+        tr = mhe.run(model, short, cfg)
+        err = tr.x_hat[N:, 1] - short.X[N:, 1]
+        rows.append((f"estune MHE, gn, same first {T_dm} samples", tr.time_per_sample_s,
+                     float("nan"), tr.setup_s, float(np.sqrt(np.mean(err**2))),
+                     tr.failed_samples))
+    except ImportError:
+        pass
     nn_row = _nnmhe_row(model, ds, x0, quick)
     lines = [f"## {TITLE}", "",
-             (f"Battery case of `cases.py` ({T} samples, Ts = 10 s, 1 mV noise), N = {N}, "
+             (f"Simulated battery record of T9.2 ({T} samples, Ts = 10 s, 1.1 mV noise, "
+             f"x0 = [0, 0.9, 0.05, 0.05, 500]), N = {N}, "
              f"ρ = {RHO}, Q = 1. Time per sample: wall clock of the run (setup excluded) and "
              "process CPU time; SOC RMSE against the truth over samples ≥ N. The gn setup is a "
              "disk-cache load after the first build."), "",
@@ -94,10 +111,49 @@ def run(quick: bool = False) -> str:
         lines.append(f"| {name} | {wall:.3e} | {cpu:.3e} | {setup:.2f} | {rmse:.3e} | {fail} |")
     if nn_row:
         lines.append(nn_row)
-    lines += ["", ("do-mpc's MHE is not in this table yet: its formulation estimates the inputs "
-              "as decision variables measured through y, and the like-for-like set-up was not "
-              "finished (issue 3)."), ""]
+    lines += ["", ("do-mpc: discrete model x+ = F(x, u) (the same F), U_t measured with noise "
+              "weight 1, the current as a noise-free measurement (do-mpc estimates inputs), "
+              "arrival weight diag(ρ), n_horizon = N + 1 measurements, IPOPT defaults, its "
+              "own warm start. Run on a shorter record because it is slow."), ""]
     return "\n".join(lines)
+
+
+def _do_mpc(model: Any, ds: Any, x0: np.ndarray) -> tuple[np.ndarray, float, float, float]:
+    import warnings
+
+    import do_mpc
+
+    t0 = time.perf_counter()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        dm = do_mpc.model.Model("discrete", "SX")
+        x = dm.set_variable("_x", "x", (model.nx, 1))
+        u = dm.set_variable("_u", "u", (model.nu, 1))
+        dm.set_rhs("x", model.F(x, u))
+        dm.set_meas("U_t", model.H(x, u), meas_noise=True)
+        dm.set_meas("u_meas", u, meas_noise=False)
+        dm.setup()
+        est = do_mpc.estimator.MHE(dm)
+        est.settings.n_horizon = N + 1
+        est.settings.t_step = model.Ts
+        est.settings.meas_from_data = True
+        est.settings.store_full_solution = False
+        est.settings.nlpsol_opts = {"ipopt.print_level": 0, "print_time": 0, "ipopt.sb": "yes"}
+        est.set_default_objective(np.diag(RHO), np.eye(model.nz))
+        est.bounds["lower", "_x", "x"] = model.x_lower
+        est.bounds["upper", "_x", "x"] = model.x_upper
+        est.setup()
+        est.x0 = x0
+        est.set_initial_guess()
+        setup = time.perf_counter() - t0
+        T = ds.T
+        X = np.empty((T, model.nx))
+        t0 = time.perf_counter()
+        c0 = time.process_time()
+        for k in range(T):
+            y = np.concatenate([ds.Z[k], ds.U[k]])
+            X[k] = np.asarray(est.make_step(y)).ravel()
+    return X, (time.perf_counter() - t0) / T, (time.process_time() - c0) / T, setup
 
 
 def _nnmhe_row(model: Any, ds: Any, x0: np.ndarray, quick: bool) -> str:
