@@ -155,3 +155,25 @@ def test_manager_makes_room_from_idle_scenes_and_refuses_when_all_are_open() -> 
     assert made[1].stopped and mgr.get(b.id) is None and mgr.get(c.id) is not None
     mgr.close()
     assert made[2].stopped and not mgr.list()
+
+
+def test_slider_moves_the_vehicle_and_recolours_the_wheels() -> None:
+    import viser
+    from estune.viz.scene import build_scene, motion_from_columns, slip_color
+
+    t = np.linspace(0.0, 1.0, 101)
+    v = np.full(101, 5.0)
+    spin = np.where(t < 0.5, 5.0, 10.0) / 0.3  # FL spins at twice the road speed after 0.5 s
+    cols = {"v": v, "omega1": spin, **{f"omega{i}": v / 0.3 for i in (2, 3, 4)}}
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        h = build_scene(server, motion_from_columns("ev_longitudinal", t, cols), "test")
+        assert server.get_host() == "127.0.0.1"
+        np.testing.assert_allclose(h.vehicle.position, (0.0, 0.0, 0.0), atol=1e-9)
+        assert tuple(h.wheels[0].color) == slip_color(0.0)
+        h.slider.value = 0.8
+        np.testing.assert_allclose(h.vehicle.position[0], 4.0, atol=1e-6)  # 5 m/s × 0.8 s
+        assert tuple(h.wheels[0].color) == slip_color(0.5) == (220, 0, 40)  # past SLIP_RED
+        assert tuple(h.wheels[1].color) == slip_color(0.0)
+    finally:
+        server.stop()

@@ -11,7 +11,7 @@ const PAGES = [
   { hash: "#/datasets", ready: '[data-testid="dataset-list"], .state-empty' },
   { hash: "#/datasets?name=battery-soc-sim", ready: '[data-testid="dataset-detail"], .state-error' },
   { hash: "#/recording", ready: ".state-empty" },
-  { hash: "#/scene", ready: ".notavailable" },
+  { hash: "#/scene", ready: ".state-empty" },
 ];
 
 let server;

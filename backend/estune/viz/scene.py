@@ -119,7 +119,17 @@ def _yaw(angle: float) -> tuple[float, float, float, float]:
     return (float(np.cos(angle / 2)), 0.0, 0.0, float(np.sin(angle / 2)))
 
 
-def build_scene(server: Any, motion: VehicleMotion, title: str) -> None:
+@dataclass
+class SceneHandles:
+    """What ``build_scene`` drew, for callers that drive or inspect the scene."""
+
+    motion: VehicleMotion  # the decimated motion the slider steps through
+    slider: Any
+    vehicle: Any
+    wheels: list[Any]
+
+
+def build_scene(server: Any, motion: VehicleMotion, title: str) -> SceneHandles:
     """Draw ``motion`` on a viser server (z up): path, body, wheels and a time slider."""
     m = decimate(motion)
     scene = server.scene
@@ -167,6 +177,12 @@ def build_scene(server: Any, motion: VehicleMotion, title: str) -> None:
         show(int(np.clip(np.searchsorted(m.t, slider.value), 0, len(m.t) - 1)))
 
     show(0)
+    # start looking at the vehicle from behind and above its first position
+    x0, y0, c0 = float(m.x[0]), float(m.y[0]), float(np.cos(m.psi[0]))
+    s0 = float(np.sin(m.psi[0]))
+    server.initial_camera.position = (x0 - 10 * c0 + 6 * s0, y0 - 10 * s0 - 6 * c0, 6.0)
+    server.initial_camera.look_at = (x0, y0, 0.5)
+    return SceneHandles(m, slider, vehicle, [w for _, w in wheels])
 
 
 def start_server(motion: VehicleMotion, title: str) -> Any:
