@@ -316,3 +316,24 @@ def test_executor_failure_puts_runs_back_in_the_queue(tmp_path: Path) -> None:
     assert {r.status for r in run_rows(m, job_id)} == {"pending"}
     m._executor = Inline()  # the cluster is back
     assert run_until_done(m, job_id) == "succeeded"
+
+
+def test_websocket_client_leaving_unsubscribes(client: Any) -> None:
+    from estune.execution.manager import JobManager
+
+    svc = client.app.state.service
+    original = JobManager._dispatch
+    JobManager._dispatch = lambda self: None  # keep the job queued while we watch
+    try:
+        job = client.post("/api/jobs", json={"yaml": JOB_YAML}).json()
+        with client.websocket_connect(f"/api/jobs/{job['id']}/events") as ws:
+            assert ws.receive_json()["type"] == "snapshot"
+            ws.send_text("hello")  # client messages are ignored
+            svc.events.publish(job["id"], {"type": "log", "message": "x"})
+            assert ws.receive_json()["message"] == "x"
+        deadline = time.monotonic() + 10
+        while svc.events._subs.get(job["id"]) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not svc.events._subs.get(job["id"])
+    finally:
+        JobManager._dispatch = original

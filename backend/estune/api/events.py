@@ -88,13 +88,27 @@ async def job_events(ws: WebSocket, job_id: str) -> None:
         if row["status"] in JOB_FINAL:
             await ws.close()
             return
-        while True:
-            event = await q.get()
-            await ws.send_text(dumps(event).decode())
-            if event.get("type") == "status" and event.get("status") in JOB_FINAL:
-                await ws.close()
-                return
-    except WebSocketDisconnect:
+        # wait for the next event or for the client to go away, whichever comes first
+        recv: asyncio.Task[Any] = asyncio.create_task(ws.receive())
+        try:
+            while True:
+                get = asyncio.create_task(q.get())
+                done, _ = await asyncio.wait({get, recv}, return_when=asyncio.FIRST_COMPLETED)
+                if get in done:  # both may be done: never drop an event taken off the queue
+                    event = get.result()
+                    await ws.send_text(dumps(event).decode())
+                    if event.get("type") == "status" and event.get("status") in JOB_FINAL:
+                        await ws.close()
+                        return
+                else:
+                    get.cancel()
+                if recv in done:
+                    if recv.result().get("type") == "websocket.disconnect":
+                        return
+                    recv = asyncio.create_task(ws.receive())  # ignore client messages
+        finally:
+            recv.cancel()
+    except (WebSocketDisconnect, RuntimeError):  # the client left mid-send
         return
     finally:
         hub.unsubscribe(job_id, q)
