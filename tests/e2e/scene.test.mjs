@@ -1,5 +1,6 @@
 // 3-D view: start the scene of the bundled EV run, see viser's page in the iframe with its time
-// slider, leave the page and check the scene server was stopped (its port refuses connections).
+// slider, move the slider and see the scene's readout change, leave the page and check the scene
+// server was stopped (its port refuses connections).
 import assert from "node:assert/strict";
 import net from "node:net";
 import { after, before, test } from "node:test";
@@ -42,6 +43,12 @@ test("the EV scene opens in an iframe and stops when the page is left", async ()
     // viser's control panel with our slider
     await frame.getByText("time [s]").first().waitFor({ timeout: 60_000 });
     await page.waitForTimeout(1500);
+    // a click three quarters along the slider moves time on; the scene's slip readout follows
+    const before = await frame.getByText(/^slip FL/).first().textContent();
+    const box = await frame.locator(".mantine-Slider-root").first().boundingBox();
+    await page.mouse.click(box.x + box.width * 0.75, box.y + box.height / 2);
+    await frame.getByText(/^slip FL/).filter({ hasNotText: before }).first().waitFor({ timeout: 10_000 });
+    await page.waitForTimeout(500);
     await screenshot(page, "scene-ev");
     assert.deepEqual(problems, [], "no console errors");
     assert.ok(await portOpen(scene.port), "the scene server answers while the view is open");
