@@ -5,6 +5,7 @@ import { useEffect, useRef, useState } from "react";
 import { api, getToken } from "../api/client";
 import type { DatasetRow } from "../api/views";
 import { Empty, ErrorBox, Loading } from "../components/status";
+import { useQueryState } from "../router";
 import { useAsync } from "../useAsync";
 
 /** The models the server can draw in 3-D (estune.viz.scene.SCENE_MODELS). */
@@ -39,9 +40,11 @@ function stopScene(id: string, onLeave = false): void {
 export default function ScenePage() {
   const list = useAsync((signal) => api.get("/api/datasets", { signal }) as unknown as Promise<DatasetRow[]>, []);
   const choices = sceneDatasets(list.data ?? []);
-  const [source, setSource] = useState<"dataset" | "run">("dataset");
-  const [dataset, setDataset] = useState("");
-  const [runId, setRunId] = useState("");
+  // #/scene?run=<id> or ?dataset=<name> (links from other pages) pre-select the source
+  const [q] = useQueryState("scene");
+  const [source, setSource] = useState<"dataset" | "run">(q.get("run") ? "run" : "dataset");
+  const [dataset, setDataset] = useState(q.get("dataset") ?? "");
+  const [runId, setRunId] = useState(q.get("run") ?? "");
   const [scene, setScene] = useState<Scene | null>(null);
   const [starting, setStarting] = useState(false);
   const [error, setError] = useState<unknown>(null);
