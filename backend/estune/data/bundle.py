@@ -42,6 +42,10 @@ OPTIONAL: dict[str, tuple[str, int, float, dict[str, Any], str]] = {
     "landing-gear-drop-sim": (
         "landing-gear-drop", 0, 0.001, {},
         "Landing-gear drop test, 0.1 % noise (thesis chapter 6)."),
+    "tyre-sweep-sim": (
+        "tyre-sweep", 0, 0.01, {},
+        "Tyre rig sweeps (slip ratio, then slip angle) at three loads; forces from the Magic "
+        "Formula fitted to the FSAE TTC data (docs/results/tyre-fit), 1 % noise."),
 }
 
 

@@ -34,6 +34,7 @@ SIMULATORS: dict[str, str] = {
     "ev-friction": "estune.data.simulate:ev_friction",
     "battery-soc": "estune.data.simulate:battery_soc",
     "landing-gear-drop": "estune.data.simulate_landing_gear:drop_test",
+    "tyre-sweep": "estune.data.tyre_sweep:tyre_sweep",
 }
 
 
