@@ -93,6 +93,9 @@ def create_app(settings: Settings | None = None, *, start_jobs: bool = True) -> 
             yield
         finally:
             svc.jobs.stop()
+            scenes = getattr(app.state, "scenes", None)  # 3-D scene servers, if any started
+            if scenes is not None:
+                scenes.close()
             db.dispose()
 
     app = FastAPI(title="estune", version=estune.__version__, lifespan=lifespan,
