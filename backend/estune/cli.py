@@ -20,6 +20,7 @@ _GROUPS: list[tuple[str, str, str]] = [
     ("estune.experiments.cli", "app", ""),
     ("estune.api.cli", "app", ""),
     ("estune.tuning.cli", "app", ""),
+    ("estune.export.cli", "app", ""),
 ]
 
 

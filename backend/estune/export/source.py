@@ -1,0 +1,151 @@
+"""What to export: a tuning file, a stored tuning or a stored run, resolved to one request.
+
+A tuning file is JSON or YAML ``{model: NAME | {name, params, Ts, substeps}, dataset: NAME,
+config: {estimator: ..., ...}, metrics: {...}?, model_params: {...}?}`` (the shape the
+dashboard's "Save tuning" stores). Anything that is not a file is looked up in the service
+store (``ESTUNE_DATA_DIR`` / ``ESTUNE_DATABASE_URL``): a tuning by id or name, else a run by id.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+#: estimators with a C export path
+EXPORTABLE = ("ekf", "ukf")
+#: estimators whose export is planned (issue 9) but not written yet
+NOT_YET = ("mhe", "nnmhe")
+
+
+class ExportError(ValueError):
+    """A bad export request; the message starts with the field it concerns."""
+
+
+class NotExportableError(ExportError):
+    """The estimator has no export path (yet)."""
+
+
+@dataclass
+class ExportRequest:
+    """A tuned estimator to export, and where it came from."""
+
+    model: str
+    config: dict[str, Any]
+    dataset: str | None = None
+    model_params: dict[str, Any] = field(default_factory=dict)
+    Ts: float | None = None
+    substeps: int | None = None
+    metrics: dict[str, Any] | None = None
+    #: "file:<path>", "tuning:<id>" or "run:<id>"
+    origin: str = ""
+
+
+def check_exportable(estimator: str) -> None:
+    """Raise ``NotExportableError`` with a one-line reason unless ``estimator`` can be exported."""
+    if estimator in EXPORTABLE:
+        return
+    if estimator in NOT_YET:
+        raise NotExportableError(f"config.estimator: {estimator} export is not implemented yet "
+                            f"(C export exists for {', '.join(EXPORTABLE)})")
+    raise NotExportableError(f"config.estimator: {estimator or 'missing'!s} has no export path "
+                        f"(C export exists for {', '.join(EXPORTABLE)})")
+
+
+def from_dict(data: Any, origin: str) -> ExportRequest:
+    """Validate a tuning document into a request."""
+    if not isinstance(data, dict):
+        raise ExportError(f"{origin}: expected a mapping with model, dataset and config")
+    unknown = sorted(set(data) - {"model", "dataset", "config", "metrics", "model_params",
+                                  "name", "notes", "estimator", "id", "created_at"})
+    if unknown:
+        raise ExportError(f"{unknown[0]}: unknown field in {origin}")
+    model = data.get("model")
+    params = dict(data.get("model_params") or {})
+    Ts = substeps = None
+    if isinstance(model, dict):
+        extra = sorted(set(model) - {"name", "params", "Ts", "substeps"})
+        if extra:
+            raise ExportError(f"model.{extra[0]}: unknown field")
+        params.update(model.get("params") or {})
+        Ts, substeps = model.get("Ts"), model.get("substeps")
+        model = model.get("name")
+    if not isinstance(model, str) or not model:
+        raise ExportError("model: required (a model name or {name, params, Ts, substeps})")
+    config = data.get("config")
+    if not isinstance(config, dict):
+        raise ExportError("config: required (the estimator config, with its estimator field)")
+    dataset = data.get("dataset")
+    if dataset is not None and not isinstance(dataset, str):
+        raise ExportError("dataset: must be a dataset name")
+    metrics = data.get("metrics")
+    return ExportRequest(model=model, config=dict(config), dataset=dataset, model_params=params,
+                         Ts=None if Ts is None else float(Ts),
+                         substeps=None if substeps is None else int(substeps),
+                         metrics=metrics if isinstance(metrics, dict) else None, origin=origin)
+
+
+def read_file(path: Path) -> ExportRequest:
+    """A tuning JSON/YAML file."""
+    text = path.read_text()
+    try:
+        if path.suffix.lower() == ".json":
+            data = json.loads(text)
+        else:
+            import yaml
+
+            data = yaml.safe_load(text)
+    except Exception as exc:  # json.JSONDecodeError, yaml.YAMLError
+        raise ExportError(f"{path}: not valid JSON/YAML ({str(exc).splitlines()[0]})") from None
+    return from_dict(data, f"file:{path}")
+
+
+def from_store(key: str, database_url: str | None = None) -> ExportRequest:
+    """A stored tuning (id or name) or a stored run (id) of the service."""
+    from sqlalchemy import select
+
+    from estune.settings import get_settings
+    from estune.store.db import Database
+    from estune.store.tables import Job, Run, Tuning
+
+    url = database_url or get_settings().db_url
+    if url.startswith("sqlite:///") and not Path(url.removeprefix("sqlite:///")).exists():
+        # no service store yet: do not create one just to look a name up
+        raise ExportError(f"source: {key!r} is no tuning file, and there is no service store "
+                          f"({url}) with stored tunings or runs")
+    db = Database(url)
+    try:
+        with db.session() as s:
+            t = s.get(Tuning, key) or s.scalars(select(Tuning).where(Tuning.name == key)).first()
+            if t is not None:
+                return from_dict({"model": t.model, "dataset": t.dataset, "config": t.config,
+                                  "model_params": t.model_params, "metrics": t.metrics},
+                                 f"tuning:{t.id}")
+            r = s.get(Run, key)
+            if r is None:
+                raise ExportError(f"source: {key!r} is no tuning file, stored tuning or run")
+            if r.config is None:
+                raise ExportError(f"source: run {key} has no estimator config")
+            model: dict[str, Any] = {"name": r.model}
+            if r.job_id is not None:
+                job = s.get(Job, r.job_id)
+                spec_model = (job.spec or {}).get("model") if job is not None else None
+                if isinstance(spec_model, dict) and spec_model.get("name") == r.model:
+                    model = {k: v for k, v in spec_model.items()
+                             if k in ("name", "params", "Ts", "substeps") and v is not None}
+            metrics = (r.record or {}).get("metrics")
+            return from_dict({"model": model, "dataset": r.dataset, "config": r.config,
+                              "metrics": metrics}, f"run:{r.id}")
+    finally:
+        db.dispose()
+
+
+def resolve(source: str, database_url: str | None = None) -> ExportRequest:
+    """A tuning file path, else a stored tuning/run id (or tuning name)."""
+    path = Path(source)
+    if path.is_file():
+        return read_file(path)
+    if path.suffix.lower() in (".json", ".yaml", ".yml") or "/" in source:
+        raise ExportError(f"source: no such file {source}")
+    return from_store(source, database_url)

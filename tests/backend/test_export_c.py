@@ -1,0 +1,183 @@
+"""C export of tuned EKF/UKF: the exported C99, built with gcc -std=c99 -O2 -Wall -Werror,
+reproduces the Python filter on the bundled battery dataset; bad requests fail clearly."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import uuid
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from estune import estimators
+from estune.estimators.compiled import compiler
+from estune.export import ExportError, NotExportableError, resolve
+from estune.export.c_export import CFLAGS, GEN, PREFIX, export_c, prepare
+from estune.export.cli import app
+from typer.testing import CliRunner
+
+needs_cc = pytest.mark.skipif(compiler() is None, reason="no C compiler")
+
+BATTERY = {"model": {"name": "battery"}, "dataset": "battery-soc-sim",
+           "metrics": {"rmse": {"SOC": 1.0e-3}}}
+EKF = {"estimator": "ekf", "x0": [0.0, 0.9, 0.05, 0.05, 500.0],
+       "P0": [1.0e-4, 1.0e-4, 1.0e-4, 1.0e-4, 1.0e+6],
+       "Q": [1.0e-10, 1.0e-12, 1.0e-10, 1.0e-10, 1.0e-2], "R": [1.0e-6]}
+UKF = {"estimator": "ukf", "sigma_points": "merwe", "alpha": 0.5, "x0": EKF["x0"],
+       "P0": EKF["P0"], "Q": EKF["Q"], "R": [1.0e-6]}
+
+
+def _tuning_file(tmp_path: Path, config: dict[str, Any], **extra: Any) -> Path:
+    path = tmp_path / f"tuning-{config['estimator']}.json"
+    path.write_text(json.dumps({**BATTERY, "config": config, **extra}))
+    return path
+
+
+def _build_and_run(export_dir: Path, csv: str = "data.csv") -> np.ndarray:
+    """Compile the export with the issue's flags (not its Makefile) and run the example."""
+    cc = compiler()
+    assert cc is not None
+    for src in (f"{PREFIX}.c", f"{GEN}.c", "example.c"):
+        subprocess.run([cc, *CFLAGS, "-c", src], cwd=export_dir, check=True,
+                       capture_output=True)
+    subprocess.run([cc, *CFLAGS, "-o", "example", "example.o", f"{PREFIX}.o", f"{GEN}.o",
+                    "-lm"], cwd=export_dir, check=True, capture_output=True)
+    proc = subprocess.run(["./example", csv], cwd=export_dir, check=True,
+                          capture_output=True, text=True)
+    rows = proc.stdout.strip().splitlines()
+    return np.array([[float(v) for v in r.split(",")] for r in rows[1:]])
+
+
+def _assert_matches_python(out: np.ndarray, src: Path) -> None:
+    p = prepare(resolve(str(src)))
+    trace = estimators.run(p.model, p.dataset, p.config)
+    assert out.shape == (trace.T, p.model.nx + 2)
+    np.testing.assert_array_equal(out[:, 0], np.arange(trace.T))
+    X = out[:, 1:-1]
+    scale = np.maximum(np.abs(trace.x_hat).max(axis=0), 1e-300)
+    err = np.abs(X - trace.x_hat) / scale
+    assert err.max() <= 1e-9, f"max relative deviation {err.max():.3g} per state {err.max(0)}"
+    assert trace.status is not None
+    np.testing.assert_array_equal(out[:, -1].astype(int), trace.status)
+    # the filter moved away from its prior: a broken step would not pass by accident
+    assert np.abs(trace.x_hat[-1] - trace.x_hat[0]).max() > 1e-3
+
+
+@needs_cc
+@pytest.mark.parametrize("config", [EKF, UKF], ids=["ekf", "ukf"])
+def test_exported_c_reproduces_python(tmp_path: Path, config: dict[str, Any]) -> None:
+    src = _tuning_file(tmp_path, config)
+    out_dir = tmp_path / "export"
+    manifest = export_c(resolve(str(src)), out_dir, measure=False)
+    out = _build_and_run(out_dir)
+    _assert_matches_python(out, src)
+    assert manifest["estimator"] == config["estimator"]
+    assert manifest["config"]["Q"] == config["Q"]
+
+
+@needs_cc
+def test_missing_measurements_match_python(tmp_path: Path) -> None:
+    """NaN measurement channels are masked the same way in C as in Python."""
+    from estune.data.registry import load_dataset, save_dataset
+
+    ds = load_dataset("battery-soc-sim")
+    Z = np.array(ds.Z, float)
+    Z[5:40:3] = np.nan
+    holed = type(ds)(**{**{f: getattr(ds, f) for f in ("t", "U", "input_names",
+                                                       "output_names", "X", "state_names",
+                                                       "units", "provenance", "meta")},
+                        "name": "battery-holes", "Z": Z})
+    save_dataset(holed)
+    src = tmp_path / "t.json"
+    src.write_text(json.dumps({**BATTERY, "dataset": "battery-holes", "config": EKF}))
+    export_c(resolve(str(src)), tmp_path / "e", measure=False)
+    out = _build_and_run(tmp_path / "e")
+    assert np.all(out[5:40:3, -1].astype(int) & 32)
+    _assert_matches_python(out, src)
+
+
+@needs_cc
+def test_export_files_manifest_and_measured_readme(tmp_path: Path) -> None:
+    from estune.data.registry import load_dataset
+
+    src = _tuning_file(tmp_path, EKF)
+    out_dir = tmp_path / "export"
+    result = CliRunner().invoke(app, [str(src), "--target", "c", "--out", str(out_dir)])
+    assert result.exit_code == 0, result.output
+    for f in (f"{PREFIX}.h", f"{PREFIX}.c", f"{GEN}.c", f"{GEN}.h", "example.c", "Makefile",
+              "README.md", "manifest.json", "data.csv"):
+        assert (out_dir / f).is_file(), f
+    manifest = json.loads((out_dir / "manifest.json").read_text())
+    ds = load_dataset("battery-soc-sim")
+    assert manifest["dataset"] == {"name": "battery-soc-sim", "checksum": ds.checksum(),
+                                   "samples": len(ds.t)}
+    assert manifest["config"]["P0"] == EKF["P0"] and manifest["metrics"] == BATTERY["metrics"]
+    assert manifest["model"]["params"]["C_n"] == ds.meta["model_params"]["battery"]["C_n"]
+    m = manifest["measured"]
+    assert m["text_bytes"] > 0 and m["stack_bytes"] > 0 and m["step_ns"] > 0
+    readme = (out_dir / "README.md").read_text()
+    assert f"{m['text_bytes']} bytes of .text" in readme and "stack use" in readme
+    header = (out_dir / f"{PREFIX}.h").read_text()
+    assert "[1] SOC" in header and "U_t [V]" in header and "malloc" not in (
+        out_dir / f"{PREFIX}.c").read_text()
+    # the Makefile builds with the same strict flags
+    proc = subprocess.run(["make", "-s", "example"], check=False, cwd=out_dir, capture_output=True,
+                          text=True)
+    assert proc.returncode == 0, proc.stderr
+
+
+def test_stored_tuning_resolves(tmp_path: Path) -> None:
+    from estune.store.db import Database
+    from estune.store.tables import Tuning
+
+    url = f"sqlite:///{tmp_path / 'estune.db'}"
+    db = Database(url)
+    with db.session() as s:
+        s.add(Tuning(id=uuid.uuid4().hex, name="battery ekf", model="battery",
+                     estimator="ekf", dataset="battery-soc-sim", config=EKF,
+                     model_params={"eta": 0.99}, metrics={"rmse": {"SOC": 2e-3}}))
+    db.dispose()
+    req = resolve("battery ekf", database_url=url)
+    assert req.model == "battery" and req.dataset == "battery-soc-sim"
+    assert req.config == EKF and req.model_params == {"eta": 0.99}
+    assert req.origin.startswith("tuning:")
+    with pytest.raises(ExportError, match="no tuning file, stored tuning or run"):
+        resolve("no-such-tuning", database_url=url)
+
+
+@pytest.mark.parametrize(("estimator", "code", "needle"), [
+    ("mhe", 2, "mhe export is not implemented yet"),
+    ("nnmhe", 2, "nnmhe export is not implemented yet"),
+    ("ls", 2, "ls has no export path"),
+])
+def test_unexportable_estimators_fail_in_one_line(tmp_path: Path, estimator: str, code: int,
+                                                  needle: str) -> None:
+    src = _tuning_file(tmp_path, {"estimator": estimator})
+    result = CliRunner().invoke(app, [str(src), "--out", str(tmp_path / "x")])
+    assert result.exit_code == code
+    assert needle in result.output and len(result.output.strip().splitlines()) == 1
+    assert not (tmp_path / "x").exists()
+    with pytest.raises(NotExportableError):
+        prepare(resolve(str(src)))
+
+
+@pytest.mark.parametrize(("args", "needle"), [
+    (["no-such-run"], "'no-such-run' is no tuning file"),
+    (["missing.yaml"], "no such file missing.yaml"),
+    (["{src}", "--dataset", "no-such-dataset"], "dataset:"),
+    (["{src}", "--target", "onnx"], "--target: 'onnx' is not implemented yet"),
+])
+def test_bad_requests_fail_in_one_line(tmp_path: Path, args: list[str], needle: str) -> None:
+    src = _tuning_file(tmp_path, EKF)
+    argv = [a.replace("{src}", str(src)) for a in args] + ["--out", str(tmp_path / "x")]
+    result = CliRunner().invoke(app, argv)
+    assert result.exit_code != 0
+    assert needle in result.output and len(result.output.strip().splitlines()) == 1
+
+
+def test_bad_config_names_the_field(tmp_path: Path) -> None:
+    src = _tuning_file(tmp_path, {**EKF, "R": [-1.0]})
+    with pytest.raises(ExportError, match=r"^config\.R"):
+        prepare(resolve(str(src)))
