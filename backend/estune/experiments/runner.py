@@ -46,6 +46,7 @@ JOB_KINDS: dict[str, str] = {
     "nnmhe": "estune.experiments.nnmhe_job:run_nnmhe_job",
     "window_sweep": "estune.experiments.window_sweep_job:run_window_sweep_job",
     "control": "estune.experiments.control_job:run_control_job",
+    "tuning": "estune.experiments.tuning_job:run_tuning_job",
 }
 
 Progress = Callable[[int, int, "RunResult"], None]

@@ -1,0 +1,259 @@
+"""Job kind ``tuning``: tune one estimator automatically and compare it with hand tunings.
+
+The job's dataset × first noise level × seeds are the tuning realisations; the comparison is
+repeated on held-out realisations (fresh seeds) so a tuning that only fits its own noise
+draws shows. The job's ``estimators`` are the hand tunings compared against. Options::
+
+    options:
+      tune:                      # estune.tuning.TuneConfig; 'base' may name a hand tuning
+        estimator: ekf
+        base: EKF thesis         # label of an estimators entry, or a config mapping
+        spread: 1000
+        overrides: {"Q[1]": {fixed: 1.0e-12}}
+        n_trials: 200
+        objective: {kind: armse} # variables / armse_last default to the job's metrics
+      eval_realisations: 5       # held-out realisations (seeds after the tuning seeds)
+      fresh: false               # delete a stored study of the same name first
+
+Writes ``results.json`` (kind ``tuning``: the study, every trial, the comparison) and
+``report.md``; returns one record per (tuning, realisation set) for the CLI summary.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from .spec import JobError, JobSpec, format_validation_error
+
+
+class TuningOptions(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    tune: dict[str, Any]
+    eval_realisations: int = Field(default=0, ge=0, le=1000)
+    fresh: bool = False
+
+
+def _options(job: JobSpec) -> tuple[TuningOptions, Any]:
+    from estune.tuning import TuneConfig
+
+    try:
+        opts = TuningOptions.model_validate(job.options)
+    except ValidationError as exc:
+        raise JobError(format_validation_error(exc, "options")) from None
+    raw = dict(opts.tune)
+    base = raw.get("base")
+    if isinstance(base, str):
+        entry = next((e for e in job.estimators if e.label == base), None)
+        if entry is None:
+            raise JobError(f"options.tune.base: no estimators entry labelled {base!r}")
+        raw["base"] = dict(entry.config)
+        raw.setdefault("estimator", entry.estimator)
+    obj = dict(raw.get("objective") or {})
+    if obj.get("kind", "armse") == "armse":
+        obj.setdefault("variables", list(job.metrics.variables))
+    obj.setdefault("armse_last", job.metrics.armse_last)
+    raw["objective"] = obj
+    raw.setdefault("study_name", job.job)
+    try:
+        tune = TuneConfig.model_validate(raw)
+    except ValidationError as exc:
+        raise JobError(format_validation_error(exc, "options.tune")) from None
+    return opts, tune
+
+
+def build_problem(job: JobSpec, estimator: str, seeds: list[int]) -> Any:
+    """Model, realisations and initial estimates of ``seeds`` (first noise level)."""
+    from estune.estimators.base import EstimatorConfig, initial_state
+    from estune.tuning import Problem
+
+    from .runner import build_dataset, build_model, draw_x0
+
+    noise = job.noise[0]
+    datasets = [build_dataset(job.dataset, noise, s, job.limits.max_samples) for s in seeds]
+    model = build_model(job.model, datasets[0])
+    x0s: list[Any] = []
+    default = EstimatorConfig(estimator=estimator)  # config.x0 None: truth, else nominal
+    for ds, s in zip(datasets, seeds, strict=True):
+        x0 = draw_x0(job.x0, model, ds, s)
+        x0s.append(x0 if x0 is not None else initial_state(model, ds, default))
+    return Problem(model=model, datasets=datasets, x0s=x0s, estimator=estimator)
+
+
+def _hand_config(entry: Any, problem: Any) -> dict[str, Any]:
+    """A hand tuning's config; ``match_noise`` sets R from the simulated noise (mean std of
+    the realisations: one config serves the whole batch)."""
+    from .runner import noise_std_of
+
+    cfg = dict(entry.config)
+    if entry.match_noise:
+        stds = [noise_std_of(ds, problem.model) for ds in problem.datasets]
+        cfg["R"] = [max(float(sum(c) / len(c)) ** 2, entry.noise_floor)
+                    for c in zip(*stds, strict=True)]
+    return cfg
+
+
+def run_tuning_job(job: JobSpec, out_dir: Path | None, progress: Any = None,
+                   executor: Any = None) -> list[dict[str, Any]]:
+    from estune.tuning import evaluate, run_study
+    from estune.tuning.study import delete_study
+
+    from .runner import _atomic_write, _clean
+
+    opts, tune = _options(job)
+    seeds = job.seed_list
+    held = [seeds[-1] + 1 + k for k in range(opts.eval_realisations)]
+    problem = build_problem(job, tune.estimator, seeds)
+    if opts.fresh:
+        delete_study(tune)
+
+    def on_trial(number: int, ev: Any) -> None:
+        if progress is not None:
+            progress(number + 1, tune.n_trials, {"status": "ok", "trial": number,
+                                                 "value": ev.value})
+
+    try:
+        study = run_study(problem, tune, progress=on_trial)
+    except ValueError as exc:
+        raise JobError(f"options.tune.{exc}" if ":" in str(exc) else f"options.tune: {exc}") \
+            from None
+    sets = {"tuning": problem}
+    if held:
+        sets["held-out"] = build_problem(job, tune.estimator, held)
+    candidates: list[tuple[str, str, Any]] = [
+        (f"{tune.estimator.upper()} auto-tuned", tune.estimator, study.best_config)]
+    candidates += [(e.label, e.estimator, e) for e in job.estimators]
+    records, comparison = [], []
+    for set_name, prob in sets.items():
+        for label, est, cfg in candidates:
+            p = prob if est == tune.estimator else _with_estimator(prob, est)
+            config = cfg if isinstance(cfg, dict) else _hand_config(cfg, p)
+            ev = evaluate(p, tune.objective, config, study.reference)
+            row = {"label": label, "estimator": est, "set": set_name,
+                   "realisations": len(p.datasets), "score": ev.value,
+                   "raw": ev.details.get("raw"), "error": ev.details.get("error"),
+                   "time_per_sample_s": ev.time_per_sample_s, "config": config}
+            comparison.append(row)
+            records.append({"run_id": f"{job.job}-{set_name}-{label}",
+                            "status": "ok" if ev.finite else "failed",
+                            "reason": ev.details.get("error", ""), "estimator": est,
+                            "label": label, "noise": job.noise[0], "seed": seeds[0],
+                            "metrics": {tune.objective.kind: ev.details.get("raw"),
+                                        "score": ev.value,
+                                        "time_per_sample_s": ev.time_per_sample_s}})
+    if out_dir is not None:
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        doc = {"job": job.job, "title": job.title, "kind": job.kind,
+               "reproduces": job.reproduces, "spec": job.model_dump(mode="json"),
+               "tune": tune.model_dump(mode="json"),
+               "study": {"name": study.study_name, "storage": _storage_label(tune),
+                         "n_trials": len(study.trials), "new_trials": study.new_trials,
+                         "wall_s": study.wall_s, "space": study.space,
+                         "reference": study.reference, "best_value": study.best_value,
+                         "best": study.best_details, "best_config": study.best_config,
+                         "pareto": study.pareto},
+               "tuning_seeds": seeds, "held_out_seeds": held,
+               "comparison": comparison, "trials": study.trials, "runs": records}
+        _atomic_write(out / "results.json", json.dumps(_clean(doc), indent=1, allow_nan=False))
+        figs = _figure(study, out)
+        (out / "report.md").write_text(_report(job, tune, study, comparison, seeds, held, figs))
+    return records
+
+
+def _with_estimator(problem: Any, estimator: str) -> Any:
+    from dataclasses import replace
+
+    return replace(problem, estimator=estimator, cache={})
+
+
+def _figure(study: Any, out: Path) -> list[str]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    vals = [(t["number"], t["value"]) for t in study.trials
+            if t["state"] == "COMPLETE" and t["value"] is not None
+            and math.isfinite(t["value"])]
+    if not vals:
+        return []
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    n, v = zip(*vals, strict=True)
+    ax.semilogy(n, v, ".", alpha=0.5, label="trial")
+    best, run = [], math.inf
+    for x in v:
+        run = min(run, x)
+        best.append(run)
+    ax.semilogy(n, best, "-", label="best so far")
+    ax.axhline(1.0, color="k", lw=0.8, ls="--", label="base config")
+    ax.set_xlabel("trial")
+    ax.set_ylabel("objective (relative to base)")
+    ax.legend()
+    fig.tight_layout()
+    path = out / "tuning_history.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return [path.name]
+
+
+def _storage_label(tune: Any) -> str:
+    """The storage as given; the default is named, not spelled as this machine's path."""
+    return f"`{tune.storage}`" if tune.storage else "`tuning.db` in ESTUNE_DATA_DIR"
+
+
+def _fmt(x: Any) -> str:
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return "–"
+    return f"{x:.4g}" if isinstance(x, float) else str(x)
+
+
+def _report(job: JobSpec, tune: Any, study: Any, comparison: list[dict[str, Any]],
+            seeds: list[int], held: list[int], figs: list[str]) -> str:
+    states: dict[str, int] = {}
+    for t in study.trials:
+        states[t["state"]] = states.get(t["state"], 0) + 1
+    variables = list(tune.objective.variables)
+    lines = [f"# {job.title or job.job}", "", job.description.strip(), "",
+             f"Study `{study.study_name}`: {len(study.trials)} trials "
+             f"({', '.join(f'{v} {k.lower()}' for k, v in sorted(states.items()))}), "
+             f"{study.new_trials} run in this call in {study.wall_s:.1f} s wall "
+             f"(sampler {tune.sampler}, seed {tune.seed}; storage {_storage_label(tune)}).",
+             f"Objective `{tune.objective.kind}`"
+             + (f" of {', '.join(variables)} (Monte Carlo ARMSE over the last "
+                f"{tune.objective.armse_last + 1} samples, geometric mean of the ratios to "
+                f"the base config's)" if tune.objective.kind == "armse" else "")
+             + f"; tuning realisations: seeds {seeds}"
+             + (f"; held-out realisations: seeds {held}." if held else "."), "",
+             "## Auto-tuned vs hand tunings", "",
+             "| set | tuning | score (lower is better) | "
+             + " | ".join(f"ARMSE {v}" for v in variables) + " | time/sample [s] |",
+             "|---|---|---|" + "---|" * len(variables) + "---|"]
+    for r in comparison:
+        raw = r.get("raw") or {}
+        lines.append(f"| {r['set']} | {r['label']} | {_fmt(r['score'])} | "
+                     + " | ".join(_fmt(raw.get(v)) for v in variables)
+                     + f" | {_fmt(r['time_per_sample_s'])} |")
+    lines += ["", "Score 1 = the base config's error on the tuning realisations.", "",
+              "## Best config", "", "```json",
+              json.dumps(study.best_config, indent=1), "```", "",
+              "## Search space", "", "| parameter | kind | low | high | log |",
+              "|---|---|---|---|---|"]
+    for p in study.space:
+        lines.append(f"| {p['name']} | {p['kind']} | {_fmt(p.get('low'))} | "
+                     f"{_fmt(p.get('high'))} | {p.get('log', '')} |")
+    lines += ["", "## Trial history (best so far)", "", "| after trial | best score |",
+              "|---|---|"]
+    run = math.inf
+    marks = {1, 5, 10, 20, 50, 100, 200, 500, 1000, len(study.trials)}
+    for k, t in enumerate(study.trials, start=1):
+        if t["state"] == "COMPLETE" and t["value"] is not None:
+            run = min(run, t["value"])
+        if k in marks:
+            lines.append(f"| {k} | {_fmt(run)} |")
+    lines += ["", *[f"![tuning history]({f})" for f in figs], ""]
+    return "\n".join(lines)

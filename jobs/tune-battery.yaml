@@ -1,0 +1,62 @@
+# Issue 8: automatic tuning of the battery EKF on the thesis's Table 9.2 experiment (same cell,
+# current, noise and initial estimate as jobs/battery-soc-sim.yaml), compared with the thesis's
+# hand tuning ("EKF thesis", eqs. 9-3 to 9-5) and the noise-matched hand tuning. The study
+# searches P0, Q and R log-uniformly within 10^±3 of the thesis tuning, on 5 realisations;
+# the comparison is repeated on 5 held-out realisations (seeds 5-9).
+job: tune-battery
+title: "Auto-tuned battery EKF vs the thesis hand tuning (T9.2 setting)"
+description: >-
+  Plant: Thevenin cell with the OCV fitted to NASA RW26, truth R_s 0.055 → 0.060 Ω, R_p
+  0.045 → 0.040 Ω, C_p 1500 → 1700 F, random-walk current for 9 h at Ts = 10 s, voltage noise
+  ≈ 1.1 mV; x0 = [0, 0.9, 0.05, 0.05, 500]. Objective: ARMSE of U_p, SOC, R_s, R_p, C_p, U_t
+  (last 101 samples, over the realisations), as ratios to the thesis tuning's.
+kind: tuning
+reproduces: []
+model:
+  name: battery
+  Ts: 10.0
+dataset:
+  simulate: battery-soc
+  options:
+    duration: 32400.0
+    soc0: 0.9
+    R_s: [0.055, 0.060]
+    R_p: [0.045, 0.040]
+    C_p: [1500.0, 1700.0]
+noise: [0.0003]
+realisations: 5
+x0:
+  fixed: [0.0, 0.9, 0.05, 0.05, 500.0]
+estimators:
+  - estimator: ekf
+    label: EKF thesis
+    config:
+      P0: [0.1, 0.01, 1.0e-5, 1.0e-5, 1.0e+4]
+      Q: [1.0e-2, 1.0e-12, 1.0e-6, 1.0e-6, 1.0e-2]
+      R: [1.0e-3]
+  - estimator: ekf
+    label: EKF noise-matched
+    match_noise: true
+    config:
+      P0: [1.0e-4, 1.0e-4, 1.0e-4, 1.0e-4, 1.0e+6]
+      Q: [1.0e-10, 1.0e-12, 1.0e-10, 1.0e-10, 1.0e-2]
+      R: [1.0]
+metrics:
+  variables: [U_p, SOC, R_s, R_p, C_p, U_t]
+  armse_last: 100
+options:
+  tune:
+    estimator: ekf
+    base: EKF thesis
+    spread: 1000.0
+    # SOC is integrated exactly by the model: its process noise stays below 1e-8
+    overrides:
+      "Q[1]": {low: 1.0e-16, high: 1.0e-8}
+    n_trials: 200
+    sampler: tpe
+    seed: 0
+    prune_chunks: 1
+  eval_realisations: 5
+quick:
+  realisations: 2
+  options: {duration: 7200.0}
