@@ -147,6 +147,27 @@ def test_stored_tuning_resolves(tmp_path: Path) -> None:
         resolve("no-such-tuning", database_url=url)
 
 
+def test_stored_run_resolves_with_its_job_model(tmp_path: Path) -> None:
+    from estune.store.db import Database
+    from estune.store.tables import Job, Run
+
+    url = f"sqlite:///{tmp_path / 'estune.db'}"
+    db = Database(url)
+    with db.session() as s:
+        s.add(Job(id="a" * 32, name="battery", spec={"model": {"name": "battery", "Ts": 10.0,
+                                                               "params": {"eta": 0.98}}},
+                  time_limit_s=60.0, software_version="test"))
+        s.flush()
+        s.add(Run(id="run-1", job_id="a" * 32, run_id="r1", estimator="ekf", model="battery",
+                  dataset="battery-soc-sim", config=EKF, status="ok",
+                  record={"metrics": {"rmse": {"SOC": 3e-3}}}))
+    db.dispose()
+    req = resolve("run-1", database_url=url)
+    assert (req.model, req.Ts, req.model_params) == ("battery", 10.0, {"eta": 0.98})
+    assert req.metrics == {"rmse": {"SOC": 3e-3}} and req.origin == "run:run-1"
+    assert prepare(req).model.p.eta == 0.98
+
+
 @pytest.mark.parametrize(("estimator", "code", "needle"), [
     ("mhe", 2, "mhe export is not implemented yet"),
     ("nnmhe", 2, "nnmhe export is not implemented yet"),
@@ -181,3 +202,50 @@ def test_bad_config_names_the_field(tmp_path: Path) -> None:
     src = _tuning_file(tmp_path, {**EKF, "R": [-1.0]})
     with pytest.raises(ExportError, match=r"^config\.R"):
         prepare(resolve(str(src)))
+
+
+def _client(tmp_path: Path) -> Any:
+    from estune.api.app import create_app
+    from estune.settings import Settings
+    from fastapi.testclient import TestClient
+
+    return TestClient(create_app(Settings(data_dir=tmp_path / "estune-data",
+                                          frontend_dist=tmp_path / "none"), start_jobs=False))
+
+
+def test_api_exports_a_zip_of_the_same_files(tmp_path: Path) -> None:
+    import io
+    import zipfile
+
+    with _client(tmp_path) as c:
+        r = c.post("/api/exports", json={"tuning": {**BATTERY, "config": EKF}})
+        assert r.status_code == 200, r.text
+        assert r.headers["content-type"] == "application/zip"
+        assert "estune-ekf-battery.zip" in r.headers["content-disposition"]
+        names = zipfile.ZipFile(io.BytesIO(r.content)).namelist()
+        assert f"estune-ekf-battery/{PREFIX}.h" in names
+        assert f"estune-ekf-battery/{GEN}.c" in names
+        assert "estune-ekf-battery/manifest.json" in names
+        saved = c.post("/api/tunings", json={"name": "t1", "model": "battery",
+                                             "dataset": "battery-soc-sim", "config": UKF})
+        assert saved.status_code == 201, saved.text
+        r = c.post("/api/exports", json={"source": "t1"})
+        assert r.status_code == 200, r.text
+        assert "estune-ukf-battery.zip" in r.headers["content-disposition"]
+
+
+@pytest.mark.parametrize(("body", "status", "needle"), [
+    ({"source": "no-such-tuning"}, 404, "source:"),
+    ({"tuning": {**BATTERY, "config": {"estimator": "mhe"}}}, 422, "not implemented yet"),
+    ({"tuning": {**BATTERY, "config": {"estimator": "rls"}}}, 422, "has no export path"),
+    ({"tuning": {**BATTERY, "config": EKF}, "dataset": "no-such"}, 400, "dataset:"),
+    ({"tuning": {"model": {"name": "battery", "params": [1]}, "config": EKF}}, 400,
+     "model.params"),
+    ({}, 422, "source:"),
+])
+def test_api_bad_exports_are_clear(tmp_path: Path, body: dict[str, Any], status: int,
+                                   needle: str) -> None:
+    with _client(tmp_path) as c:
+        r = c.post("/api/exports", json=body)
+    assert r.status_code == status, r.text
+    assert needle in r.json()["detail"]

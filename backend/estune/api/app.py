@@ -119,8 +119,10 @@ def create_app(settings: Settings | None = None, *, start_jobs: bool = True) -> 
         app.include_router(router, prefix="/api", max_body_size=upload_limit
                            if id(router) in UPLOAD_ROUTERS else None)
     from . import events
+    from .routes import exports
 
     app.include_router(events.router, prefix="/api")
+    app.include_router(exports.router, prefix="/api")
 
     @app.get("/api/health", tags=["meta"])
     def health() -> dict[str, Any]:

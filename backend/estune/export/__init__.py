@@ -4,6 +4,12 @@
 UKF (CasADi code generation of the filter's own symbolic step); ``source.resolve`` turns a
 tuning file, a stored tuning or a stored run into an ``ExportRequest``."""
 
-from .source import ExportError, ExportRequest, NotExportableError, resolve
+from .source import (
+    ExportError,
+    ExportRequest,
+    NotExportableError,
+    SourceNotFoundError,
+    resolve,
+)
 
-__all__ = ["ExportError", "ExportRequest", "NotExportableError", "resolve"]
+__all__ = ["ExportError", "ExportRequest", "NotExportableError", "SourceNotFoundError", "resolve"]

@@ -247,3 +247,19 @@ def _run(cmd: list[str], cwd: Path) -> str:
     if proc.returncode != 0:
         raise ExportError(f"build: {' '.join(cmd)} failed: {proc.stderr.strip()[:2000]}")
     return proc.stdout
+
+
+def export_zip(req: ExportRequest, measure: bool = False) -> tuple[bytes, dict[str, Any]]:
+    """The C export of ``req`` as a zip archive (files under one folder) and its manifest."""
+    import io
+    import zipfile
+
+    with tempfile.TemporaryDirectory(prefix="estune-export-") as tmp:
+        folder = Path(tmp) / "export"
+        manifest = export_c(req, folder, measure=measure)
+        buf = io.BytesIO()
+        root = f"estune-{manifest['estimator']}-{manifest['model']['name']}"
+        with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as zf:
+            for f in sorted(folder.iterdir()):
+                zf.write(f, f"{root}/{f.name}")
+    return buf.getvalue(), manifest

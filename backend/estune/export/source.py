@@ -23,6 +23,10 @@ class ExportError(ValueError):
     """A bad export request; the message starts with the field it concerns."""
 
 
+class SourceNotFoundError(ExportError):
+    """No tuning file, stored tuning or run of that name."""
+
+
 class NotExportableError(ExportError):
     """The estimator has no export path (yet)."""
 
@@ -62,14 +66,24 @@ def from_dict(data: Any, origin: str) -> ExportRequest:
     if unknown:
         raise ExportError(f"{unknown[0]}: unknown field in {origin}")
     model = data.get("model")
+    if not isinstance(data.get("model_params") or {}, dict):
+        raise ExportError("model_params: must be a mapping of parameter values")
     params = dict(data.get("model_params") or {})
     Ts = substeps = None
     if isinstance(model, dict):
         extra = sorted(set(model) - {"name", "params", "Ts", "substeps"})
         if extra:
             raise ExportError(f"model.{extra[0]}: unknown field")
+        if not isinstance(model.get("params") or {}, dict):
+            raise ExportError("model.params: must be a mapping of parameter values")
         params.update(model.get("params") or {})
         Ts, substeps = model.get("Ts"), model.get("substeps")
+        if Ts is not None and (isinstance(Ts, bool) or not isinstance(Ts, int | float)
+                               or not Ts > 0):
+            raise ExportError("model.Ts: must be a positive number of seconds")
+        if substeps is not None and (isinstance(substeps, bool) or not isinstance(substeps, int)
+                                     or substeps < 1):
+            raise ExportError("model.substeps: must be a positive integer")
         model = model.get("name")
     if not isinstance(model, str) or not model:
         raise ExportError("model: required (a model name or {name, params, Ts, substeps})")
@@ -101,44 +115,53 @@ def read_file(path: Path) -> ExportRequest:
     return from_dict(data, f"file:{path}")
 
 
-def from_store(key: str, database_url: str | None = None) -> ExportRequest:
-    """A stored tuning (id or name) or a stored run (id) of the service."""
-    from sqlalchemy import select
-
+def from_store(key: str, database_url: str | None = None, db: Any = None) -> ExportRequest:
+    """A stored tuning (id or name) or a stored run (id) of the service: in ``db`` (an open
+    ``estune.store.Database``), else in the store at ``database_url`` or the settings'."""
     from estune.settings import get_settings
     from estune.store.db import Database
-    from estune.store.tables import Job, Run, Tuning
 
+    if db is not None:
+        return _lookup(key, db)
     url = database_url or get_settings().db_url
     if url.startswith("sqlite:///") and not Path(url.removeprefix("sqlite:///")).exists():
         # no service store yet: do not create one just to look a name up
-        raise ExportError(f"source: {key!r} is no tuning file, and there is no service store "
-                          f"({url}) with stored tunings or runs")
-    db = Database(url)
+        raise SourceNotFoundError(f"source: {key!r} is no tuning file, and there is no "
+                                  f"service store ({url}) with stored tunings or runs")
+    own = Database(url)
     try:
-        with db.session() as s:
-            t = s.get(Tuning, key) or s.scalars(select(Tuning).where(Tuning.name == key)).first()
-            if t is not None:
-                return from_dict({"model": t.model, "dataset": t.dataset, "config": t.config,
-                                  "model_params": t.model_params, "metrics": t.metrics},
-                                 f"tuning:{t.id}")
-            r = s.get(Run, key)
-            if r is None:
-                raise ExportError(f"source: {key!r} is no tuning file, stored tuning or run")
-            if r.config is None:
-                raise ExportError(f"source: run {key} has no estimator config")
-            model: dict[str, Any] = {"name": r.model}
-            if r.job_id is not None:
-                job = s.get(Job, r.job_id)
-                spec_model = (job.spec or {}).get("model") if job is not None else None
-                if isinstance(spec_model, dict) and spec_model.get("name") == r.model:
-                    model = {k: v for k, v in spec_model.items()
-                             if k in ("name", "params", "Ts", "substeps") and v is not None}
-            metrics = (r.record or {}).get("metrics")
-            return from_dict({"model": model, "dataset": r.dataset, "config": r.config,
-                              "metrics": metrics}, f"run:{r.id}")
+        return _lookup(key, own)
     finally:
-        db.dispose()
+        own.dispose()
+
+
+def _lookup(key: str, db: Any) -> ExportRequest:
+    from sqlalchemy import select
+
+    from estune.store.tables import Job, Run, Tuning
+
+    with db.session() as s:
+        t = s.get(Tuning, key) or s.scalars(select(Tuning).where(Tuning.name == key)).first()
+        if t is not None:
+            return from_dict({"model": t.model, "dataset": t.dataset, "config": t.config,
+                              "model_params": t.model_params, "metrics": t.metrics},
+                             f"tuning:{t.id}")
+        r = s.get(Run, key)
+        if r is None:
+            raise SourceNotFoundError(f"source: {key!r} is no tuning file, stored tuning "
+                                      "or run")
+        if r.config is None:
+            raise ExportError(f"source: run {key} has no estimator config")
+        model: dict[str, Any] = {"name": r.model}
+        if r.job_id is not None:
+            job = s.get(Job, r.job_id)
+            spec_model = (job.spec or {}).get("model") if job is not None else None
+            if isinstance(spec_model, dict) and spec_model.get("name") == r.model:
+                model = {k: v for k, v in spec_model.items()
+                         if k in ("name", "params", "Ts", "substeps") and v is not None}
+        metrics = (r.record or {}).get("metrics")
+        return from_dict({"model": model, "dataset": r.dataset, "config": r.config,
+                          "metrics": metrics}, f"run:{r.id}")
 
 
 def resolve(source: str, database_url: str | None = None) -> ExportRequest:
@@ -147,5 +170,5 @@ def resolve(source: str, database_url: str | None = None) -> ExportRequest:
     if path.is_file():
         return read_file(path)
     if path.suffix.lower() in (".json", ".yaml", ".yml") or "/" in source:
-        raise ExportError(f"source: no such file {source}")
+        raise SourceNotFoundError(f"source: no such file {source}")
     return from_store(source, database_url)

@@ -131,6 +131,27 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/exports": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Create Export
+         * @description Export a tuned EKF/UKF as C99 (header, wrapper, CasADi-generated step, Makefile,
+         *     example, manifest, README) in a zip. MHE and NNMHE export are not implemented yet (422).
+         */
+        post: operations["create_export_api_exports_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/health": {
         parameters: {
             query?: never;
@@ -516,10 +537,50 @@ export interface components {
              */
             overwrite?: boolean;
         };
+        /** ExportIn */
+        ExportIn: {
+            /** Dataset */
+            dataset?: string | null;
+            /**
+             * Measure
+             * @default false
+             */
+            measure?: boolean;
+            /** Source */
+            source?: string | null;
+            /**
+             * Target
+             * @default c
+             * @constant
+             */
+            target?: "c";
+            tuning?: components["schemas"]["InlineTuning"] | null;
+        };
         /** HTTPValidationError */
         HTTPValidationError: {
             /** Detail */
             detail?: components["schemas"]["ValidationError"][];
+        };
+        /** InlineTuning */
+        InlineTuning: {
+            /** Config */
+            config: {
+                [key: string]: unknown;
+            };
+            /** Dataset */
+            dataset?: string | null;
+            /** Metrics */
+            metrics?: {
+                [key: string]: unknown;
+            } | null;
+            /** Model */
+            model: string | {
+                [key: string]: unknown;
+            };
+            /** Model Params */
+            model_params?: {
+                [key: string]: unknown;
+            } | null;
         };
         /**
          * JobSubmit
@@ -925,6 +986,39 @@ export interface operations {
                     "application/json": {
                         [key: string]: unknown;
                     }[];
+                };
+            };
+        };
+    };
+    create_export_api_exports_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["ExportIn"];
+            };
+        };
+        responses: {
+            /** @description the export as a zip archive */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/zip": unknown;
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
                 };
             };
         };

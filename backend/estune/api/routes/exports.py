@@ -1,0 +1,78 @@
+"""/api/exports: a tuned EKF/UKF (stored tuning, stored run or inline tuning) as a zip of
+portable C99 code (``estune.export``)."""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from fastapi import APIRouter, Depends, Response
+from pydantic import BaseModel, ConfigDict, Field
+
+from ..deps import Service, require_token, service
+from ..errors import ApiError
+
+router = APIRouter(prefix="/exports", tags=["exports"])
+
+
+class InlineTuning(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    #: a model name or {name, params, Ts, substeps}
+    model: str | dict[str, Any]
+    dataset: str | None = Field(default=None, pattern=r"^[a-z0-9][a-z0-9._-]{0,63}$")
+    #: estimator config; its ``estimator`` field selects the class
+    config: dict[str, Any]
+    model_params: dict[str, Any] | None = None
+    metrics: dict[str, Any] | None = None
+
+
+class ExportIn(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    #: id or name of a stored tuning, or a stored run id (give this or ``tuning``)
+    source: str | None = Field(default=None, max_length=200)
+    tuning: InlineTuning | None = None
+    #: the tuning dataset, overriding the source's
+    dataset: str | None = Field(default=None, pattern=r"^[a-z0-9][a-z0-9._-]{0,63}$")
+    target: Literal["c"] = "c"
+    #: build once on the server to put code size, stack use and step time in the README
+    measure: bool = False
+
+
+@router.post("", dependencies=[Depends(require_token)], response_class=Response,
+             responses={200: {"content": {"application/zip": {}},
+                              "description": "the export as a zip archive"}})
+def create_export(body: ExportIn, svc: Service = Depends(service)) -> Response:
+    """Export a tuned EKF/UKF as C99 (header, wrapper, CasADi-generated step, Makefile,
+    example, manifest, README) in a zip. MHE and NNMHE export are not implemented yet (422)."""
+    from estune.export.c_export import export_zip
+    from estune.export.source import (
+        ExportError,
+        NotExportableError,
+        SourceNotFoundError,
+        from_dict,
+        from_store,
+    )
+
+    if (body.source is None) == (body.tuning is None):
+        raise ApiError(422, "source: give exactly one of source (stored tuning or run) and "
+                       "tuning (inline)", field="source")
+    try:
+        if body.tuning is not None:
+            req = from_dict(body.tuning.model_dump(exclude_none=True), "request")
+        else:
+            assert body.source is not None
+            req = from_store(body.source, db=svc.db)
+        if body.dataset is not None:
+            req.dataset = body.dataset
+        data, manifest = export_zip(req, measure=body.measure)
+    except SourceNotFoundError as exc:
+        raise ApiError(404, str(exc), field="source") from None
+    except NotExportableError as exc:
+        raise ApiError(422, str(exc), field="config.estimator") from None
+    except ExportError as exc:
+        msg = str(exc)
+        raise ApiError(400, msg, field=msg.split(":", 1)[0]) from None
+    name = f"estune-{manifest['estimator']}-{manifest['model']['name']}.zip"
+    return Response(data, media_type="application/zip",
+                    headers={"Content-Disposition": f'attachment; filename="{name}"'})
