@@ -267,8 +267,10 @@ def test_artifact_writer_raising_fails_the_run_and_keeps_the_store_consistent(
     for r in run_rows(m, job_id):
         assert r.status == "failed" and r.error.startswith("artifact:")
         assert r.trace_path is None and r.record["status"] == "failed"
+    # only the job's documents (results.json, and report.md listing the failed runs as
+    # `estune run` does), never a partial trace
     leftovers = [p for p in m.artifacts.root.rglob("*") if p.is_file()
-                 and p.name != "results.json"]
+                 and p.name not in ("results.json", "report.md")]
     assert leftovers == []
 
 

@@ -391,13 +391,51 @@ class JobManager:
                               "error": error, "partial": _partial_trace(res)})
         return True
 
-    def _store_whole_job(self, unit: _Unit, records: list[dict[str, Any]]) -> None:
+    def _store_whole_job(self, unit: _Unit, result: Any) -> None:
+        from .outputs import store_files
+
         rid = unit.run_ids[0]
+        # tasks.run_whole_job answers {"records", "files"}; a bare list is records only
+        records = result.get("records", []) if isinstance(result, dict) else list(result)
+        files = result.get("files", {}) if isinstance(result, dict) else {}
+        try:
+            stored = store_files(self.artifacts, unit.job_id, files)
+        except OSError as exc:  # e.g. disk full: the results still count, the files do not
+            stored = []
+            with self.db.session() as s:
+                self._log(s, JobLog(job_id=unit.job_id, level="warning",
+                                    message=f"artifact: cannot store the job's outputs: {exc}"))
         with self.db.session() as s:
-            s.execute(update(Run).where(Run.id == rid, Run.status.not_in(RUN_FINAL))
-                      .values(status="succeeded", record={"results": records},
-                              software_version=estune.__version__, finished_at=utcnow()))
+            done = s.execute(update(Run).where(Run.id == rid, Run.status.not_in(RUN_FINAL))
+                             .values(status="succeeded", record={"results": records},
+                                     software_version=estune.__version__,
+                                     finished_at=utcnow()))
+            if _rowcount(done) == 1:
+                self._add_trajectory_runs(s, unit.job_id, records, set(stored))
             self._log(s, JobLog(job_id=unit.job_id, message=f"{len(records)} results"))
+
+    def _add_trajectory_runs(self, s: Any, job_id: str, records: list[dict[str, Any]],
+                             stored: set[str]) -> None:
+        """A record naming a stored ``trajectory`` file (control runs) becomes a run of its
+        own with that file as its trace (``t`` and ``x:<state>`` columns), so the 3-D view
+        can replay it (POST /api/scenes {run_id: "<job id>:<run id>"})."""
+        from .outputs import output_dir
+
+        job = s.get(Job, job_id)
+        for rec in records:
+            name, run_id = rec.get("trajectory"), str(rec.get("run_id", ""))
+            rel = f"{output_dir(job_id)}/{name}"
+            if not name or rel not in stored or not run_id or run_id == WHOLE_JOB:
+                continue
+            s.add(Run(id=f"{job_id}:{run_id}", job_id=job_id, run_id=run_id,
+                      estimator=str(rec.get("controller") or rec.get("estimator") or "control"),
+                      label=str(rec.get("label", run_id)),
+                      model=job.spec.get("model", {}).get("name", "") if job else "",
+                      dataset="closed loop", seed=rec.get("seed"), noise="0",
+                      status="succeeded" if rec.get("status") == "ok" else "failed",
+                      error=rec.get("reason"), record=rec, trace_path=rel,
+                      software_version=estune.__version__, started_at=utcnow(),
+                      finished_at=utcnow()))
 
     def _fail_runs(self, job_id: str, ids: list[str], why: str) -> None:
         with self.db.session() as s:
@@ -451,6 +489,8 @@ class JobManager:
                 continue
             counts = self.progress(job_id)
             ok = counts["succeeded"] > 0
+            # results.json, report and figures exist before the job reads as final
+            self._summarise(job_id, "succeeded" if ok else "failed")
             with self.db.session() as s:
                 job = s.get(Job, job_id)
                 if job is None:
@@ -462,16 +502,18 @@ class JobManager:
                 job.finished_at = utcnow()
                 self._log(s, JobLog(job_id=job_id, message=f"finished: {counts['succeeded']} "
                              f"succeeded, {counts['failed']} failed"))
-            self._summarise(job_id)
             self._plans.pop(job_id, None)
             self.publish(job_id, {"type": "status", "status": "succeeded" if ok else "failed",
                                   "progress": counts})
 
-    def _summarise(self, job_id: str) -> None:
-        """Summary rows (experiments.runner.summarise) and results.json of a finished job."""
+    def _summarise(self, job_id: str, status: str | None = None) -> None:
+        """Summary rows (experiments.runner.summarise), results.json, report.md and figures
+        of a finished job (``status``: its final status when not yet stored)."""
         from estune.experiments.runner import load_job, summarise
 
         doc = self.results(job_id)
+        if status is not None:
+            doc["status"] = status
         try:
             spec = load_job(doc["spec"])
             summary = summarise(spec, doc["runs"]) if spec.kind == "estimation" else []
@@ -489,6 +531,29 @@ class JobManager:
             self.artifacts.write_bytes(f"jobs/{job_id}/results.json", dumps(doc))
         except OSError as exc:
             log.warning("cannot write results.json of %s: %s", job_id, exc)
+        if doc.get("kind") == "estimation":
+            self._write_estimation_outputs(job_id, doc)
+
+    def _write_estimation_outputs(self, job_id: str, doc: dict[str, Any]) -> None:
+        """report.md and figures, as ``estune run`` writes them (execution/outputs.py)."""
+        from estune.experiments.runner import load_job
+
+        from .outputs import write_estimation_outputs
+
+        with self.db.session() as s:
+            rows = list(s.scalars(select(Run).where(Run.job_id == job_id,
+                                                    Run.status == "succeeded",
+                                                    Run.trace_path.is_not(None))
+                                  .order_by(Run.created_at, Run.id)))
+        try:
+            traces = [(r, self.artifacts.path(str(r.trace_path))) for r in rows
+                      if self.artifacts.exists(r.trace_path)]
+            write_estimation_outputs(self.artifacts, job_id, load_job(doc["spec"]), doc, traces)
+        except Exception as exc:  # outputs are extras: a failure is logged, the job stands
+            log.warning("cannot write the report of %s: %s", job_id, exc)
+            with self.db.session() as s:
+                self._log(s, JobLog(job_id=job_id, level="warning",
+                                    message=f"report: cannot write report.md/figures: {exc}"))
 
     # ---- queries -----------------------------------------------------------------------------
     def progress(self, job_id: str) -> dict[str, int]:
@@ -509,7 +574,9 @@ class JobManager:
                 raise KeyError(job_id)
             runs = list(s.scalars(select(Run).where(Run.job_id == job_id)
                                   .order_by(Run.created_at, Run.id)))
-        records = [r.record for r in runs if r.record is not None]
+        # a handler-run job's results sit in its "job" run; its trajectory runs repeat them
+        records = [r.record for r in runs if r.record is not None
+                   and (job.kind == "estimation" or r.run_id == WHOLE_JOB)]
         return {"job": job.name, "kind": job.kind, "id": job.id, "status": job.status,
                 "estune_version": job.software_version, "spec": job.spec,
                 "runs": records, "summary": job.summary or []}

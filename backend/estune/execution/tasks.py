@@ -37,10 +37,19 @@ def run_estimation_units(runs: list[Any], data_dir: str | None = None
             for r, res in zip(runs, results, strict=True)]
 
 
-def run_whole_job(spec: dict[str, Any], data_dir: str | None = None) -> list[dict[str, Any]]:
-    """A job kind without per-run expansion: its JOB_KINDS handler runs as one unit and its
-    results come back as JSON records."""
+#: files of a handler's out_dir sent back to the API as job artifacts
+OUTPUT_SUFFIXES = (".md", ".png", ".json", ".parquet", ".rrd")
+MAX_OUTPUT_BYTES = 200_000_000
+
+
+def run_whole_job(spec: dict[str, Any], data_dir: str | None = None) -> dict[str, Any]:
+    """A job kind without per-run expansion: its JOB_KINDS handler runs as one unit with a
+    scratch out_dir. Returns ``{"records": [...], "files": {relative name: bytes}}``: the
+    results as JSON records and what the handler wrote (report, figures, trajectories), which
+    the API stores as the job's artifacts (a Dask worker may not share the API's disk)."""
     import importlib
+    import tempfile
+    from pathlib import Path
 
     from estune.experiments.runner import JOB_KINDS, load_job
 
@@ -48,13 +57,23 @@ def run_whole_job(spec: dict[str, Any], data_dir: str | None = None) -> list[dic
 
     job = load_job(spec)
     module, fn = JOB_KINDS[job.kind].split(":")
-    results = getattr(importlib.import_module(module), fn)(job, None, None, None)
+    with tempfile.TemporaryDirectory(prefix="estune-job-") as tmp:
+        out_dir = Path(tmp)
+        results = getattr(importlib.import_module(module), fn)(job, out_dir, None, None)
+        files: dict[str, bytes] = {}
+        total = 0
+        for f in sorted(out_dir.rglob("*")):
+            if f.is_file() and f.suffix in OUTPUT_SUFFIXES and not f.name.startswith("."):
+                total += f.stat().st_size
+                if total > MAX_OUTPUT_BYTES:
+                    break  # the records still arrive; the biggest outputs are left out
+                files[f.relative_to(out_dir).as_posix()] = f.read_bytes()
     out = []
     for i, r in enumerate(results or []):
         rec = r.record() if hasattr(r, "record") else dict(r)
         rec.setdefault("run_id", f"{job.job}-{i}")
         out.append(rec)
-    return out
+    return {"records": out, "files": files}
 
 
 def call(payload: tuple[Any, tuple[Any, ...], dict[str, Any]]) -> Any:

@@ -1,13 +1,17 @@
 """/api/jobs: submit a job file (JSON object or YAML text), list, detail, cancel, results,
-log lines. Live events are on the WebSocket /api/jobs/{id}/events (api/events.py)."""
+log lines, report.md and figures.
+Live events are on the WebSocket /api/jobs/{id}/events (api/events.py)."""
 
 from __future__ import annotations
 
 from typing import Annotated, Any
 
 from fastapi import APIRouter, Depends, Path, Query
+from fastapi.responses import FileResponse, PlainTextResponse
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 from sqlalchemy import select
+
+from estune.execution.outputs import FIGURE_NAME
 
 from ..deps import Service, require_token, service
 from ..errors import ApiError
@@ -138,3 +142,46 @@ def logs(job_id: Annotated[str, JOB_ID], svc: Service = Depends(service),
     """Log lines with id > ``after`` (poll with the last id seen)."""
     _get(svc, job_id)
     return job_logs(svc, job_id, after)
+
+
+class FigureOut(BaseModel):
+    name: str
+    url: str
+
+
+@router.get("/{job_id}/report", response_class=PlainTextResponse,
+            responses={200: {"content": {"text/markdown": {}}}})
+def report(job_id: Annotated[str, JOB_ID], svc: Service = Depends(service)) -> PlainTextResponse:
+    """The job's report.md (as ``estune run`` writes it), once the job has finished."""
+    from estune.execution.outputs import output_dir
+
+    _get(svc, job_id)
+    rel = f"{output_dir(job_id)}/report.md"
+    if not svc.artifacts.exists(rel):
+        raise ApiError(404, f"report: job {job_id!r} has no report (yet)", field="report")
+    return PlainTextResponse(svc.artifacts.path(rel).read_text(), media_type="text/markdown")
+
+
+@router.get("/{job_id}/figures", response_model=list[FigureOut])
+def figures(job_id: Annotated[str, JOB_ID], svc: Service = Depends(service)) -> list[FigureOut]:
+    """The job's PNG figures (empty until the job has finished)."""
+    from estune.execution.outputs import figure_names
+
+    _get(svc, job_id)
+    return [FigureOut(name=n, url=f"/api/jobs/{job_id}/figures/{n}")
+            for n in figure_names(svc.artifacts, job_id)]
+
+
+@router.get("/{job_id}/figures/{name}", response_class=FileResponse,
+            responses={200: {"content": {"image/png": {}}}})
+def figure(job_id: Annotated[str, JOB_ID],
+           name: Annotated[str, Path(pattern=FIGURE_NAME, description="figure file name")],
+           svc: Service = Depends(service)) -> FileResponse:
+    """One PNG figure of the job."""
+    from estune.execution.outputs import output_dir
+
+    _get(svc, job_id)
+    rel = f"{output_dir(job_id)}/{name}"
+    if not svc.artifacts.exists(rel):
+        raise ApiError(404, f"figure: job {job_id!r} has no figure {name!r}", field="figure")
+    return FileResponse(svc.artifacts.path(rel), media_type="image/png")

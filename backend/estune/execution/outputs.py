@@ -1,0 +1,83 @@
+"""A finished job's outputs as artifacts, the same files ``estune run`` writes: ``report.md``
+and PNG figures (and, for handler-run kinds, whatever else the handler wrote, e.g. control
+trajectories) under ``jobs/<job id>/output/`` of the artifact store, each written atomically.
+
+Estimation jobs: the report is rendered from the stored results document and the figures
+from the stored run traces (so a job resumed after a restart still gets all of them)."""
+
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+from types import SimpleNamespace
+from typing import Any
+
+from estune.store import ArtifactStore
+
+#: name of a figure artifact: no folders, no traversal
+FIGURE_NAME = r"^[A-Za-z0-9][A-Za-z0-9._-]{0,99}\.png$"
+
+
+def output_dir(job_id: str) -> str:
+    """Relative artifact folder of a job's outputs."""
+    return f"jobs/{job_id}/output"
+
+
+def store_files(artifacts: ArtifactStore, job_id: str, files: dict[str, bytes]) -> list[str]:
+    """Write ``{relative name: bytes}`` under the job's output folder; returns the paths.
+    Names the artifact store refuses (traversal, odd characters) are skipped."""
+    from estune.store.artifacts import ArtifactError
+
+    stored = []
+    for name, data in files.items():
+        try:
+            stored.append(artifacts.write_bytes(f"{output_dir(job_id)}/{name}", data))
+        except ArtifactError:
+            continue
+    return stored
+
+
+def stored_results(traces: list[tuple[Any, Path]]) -> list[Any]:
+    """RunResult-like views (``status``, ``run``, ``variables``, ``t``, ``truth``,
+    ``estimate``) of stored runs, enough for experiments.figures.write_figures."""
+    import numpy as np
+
+    from estune.store.traces import read_trace
+
+    out = []
+    for row, path in traces:
+        cols, meta = read_trace(path)
+        names = list(meta.get("state_names", []))
+        if not names or not all(f"xhat:{n}" in cols for n in names):
+            continue
+        truth = (np.column_stack([cols[f"x:{n}"] for n in names])
+                 if all(f"x:{n}" in cols for n in names) else None)
+        run = SimpleNamespace(estimator=SimpleNamespace(label=row.label),
+                              noise=float(row.noise or 0.0), seed=row.seed)
+        out.append(SimpleNamespace(status="ok", run=run, variables=names, t=cols["t"],
+                                   truth=truth,
+                                   estimate=np.column_stack([cols[f"xhat:{n}"] for n in names])))
+    return out
+
+
+def write_estimation_outputs(artifacts: ArtifactStore, job_id: str, spec: Any,
+                             doc: dict[str, Any], traces: list[tuple[Any, Path]]) -> list[str]:
+    """report.md and figures of a finished estimation job (``doc``: its results document,
+    ``traces``: (run row, trace file) of its stored runs)."""
+    from estune.experiments.figures import write_figures
+    from estune.experiments.report import render_report
+
+    with tempfile.TemporaryDirectory(prefix="estune-out-") as tmp:
+        out = Path(tmp)
+        figs = write_figures(spec, stored_results(traces), out)
+        files = {name: (out / name).read_bytes() for name in figs}
+    files["report.md"] = (render_report(spec, doc, figs) + "\n").encode()
+    return store_files(artifacts, job_id, files)
+
+
+def figure_names(artifacts: ArtifactStore, job_id: str) -> list[str]:
+    """PNG files in the job's output folder, sorted."""
+    folder = artifacts.path(output_dir(job_id))
+    if not folder.is_dir():
+        return []
+    return sorted(p.name for p in folder.glob("*.png") if p.is_file())
