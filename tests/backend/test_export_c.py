@@ -249,3 +249,26 @@ def test_api_bad_exports_are_clear(tmp_path: Path, body: dict[str, Any], status:
         r = c.post("/api/exports", json=body)
     assert r.status_code == status, r.text
     assert needle in r.json()["detail"]
+
+
+def test_job_file_entry_by_label(tmp_path: Path) -> None:
+    job = tmp_path / "job.yaml"
+    job.write_text("""
+job: j
+model: {name: battery, Ts: 10.0}
+dataset: {name: battery-soc-sim}
+x0: {fixed: [0.0, 0.8, 0.05, 0.05, 500.0]}
+estimators:
+  - {estimator: ekf, label: A, config: {P0: [1, 1, 1, 1, 1], Q: [0, 0, 0, 0, 0], R: [1]}}
+  - {estimator: ukf, label: B, config: {P0: [1, 1, 1, 1, 1], Q: [0, 0, 0, 0, 0], R: [1]}}
+  - {estimator: ekf, label: C, match_noise: true, config: {P0: [1, 1, 1, 1, 1], Q: [0, 0, 0, 0, 0], R: [1]}}
+""")
+    req = resolve(str(job), label="B")
+    assert req.config["estimator"] == "ukf" and req.config["x0"][1] == 0.8
+    assert (req.model, req.Ts, req.dataset) == ("battery", 10.0, "battery-soc-sim")
+    with pytest.raises(ExportError, match=r"^label: .* 3 estimators"):
+        resolve(str(job))
+    with pytest.raises(ExportError, match=r"^label: no estimator labelled 'Z'"):
+        resolve(str(job), label="Z")
+    with pytest.raises(ExportError, match=r"^match_noise:"):
+        resolve(str(job), label="C")

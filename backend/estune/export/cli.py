@@ -18,12 +18,15 @@ TARGETS = ("c",)
 @app.command("export")
 def export_cmd(
     source: str = typer.Argument(..., metavar="TUNING_FILE_OR_ID",
-                                 help="a tuning JSON/YAML file {model, dataset, config}, or the "
-                                      "id or name of a stored tuning, or a stored run id"),
+                                 help="a tuning JSON/YAML file {model, dataset, config}, a job "
+                                      "file (with --label), the id or name of a stored "
+                                      "tuning, or a stored run id"),
     target: str = typer.Option("c", "--target", help="what to write: c (EKF/UKF)"),
     out: Path = typer.Option(..., "--out", help="output directory (created)"),
     dataset: str | None = typer.Option(None, "--dataset",
                                        help="tuning dataset (overrides the source's)"),
+    label: str | None = typer.Option(None, "--label",
+                                     help="the estimator entry of a job file to export"),
     measure: bool = typer.Option(True, "--measure/--no-measure",
                                  help="build once to put code size, stack use and step time "
                                       "in the README (needs a C compiler)"),
@@ -36,7 +39,7 @@ def export_cmd(
         _fail(f"--target: {target!r} is not implemented yet (available: {', '.join(TARGETS)})",
               2)
     try:
-        req = resolve(source)
+        req = resolve(source, label=label)
         if dataset is not None:
             req.dataset = dataset
         from .c_export import export_c

@@ -1,6 +1,7 @@
 """What to export: a tuning file, a stored tuning or a stored run, resolved to one request.
 
-A tuning file is JSON or YAML ``{model: NAME | {name, params, Ts, substeps}, dataset: NAME,
+A job file (``jobs/*.yaml``) gives one of its estimator entries (``label``). A tuning file is
+JSON or YAML ``{model: NAME | {name, params, Ts, substeps}, dataset: NAME,
 config: {estimator: ..., ...}, metrics: {...}?, model_params: {...}?}`` (the shape the
 dashboard's "Save tuning" stores). Anything that is not a file is looked up in the service
 store (``ESTUNE_DATA_DIR`` / ``ESTUNE_DATABASE_URL``): a tuning by id or name, else a run by id.
@@ -100,8 +101,37 @@ def from_dict(data: Any, origin: str) -> ExportRequest:
                          metrics=metrics if isinstance(metrics, dict) else None, origin=origin)
 
 
-def read_file(path: Path) -> ExportRequest:
-    """A tuning JSON/YAML file."""
+def from_job(data: dict[str, Any], origin: str, label: str | None) -> ExportRequest:
+    """One estimator entry of a job file (``--label``, or the job's only entry)."""
+    entries = data.get("estimators") or []
+    if not isinstance(entries, list) or not all(isinstance(e, dict) for e in entries):
+        raise ExportError(f"estimators: {origin} has no list of estimator entries")
+    labels = [str(e.get("label") or str(e.get("estimator", "")).upper()) for e in entries]
+    if label is not None:
+        if label not in labels:
+            raise ExportError(f"label: no estimator labelled {label!r} in {origin}; labels: "
+                              f"{labels}")
+        entry = entries[labels.index(label)]
+    elif len(entries) == 1:
+        entry = entries[0]
+    else:
+        raise ExportError(f"label: {origin} has {len(entries)} estimators; pick one with "
+                          f"--label (labels: {labels})")
+    if entry.get("match_noise"):
+        raise ExportError("match_noise: the job sets R from its simulated noise; export a "
+                          "tuning with R given explicitly")
+    config = {**(entry.get("config") or {}), "estimator": entry.get("estimator", "")}
+    fixed = (data.get("x0") or {}).get("fixed") if isinstance(data.get("x0"), dict) else None
+    if fixed is not None and config.get("x0") is None:
+        config["x0"] = fixed  # the job's initial estimate becomes the export's
+    ds = data.get("dataset")
+    dataset = ds.get("name") if isinstance(ds, dict) else None
+    return from_dict({"model": data.get("model"), "dataset": dataset, "config": config},
+                     origin)
+
+
+def read_file(path: Path, label: str | None = None) -> ExportRequest:
+    """A tuning JSON/YAML file, or a job file (one of its estimator entries)."""
     text = path.read_text()
     try:
         if path.suffix.lower() == ".json":
@@ -112,6 +142,8 @@ def read_file(path: Path) -> ExportRequest:
             data = yaml.safe_load(text)
     except Exception as exc:  # json.JSONDecodeError, yaml.YAMLError
         raise ExportError(f"{path}: not valid JSON/YAML ({str(exc).splitlines()[0]})") from None
+    if isinstance(data, dict) and "job" in data and "estimators" in data:
+        return from_job(data, f"file:{path}", label)
     return from_dict(data, f"file:{path}")
 
 
@@ -164,11 +196,13 @@ def _lookup(key: str, db: Any) -> ExportRequest:
                           "metrics": metrics}, f"run:{r.id}")
 
 
-def resolve(source: str, database_url: str | None = None) -> ExportRequest:
-    """A tuning file path, else a stored tuning/run id (or tuning name)."""
+def resolve(source: str, database_url: str | None = None,
+            label: str | None = None) -> ExportRequest:
+    """A tuning or job file path (``label`` picks a job's estimator entry), else a stored
+    tuning/run id (or tuning name)."""
     path = Path(source)
     if path.is_file():
-        return read_file(path)
+        return read_file(path, label)
     if path.suffix.lower() in (".json", ".yaml", ".yml") or "/" in source:
         raise SourceNotFoundError(f"source: no such file {source}")
     return from_store(source, database_url)
