@@ -6,7 +6,6 @@ Only the service (api, store, execution) reads these; the library never does.
 from __future__ import annotations
 
 import os
-import sys
 from functools import cached_property
 from pathlib import Path
 from typing import Annotated, Any
@@ -14,14 +13,7 @@ from typing import Annotated, Any
 from pydantic import Field, SecretStr, field_validator
 from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
 
-
-def default_data_dir() -> Path:
-    """The per-user data folder: XDG on Linux, Application Support on macOS, APPDATA on Windows."""
-    if sys.platform == "darwin":
-        return Path.home() / "Library" / "Application Support" / "estune"
-    if os.name == "nt":
-        return Path(os.environ.get("APPDATA", Path.home())) / "estune"
-    return Path(os.environ.get("XDG_DATA_HOME", Path.home() / ".local" / "share")) / "estune"
+from estune.data.registry import default_data_dir
 
 
 def _repo_frontend_dist() -> Path:

@@ -11,9 +11,10 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import tempfile
 from pathlib import Path
 from typing import Any
+
+from estune.files import atomic_write_text
 
 from .schema import Dataset
 from .simulate import SIMULATORS, simulate
@@ -101,7 +102,7 @@ def generate_bundled(out_dir: str | os.PathLike[str] = "datasets") -> dict[str, 
     manifest = {"format": 1, "licence_default": LICENCE,
                 "generator": "estune.data.bundle.generate_bundled",
                 "datasets": sorted(entries + kept, key=lambda e: str(e["name"]))}
-    _atomic_write(out / "manifest.json", json.dumps(manifest, indent=1, sort_keys=False) + "\n")
+    atomic_write_text(out / "manifest.json", json.dumps(manifest, indent=1, sort_keys=False) + "\n")
     return manifest
 
 
@@ -114,14 +115,3 @@ def _existing_entries(path: Path) -> list[dict[str, Any]]:
         return []
     entries = raw.get("datasets", []) if isinstance(raw, dict) else raw
     return [e for e in entries if isinstance(e, dict)] if isinstance(entries, list) else []
-
-
-def _atomic_write(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise

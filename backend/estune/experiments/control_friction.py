@@ -49,7 +49,7 @@ def run_friction(job: JobSpec, opts: Any, out_dir: Path | None,
         if progress is not None:
             progress(i + 1, len(opts.entries), rec)
     if out_dir is not None:
-        from .runner import _atomic_write, _clean
+        from .runner import _clean, atomic_write_text
 
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
@@ -71,7 +71,7 @@ def run_friction(job: JobSpec, opts: Any, out_dir: Path | None,
                "scenario": opts.scenario, "sample_time_s": plant.Ts,
                "friction_profile": [list(p) for p in prof], "load_average": list(load),
                "cpu_count": os.cpu_count(), "runs": records}
-        _atomic_write(out / "results.json", json.dumps(_clean(doc), indent=1, allow_nan=False))
+        atomic_write_text(out / "results.json", json.dumps(_clean(doc), indent=1, allow_nan=False))
         (out / "report.md").write_text(_report(job, opts, records, plant, figs, load))
     return records
 

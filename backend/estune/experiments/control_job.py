@@ -200,7 +200,7 @@ def run_control_job(job: JobSpec, out_dir: Path | None, progress: Any = None,
             progress(i + 1, len(opts.entries), rec)
     comparison = _compare(records)
     if out_dir is not None:
-        from .runner import _atomic_write, _clean
+        from .runner import _clean, atomic_write_text
 
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
@@ -218,7 +218,7 @@ def run_control_job(job: JobSpec, out_dir: Path | None, progress: Any = None,
                "scenario": opts.scenario, "sample_time_s": plant.Ts,
                "load_average": list(load), "cpu_count": os.cpu_count(),
                "runs": records, "comparison": comparison}
-        _atomic_write(out / "results.json", json.dumps(_clean(doc), indent=1, allow_nan=False))
+        atomic_write_text(out / "results.json", json.dumps(_clean(doc), indent=1, allow_nan=False))
         (out / "report.md").write_text(_report(job, opts, records, comparison, plant, figs,
                                                load))
     return records

@@ -24,8 +24,8 @@ from .runner import (
     Progress,
     RunResult,
     RunSpec,
-    _atomic_write,
     _why,
+    atomic_write_text,
     build_dataset,
     build_model,
     expand,
@@ -132,10 +132,10 @@ def write_identification_outputs(job: JobSpec, results: list[RunResult], out_dir
     doc = results_document(job, results)
     if sweep is not None:
         doc["sweep"] = sweep
-    _atomic_write(out / "results.json", json.dumps(doc, indent=1, allow_nan=False))
+    atomic_write_text(out / "results.json", json.dumps(doc, indent=1, allow_nan=False))
     truth = _true_parameters(job)
     figs = _figures(job, results, out, truth) if figures else []
-    _atomic_write(out / "report.md", render_identification_report(job, doc, figs, out, truth))
+    atomic_write_text(out / "report.md", render_identification_report(job, doc, figs, out, truth))
     return doc
 
 

@@ -42,7 +42,7 @@ def run_nnmhe_job(job: JobSpec, out_dir: Path | None, progress: Any = None,
                   executor: Any = None) -> list[dict[str, Any]]:
     from estune.estimators import mhe, nnmhe
 
-    from .runner import _atomic_write, _clean, build_dataset, build_model, draw_x0
+    from .runner import _clean, atomic_write_text, build_dataset, build_model, draw_x0
 
     try:
         opts = NNMHEOptions.model_validate(job.options)
@@ -107,7 +107,7 @@ def run_nnmhe_job(job: JobSpec, out_dir: Path | None, progress: Any = None,
                "mhe": {"config": mcfg.model_dump(), "time_per_sample_s":
                        teacher.time_per_sample_s, "failed_samples": teacher.failed_samples},
                "table": rows, "runs": records}
-        _atomic_write(out / "results.json", json.dumps(_clean(doc), indent=1,
+        atomic_write_text(out / "results.json", json.dumps(_clean(doc), indent=1,
                                                        allow_nan=False))
         (out / "report.md").write_text(_report(job, ds, opts, teacher, rows))
     return records

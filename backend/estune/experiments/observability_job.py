@@ -47,7 +47,7 @@ def run_observability_job(job: JobSpec, out_dir: Path | None, progress: Any = No
                           executor: Any = None) -> list[dict[str, Any]]:
     from estune.analysis.observability import plot_observability, window_observability
 
-    from .runner import _atomic_write, _clean, build_dataset, build_model
+    from .runner import _clean, atomic_write_text, build_dataset, build_model
 
     opts = _options(job)
     noise = job.noise[0] if job.noise else 0.0
@@ -83,7 +83,7 @@ def run_observability_job(job: JobSpec, out_dir: Path | None, progress: Any = No
                "deficient_segments": {"L": seg_L, "samples_dt": ds.dt,
                                       "segments": [list(s) for s in segments]},
                "runs": records}
-        _atomic_write(out / "results.json", json.dumps(_clean(doc), indent=1,
+        atomic_write_text(out / "results.json", json.dumps(_clean(doc), indent=1,
                                                        allow_nan=False))
         (out / "report.md").write_text(_report(job, res, segments, seg_L, ds, figs))
     return records

@@ -25,6 +25,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, ValidationError
 
 from estune.analysis import metrics as M  # noqa: N812
+from estune.files import atomic_write_text
 
 from .spec import (
     DatasetSpec,
@@ -688,7 +689,7 @@ def write_outputs(job: JobSpec, results: list[RunResult], out_dir: str | Path,
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     doc = results_document(job, results)
-    _atomic_write(out / "results.json", json.dumps(doc, indent=1, allow_nan=False))
+    atomic_write_text(out / "results.json", json.dumps(doc, indent=1, allow_nan=False))
     figs: list[str] = []
     if figures:
         from .figures import write_figures
@@ -696,17 +697,3 @@ def write_outputs(job: JobSpec, results: list[RunResult], out_dir: str | Path,
         figs = write_figures(job, results, out)
     write_report(job, doc, out, figures=figs, command=command)
     return doc
-
-
-def _atomic_write(path: Path, text: str) -> None:
-    import os
-    import tempfile
-
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise

@@ -102,7 +102,7 @@ def run_tuning_job(job: JobSpec, out_dir: Path | None, progress: Any = None,
     from estune.tuning import evaluate, run_study
     from estune.tuning.study import delete_study
 
-    from .runner import _atomic_write, _clean
+    from .runner import _clean, atomic_write_text
 
     opts, tune = _options(job)
     seeds = job.seed_list
@@ -159,7 +159,7 @@ def run_tuning_job(job: JobSpec, out_dir: Path | None, progress: Any = None,
                          "pareto": study.pareto},
                "tuning_seeds": seeds, "held_out_seeds": held,
                "comparison": comparison, "trials": study.trials, "runs": records}
-        _atomic_write(out / "results.json", json.dumps(_clean(doc), indent=1, allow_nan=False))
+        atomic_write_text(out / "results.json", json.dumps(_clean(doc), indent=1, allow_nan=False))
         figs = _figure(study, out)
         (out / "report.md").write_text(_report(job, tune, study, comparison, seeds, held, figs))
     return records

@@ -48,7 +48,7 @@ def run_window_sweep_job(job: JobSpec, out_dir: Path | None, progress: Any = Non
     from estune.analysis import metrics as M  # noqa: N812
     from estune.estimators import mhe
 
-    from .runner import _atomic_write, _clean, build_dataset, build_model, draw_x0
+    from .runner import _clean, atomic_write_text, build_dataset, build_model, draw_x0
 
     try:
         opts = WindowSweepOptions.model_validate(job.options)
@@ -100,7 +100,7 @@ def run_window_sweep_job(job: JobSpec, out_dir: Path | None, progress: Any = Non
         doc = {"job": job.job, "title": job.title, "kind": job.kind,
                "reproduces": job.reproduces, "spec": job.model_dump(mode="json"),
                "runs": records}
-        _atomic_write(out / "results.json", json.dumps(_clean(doc), indent=1,
+        atomic_write_text(out / "results.json", json.dumps(_clean(doc), indent=1,
                                                        allow_nan=False))
         (out / "report.md").write_text(_report(job, records, variables, fig))
     return records
