@@ -231,7 +231,8 @@ int main(int argc, char** argv) {{
       sink += x[0];
     }}
     clock_gettime(CLOCK_MONOTONIC, &t1);
-    ns = ((double)(t1.tv_sec - t0.tv_sec) * 1e9 + (double)(t1.tv_nsec - t0.tv_nsec)) / bench;
+    ns = ((double)(t1.tv_sec - t0.tv_sec) * 1e9 + (double)(t1.tv_nsec - t0.tv_nsec)) /
+         (double)bench;
     printf("step_ns,%.1f\\nsteps,%ld\\nstate_bytes,%lu\\nchecksum,%.6g\\n", ns, bench,
            (unsigned long)sizeof s, sink);
     free(rows);
