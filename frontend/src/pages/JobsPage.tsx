@@ -8,6 +8,7 @@ import { Empty, ErrorBox, Loading, errorText } from "../components/status";
 import { fmt } from "../forms/logscale";
 import { FINAL, useJobEvents, type JobRow, type RunEvent } from "../jobs/useJobEvents";
 import { ReportTable, type SummaryRow } from "../jobs/ReportTable";
+import { JobOutputs } from "../jobs/JobOutputs";
 import { TimeSeriesPlot } from "../plots/TimeSeriesPlot";
 import { useQueryState } from "../router";
 import { useAsync } from "../useAsync";
@@ -302,6 +303,12 @@ function JobDetail({ jobId, onStatus }: { jobId: string; onStatus: (status: stri
       ) : (
         <Loading what="the report" />
       )}
+      {final ? (
+        <>
+          <h3>Report file and figures</h3>
+          <JobOutputs jobId={jobId} />
+        </>
+      ) : null}
     </section>
   );
 }
