@@ -232,7 +232,10 @@ def measure_build(out: Path, cc: str, bench_steps: int) -> dict[str, Any] | None
         for su in (f"{PREFIX}.su", f"{GEN}.su"):
             for line in (d / su).read_text().splitlines() if (d / su).exists() else []:
                 m = re.match(r".*:(\w+)\s+(\d+)\s+\w+", line)
-                if m and m.group(1) in (f"{PREFIX}_step", GEN):
+                # the step, the generated entry point and its body (casadi_f0, unless gcc
+                # inlined it): a call chain, so the frames add up
+                if m and (m.group(1) in (f"{PREFIX}_step", GEN)
+                          or re.fullmatch(rf"{GEN}_f\d+", m.group(1))):
                     stack[m.group(1)] = int(m.group(2))
         bench = _run(["./example", "data.csv", "--bench", str(bench_steps)], d)
         fields = dict(li.split(",", 1) for li in bench.splitlines() if "," in li)
