@@ -155,3 +155,33 @@ def test_cli_tune_writes_results(tmp_path: Path) -> None:
     res = CliRunner().invoke(app, ["tune", str(job), "--out", str(out)])
     assert res.exit_code == 2
     assert "options.tune.base" in res.output and "Traceback" not in res.output
+
+
+def test_objectives_without_truth(problem: Any, tmp_path: Path) -> None:
+    from dataclasses import replace
+
+    # R 10^6 times the noise variance: NIS far below the chi-square band
+    tune = _tune(tmp_path, n_trials=15, sampler="tpe", objective={"kind": "nis"})
+    bad = evaluate(problem, tune.objective, BAD)
+    assert bad.details["raw"]["nis_in_band"] < 0.35 and bad.value > 0.6
+    res = run_study(problem, tune)
+    assert res.best_value < 0.5 * bad.value
+    for kind in ("residual_rmse", "whiteness"):
+        ev = evaluate(problem, _tune(tmp_path, objective={"kind": kind}).objective, BAD)
+        assert math.isfinite(ev.value) and ev.value > 0
+    no_truth = replace(problem, datasets=[replace(d, X=None, state_names=[])
+                                          for d in problem.datasets])
+    with pytest.raises(ValueError, match="base: .*needs datasets with ground truth"):
+        run_study(no_truth, _tune(tmp_path, study_name="nt"))
+
+
+def test_pruned_chunks_score_like_one_batch(problem: Any, tmp_path: Path) -> None:
+    tune = _tune(tmp_path, n_trials=14, sampler="random", prune_chunks=2)
+    res = run_study(problem, tune)
+    done = [t for t in res.trials if t["state"] == "COMPLETE"]
+    assert len(done) >= 10  # the median pruner only starts after 10 trials
+    space = tune.space()
+    for t in done[-3:]:
+        whole = evaluate(problem, tune.objective, space.config_from(t["params"]),
+                         res.reference)
+        assert whole.value == pytest.approx(t["value"], rel=1e-9)
