@@ -25,7 +25,14 @@ interface StoredRun {
   noise: number | null;
   metrics: Record<string, unknown> | null;
   error: string | null;
+  model?: string;
+  has_trace?: boolean;
+  /** a control run's record names its closed-loop trajectory file */
+  record?: { trajectory?: string } | null;
 }
+
+// models the 3-D view can replay (backend viz/scene.py SCENE_MODELS)
+const SCENE_MODELS = ["ev_longitudinal", "single_track"];
 
 function total(progress: Record<string, number> | undefined): { done: number; all: number } {
   const p = progress ?? {};
@@ -284,7 +291,11 @@ function JobDetail({ jobId, onStatus }: { jobId: string; onStatus: (status: stri
                   <td>{fmt(r.noise)}</td>
                   <td><span className={`badge ${r.status}`}>{r.status}</span>{r.error ? <span className="field-error"> {r.error}</span> : null}</td>
                   <td>{fmt(r.metrics?.time_per_sample_s as number | undefined)}</td>
-                  <td>{r.status === "succeeded" ? <a href={`#/recording?run=${r.id}`}>open</a> : "—"}</td>
+                  <td>
+                    {r.status === "succeeded" && !r.record?.trajectory ? <a href={`#/recording?run=${r.id}`}>open</a> : null}
+                    {r.has_trace && SCENE_MODELS.includes(r.model ?? "") ? <> <a href={`#/scene?run=${encodeURIComponent(r.id)}`}>3-D</a></> : null}
+                    {r.status !== "succeeded" ? "—" : null}
+                  </td>
                 </tr>
               ))}
             </tbody>
