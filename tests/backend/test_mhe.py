@@ -202,3 +202,26 @@ def test_battery_run_with_nan_and_outlier_recovers():
     moved = during > 1e-3  # the states the outlier disturbed (SOC hardly moves: strong prior)
     assert np.count_nonzero(moved) >= 3
     assert np.all(after[moved] < 0.05 * during[moved])  # a window after it left: recovered
+
+
+@pytest.mark.parametrize("name", ["ev_longitudinal", "battery"])
+def test_gn_transition_jacobian_matches_ad_of_the_step(name):
+    """The gn path's combined step+Jacobian (RK4 variational equations for continuous
+    models) equals the model step and CasADi's AD of it at a random point."""
+    import casadi as ca
+    from estune.estimators.mhe_problem import ModelFunctions
+    from estune.models import get_model
+
+    m = get_model(name)
+    fns = ModelFunctions(m)
+    x, u = m.symbols
+    ad = ca.Function("ad", [x, u], [m.F(x, u), ca.jacobian(m.F(x, u), x)])
+    rng = np.random.default_rng(0)
+    xv = np.abs(m.x_nominal) * (1 + 0.2 * rng.standard_normal(m.nx)) + 0.1
+    uv = rng.uniform(0.5, 2.0, m.nu)
+    x_next, A = (np.asarray(v) for v in fns.FA(xv, uv))
+    x_ref, A_ref = (np.asarray(v) for v in ad(xv, uv))
+    np.testing.assert_allclose(x_next, x_ref, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(A, A_ref, rtol=1e-9, atol=1e-12 * np.max(np.abs(A_ref)))
+    np.testing.assert_allclose(np.asarray(fns.A(xv, uv)), A_ref, rtol=1e-9,
+                               atol=1e-12 * np.max(np.abs(A_ref)))

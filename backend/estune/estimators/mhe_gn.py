@@ -25,7 +25,7 @@ import numpy as np
 from ..models.base import Model
 from .arrival import window_prior
 from .base import Status, Trace
-from .mhe_problem import ModelFunctions, WindowSymbols, measurement_error, transition, window_rows
+from .mhe_problem import ModelFunctions, WindowSymbols, transition, window_rows
 
 if TYPE_CHECKING:
     from .mhe import Config, Weights
@@ -66,15 +66,18 @@ def _gn_iteration(fns: ModelFunctions, win: WindowSymbols, X: Any, x_bar: Any, P
     for s in range(N + 1):
         if s > 0:
             a = win.act[s - 1]
-            A = a * fns.A(X[:, s - 1], win.U[:, s - 1]) + (1 - a) * eye
+            # one call gives the step and its Jacobian (padding slots: the identity)
+            x_next, A_s = fns.FA(X[:, s - 1], win.U[:, s - 1])
+            A = a * A_s + (1 - a) * eye
             Ms = A @ Ms
             cs = A @ cs
             if lifted:
-                cs = cs + transition(fns, X[:, s - 1], win.U[:, s - 1], a) - X[:, s]
+                cs = cs + a * x_next + (1 - a) * X[:, s - 1] - X[:, s]
         Mlist.append(Ms)
         clist.append(cs)
-        C = fns.C(X[:, s], win.U[:, s]) * ca.repmat(win.M[:, s], 1, nx)
-        e = measurement_error(fns, X[:, s], s, win) - C @ cs
+        z_hat, C_s = fns.HC(X[:, s], win.U[:, s])
+        C = C_s * ca.repmat(win.M[:, s], 1, nx)
+        e = win.M[:, s] * (win.Z[:, s] - z_hat) - C @ cs
         G = C @ Ms
         Hm = Hm + G.T @ Qd @ G
         g = g - G.T @ Qd @ e
@@ -195,7 +198,8 @@ def _sources(model: Model) -> list[Path] | None:
     except (TypeError, OSError):
         return None
     here = Path(__file__).parent
-    return sorted(files | {here / n for n in ("mhe_gn.py", "mhe_problem.py", "arrival.py")})
+    return sorted(files | {here / n for n in ("mhe_gn.py", "mhe_problem.py", "arrival.py",
+                                                      "ekf.py")})
 
 
 def compiled_step(model: Model, cfg: Config, w: Weights) -> tuple[ca.Function, float]:

@@ -51,9 +51,28 @@ class ModelFunctions:
         return self.model.H
 
     @cached_property
+    def FA(self) -> ca.Function:
+        """``(x, u) -> (F(x, u), ∂F/∂x)`` in one call. For the base RK4 transition the
+        Jacobian comes from the RK4 variational equations (``ekf.transition_and_jacobian``),
+        which with common subexpressions merged takes about half the operations of AD of the
+        unrolled sub-steps plus a separate F (EV model, 10 sub-steps: 17.6k vs 35k)."""
+        from .ekf import transition_and_jacobian
+
+        x, u = ca.SX.sym("x", self.nx), ca.SX.sym("u", self.nu)
+        x_next, A = transition_and_jacobian(self.model, x, u)
+        return ca.Function("FA", [x, u], [x_next, A], {"cse": True})
+
+    @cached_property
     def A(self) -> ca.Function:
+        x, u = ca.SX.sym("x", self.nx), ca.SX.sym("u", self.nu)
+        return ca.Function("A", [x, u], [self.FA(x, u)[1]], {"cse": True})
+
+    @cached_property
+    def HC(self) -> ca.Function:
+        """``(x, u) -> (h(x, u), ∂h/∂x)`` in one call."""
         x, u = self.model.symbols
-        return ca.Function("A", [x, u], [ca.jacobian(self.model.F(x, u), x)])
+        h = self.model.H(x, u)
+        return ca.Function("HC", [x, u], [h, ca.jacobian(h, x)], {"cse": True})
 
     @cached_property
     def C(self) -> ca.Function:
