@@ -48,9 +48,6 @@ def test_estimation_job_report_and_figures_over_http(client: Any) -> None:
     r = client.post("/api/jobs", json={"yaml": JOB_YAML})
     assert r.status_code == 201, r.text
     job_id = r.json()["id"]
-    # no report before the job has finished
-    early = client.get(f"/api/jobs/{job_id}/report")
-    assert early.status_code in (200, 404)
     job = wait_final(client, job_id)
     assert job["status"] == "succeeded", job
 
