@@ -464,11 +464,14 @@ class JobManager:
             s.execute(update(Run).where(Run.job_id == job_id, Run.status.not_in(RUN_FINAL))
                       .values(status=run_status, error=error or "job cancelled",
                               finished_at=utcnow()))
+        # results.json and the report exist before the job reads as final (one loop thread:
+        # nothing else finishes this job in between)
+        self._summarise(job_id, status)
+        with self.db.session() as s:
             job = s.get(Job, job_id)
             if job is not None:
                 job.status, job.error, job.finished_at = status, error, utcnow()
             self._log(s, JobLog(job_id=job_id, level="warning", message=error or "cancelled"))
-        self._summarise(job_id)
         self.publish(job_id, {"type": "status", "status": status, "error": error,
                               "progress": self.progress(job_id)})
 
