@@ -99,6 +99,7 @@ def run(quick: bool = False) -> str:
     except ImportError:
         pass
     nn_row = _nnmhe_row(model, ds, x0, quick)
+    ev_lines = _ev_rows(quick)
     lines = [f"## {TITLE}", "",
              (f"Simulated battery record of T9.2 ({T} samples, Ts = 10 s, 1.1 mV noise, "
              f"x0 = [0, 0.9, 0.05, 0.05, 500]), N = {N}, "
@@ -115,7 +116,47 @@ def run(quick: bool = False) -> str:
               "weight 1, the current as a noise-free measurement (do-mpc estimates inputs), "
               "arrival weight diag(ρ), n_horizon = N + 1 measurements, IPOPT defaults, its "
               "own warm start. Run on a shorter record because it is slow."), ""]
-    return "\n".join(lines)
+    return "\n".join(lines + ev_lines)
+
+
+#: the MHE rows of jobs/ev-friction-sim.yaml (issue 3's target: ≤ 1 ms per sample)
+EV_ROWS = {
+    "thesis weights": {"Q": [0.1, 1.0, 1.0, 1.0, 1.0]},
+    "wheel-weighted, EKF arrival": {"Q": [0.1, 1e4, 1e4, 1e4, 1e4], "arrival": "ekf",
+                                    "arrival_Q": [1e-6] * 5 + [1e-4]},
+}
+
+
+def _ev_rows(quick: bool) -> list[str]:
+    """The gn MHE on the EV friction problem as jobs/ev-friction-sim.yaml runs it: 6 states,
+    Ts = 2 ms, 10 RK4 sub-steps, N = 10, 3 GN iterations; one seeded record, noise 0.01 on v."""
+    from estune.data.simulate import simulate
+    from estune.models import get_model
+
+    duration = 2.0 if quick else 8.0
+    ds = simulate("ev-friction", seed=0, noise=0.01, duration=duration, substeps=10,
+                  mu_profile_kind="ramp", mu_dry=1.0, mu_wet=0.5, ramp_time=1.0,
+                  noise_channels=["v"])
+    model = get_model("ev_longitudinal", Ts=0.002, substeps=10)
+    x0 = np.array([0.8, 2.5, 2.5, 2.5, 2.5, 0.7])  # a start inside the job's x0 box
+    lines = [(f"EV friction level (ev_longitudinal, Ts = 2 ms, 10 RK4 sub-steps, {ds.T} "
+              "samples, noise 0.01 on v, x0 = [0.8, 2.5, 2.5, 2.5, 2.5, 0.7]), the MHE rows "
+              "of jobs/ev-friction-sim.yaml: gn, N = 10, 3 iterations, P = diag(1, 1, 1, 1, "
+              "1, 100). μp ARMSE over the last 1000 samples. Issue 3 target: ≤ 1 ms per "
+              "sample (thesis Table 8.4: 12.7 ms)."), "",
+             "| estimator | wall s/sample | CPU s/sample | setup [s] | μp ARMSE | failed |",
+             "|---|---|---|---|---|---|"]
+    for label, extra in EV_ROWS.items():
+        cfg = mhe.Config(N=10, P=[1.0] * 5 + [100.0], solver="gn", max_iter=3, **extra)
+        mhe.run(model, ds.slice(0, 30), cfg, x0=x0)  # build/compile once (disk cache)
+        t0 = time.process_time()
+        tr = mhe.run(model, ds, cfg, x0=x0)
+        cpu = (time.process_time() - t0) / ds.T
+        err = tr.x_hat[-1000:, 5] - ds.X[-1000:, 5]
+        lines.append(f"| estune MHE, gn, {label} | {tr.time_per_sample_s:.3e} | {cpu:.3e} | "
+                     f"{tr.setup_s:.2f} | {float(np.sqrt(np.mean(err**2))):.3e} | "
+                     f"{tr.failed_samples} |")
+    return [*lines, ""]
 
 
 def _do_mpc(model: Any, ds: Any, x0: np.ndarray) -> tuple[np.ndarray, float, float, float]:

@@ -73,7 +73,7 @@ class Config(EstimatorConfig):
     #: EKF arrival: measurement-noise covariance; default the inverse of Q
     arrival_R: MatrixSpec | None = None
     solver: Solver = "ipopt"
-    #: iteration limit; default 100 (ipopt), 50 (sqp), 6 (gn, a fixed count)
+    #: iteration limit; default 100 (ipopt), 50 (sqp), 6 (gn: fewer only once a step < tol)
     max_iter: int | None = Field(None, ge=1, le=10000)
     #: convergence tolerance (ipopt/sqp: solver tolerance; gn: scaled step size)
     tol: float = Field(1e-8, gt=0)

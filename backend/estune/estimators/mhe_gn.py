@@ -7,7 +7,10 @@ expresses every slot's correction through the first slot's, ``δw_s = M_s δ + c
 trajectory from its first state, so there are no gaps. The resulting nx×nx normal equations
 (arrival weight + Σ Gᵀ Q G, plus a small Levenberg–Marquardt term) are solved by an unrolled
 Cholesky factorisation. Bounds are enforced by projecting the window states. The iteration
-count is fixed (``max_iter``); the step sizes decide the reported iterations and failures.
+count is ``max_iter``, except that once a scaled step is below ``tol`` the remaining iterations
+are skipped (a compiled switch); the step sizes decide the reported iterations and failures.
+Each slot's step and its Jacobian come from one call (RK4 variational equations for continuous
+models, see ``ModelFunctions.FA``).
 
 The per-sample step (warm start, arrival, GN iterations, fallback) is one CasADi Function,
 JIT-compiled once; ``mapaccum`` loops it over the record and ``map`` over Monte Carlo runs.
@@ -132,6 +135,18 @@ def build_iteration(fns: ModelFunctions, cfg: Config, w: Weights) -> ca.Function
     return ca.Function("mhe_gn_iteration", [X, x_bar, P, win.vec, Qm], [Xn, step])
 
 
+def _skip_when_converged(it: ca.Function, tol: float) -> ca.Function:
+    """``(converged, X, step, x̄, P, row, Q) -> (X, step)``: the iteration, or X and step
+    unchanged once the last step was below ``tol``. A switch, so the generated code skips
+    the iteration's work (about a third of the EV samples converge one iteration early)."""
+    X, xbar, P, row, Q = it.mx_in()
+    step = ca.MX.sym("step")
+    keep = ca.Function("mhe_gn_keep", [X, step, xbar, P, row, Q], [X, step])
+    iterate = ca.Function("mhe_gn_iterate", [X, step, xbar, P, row, Q],
+                          it.call([X, xbar, P, row, Q]))
+    return ca.Function.if_else("mhe_gn_maybe_iterate", keep, iterate)
+
+
 def build_step(fns: ModelFunctions, cfg: Config, w: Weights) -> ca.Function:
     """The per-sample function ``(X_prev, Π, row, x0, P0, Q, Qa, Ra) -> (X, Π, x̂, info)``
     (the weights are inputs, so changing them never recompiles);
@@ -155,9 +170,11 @@ def build_step(fns: ModelFunctions, cfg: Config, w: Weights) -> ca.Function:
     if cfg.formulation == "single_shooting":
         X = _propagate(fns, win, X[:, 0])
     it = build_iteration(fns, cfg, w)
-    steps = []
-    for _ in range(cfg.iterations_limit):
-        X, step = it(X, mxbar, mP, mrow, mQ)
+    X, step = it(X, mxbar, mP, mrow, mQ)
+    steps = [step]
+    skip = _skip_when_converged(it, cfg.tol)
+    for _ in range(cfg.iterations_limit - 1):
+        X, step = skip(step <= cfg.tol, X, step, mxbar, mP, mrow, mQ)
         steps.append(step)
     last = steps[-1]
     # NaN/Inf compare false against a finite bound
