@@ -63,6 +63,9 @@ options:
     spread: 1.0e+4
     # scaling P0, Q and R together leaves a Kalman filter's estimate unchanged: R is searched
     # over a wide range, P0 and Q within 10^±4 of the thesis's.
+    # The best trial ends at the edges R[0] ≈ 1e5 and Q[5] ≈ 0.1; widening those two ranges
+    # (R up to 1e8, Q[5] from 1e-12) gave a worse best score in 200 trials (4.8e-4 against
+    # 1.6e-6): a larger space needs more trials.
     overrides:
       R: {low: 1.0e-10, high: 1.0e+5}
     n_trials: 200

@@ -141,7 +141,9 @@ def run_tuning_job(job: JobSpec, out_dir: Path | None, progress: Any = None,
             records.append({"run_id": f"{job.job}-{set_name}-{label}",
                             "status": "ok" if ev.finite else "failed",
                             "reason": ev.details.get("error", ""), "estimator": est,
-                            "label": label, "noise": job.noise[0], "seed": seeds[0],
+                            # one label per (tuning, set): summaries must not pool the sets
+                            "label": f"{label} [{set_name}]", "noise": job.noise[0],
+                            "seed": seeds[0],
                             "metrics": {tune.objective.kind: ev.details.get("raw"),
                                         "score": ev.value,
                                         "time_per_sample_s": ev.time_per_sample_s}})
@@ -159,7 +161,8 @@ def run_tuning_job(job: JobSpec, out_dir: Path | None, progress: Any = None,
                          "pareto": study.pareto},
                "tuning_seeds": seeds, "held_out_seeds": held,
                "comparison": comparison, "trials": study.trials, "runs": records}
-        atomic_write_text(out / "results.json", json.dumps(_clean(doc), indent=1, allow_nan=False))
+        atomic_write_text(out / "results.json",
+                          json.dumps(_clean(doc), indent=1, allow_nan=False))
         figs = _figure(study, out)
         (out / "report.md").write_text(_report(job, tune, study, comparison, seeds, held, figs))
     return records
