@@ -28,6 +28,7 @@ import numpy as np
 from ..models.base import Model
 from .arrival import window_prior
 from .base import Status, Trace
+from .compiled import BufferedCall
 from .mhe_problem import ModelFunctions, WindowSymbols, transition, window_rows
 
 if TYPE_CHECKING:
@@ -254,7 +255,8 @@ def run_gn(model: Model, U: np.ndarray, Z: np.ndarray, cfg: Config, w: Weights,
     t_setup = time.perf_counter()
     step, _ = compiled_step(model, cfg, w)
     T = U.shape[0]
-    loop = step.mapaccum("mhe_gn_run", T, 2)
+    # numpy buffers instead of DM conversions: ≈ 15 µs per EV sample otherwise
+    loop = BufferedCall(step.mapaccum("mhe_gn_run", T, 2))
     rows = window_rows(U, Z, cfg.N)
     X0 = np.tile(x0[:, None], (1, cfg.N + 1))
     Pi0 = np.linalg.inv(w.P0)
@@ -262,8 +264,8 @@ def run_gn(model: Model, U: np.ndarray, Z: np.ndarray, cfg: Config, w: Weights,
     t0 = time.perf_counter()
     out = loop(X0, Pi0, rows.T, x0, w.P0, *_weights_in(model, w))
     total = time.perf_counter() - t0
-    X = np.asarray(out[2]).T
-    info = np.asarray(out[3])
+    X = out[2].T
+    info = out[3]
     return _trace(model, cfg, U, Z, X, info, x0, total, setup)
 
 
@@ -273,7 +275,7 @@ def run_gn_batch(model: Model, data: list[tuple[np.ndarray, np.ndarray]], cfg: C
     t_setup = time.perf_counter()
     step, _ = compiled_step(model, cfg, w)
     T, R, N = data[0][0].shape[0], len(data), cfg.N
-    loop = step.mapaccum("mhe_gn_run", T, 2).map(R)
+    loop = BufferedCall(step.mapaccum("mhe_gn_run", T, 2).map(R))
     rows = np.hstack([window_rows(U, Z, N).T for U, Z in data])
     X0 = np.hstack([np.tile(x[:, None], (1, N + 1)) for x in x0s])
     Pi0 = np.tile(np.linalg.inv(w.P0), (1, R))
@@ -282,8 +284,8 @@ def run_gn_batch(model: Model, data: list[tuple[np.ndarray, np.ndarray]], cfg: C
     t0 = time.perf_counter()
     out = loop(X0, Pi0, rows, x0m, w.P0, *_weights_in(model, w))
     total = (time.perf_counter() - t0) / R
-    Xall = np.asarray(out[2])
-    info_all = np.asarray(out[3])
+    Xall = out[2]
+    info_all = out[3]
     traces = []
     for r, (U, Z) in enumerate(data):
         X = Xall[:, r * T:(r + 1) * T].T
