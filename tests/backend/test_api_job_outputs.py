@@ -102,7 +102,7 @@ def _quick_dlc_spec(duration: float) -> dict[str, Any]:
     return job.model_copy(update={"options": opts}).model_dump(mode="json")
 
 
-def test_control_job_outputs_and_trajectory_scene(client: Any) -> None:
+def test_control_job_outputs_and_trajectory_scene(client: Any, tmp_path: Path) -> None:
     r = client.post("/api/jobs", json={"spec": _quick_dlc_spec(0.3)})
     assert r.status_code == 201, r.text
     job_id = r.json()["id"]
@@ -142,3 +142,12 @@ def test_control_job_outputs_and_trajectory_scene(client: Any) -> None:
     out = sc.json()
     assert re.match(r"^http://127\.0\.0\.1:\d+", out["url"]) and "single_track" in out["title"]
     assert client.delete(f"/api/scenes/{out['id']}").status_code == 204
+    # ...and the same run opens as a Rerun recording of the closed-loop states
+    rrd = client.get(f"/api/runs/{traj[0]['id']}/recording.rrd")
+    assert rrd.status_code == 200, rrd.text
+    assert rrd.headers["content-type"] == "application/x-rerun"
+    from rerun.recording import load_recording
+
+    path = tmp_path / "dlc.rrd"
+    path.write_bytes(rrd.content)
+    assert "/states/X" in repr(load_recording(str(path)).schema())

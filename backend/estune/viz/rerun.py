@@ -66,7 +66,8 @@ def run_recording(cols: dict[str, np.ndarray], meta: dict[str, Any], run_id: str
     rec = rr.RecordingStream("estune", recording_id=f"run-{run_id}", send_properties=False)
     mem = rec.memory_recording()
     w = _Writer(rec, cols["t"])
-    states = list(meta.get("state_names", []))
+    # a closed-loop control run has no estimate: its plant states are stored as the truth
+    states = list(meta.get("state_names") or meta.get("truth_names", []))
     outputs = list(meta.get("output_names", []))
     rows = []
     for v in states:
