@@ -81,7 +81,7 @@ estimators:
   - estimator: mhe
     label: MHSE wheel-weighted EKF arrival
     config: {N: 10, P: [1.0, 1.0, 1.0, 1.0, 1.0, 100.0],
-             Q: [0.1, 1.0e+4, 1.0e+4, 1.0e+4, 1.0e+4], solver: gn, max_iter: 3,
+             Q: [0.1, 1.0e+4, 1.0e+4, 1.0e+4, 1.0e+4], solver: gn, max_iter: 6,
              arrival: ekf, arrival_Q: [1.0e-6, 1.0e-6, 1.0e-6, 1.0e-6, 1.0e-6, 1.0e-4]}
 metrics:
   variables: [mu_p, v, omega4]
