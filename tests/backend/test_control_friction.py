@@ -46,3 +46,8 @@ def test_friction_drop_mhe_keeps_slip_on_the_stable_branch(tmp_path: Path) -> No
     assert fixed["slip_within_stable_branch_after"] is False
     assert abs(mhe["mu_hat_final"] - 0.3) < 0.05 and fixed["mu_hat_final"] == 1.0
     assert (tmp_path / "friction_change.png").is_file()
+    import pyarrow.parquet as pq
+
+    for r in recs:  # closed-loop EV states as a trace: the service replays them in 3-D
+        cols = pq.read_table(tmp_path / r["trajectory"]).column_names
+        assert {"t", "x:v", "x:omega3", "x:mu_p"} <= set(cols)

@@ -81,6 +81,12 @@ def test_quarter_car_job_quick_smoke(tmp_path: Path) -> None:
         assert m["tracking_rmse"]["v"] < 0.3  # the 0.5 m/s step at 0.1 s is followed
     assert (tmp_path / "report.md").read_text().count("| HMPC |") >= 1
     assert (tmp_path / "quarter_car.png").stat().st_size > 0
+    # each run's closed-loop states are kept as a trace (recording / replay in the service)
+    import pyarrow.parquet as pq
+
+    for r in doc["runs"]:
+        table = pq.read_table(tmp_path / r["trajectory"])
+        assert table.column_names == ["t", "x:v", "x:omega"] and table.num_rows == 31
 
 
 def test_control_job_options_errors_name_the_field(tmp_path: Path) -> None:

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -79,6 +78,7 @@ def run_dlc(job: JobSpec, opts: Any, out_dir: Path | None, progress: Any) -> lis
         if progress is not None:
             progress(i + 1, len(opts.entries), rec)
     if out_dir is not None:
+        from .control_job import write_trajectory
         from .runner import _clean, atomic_write_text
 
         out = Path(out_dir)
@@ -111,37 +111,6 @@ def run_dlc(job: JobSpec, opts: Any, out_dir: Path | None, progress: Any) -> lis
         atomic_write_text(out / "results.json", json.dumps(_clean(doc), indent=1, allow_nan=False))
         (out / "report.md").write_text(_report(job, opts, records, plant, ref, figs, load))
     return records
-
-
-def write_trajectory(out: Path, job: JobSpec, plant: Any, label: str,
-                     tr: dict[str, Any]) -> str:
-    """The closed-loop states of one run as ``trajectory_<label>.parquet`` in ``out``
-    (atomic): ``t`` and ``x:<state>`` columns with ``estune-trace`` metadata, the layout of a
-    stored run trace (store/traces.py), so the service can replay it in the 3-D view.
-    Returns the file name."""
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
-    from .control_job import _slug
-
-    names = [v.name for v in plant.states]
-    cols: dict[str, Any] = {"t": np.asarray(tr["t"], dtype=float)}
-    cols.update({f"x:{n}": np.asarray(tr["X"][:, j], dtype=float)
-                 for j, n in enumerate(names)})
-    meta = {"estimator": "hmpc", "label": label, "dataset": "closed loop",
-            "model": plant.name, "job": job.job, "units": {}, "state_names": [],
-            "truth_names": names, "output_names": [], "input_names": []}
-    table = pa.table(cols).replace_schema_metadata({"estune-trace": json.dumps(meta)})
-    name = f"trajectory_{_slug(label)}.parquet"
-    fd, tmp = tempfile.mkstemp(dir=out, prefix=f".{name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        pq.write_table(table, tmp, compression="zstd")
-        os.replace(tmp, out / name)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return name
 
 
 def _rms(e: np.ndarray) -> float:

@@ -54,6 +54,11 @@ def run_friction(job: JobSpec, opts: Any, out_dir: Path | None,
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         figs = _figures(traces, records, out)
+        from .control_job import write_trajectory
+
+        for rec in records:
+            rec["trajectory"] = write_trajectory(out, job, plant, str(rec["label"]),
+                                                 traces[rec["label"]])
         if opts.recording:
             from .control_job import write_recording
 

@@ -205,6 +205,9 @@ def run_control_job(job: JobSpec, out_dir: Path | None, progress: Any = None,
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         figs = _figures_quarter_car(traces, records, plant.Ts, out)
+        for rec in records:
+            rec["trajectory"] = write_trajectory(out, job, plant, str(rec["label"]),
+                                                 traces[rec["label"]])
         if opts.recording:
             write_recording(out, job, {
                 label: {"t": tr["t"], "series": {
@@ -295,10 +298,36 @@ def _run_quarter_car(job: JobSpec, opts: ControlOptions, entry: ControllerEntry,
            "seed": job.base_seed, "config": entry.model_dump(mode="json"),
            "status": "ok" if res.completed else "failed", "reason": res.reason,
            "samples": int(len(res.t)), "metrics": metrics}
-    tr = {"t": res.t, "v": res.X[:, 0], "omega": res.X[:, 1], "T": res.U[:, 0], "slip": lam,
+    tr = {"t": res.t, "X": res.X, "v": res.X[:, 0], "omega": res.X[:, 1], "T": res.U[:, 0],
+          "slip": lam,
           "v_ref": reference(res.t)[:, 0], "step_s": res.step_s,
           "omega_ref": res.signals.get("omega_ref")}
     return rec, tr
+
+
+def write_trajectory(out: Path, job: JobSpec, plant: Any, label: str,
+                     tr: dict[str, Any]) -> str:
+    """The closed-loop states of one run as ``trajectory_<label>.parquet`` in ``out``
+    (atomic): ``t`` and ``x:<state>`` columns with ``estune-trace`` metadata, the layout of a
+    stored run trace (store/traces.py), so the service stores it as the run's trace (Rerun
+    recording; 3-D replay for vehicle models). Returns the file name."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from estune.files import atomic_path
+
+    names = [v.name for v in plant.states]
+    cols: dict[str, Any] = {"t": np.asarray(tr["t"], dtype=float)}
+    cols.update({f"x:{n}": np.asarray(tr["X"][:, j], dtype=float)
+                 for j, n in enumerate(names)})
+    meta = {"estimator": "control", "label": label, "dataset": "closed loop",
+            "model": plant.name, "job": job.job, "units": {}, "state_names": [],
+            "truth_names": names, "output_names": [], "input_names": []}
+    table = pa.table(cols).replace_schema_metadata({"estune-trace": json.dumps(meta)})
+    name = f"trajectory_{_slug(label)}.parquet"
+    with atomic_path(out / name) as tmp:
+        pq.write_table(table, tmp, compression="zstd")
+    return name
 
 
 def _slug(s: str) -> str:
