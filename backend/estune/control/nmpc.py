@@ -26,6 +26,8 @@ import casadi as ca
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
+from estune.estimators.base import as_matrix, check_psd_spec
+
 MatrixOrScalar = float | list[float] | list[list[float]]
 
 
@@ -33,21 +35,8 @@ def weight_matrix(spec: MatrixOrScalar | None, n: int, field_name: str) -> np.nd
     """A scalar (times identity), a diagonal list or a full symmetric PSD matrix as n×n."""
     if spec is None:
         return np.zeros((n, n))
-    a = np.asarray(spec, dtype=float)
-    if a.ndim == 0:
-        a = np.full(n, float(a))
-    if a.ndim == 1:
-        if a.size != n:
-            raise ValueError(f"{field_name}: diagonal has {a.size} entries, expected {n}")
-        a = np.diag(a)
-    if a.shape != (n, n):
-        raise ValueError(f"{field_name}: matrix has shape {a.shape}, expected ({n}, {n})")
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"{field_name}: contains NaN or Inf")
-    if not np.allclose(a, a.T):
-        raise ValueError(f"{field_name}: matrix must be symmetric")
-    if np.linalg.eigvalsh(a).min() < -1e-12 * max(1.0, float(np.abs(a).max())):
-        raise ValueError(f"{field_name}: matrix must be positive semi-definite")
+    a = as_matrix(spec, n, field_name)
+    check_psd_spec(a, field_name, strict=False)
     return a
 
 
