@@ -18,6 +18,8 @@ import casadi as ca
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
+from estune.models.base import rk4
+
 from .nmpc import NMPC, NMPCConfig
 from .pid import PID, PIDConfig
 from .static_relation import StableBranch
@@ -35,19 +37,11 @@ class QuarterCarHMPCConfig(BaseModel):
 def chassis_model(m: float, c_aer: float, Ts: float, substeps: int) -> ca.Function:
     """Discrete chassis ``F(v, F_x) -> v+`` (RK4) of ``v̇ = F_x / m − (c_aer / m) v²``."""
     v, fx = ca.SX.sym("v"), ca.SX.sym("Fx")
-    h = Ts / substeps
 
     def f(vv: ca.SX) -> ca.SX:
         return fx / m - c_aer / m * vv**2
 
-    x = v
-    for _ in range(substeps):
-        k1 = f(x)
-        k2 = f(x + h / 2 * k1)
-        k3 = f(x + h / 2 * k2)
-        k4 = f(x + h * k3)
-        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return ca.Function("chassis", [v, fx], [x])
+    return ca.Function("chassis", [v, fx], [rk4(f, v, Ts, substeps)])
 
 
 class QuarterCarHMPC:
@@ -142,15 +136,7 @@ def single_track_chassis(p: Any, Ts: float, substeps: int) -> ca.Function:
                           vx * ca.cos(psi) - vy * ca.sin(psi),
                           vx * ca.sin(psi) + vy * ca.cos(psi), wz)
 
-    h = Ts / substeps
-    s = z
-    for _ in range(substeps):
-        k1 = rhs(s)
-        k2 = rhs(s + h / 2 * k1)
-        k3 = rhs(s + h / 2 * k2)
-        k4 = rhs(s + h * k3)
-        s = s + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return ca.Function("chassis", [z, f], [s])
+    return ca.Function("chassis", [z, f], [rk4(rhs, z, Ts, substeps)])
 
 
 CHASSIS_STATES = (0, 1, 2, 9, 10, 11)  # vx, vy, ωz, X, Y, ψ in the single-track state

@@ -10,6 +10,7 @@ derived from that declaration.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Any, ClassVar
@@ -45,6 +46,19 @@ class ModelParams(BaseModel):
     """Physical constants of a model. Subclasses declare fields with defaults and docs."""
 
     model_config = ConfigDict(extra="forbid")
+
+
+def rk4(rhs: Callable[[Any], Any], x: Any, Ts: float, substeps: int = 1) -> Any:
+    """Classic 4th-order Runge–Kutta over ``Ts`` in ``substeps`` equal steps (symbolic or
+    numeric ``x``; ``rhs`` maps a state to its time derivative)."""
+    h = Ts / substeps
+    for _ in range(substeps):
+        k1 = rhs(x)
+        k2 = rhs(x + h / 2 * k1)
+        k3 = rhs(x + h / 2 * k2)
+        k4 = rhs(x + h * k3)
+        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return x
 
 
 class Model:
@@ -152,15 +166,7 @@ class Model:
         """Discrete transition ``F(x, u) -> x+`` at ``self.Ts`` with ``self.substeps`` RK4 steps."""
         x, u = self.symbols
         if self.continuous:
-            h = self.Ts / self.substeps
-            xk = x
-            for _ in range(self.substeps):
-                k1 = self.rhs(xk, u)
-                k2 = self.rhs(xk + h / 2 * k1, u)
-                k3 = self.rhs(xk + h / 2 * k2, u)
-                k4 = self.rhs(xk + h * k3, u)
-                xk = xk + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-            xn = xk
+            xn = rk4(lambda xs: self.rhs(xs, u), x, self.Ts, self.substeps)
         else:
             xn = self.step(x, u, self.Ts)
         return ca.Function("F", [x, u], [xn], ["x", "u"], ["xnext"])
