@@ -25,22 +25,15 @@ from .spec import JobError, JobSpec, format_validation_error
 
 def run_friction(job: JobSpec, opts: Any, out_dir: Path | None,
                  progress: Any) -> list[dict[str, Any]]:
-    from estune.models import get_model
-
-
     if job.model.name != "ev_longitudinal":
         raise JobError("model.name: the friction_change scenario needs the ev_longitudinal "
                        "plant")
     prof = opts.friction.profile
     if any(b[0] <= a[0] for a, b in zip(prof, prof[1:], strict=False)) or not prof:
         raise JobError("options.friction.profile: give (time, μ) pairs with increasing times")
-    try:
-        plant = get_model("ev_longitudinal", job.model.params, Ts=job.model.Ts,
-                          substeps=job.model.substeps)
-        ctrl = get_model("ev_longitudinal", {**job.model.params, **opts.controller_params},
-                         Ts=job.model.Ts, substeps=job.model.substeps)
-    except (ValidationError, ValueError) as exc:
-        raise JobError(f"options.controller_params: {exc}".splitlines()[0]) from None
+    from .control_job import plant_and_controller_models
+
+    plant, ctrl = plant_and_controller_models(job, opts)
     records, traces = [], {}
     for i, entry in enumerate(opts.entries):
         rec, tr = _run_one(job, opts, i, entry, plant, ctrl)

@@ -169,9 +169,23 @@ def _stats(a: np.ndarray) -> dict[str, float]:
             "p95": float(np.percentile(a, 95)), "max": float(a.max()), "n": int(a.size)}
 
 
+def plant_and_controller_models(job: JobSpec, opts: Any) -> tuple[Any, Any]:
+    """The plant (the job's model) and the controller's own model (the plant's params with
+    ``options.controller_params`` over them); bad params are a one-line JobError."""
+    from estune.models import get_model
+
+    name, params = job.model.name, job.model.params
+    try:
+        plant = get_model(name, params, Ts=job.model.Ts, substeps=job.model.substeps)
+        ctrl = get_model(name, {**params, **opts.controller_params}, Ts=job.model.Ts,
+                         substeps=job.model.substeps)
+    except (ValidationError, ValueError) as exc:
+        raise JobError(f"options.controller_params: {exc}".splitlines()[0]) from None
+    return plant, ctrl
+
+
 def run_control_job(job: JobSpec, out_dir: Path | None, progress: Any = None,
                     executor: Any = None) -> list[dict[str, Any]]:
-    from estune.models import get_model
 
     opts = _options(job)
     if opts.scenario == "double_lane_change":
@@ -184,13 +198,7 @@ def run_control_job(job: JobSpec, out_dir: Path | None, progress: Any = None,
         return run_friction(job, opts, out_dir, progress)
     if job.model.name != "quarter_car":
         raise JobError("model.name: the quarter_car scenario needs the quarter_car plant")
-    try:
-        plant = get_model("quarter_car", job.model.params, Ts=job.model.Ts,
-                          substeps=job.model.substeps)
-        ctrl_model = get_model("quarter_car", {**job.model.params, **opts.controller_params},
-                               Ts=job.model.Ts, substeps=job.model.substeps)
-    except (ValidationError, ValueError) as exc:
-        raise JobError(f"options.controller_params: {exc}".splitlines()[0]) from None
+    plant, ctrl_model = plant_and_controller_models(job, opts)
     records, traces = [], {}
     for i, entry in enumerate(opts.entries):
         rec, tr = _run_quarter_car(job, opts, entry, plant, ctrl_model)
