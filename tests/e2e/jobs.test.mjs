@@ -62,6 +62,20 @@ test("Jobs: submit an MHE job, watch it finish, open a run's recording, compare 
     const reportText = (await report.textContent()) ?? "";
     assert.match(reportText, /MHE N=5/);
     assert.match(reportText, /armse/);
+    // report.md rendered as formatted content: headings, tables, figures loaded from the job
+    const md = page.locator('[data-testid="job-report-md"]');
+    await md.waitFor({ timeout: 30_000 });
+    assert.ok((await md.locator("h3").count()) >= 1, "the report title is a heading");
+    assert.ok((await md.locator("table.md-table").count()) >= 1, "the report's tables are tables");
+    assert.match((await md.locator("table.md-table").first().textContent()) ?? "", /MHE N=5/);
+    const imgs = md.locator("figure.md-figure img");
+    assert.ok((await imgs.count()) >= 1, "the report embeds its figures");
+    await imgs.first().scrollIntoViewIfNeeded();
+    await page.waitForFunction(() => {
+      const im = document.querySelector('[data-testid="job-report-md"] figure.md-figure img');
+      return im && im.complete && im.naturalWidth > 0;
+    }, null, { timeout: 30_000 });
+    assert.equal(await md.locator("pre.report-md").count(), 0, "not preformatted text");
     await screenshot(page, "jobs-mhe-finished");
 
     // open the recording of the first MHE run

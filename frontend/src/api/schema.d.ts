@@ -83,7 +83,8 @@ export interface paths {
         };
         /**
          * List Estimators
-         * @description Name, whether it answers quick runs, its doc string and its config schema.
+         * @description Name, whether it answers quick runs, its doc string, its config schema and whether
+         *     ``POST /api/exports`` can export it (``exportable``, ``export_reason``).
          */
         get: operations["list_estimators_api_estimators_get"];
         put?: never;

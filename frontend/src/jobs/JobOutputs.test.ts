@@ -1,5 +1,5 @@
 import { afterEach, beforeEach, describe, expect, it, vi } from "vitest";
-import { loadOutputs } from "./JobOutputs";
+import { figureResolver, loadOutputs } from "./JobOutputs";
 
 function jsonResponse(body: unknown, status = 200): Response {
   return new Response(JSON.stringify(body), { status, headers: { "content-type": "application/json" } });
@@ -33,5 +33,14 @@ describe("job outputs", () => {
     vi.stubGlobal("fetch", vi.fn(async (url: string) =>
       url.endsWith("/report") ? jsonResponse({ detail: "boom" }, 500) : jsonResponse([])));
     await expect(loadOutputs(JOB, new AbortController().signal)).rejects.toThrow(/boom/);
+  });
+
+  it("maps the report's relative figure names to the job's artifact URLs and drops other files", () => {
+    const resolve = figureResolver([{ name: "rmse_db_noise0.png", url: `/api/jobs/${JOB}/figures/rmse_db_noise0.png` }]);
+    expect(resolve("rmse_db_noise0.png", "image")).toBe(`/api/jobs/${JOB}/figures/rmse_db_noise0.png`);
+    expect(resolve("./rmse_db_noise0.png", "link")).toBe(`/api/jobs/${JOB}/figures/rmse_db_noise0.png`);
+    expect(resolve("results.json", "link")).toBeNull();
+    expect(resolve("../../etc/passwd", "image")).toBeNull();
+    expect(resolve("https://example.org/paper.pdf", "link")).toBe("https://example.org/paper.pdf");
   });
 });

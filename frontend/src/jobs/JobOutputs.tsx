@@ -1,12 +1,28 @@
-// A finished job's report.md (as `estune run` writes it, shown as preformatted text) and its
-// PNG figures, both stored by the service as job artifacts.
+// A finished job's report.md (as `estune run` writes it, rendered as formatted Markdown with
+// its figures loaded from the job's artifact URLs) and the PNG figures the report does not embed.
+import { useMemo } from "react";
 import { ApiError, api } from "../api/client";
 import { ErrorBox, Loading } from "../components/status";
 import { useAsync } from "../useAsync";
+import { Markdown, type UrlResolver } from "./Markdown";
+import { imageSources, parseMarkdown } from "./markdown";
 
 interface Figure {
   name: string;
   url: string;
+}
+
+/**
+ * URLs of a job's report: relative names of stored figures become their artifact URLs, http(s)
+ * links stay, anything else relative (files the service does not serve) is dropped.
+ */
+export function figureResolver(figures: Figure[]): UrlResolver {
+  const byName = new Map(figures.map((f) => [f.name, f.url]));
+  return (url) => {
+    if (/^https?:\/\//i.test(url)) return url;
+    const name = url.replace(/^\.\//, "");
+    return byName.get(name) ?? null;
+  };
 }
 
 interface Outputs {
@@ -28,31 +44,38 @@ export async function loadOutputs(jobId: string, signal: AbortSignal): Promise<O
 
 export function JobOutputs({ jobId }: { jobId: string }) {
   const out = useAsync((signal) => loadOutputs(jobId, signal), [jobId]);
+  const report = out.data?.report ?? null;
+  const figures = useMemo(() => out.data?.figures ?? [], [out.data]);
+  const resolve = useMemo(() => figureResolver(figures), [figures]);
+  // figures the report embeds are shown in place; the others are listed after it
+  const embedded = useMemo(() => new Set(report ? imageSources(parseMarkdown(report)).map((u) => u.replace(/^\.\//, "")) : []), [report]);
   if (out.error) return <ErrorBox error={out.error} retry={out.reload} />;
   if (!out.data) return <Loading what="the report file and figures" />;
-  const { report, figures } = out.data;
+  const others = figures.filter((f) => !embedded.has(f.name));
   return (
     <div className="job-outputs">
       {report ? (
-        <details>
-          <summary>report.md</summary>
-          <pre className="report-md">{report}</pre>
-        </details>
+        <article className="report" aria-label="report.md" data-testid="job-report-md">
+          <Markdown source={report} resolveUrl={resolve} headingOffset={2} />
+          <p className="small">
+            <a href={`/api/jobs/${encodeURIComponent(jobId)}/report`} download="report.md">download report.md</a>
+          </p>
+        </article>
       ) : (
         <p className="muted">This job has no report.md.</p>
       )}
-      {figures.length ? (
+      {others.length ? (
         <div className="figures">
-          {figures.map((f) => (
+          {others.map((f) => (
             <figure key={f.name}>
               <img src={f.url} alt={f.name} loading="lazy" style={{ maxWidth: "100%" }} />
               <figcaption>{f.name}</figcaption>
             </figure>
           ))}
         </div>
-      ) : (
+      ) : !figures.length ? (
         <p className="muted">No figures.</p>
-      )}
+      ) : null}
     </div>
   );
 }

@@ -1,9 +1,11 @@
 // Compare: the comparison store as a sortable, filterable table (mean ± std per estimator and
 // tuning, time per sample), RMSE(t) overlays of selected tunings, the accuracy–speed scatter,
-// CSV/PNG export, and the whole view in the URL (copy it to share).
+// CSV/PNG export, "Export C" of a row's tuning (through one of its stored runs) or of a saved
+// tuning, and the whole view in the URL (copy it to share).
 import { useMemo, useRef, useState } from "react";
 import { api } from "../api/client";
-import type { Traces } from "../api/views";
+import type { EstimatorInfo, Traces, Tuning } from "../api/views";
+import { ExportButton } from "../export/ExportButton";
 import { Empty, ErrorBox, Loading } from "../components/status";
 import { SORTABLE, applyView, joinRows, toCsv, type ComparisonRow, type StoredRunLite, type View } from "../compare/table";
 import { Scatter, download, svgToPng, type Point } from "../compare/Scatter";
@@ -36,6 +38,58 @@ export function rmseCurve(traces: Traces[], variable: string): { t: number[]; y:
   return { t, y };
 }
 
+/** Why an estimator cannot be exported, from GET /api/estimators (null: it can, or unknown). */
+export function exportBlocker(estimators: (EstimatorInfo & { exportable?: boolean; export_reason?: string | null })[] | undefined, name: string): string | null {
+  const e = estimators?.find((x) => x.name === name);
+  return e && e.exportable === false ? (e.export_reason ?? "no export path") : null;
+}
+
+/** Saved tunings ("Save tuning" on the Tune page), each exportable as C. */
+function SavedTunings({ blocker }: { blocker: (estimator: string) => string | null }) {
+  const tunings = useAsync((signal) => api.get("/api/tunings", { signal }) as unknown as Promise<Tuning[]>, []);
+  return (
+    <section className="panel" aria-label="Saved tunings">
+      <h2>Saved tunings</h2>
+      {tunings.loading && !tunings.data ? (
+        <Loading what="saved tunings" />
+      ) : tunings.error ? (
+        <ErrorBox error={tunings.error} retry={tunings.reload} />
+      ) : !tunings.data?.length ? (
+        <p className="muted">No saved tunings yet: “Save tuning…” on the <a href="#/tune">Tune</a> page stores one.</p>
+      ) : (
+        <div className="table-scroll">
+          <table className="data" data-testid="saved-tunings">
+            <thead>
+              <tr>
+                <th scope="col">name</th>
+                <th scope="col">model</th>
+                <th scope="col">estimator</th>
+                <th scope="col">dataset</th>
+                <th scope="col">saved</th>
+                <th scope="col">C export</th>
+              </tr>
+            </thead>
+            <tbody>
+              {tunings.data.map((t) => (
+                <tr key={t.id}>
+                  <td>{t.name}</td>
+                  <td>{t.model}</td>
+                  <td>{t.estimator}</td>
+                  <td>{t.dataset ?? "—"}</td>
+                  <td className="muted small">{(t.created_at ?? "").replace("T", " ").slice(0, 19)}</td>
+                  <td>
+                    <ExportButton body={() => ({ source: t.id })} disabledReason={blocker(t.estimator)} testId={`export-tuning-${t.id}`} />
+                  </td>
+                </tr>
+              ))}
+            </tbody>
+          </table>
+        </div>
+      )}
+    </section>
+  );
+}
+
 export default function ComparePage() {
   const [q, setQ] = useQueryState("compare");
   const view: View = {
@@ -55,6 +109,8 @@ export default function ComparePage() {
     [view.metric],
   );
   const runs = useAsync((signal) => api.get("/api/runs", { query: { limit: 1000, status: "succeeded" }, signal }) as unknown as Promise<StoredRunLite[]>, []);
+  const estimators = useAsync((signal) => api.get("/api/estimators", { signal }) as unknown as Promise<EstimatorInfo[]>, []);
+  const blocker = (name: string) => exportBlocker(estimators.data, name);
 
   const all = useMemo(
     () => (comparisons.data ? joinRows(comparisons.data.rows, runs.data ?? [], comparisons.data.best) : []),
@@ -119,9 +175,12 @@ export default function ComparePage() {
   if (comparisons.error) return <ErrorBox error={comparisons.error} retry={comparisons.reload} />;
   if (!all.length) {
     return (
-      <Empty title="Nothing to compare yet">
-        The comparison store fills with the runs of finished jobs. Submit a job on the <a href="#/jobs">Jobs</a> page (or “Run Monte Carlo” on the Tune page), then come back.
-      </Empty>
+      <div className="compare">
+        <Empty title="Nothing to compare yet">
+          The comparison store fills with the runs of finished jobs. Submit a job on the <a href="#/jobs">Jobs</a> page (or “Run Monte Carlo” on the Tune page), then come back.
+        </Empty>
+        <SavedTunings blocker={blocker} />
+      </div>
     );
   }
   const metricLabel = view.metric ? view.metric.toUpperCase() : "value";
@@ -172,6 +231,7 @@ export default function ComparePage() {
                     </button>
                   </th>
                 ))}
+                <th scope="col">C export</th>
               </tr>
             </thead>
             <tbody>
@@ -192,6 +252,13 @@ export default function ComparePage() {
                   <td>{fmt(r.std, 2)}</td>
                   <td>{r.n}</td>
                   <td>{fmt(r.time_per_sample_s, 3)}</td>
+                  <td>
+                    <ExportButton
+                      body={() => ({ source: r.runIds[0] })}
+                      disabledReason={r.runIds.length ? blocker(r.estimator) : "no stored run of this tuning to export from"}
+                      testId={`export-row-${r.id}`}
+                    />
+                  </td>
                 </tr>
               ))}
             </tbody>
@@ -240,6 +307,7 @@ export default function ComparePage() {
           )}
         </section>
       </div>
+      <SavedTunings blocker={blocker} />
     </div>
   );
 }

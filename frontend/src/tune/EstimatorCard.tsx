@@ -6,6 +6,7 @@ import type { EstimatorInfo, ModelInfo, QuickRunResult } from "../api/views";
 import { SchemaForm, type ConfigValue, type ModelDims } from "../forms/SchemaForm";
 import { STRICT_MATRICES, checkMatrix, describeForm } from "../forms/schema";
 import { errorText } from "../components/status";
+import { ExportButton } from "../export/ExportButton";
 import { SaveTuning } from "./SaveTuning";
 import { SlowRun } from "./SlowRun";
 import { LatestRequest } from "./latest";
@@ -59,6 +60,9 @@ interface Props {
   onRunState: (id: string, s: Partial<RunState> & { result?: QuickRunResult }) => void;
   state: RunState | undefined;
 }
+
+/** GET /api/estimators entries say whether POST /api/exports has a path for the estimator. */
+type Exportability = { exportable?: boolean; export_reason?: string | null };
 
 export function configFor(est: EstimatorInfo, model: ModelInfo, extra: Preset[] = []): ConfigValue {
   const preset = presetsFor(model.name, est.name, extra)[0];
@@ -188,6 +192,23 @@ export function EstimatorCard(p: Props) {
       )}
       {info ? (
         <SaveTuning model={model.name} dataset={dataset} config={column.config} metrics={p.state?.result?.metrics} onSaved={p.onSaved} />
+      ) : null}
+      {info ? (
+        <div className="toolbar">
+          <ExportButton
+            testId={`export-c-${p.index + 1}`}
+            disabledReason={(info as EstimatorInfo & Exportability).exportable === false ? ((info as Exportability).export_reason ?? "no export path") : null}
+            body={() => ({
+              tuning: {
+                model: model.name,
+                dataset: dataset || null,
+                config: column.config as Record<string, unknown>,
+                // the last finished run's metrics go into the manifest (none while a newer run is in flight)
+                metrics: !p.state?.busy && p.state?.result && !invalid ? (p.state.result.metrics as unknown as Record<string, unknown>) : null,
+              },
+            })}
+          />
+        </div>
       ) : null}
       {info && !info.quick ? (
         <SlowRun

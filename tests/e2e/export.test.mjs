@@ -1,0 +1,81 @@
+// Export C end to end: on the Tune page with the bundled battery data, the EKF card's
+// "Export C" downloads a zip with the export's manifest.json; an MHE configuration without an
+// export path gets the server's reason next to its button (no alert dialog).
+import assert from "node:assert/strict";
+import { readFileSync } from "node:fs";
+import { after, before, test } from "node:test";
+import { batteryDataset, screenshot, startBrowser, startServer } from "./harness.mjs";
+
+let server;
+let browser;
+let dataset;
+
+before(async () => {
+  server = await startServer();
+  browser = await startBrowser({ width: 1366, height: 900 });
+  dataset = await batteryDataset(server);
+});
+
+after(async () => {
+  await browser?.close();
+  await server?.stop();
+});
+
+/** File names in a zip's central directory (PK\x01\x02 records). */
+function zipNames(buf) {
+  const names = [];
+  for (let i = buf.indexOf("PK\x01\x02"); i >= 0; i = buf.indexOf("PK\x01\x02", i + 4)) {
+    const n = buf.readUInt16LE(i + 28);
+    names.push(buf.subarray(i + 46, i + 46 + n).toString("utf8"));
+  }
+  return names;
+}
+
+test("Tune: Export C of the EKF card downloads a zip with manifest.json", async (t) => {
+  t.diagnostic(dataset.note);
+  const { page, problems } = await browser.newPage();
+  const dialogs = [];
+  page.on("dialog", (d) => {
+    dialogs.push(d.message());
+    void d.dismiss();
+  });
+  try {
+    await page.goto(`${server.url}/#/tune?dataset=${dataset.name}&model=battery`);
+    await page.waitForSelector('[data-testid="metrics-table"]', { timeout: 180_000 });
+    const exportBox = page.locator('[data-testid="export-c-1"]');
+    const button = exportBox.getByRole("button", { name: "Export C" });
+    assert.equal(await button.getAttribute("aria-disabled"), null, "EKF has an export path");
+    const [download] = await Promise.all([page.waitForEvent("download", { timeout: 180_000 }), button.click()]);
+    assert.match(download.suggestedFilename(), /^estune-ekf-battery\.zip$/);
+    const zip = readFileSync(await download.path());
+    assert.equal(zip.subarray(0, 4).toString("latin1"), "PK\x03\x04", "a zip archive");
+    const names = zipNames(zip);
+    assert.ok(names.some((n) => n === "manifest.json" || n.endsWith("/manifest.json")), `manifest.json in ${names.join(", ")}`);
+    assert.ok(names.some((n) => n.endsWith(".h")), "with a C header");
+    await exportBox.getByText("downloaded estune-ekf-battery.zip").waitFor({ timeout: 10_000 });
+    await exportBox.scrollIntoViewIfNeeded(); // the settings column scrolls on its own
+    await screenshot(page, "export-tune-ekf");
+
+    // MHE solved by IPOPT has no export path (only the fixed-iteration Gauss-Newton solver
+    // compiles to plain C): the server's 422 reason shows next to the button
+    const card = page.locator('section[aria-label="Estimator 1"]');
+    await page.getByLabel("Estimator 1 type").selectOption("mhe");
+    const solver = card.getByLabel(/^solver$/i);
+    if (!(await solver.isVisible())) await card.locator("details > summary").first().click();
+    await solver.selectOption("ipopt");
+    await page.locator('[data-testid="export-c-1"] button').click();
+    const err = page.locator('[data-testid="export-c-1-error"]');
+    await err.waitFor({ timeout: 60_000 });
+    assert.match((await err.textContent()) ?? "", /cannot be exported/);
+    await err.scrollIntoViewIfNeeded();
+    await screenshot(page, "export-tune-mhe-refused");
+    assert.deepEqual(dialogs, [], "no alert dialogs");
+    // the refused export answers 422: that one failed request is expected, not a page error
+    const refused = /Failed to load resource: the server responded with a status of 422/;
+    assert.equal(problems.filter((p) => refused.test(p)).length, 1);
+    assert.deepEqual(problems.filter((p) => !refused.test(p)), [], "no console errors");
+  } finally {
+    await screenshot(page, "export-tune");
+    await page.close();
+  }
+});
