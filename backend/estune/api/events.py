@@ -1,7 +1,8 @@
 """Live job events: the job manager publishes from its thread, WebSocket clients of
 ``/api/jobs/{id}/events`` receive them. A client first gets a snapshot (status, progress,
-the log so far), then every event as it happens: status, progress, log lines and each
-finished run with its metrics and a small downsampled trace."""
+the log so far, the live traces so far), then every event as it happens: status, progress,
+log lines, live trace chunks of running runs and each finished run with its metrics and a
+small downsampled trace. The event types are listed in :func:`job_events`."""
 
 from __future__ import annotations
 
@@ -63,6 +64,24 @@ def same_origin(ws: WebSocket, allowed: list[str]) -> bool:
 
 @router.websocket("/jobs/{job_id}/events")
 async def job_events(ws: WebSocket, job_id: str) -> None:
+    """Events of one job, as JSON text messages, each with ``"type"`` and ``"job_id"``:
+
+    * ``snapshot`` (first): ``job`` (as GET /api/jobs/{id}), ``logs`` (the log so far),
+      ``traces``: ``{run_id: trace event}``, everything streamed so far per running run
+      (``start`` 0); the socket closes after it if the job is already final;
+    * ``status``: ``status``, ``error``, ``progress``; the socket closes after a final one;
+    * ``progress``: ``progress`` (run counts by status); ``log``: ``level``, ``message``;
+    * ``trace`` (a running slow run, e.g. MHE with IPOPT): ``run_id``, ``label``, ``seq``,
+      ``done``, ``total``, ``start``, ``stride``, ``t``, ``state_names``, ``x_hat`` and
+      ``x_true`` (one list per state; ``x_true`` null without truth), ``flags`` (per-sample
+      status bits). Samples ``start, start + stride, … < done`` are new: append them.
+      ``start == 0`` after earlier chunks means the run started over (retry): replace.
+      At most ~2000 points per run and ~4 events/s per run; NaN is null;
+    * ``run_progress``: ``run_id``, ``done``, ``total`` (+ ``message``, e.g. training);
+    * ``run`` (a run finished): ``run_id``, ``status``, ``label``, ``seed``, ``noise``,
+      ``metrics``, ``error``, ``partial`` (a 200-point downsampled estimate and truth).
+
+    Run ids are the job's own (``<run_id>``; the REST id is ``<job_id>:<run_id>``)."""
     from estune.store.tables import JOB_FINAL
 
     from .jsonsafe import dumps
@@ -84,7 +103,12 @@ async def job_events(ws: WebSocket, job_id: str) -> None:
             await ws.close(code=4404)
             return
         logs = await asyncio.to_thread(job_logs, svc, job_id, 0)
-        await ws.send_text(dumps({"type": "snapshot", "job": row, "logs": logs}).decode())
+        live = getattr(svc.jobs, "live", None)
+        traces = await asyncio.to_thread(live.snapshot, job_id) if live is not None else {}
+        # chunks queued while the snapshot was taken are in it already: skip them by seq
+        seen = {rid: int(tr["seq"]) for rid, tr in traces.items()}
+        await ws.send_text(dumps({"type": "snapshot", "job": row, "logs": logs,
+                                  "traces": traces}).decode())
         if row["status"] in JOB_FINAL:
             await ws.close()
             return
@@ -96,6 +120,9 @@ async def job_events(ws: WebSocket, job_id: str) -> None:
                 done, _ = await asyncio.wait({get, recv}, return_when=asyncio.FIRST_COMPLETED)
                 if get in done:  # both may be done: never drop an event taken off the queue
                     event = get.result()
+                    if event.get("type") == "trace" and \
+                            int(event.get("seq", 0)) <= seen.get(event.get("run_id"), 0):
+                        continue
                     await ws.send_text(dumps(event).decode())
                     if event.get("type") == "status" and event.get("status") in JOB_FINAL:
                         await ws.close()

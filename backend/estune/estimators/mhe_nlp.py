@@ -17,6 +17,7 @@ import casadi as ca
 import numpy as np
 
 from ..models.base import Model
+from . import live
 from .arrival import window_prior
 from .base import Status, Trace
 from .mhe_problem import ModelFunctions, WindowSymbols, measurement_error, transition, window_rows
@@ -207,6 +208,7 @@ def run_nlp(model: Model, U: np.ndarray, Z: np.ndarray, cfg: Config, w: Weights,
         X_prev = X
         X_hat[k] = X[:, N]
         times[k] = time.perf_counter() - t0
+        live.report(k + 1, T, X_hat, status, model.state_names())  # no-op without a sink
     total = time.perf_counter() - t_run
     return finish_trace(model, cfg, U, Z, X_hat, x0, status, iters, times, total, setup_s,
                         {"return_status": returns})

@@ -84,6 +84,10 @@ class JobManager:
         self._thread: threading.Thread | None = None
         #: writes a run's trace artifact; replaceable (fault tests)
         self.write_trace: Callable[[ArtifactStore, str, Any], str] = write_result_trace
+        from .live_tail import LiveTail
+
+        #: live traces of running runs (files written by the workers, see live_tail.py)
+        self.live = LiveTail(settings.data_dir, self.publish)
 
     # ---- lifecycle ---------------------------------------------------------------------------
     def _default_executor(self) -> Executor:
@@ -103,6 +107,7 @@ class JobManager:
 
     def start(self) -> None:
         self.recover()
+        self.live.start()
         self._thread = threading.Thread(target=self._loop, name="estune-jobs", daemon=True)
         self._thread.start()
 
@@ -111,6 +116,7 @@ class JobManager:
         self._wake.set()
         if self._thread is not None:
             self._thread.join(timeout=15)
+        self.live.stop()
         if self._executor is not None:
             self._executor.close()
             self._executor = None
@@ -294,12 +300,13 @@ class JobManager:
                 job.started_at = now
                 self._log(s, JobLog(job_id=job_id, message="started"))
         payload: tuple[Any, tuple[Any, ...], dict[str, Any]]
+        live_dir = str(self.live.job_dir(job_id))
         if plan.spec.kind == "estimation":
             payload = (run_estimation_units, ([plan.runs[r.run_id] for r in runs],),
-                       {"data_dir": data_dir})
+                       {"data_dir": data_dir, "live_dir": live_dir})
         else:
             payload = (run_whole_job, (plan.spec.model_dump(mode="json"),),
-                       {"data_dir": data_dir})
+                       {"data_dir": data_dir, "live_dir": live_dir})
         try:
             fut = self.executor.submit(key, call, payload)
         except Exception as exc:  # executor gone (e.g. Dask unreachable): back to the queue
@@ -311,6 +318,7 @@ class JobManager:
             raise
         unit = _Unit(key, job_id, ids, fut)
         self._units[key] = unit
+        self.live.watch(job_id, [(r.run_id, r.label) for r in runs])
         fut.add_done_callback(lambda _f: self._wake.set())
         self._progress(job_id)
 
@@ -319,6 +327,8 @@ class JobManager:
             if not unit.future.done():
                 continue
             del self._units[key]
+            # the runs' last live chunks go out before their "run" events
+            self.live.finish(unit.job_id, [i.split(":", 1)[1] for i in unit.run_ids])
             if unit.cancelled:
                 continue
             exc = unit.future.exception() if not unit.future.cancelled() else WorkerLostError(
@@ -472,6 +482,7 @@ class JobManager:
             if job is not None:
                 job.status, job.error, job.finished_at = status, error, utcnow()
             self._log(s, JobLog(job_id=job_id, level="warning", message=error or "cancelled"))
+        self.live.forget_job(job_id)
         self.publish(job_id, {"type": "status", "status": status, "error": error,
                               "progress": self.progress(job_id)})
 
@@ -506,6 +517,7 @@ class JobManager:
                 self._log(s, JobLog(job_id=job_id, message=f"finished: {counts['succeeded']} "
                              f"succeeded, {counts['failed']} failed"))
             self._plans.pop(job_id, None)
+            self.live.forget_job(job_id)
             self.publish(job_id, {"type": "status", "status": "succeeded" if ok else "failed",
                                   "progress": counts})
 

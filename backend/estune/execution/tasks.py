@@ -15,24 +15,41 @@ def _use_data_dir(data_dir: str | None) -> None:
         os.environ["ESTUNE_DATA_DIR"] = data_dir
 
 
-def run_estimation_units(runs: list[Any], data_dir: str | None = None
-                         ) -> list[tuple[Any, str | None]]:
+def run_estimation_units(runs: list[Any], data_dir: str | None = None,
+                         live_dir: str | None = None) -> list[tuple[Any, str | None]]:
     """Runs of one estimation job that share their data source, as ``(RunResult, dataset
     checksum)`` pairs. experiments.runner.execute_group builds each realisation once and
-    batches Monte Carlo runs through CasADi map."""
+    batches Monte Carlo runs through CasADi map.
+
+    With ``live_dir``, the slow runs (estimators.live.streams) run one at a time, each
+    streaming its trace to ``<live_dir>/<run_id>.jsonl`` (execution/live_worker.py)."""
+    from estune.estimators.live import streams
     from estune.experiments.runner import build_dataset, execute_group
+
+    from .live_worker import streaming
 
     _use_data_dir(data_dir)
 
     checksums: dict[str, str | None] = {}
+    datasets: dict[str, Any] = {}
     for r in runs:
         if r.dataset_key not in checksums:
             try:
-                ds = build_dataset(r.dataset, r.noise, r.seed, r.max_samples)
+                ds = datasets[r.dataset_key] = build_dataset(r.dataset, r.noise, r.seed,
+                                                             r.max_samples)
                 checksums[r.dataset_key] = ds.checksum()
             except Exception:  # the run itself reports why its data could not be built
                 checksums[r.dataset_key] = None
-    results = execute_group(runs)
+    live = {r.run_id for r in runs
+            if live_dir and streams(r.estimator.estimator, r.estimator.config)}
+    rest = [r for r in runs if r.run_id not in live]
+    by_id = dict(zip([r.run_id for r in rest], execute_group(rest), strict=True)) \
+        if rest else {}
+    for r in runs:
+        if r.run_id in live:
+            with streaming(live_dir, r.run_id, datasets.get(r.dataset_key)):
+                by_id[r.run_id] = execute_group([r])[0]
+    results = [by_id[r.run_id] for r in runs]
     return [(res, getattr(res, "dataset_checksum", None) or checksums.get(r.dataset_key))
             for r, res in zip(runs, results, strict=True)]
 
@@ -42,7 +59,8 @@ OUTPUT_SUFFIXES = (".md", ".png", ".json", ".parquet", ".rrd")
 MAX_OUTPUT_BYTES = 200_000_000
 
 
-def run_whole_job(spec: dict[str, Any], data_dir: str | None = None) -> dict[str, Any]:
+def run_whole_job(spec: dict[str, Any], data_dir: str | None = None,
+                  live_dir: str | None = None) -> dict[str, Any]:
     """A job kind without per-run expansion: its JOB_KINDS handler runs as one unit with a
     scratch out_dir. Returns ``{"records": [...], "files": {relative name: bytes}}``: the
     results as JSON records and what the handler wrote (report, figures, trajectories), which
@@ -57,7 +75,11 @@ def run_whole_job(spec: dict[str, Any], data_dir: str | None = None) -> dict[str
 
     job = load_job(spec)
     module, fn = JOB_KINDS[job.kind].split(":")
-    with tempfile.TemporaryDirectory(prefix="estune-job-") as tmp:
+    from .live_worker import streaming
+
+    # what its estimators report streams as the run "job"
+    with tempfile.TemporaryDirectory(prefix="estune-job-") as tmp, \
+            streaming(live_dir, "job"):
         out_dir = Path(tmp)
         results = getattr(importlib.import_module(module), fn)(job, out_dir, None, None)
         files: dict[str, bytes] = {}

@@ -8,6 +8,7 @@ from . import (
     estimators,
     examples,
     jobs,
+    live,
     models,
     recordings,
     runs,
@@ -16,6 +17,6 @@ from . import (
 )
 
 ROUTERS = [models.router, estimators.router, datasets.router, runs.router, jobs.router,
-           comparisons.router, tunings.router, recordings.router, examples.router,
+           comparisons.router, tunings.router, recordings.router, live.router, examples.router,
            scenes.router]
 UPLOAD_ROUTERS = {id(datasets.router)}
