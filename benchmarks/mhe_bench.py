@@ -10,7 +10,17 @@ import casadi as ca
 import numpy as np
 from estune.estimators import mhe
 
-TITLE = "MHE: compiled Gauss–Newton, sqpmethod+qrqp, IPOPT vs a plain IPOPT MHE (battery, N = 20)"
+TITLE = ("MHE: compiled Gauss–Newton, sqpmethod (qrqp, HPIPM), FATROP, IPOPT vs a plain IPOPT "
+         "MHE and do-mpc (battery, N = 20; EV, N = 10)")
+
+#: our NLP solver paths, side by side (fatrop and sqp+hpipm exploit the stage structure)
+SOLVERS: dict[str, dict[str, Any]] = {
+    "gn": {"solver": "gn"},
+    "sqp+qrqp": {"solver": "sqp"},
+    "sqp+hpipm": {"solver": "sqp", "qpsol": "hpipm"},
+    "fatrop": {"solver": "fatrop"},
+    "ipopt": {"solver": "ipopt"},
+}
 
 N = 20
 RHO = [1e-8, 10.0, 1e-8, 1e-8, 1e-8]  # the thesis tuning (T9.2)
@@ -68,8 +78,8 @@ def run(quick: bool = False) -> str:
     model = get_model("battery")
     x0 = np.array([0.0, 0.9, 0.05, 0.05, 500.0])
     rows = []
-    for solver in ("gn", "sqp", "ipopt"):
-        cfg = mhe.Config(N=N, rho=RHO, solver=solver, x0=x0.tolist())
+    for solver, kw in SOLVERS.items():
+        cfg = mhe.Config(N=N, rho=RHO, x0=x0.tolist(), **kw)
         mhe.run(model, ds.slice(0, 40), cfg)  # build/compile once (disk cache for gn)
         t0 = time.process_time()
         tr = mhe.run(model, ds, cfg)
@@ -142,18 +152,23 @@ def _ev_rows(quick: bool) -> list[str]:
     lines = [(f"EV friction level (ev_longitudinal, Ts = 2 ms, 10 RK4 sub-steps, {ds.T} "
               "samples, noise 0.01 on v, x0 = [0.8, 2.5, 2.5, 2.5, 2.5, 0.7]), the MHE rows "
               "of jobs/ev-friction-sim.yaml: gn, N = 10, 3 iterations, P = diag(1, 1, 1, 1, "
-              "1, 100). μp ARMSE over the last 1000 samples. Issue 3 target: ≤ 1 ms per "
-              "sample (thesis Table 8.4: 12.7 ms)."), "",
+              "1, 100); the NLP solvers (to convergence) on the thesis weights. μp ARMSE over "
+              "the last 1000 samples. Issue 3 target: ≤ 1 ms per sample (thesis Table 8.4: "
+              "12.7 ms)."), "",
              "| estimator | wall s/sample | CPU s/sample | setup [s] | μp ARMSE | failed |",
              "|---|---|---|---|---|---|"]
-    for label, extra in EV_ROWS.items():
-        cfg = mhe.Config(N=10, P=[1.0] * 5 + [100.0], solver="gn", max_iter=3, **extra)
+    runs = [(f"gn, {label}", {"solver": "gn", "max_iter": 3, **extra})
+            for label, extra in EV_ROWS.items()]
+    runs += [(f"{name}, thesis weights", {**kw, **EV_ROWS["thesis weights"]})
+             for name, kw in SOLVERS.items() if name not in ("gn", "sqp+qrqp")]
+    for label, kw in runs:
+        cfg = mhe.Config(N=10, P=[1.0] * 5 + [100.0], **kw)
         mhe.run(model, ds.slice(0, 30), cfg, x0=x0)  # build/compile once (disk cache)
         t0 = time.process_time()
         tr = mhe.run(model, ds, cfg, x0=x0)
         cpu = (time.process_time() - t0) / ds.T
         err = tr.x_hat[-1000:, 5] - ds.X[-1000:, 5]
-        lines.append(f"| estune MHE, gn, {label} | {tr.time_per_sample_s:.3e} | {cpu:.3e} | "
+        lines.append(f"| estune MHE, {label} | {tr.time_per_sample_s:.3e} | {cpu:.3e} | "
                      f"{tr.setup_s:.2f} | {float(np.sqrt(np.mean(err**2))):.3e} | "
                      f"{tr.failed_samples} |")
     return [*lines, ""]

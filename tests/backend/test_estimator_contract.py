@@ -54,6 +54,9 @@ def _train_nnmhe(folder: Path) -> dict[str, Any]:
     return {"model_dir": str(folder / "nnmhe-toy")}
 
 
+_MHE_ARRIVAL = {"arrival": "ekf", "arrival_Q": [1e-6, 1e-6, 1e-6], "arrival_R": [1e-4, 1e-4],
+                "x0": X0_GUESS}
+
 CASES: dict[str, Case] = {
     "ekf": Case({"estimator": "ekf", **KALMAN_SETTINGS}, _KALMAN_BAD),
     "ukf": Case({"estimator": "ukf", **KALMAN_SETTINGS}, _KALMAN_BAD),
@@ -61,6 +64,13 @@ CASES: dict[str, Case] = {
                  "solver": "gn", "arrival": "ekf", "arrival_Q": [1e-6, 1e-6, 1e-6],
                  "arrival_R": [1e-4, 1e-4], "x0": X0_GUESS},
                 [("Q", [1e4]), ("P", [-1.0, 1.0, 1.0]), ("N", 0)]),
+    # the same MHE through the structure-exploiting solvers ("<estimator>:<variant>" keys)
+    "mhe:fatrop": Case({"estimator": "mhe", "N": 8, "P": [10.0, 10.0, 1.0], "Q": [1e4, 1e4],
+                        "solver": "fatrop", **_MHE_ARRIVAL},
+                       [("formulation", "single_shooting")]),
+    "mhe:sqp-hpipm": Case({"estimator": "mhe", "N": 8, "P": [10.0, 10.0, 1.0],
+                           "Q": [1e4, 1e4], "solver": "sqp", "qpsol": "hpipm",
+                           **_MHE_ARRIVAL}, [("formulation", "single_shooting")]),
     # a network trained for seconds on 210 samples of EKF estimates: it learns, not well
     "nnmhe": Case({"estimator": "nnmhe", "x0": X0_GUESS}, [("model_dir", "/nonexistent")],
                   prepare=_train_nnmhe, converge_to=0.5),
@@ -72,7 +82,8 @@ def state_estimators() -> list[str]:
 
 
 def covered() -> list[str]:
-    return [n for n in state_estimators() if n in CASES]
+    names = state_estimators()
+    return [n for n in CASES if n.split(":")[0] in names]
 
 
 #: (estimator, check) -> reason: known contract violations, visible as strict xfails (they turn
@@ -118,7 +129,7 @@ def test_every_state_estimator_has_a_case() -> None:
 def test_trace_shapes(name: str, run_case: Callable[..., Any]) -> None:
     model, ds = Toy(), toy_dataset(T=T)
     tr = run_case(name, ds)
-    assert tr.estimator == name
+    assert tr.estimator == name.split(":")[0]
     assert tr.state_names == model.state_names()
     assert tr.x_hat.shape == (T, model.nx)
     assert tr.status.shape == (T,) and tr.status.dtype.kind == "i"

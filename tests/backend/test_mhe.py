@@ -76,6 +76,42 @@ def test_fast_path_agrees_with_ipopt(noisy, formulation):
     assert gn.iterations is not None and gn.iterations.max() <= 8
 
 
+STRUCTURED = [{"solver": "fatrop"}, {"solver": "sqp", "qpsol": "hpipm"}]
+
+
+@pytest.mark.parametrize("kw", STRUCTURED, ids=["fatrop", "sqp-hpipm"])
+@pytest.mark.parametrize("noise_terms", [False, True], ids=["exact", "process-noise"])
+def test_structured_solvers_agree_with_ipopt_on_the_toy(noisy, kw, noise_terms):
+    extra = {"process_weight": [1e4, 1e4]} if noise_terms else {}
+    fast = _run(noisy, **kw, **extra)
+    ip = _run(noisy, solver="ipopt", **extra)
+    _assert_paths_agree(fast, ip)
+    assert fast.extra["return_status"] and fast.iterations is not None
+    assert fast.iterations.max() > 0
+
+
+@pytest.mark.parametrize("kw", STRUCTURED, ids=["fatrop", "sqp-hpipm"])
+def test_structured_solvers_agree_with_ipopt_on_the_battery(kw):
+    """Thesis tuning (weak arrival on four states). The growing first windows are rank
+    deficient (flat directions: solvers stop at different points of a flat valley); from the
+    full window on, the solutions agree to solver tolerance."""
+    pytest.importorskip("estune.models.battery")
+    from estune.data.simulate import simulate
+    from estune.models import get_model
+
+    d = simulate("battery-soc", seed=0, noise=0.0003, duration=10.0 * 149)
+    m = get_model("battery")
+    base = {"N": 20, "rho": [1e-8, 10.0, 1e-8, 1e-8, 1e-8], "x0": [0.0, 0.9, 0.05, 0.05, 500.0]}
+    ip = mhe.run(m, d, mhe.Config(**base, solver="ipopt"))
+    fast = mhe.run(m, d, mhe.Config(**base, **kw))
+    full = np.arange(d.T) >= 2 * base["N"]
+    ok = full & (ip.status == 0) & (fast.status == 0)
+    assert ok.sum() > 0.95 * full.sum()
+    rel = np.abs(fast.x_hat[ok] - ip.x_hat[ok]) / m.x_nominal
+    assert np.quantile(rel.max(axis=1), 0.98) < 1e-6
+    assert np.abs(fast.x_hat[ok, 1] - ip.x_hat[ok, 1]).max() < 1e-5  # SOC
+
+
 def test_ekf_arrival_agrees_between_paths(noisy):
     kw = {"arrival": "ekf", "arrival_Q": [1e-6, 1e-6]}
     gn = _run(noisy, solver="gn", max_iter=8, **kw)
@@ -160,6 +196,10 @@ def test_jit_path_matches_vm(noisy):
     ({"rho": 1.0, "P": [1, 1]}, "rho"),
     ({"arrival": "ekf"}, "arrival_Q"),
     ({"solver": "gn", "process_weight": [1, 1]}, "process_weight"),
+    ({"solver": "fatrop", "formulation": "single_shooting"}, "formulation"),
+    ({"solver": "sqp", "qpsol": "hpipm", "formulation": "single_shooting"}, "formulation"),
+    ({"solver": "ipopt", "qpsol": "hpipm"}, "qpsol"),
+    ({"solver": "sqp", "qpsol": "osqp"}, "qpsol"),
     ({"N": 0}, "N"),
     ({"rho": -1.0}, "rho"),
     ({"Q": [[1, 2], [0, 1]]}, "Q"),

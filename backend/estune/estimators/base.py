@@ -28,6 +28,7 @@ class Status(IntFlag):
     NONFINITE = 8  # NaN/Inf appeared: the sample fell back to the prediction
     SOLVER_FAILED = 16  # an optimiser did not converge (MHE/NMPC)
     MISSING_MEASUREMENT = 32  # z was NaN: update skipped
+    OUTLIER = 64  # a measurement channel failed the outlier gate: treated as missing (MHE)
 
 
 class EstimatorConfig(BaseModel):

@@ -13,7 +13,11 @@ from the previous solution shifted by one sample.
 Solvers (one problem built once per run, window data as parameters):
 
 - ``ipopt``: CasADi nlpsol with IPOPT, the robust default;
-- ``sqp``: CasADi sqpmethod with the qrqp active-set QP solver;
+- ``sqp``: CasADi sqpmethod with the qrqp active-set QP solver (``qpsol: qrqp``) or with
+  HPIPM (``qpsol: hpipm``), the structure-exploiting interior-point QP solver (Riccati
+  recursion over the window; multiple shooting only);
+- ``fatrop``: CasADi's FATROP interface, an interior-point NLP solver that factorises the
+  window stage by stage (multiple shooting only);
 - ``gn``: the fast path, a Gauss–Newton method with the window condensed onto its first state
   (lifted for multiple shooting), bounds by projection, a fixed number of iterations, and the
   whole run compiled into one CasADi ``mapaccum`` (JIT with the system C compiler when
@@ -21,7 +25,11 @@ Solvers (one problem built once per run, window data as parameters):
 
 A sample whose solve fails (solver status, non-finite result, or no convergence) takes the
 model prediction from the previous estimate and is flagged ``SOLVER_FAILED``; NaN/Inf
-measurements are masked and flagged ``MISSING_MEASUREMENT``.
+measurements are masked (treated as missing, not as a failed solve) and flagged
+``MISSING_MEASUREMENT``; with ``outlier_gate`` a channel whose normalised innovation fails
+the gate is masked the same way and flagged ``OUTLIER``. ``Trace.x_std`` is the standard
+deviation of the current estimate from the window's Gauss–Newton Hessian
+(``mhe_uncertainty``).
 """
 
 from __future__ import annotations
@@ -43,12 +51,13 @@ from .base import (
     initial_state,
 )
 
-Solver = Literal["ipopt", "sqp", "gn"]
+Solver = Literal["ipopt", "sqp", "fatrop", "gn"]
 
 
 class Config(EstimatorConfig):
     """Moving-horizon estimator: window ``N``, arrival weight ``rho`` or ``P``, measurement
-    weight ``Q``, optional process-noise weight, solver ``ipopt`` | ``sqp`` | ``gn``."""
+    weight ``Q``, optional process-noise weight, solver ``ipopt`` | ``sqp`` | ``fatrop`` |
+    ``gn``."""
 
     estimator: Literal["mhe"] = "mhe"
     #: sizes of the matrix fields, for job validation (Q weights the measurements here)
@@ -73,7 +82,11 @@ class Config(EstimatorConfig):
     #: EKF arrival: measurement-noise covariance; default the inverse of Q
     arrival_R: MatrixSpec | None = None
     solver: Solver = "ipopt"
-    #: iteration limit; default 100 (ipopt), 50 (sqp), 6 (gn: fewer only once a step < tol)
+    #: QP solver of ``solver: sqp``: qrqp (dense active set) or hpipm (OCP-structured;
+    #: multiple shooting only)
+    qpsol: Literal["qrqp", "hpipm"] = "qrqp"
+    #: iteration limit; default 100 (ipopt, fatrop), 50 (sqp), 6 (gn: fewer only once a step
+    #: < tol)
     max_iter: int | None = Field(None, ge=1, le=10000)
     #: convergence tolerance (ipopt/sqp: solver tolerance; gn: scaled step size)
     tol: float = Field(1e-8, gt=0)
@@ -81,6 +94,10 @@ class Config(EstimatorConfig):
     gn_accept_tol: float = Field(1e-3, gt=0)
     #: gn: Levenberg–Marquardt damping relative to the largest scaled curvature
     gn_damping: float = Field(1e-10, ge=0)
+    #: outlier gate: a measurement channel whose squared innovation, normalised by its
+    #: predicted variance, exceeds this (a χ²(1) quantile, e.g. 10.8 ≈ 0.1 %) is treated as
+    #: missing and the sample flagged OUTLIER; None = no gate. Reads Q as R⁻¹.
+    outlier_gate: float | None = Field(None, gt=0)
     #: enforce the model's state bounds
     bounds: bool = True
     #: gn: compile the per-sample step with the system C compiler (cached on disk; falls back
@@ -124,14 +141,35 @@ class Config(EstimatorConfig):
             raise ValueError("arrival_Q: required with arrival 'ekf' (process-noise covariance)")
         if self.solver == "gn" and self.process_weight is not None:
             raise ValueError("process_weight: not supported by solver 'gn' (exact dynamics "
-                             "only); use solver 'ipopt' or 'sqp'")
+                             "only); use solver 'ipopt', 'sqp' or 'fatrop'")
+        if self.qpsol != "qrqp" and self.solver != "sqp":
+            raise ValueError(f"qpsol: {self.qpsol!r} is the QP solver of solver 'sqp', not of "
+                             f"{self.solver!r}")
+        if self.structured and self.formulation != "multiple_shooting":
+            which = "fatrop" if self.solver == "fatrop" else "sqp with qpsol 'hpipm'"
+            raise ValueError(f"formulation: {which} needs the stage structure of "
+                             "'multiple_shooting'; use it, or solver 'ipopt'/'sqp'/'gn' for "
+                             "'single_shooting'")
         return self
+
+    @property
+    def structured(self) -> bool:
+        """A solver that needs the window's stage (OCP) structure."""
+        return self.solver == "fatrop" or (self.solver == "sqp" and self.qpsol == "hpipm")
 
     @property
     def iterations_limit(self) -> int:
         if self.max_iter is not None:
             return self.max_iter
-        return {"ipopt": 100, "sqp": 50, "gn": 6}[self.solver]
+        return {"ipopt": 100, "fatrop": 100, "sqp": 50, "gn": 6}[self.solver]
+
+
+#: how each solver path computes ``Trace.x_std`` (see ``mhe_uncertainty``)
+STD_METHOD = {
+    "gn": "condensed Gauss–Newton Hessian of the last iteration: M_N H⁻¹ M_Nᵀ",
+    **{s: "Kalman recursion along the solved window (last-state block of the GN KKT inverse)"
+       for s in ("ipopt", "sqp", "fatrop")},
+}
 
 
 @dataclass
@@ -143,6 +181,9 @@ class Weights:
     W: np.ndarray | None  # process-noise weight
     Qa: np.ndarray | None  # EKF arrival process-noise covariance
     Ra: np.ndarray | None  # EKF arrival measurement-noise covariance
+    R: np.ndarray  # Q⁻¹: the measurement-noise covariance the weights imply (x_std, gate)
+    Qp: np.ndarray  # process-noise covariance of the gate's prediction (arrival_Q, W⁻¹ or 0)
+    Wi: np.ndarray  # W⁻¹ (zeros for exact dynamics): the window covariance recursion
 
     @classmethod
     def resolve(cls, model: Model, cfg: Config) -> Weights:
@@ -159,7 +200,10 @@ class Weights:
             Qa = as_matrix(cfg.arrival_Q, nx, "arrival_Q")
             Ra = (np.linalg.inv(Q) if cfg.arrival_R is None
                   else as_matrix(cfg.arrival_R, nz, "arrival_R"))
-        return cls(P0=P0, Q=Q, W=W, Qa=Qa, Ra=Ra)
+        R = np.linalg.inv(Q)
+        Wi = np.zeros((nx, nx)) if W is None else np.linalg.inv(W)
+        Qp = Qa if Qa is not None else Wi
+        return cls(P0=P0, Q=Q, W=W, Qa=Qa, Ra=Ra, R=R, Qp=Qp, Wi=Wi)
 
 
 def _check_dataset(model: Model, dataset: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -177,8 +221,10 @@ def _check_dataset(model: Model, dataset: Any) -> tuple[np.ndarray, np.ndarray]:
 def finish_trace(model: Model, cfg: Config, U: np.ndarray, Z: np.ndarray, X: np.ndarray,
                  x0: np.ndarray, status: np.ndarray, iterations: np.ndarray,
                  sample_time: np.ndarray | None, total_s: float, setup_s: float,
-                 extra: dict[str, Any]) -> Trace:
-    """Innovations and residuals (one batched evaluation each), flags for missing data."""
+                 extra: dict[str, Any], x_std: np.ndarray | None = None,
+                 gated: np.ndarray | None = None) -> Trace:
+    """Innovations and residuals (one batched evaluation each), flags for missing data and
+    gated outliers (``gated``: per sample, True when a channel failed the gate)."""
     T = X.shape[0]
     X_before = np.vstack([x0[None, :], X[:-1]])
     U_before = np.vstack([np.zeros((1, model.nu)), U[:-1]])
@@ -188,12 +234,14 @@ def finish_trace(model: Model, cfg: Config, U: np.ndarray, Z: np.ndarray, X: np.
     Z_hat = np.asarray(model.H.map(T)(X.T, U.T)).T
     status = status.copy()
     status[~np.all(np.isfinite(Z), axis=1)] |= int(Status.MISSING_MEASUREMENT)
-    return Trace(estimator="mhe", state_names=model.state_names(), x_hat=X,
+    if gated is not None:
+        status[gated] |= int(Status.OUTLIER)
+    return Trace(estimator="mhe", state_names=model.state_names(), x_hat=X, x_std=x_std,
                  innovations=Z - Z_pred, residuals=Z - Z_hat, status=status,
                  iterations=iterations, sample_time_s=sample_time,
                  time_per_sample_s=total_s / T, setup_s=setup_s,
                  extra={"solver": cfg.solver, "formulation": cfg.formulation, "N": cfg.N,
-                        "arrival": cfg.arrival, **extra})
+                        "arrival": cfg.arrival, "x_std": STD_METHOD[cfg.solver], **extra})
 
 
 def run(model: Model, dataset: Any, config: Config, x0: np.ndarray | None = None) -> Trace:

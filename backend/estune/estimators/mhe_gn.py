@@ -30,6 +30,7 @@ from .arrival import window_prior
 from .base import Status, Trace
 from .compiled import BufferedCall
 from .mhe_problem import ModelFunctions, WindowSymbols, transition, window_rows
+from .mhe_uncertainty import gate_function, gated_row
 
 if TYPE_CHECKING:
     from .mhe import Config, Weights
@@ -58,7 +59,7 @@ def _chol_solve(H: ca.SX, b: ca.SX) -> ca.SX:
 def _gn_iteration(fns: ModelFunctions, win: WindowSymbols, X: Any, x_bar: Any, P: Any,
                   Q: Any, damping: float, lifted: bool, solve: ca.Function) -> Any:
     """One Gauss–Newton step on the window trajectory X (MX: the model functions stay calls).
-    Returns (X_new, scaled step size)."""
+    Returns (X_new, scaled step size, condensed Hessian H, M_N = ∂x_N/∂x_0)."""
     nx, N = fns.nx, win.N
     Qd = Q
     eye = ca.DM.eye(nx)
@@ -88,7 +89,7 @@ def _gn_iteration(fns: ModelFunctions, win: WindowSymbols, X: Any, x_bar: Any, P
     delta = solve(Hm, -g)
     Xn = ca.horzcat(*[X[:, s] + Mlist[s] @ delta + clist[s] for s in range(N + 1)])
     step = ca.mmax(ca.fabs((Xn - X) / ca.repmat(ca.DM(fns.d), 1, N + 1)))
-    return Xn, step
+    return Xn, step, Hm, Mlist[N]
 
 
 def _damped_solver(fns: ModelFunctions, damping: float) -> ca.Function:
@@ -116,7 +117,8 @@ def _project(X: Any, lo: np.ndarray, hi: np.ndarray) -> Any:
 
 def build_iteration(fns: ModelFunctions, cfg: Config, w: Weights) -> ca.Function:
     """One GN iteration with projection (and re-propagation for single shooting):
-    ``(X, x̄, P, row) -> (X_new, scaled step)``. An MX graph that calls the model's F, its
+    ``(X, x̄, P, row, Q) -> (X_new, scaled step, H, M_N)``. An MX graph that calls the
+    model's F, its
     Jacobians and the small solve, so the generated code holds each of them once however long
     the window and however many iterations a sample makes."""
     nx, N = fns.nx, cfg.N
@@ -129,40 +131,75 @@ def build_iteration(fns: ModelFunctions, cfg: Config, w: Weights) -> ca.Function
     lifted = cfg.formulation == "multiple_shooting"
     solve = _damped_solver(fns, cfg.gn_damping)
     Qm = ca.MX.sym("Q", fns.nz, fns.nz)
-    Xn, step = _gn_iteration(fns, win, X, x_bar, P, Qm, cfg.gn_damping, lifted, solve)
+    Xn, step, H, MN = _gn_iteration(fns, win, X, x_bar, P, Qm, cfg.gn_damping, lifted, solve)
     Xn = _project(Xn, lo, hi)
     if not lifted:
         Xn = _propagate(fns, win, Xn[:, 0])
-    return ca.Function("mhe_gn_iteration", [X, x_bar, P, win.vec, Qm], [Xn, step])
+    return ca.Function("mhe_gn_iteration", [X, x_bar, P, win.vec, Qm], [Xn, step, H, MN])
 
 
 def _skip_when_converged(it: ca.Function, tol: float) -> ca.Function:
-    """``(converged, X, step, x̄, P, row, Q) -> (X, step)``: the iteration, or X and step
-    unchanged once the last step was below ``tol``. A switch, so the generated code skips
-    the iteration's work (about a third of the EV samples converge one iteration early)."""
+    """``(converged, X, step, H, M_N, x̄, P, row, Q) -> (X, step, H, M_N)``: the iteration,
+    or its inputs unchanged once the last step was below ``tol``. A switch, so the generated
+    code skips the iteration's work (about a third of the EV samples converge one iteration
+    early)."""
     X, xbar, P, row, Q = it.mx_in()
     step = ca.MX.sym("step")
-    keep = ca.Function("mhe_gn_keep", [X, step, xbar, P, row, Q], [X, step])
-    iterate = ca.Function("mhe_gn_iterate", [X, step, xbar, P, row, Q],
+    H = ca.MX.sym("H", *it.size_out(2))
+    MN = ca.MX.sym("MN", *it.size_out(3))
+    keep = ca.Function("mhe_gn_keep", [X, step, H, MN, xbar, P, row, Q], [X, step, H, MN])
+    iterate = ca.Function("mhe_gn_iterate", [X, step, H, MN, xbar, P, row, Q],
                           it.call([X, xbar, P, row, Q]))
     return ca.Function.if_else("mhe_gn_maybe_iterate", keep, iterate)
 
 
+def _condensed_covariance(fns: ModelFunctions, damping: float) -> ca.Function:
+    """``(H, M) -> M H⁻¹ Mᵀ``: the last window state's covariance from the condensed GN
+    Hessian (same scaling and damping as the step's solve)."""
+    nx = fns.nx
+    H = ca.SX.sym("H", nx, nx)
+    M = ca.SX.sym("M", nx, nx)
+    solve = _damped_solver(fns, damping)
+    Y = ca.horzcat(*[solve(H, M[i, :].T) for i in range(nx)])  # H⁻¹ Mᵀ, column by column
+    C = M @ Y
+    return ca.Function("mhe_gn_cov", [H, M], [0.5 * (C + C.T)], {"cse": True})
+
+
+#: inputs of the per-sample step and their accumulated (carried) positions in and out
+STEP_INPUTS = ("X_prev", "Pi", "row", "x0", "P0", "Q", "Qa", "Ra", "Pc", "G", "R", "Qp", "gate")
+STEP_OUTPUTS = ("X", "Pi_next", "x_hat", "info", "Pc_next", "G_next", "x_std", "keep")
+ACCUM_IN = [0, 1, 8, 9]
+ACCUM_OUT = [0, 1, 4, 5]
+
+
 def build_step(fns: ModelFunctions, cfg: Config, w: Weights) -> ca.Function:
-    """The per-sample function ``(X_prev, Π, row, x0, P0, Q, Qa, Ra) -> (X, Π, x̂, info)``
-    (the weights are inputs, so changing them never recompiles);
-    info = [ok, iterations, last scaled step, finite]. An MX graph of calls, so each
-    sub-function (model step, Jacobians, GN iteration, solve) is generated once."""
-    nx, N = fns.nx, cfg.N
-    win = WindowSymbols(N, nx, fns.nu, fns.nz, sym=ca.MX)
+    """The per-sample function (inputs ``STEP_INPUTS``, outputs ``STEP_OUTPUTS``)
+    ``(X_prev, Π, row, x0, P0, Q, Qa, Ra, Pc, G, R, Qp, gate) ->
+    (X, Π, x̂, info, Pc, G, x_std, keep)``; the weights are inputs, so changing them never
+    recompiles. info = [ok, iterations, last scaled step, finite]. ``Pc`` is the covariance
+    of the previous estimate, ``G`` (nz×(N+1)) the outlier gate's keep flags of samples
+    k−N−1 … k−1 (ones at the start), ``R = Q⁻¹``, ``Qp`` the gate's process noise, ``gate``
+    its threshold (inf: off); ``keep`` the flags of sample k. ``Π``, ``Pc``, ``X`` and ``G``
+    are carried from sample to sample (``ACCUM_IN``/``ACCUM_OUT``). An MX graph of calls,
+    so each sub-function (model step, Jacobians, GN iteration, solve) is generated once."""
+    nx, nz, N = fns.nx, fns.nz, cfg.N
+    raw = WindowSymbols(N, nx, fns.nu, nz, sym=ca.MX)
     mX = ca.MX.sym("X_prev", nx, N + 1)
     mPi = ca.MX.sym("Pi", nx, nx)
-    mrow = win.vec
     mx0 = ca.MX.sym("x0", nx)
     mP0 = ca.MX.sym("P0", nx, nx)
-    mQ = ca.MX.sym("Q", fns.nz, fns.nz)
+    mQ = ca.MX.sym("Q", nz, nz)
     mQa = ca.MX.sym("Qa", nx, nx)
-    mRa = ca.MX.sym("Ra", fns.nz, fns.nz)
+    mRa = ca.MX.sym("Ra", nz, nz)
+    mPc = ca.MX.sym("Pc", nx, nx)
+    mG = ca.MX.sym("G", nz, N + 1)
+    mR = ca.MX.sym("R", nz, nz)
+    mQp = ca.MX.sym("Qp", nx, nx)
+    mgate = ca.MX.sym("gate")
+    keep, P_pred, _, _ = gate_function(fns)(mX[:, N], raw.U[:, N - 1], raw.act[N - 1], mPc,
+                                            raw.Z[:, N], raw.M[:, N], mR, mQp, mgate)
+    mrow = gated_row(raw, mG, keep)
+    win = WindowSymbols(N, nx, fns.nu, nz, sym=ca.MX, row=mrow)
     mXg, mxbar, mP, mPin = window_prior(fns, win, mX, mPi, mx0, mP0, cfg.arrival == "ekf",
                                         mQa, mRa)
     lo = fns.lower if cfg.bounds else np.full(nx, -np.inf)
@@ -171,11 +208,11 @@ def build_step(fns: ModelFunctions, cfg: Config, w: Weights) -> ca.Function:
     if cfg.formulation == "single_shooting":
         X = _propagate(fns, win, X[:, 0])
     it = build_iteration(fns, cfg, w)
-    X, step = it(X, mxbar, mP, mrow, mQ)
+    X, step, H, MN = it(X, mxbar, mP, mrow, mQ)
     steps = [step]
     skip = _skip_when_converged(it, cfg.tol)
     for _ in range(cfg.iterations_limit - 1):
-        X, step = skip(step <= cfg.tol, X, step, mxbar, mP, mrow, mQ)
+        X, step, H, MN = skip(step <= cfg.tol, X, step, H, MN, mxbar, mP, mrow, mQ)
         steps.append(step)
     last = steps[-1]
     # NaN/Inf compare false against a finite bound
@@ -185,9 +222,14 @@ def build_step(fns: ModelFunctions, cfg: Config, w: Weights) -> ca.Function:
     for st in steps[:-1]:
         iters = iters + ca.if_else(st > cfg.tol, 1, 0)
     X_out = ca.if_else(ok, X, _project(mXg, lo, hi))  # fallback: the bounded prediction
+    cov = ca.if_else(ok, _condensed_covariance(fns, cfg.gn_damping)(H, MN), P_pred)
+    G_next = ca.horzcat(mG[:, 1:], keep) if N > 0 else keep
+    x_std = ca.sqrt(ca.fmax(ca.diag(cov), 0))
     info = ca.vertcat(ok, iters, last, finite)
-    return ca.Function("mhe_gn_step", [mX, mPi, mrow, mx0, mP0, mQ, mQa, mRa],
-                       [X_out, mPin, X_out[:, N], info])
+    return ca.Function("mhe_gn_step",
+                       [mX, mPi, raw.vec, mx0, mP0, mQ, mQa, mRa, mPc, mG, mR, mQp, mgate],
+                       [X_out, mPin, X_out[:, N], info, cov, G_next, x_std, keep],
+                       list(STEP_INPUTS), list(STEP_OUTPUTS))
 
 
 def _cache_key(model: Model, cfg: Config) -> dict[str, Any]:
@@ -204,6 +246,10 @@ def _weights_in(model: Model, w: Weights) -> tuple[np.ndarray, np.ndarray, np.nd
     return w.Q, Qa, Ra
 
 
+def _gate_in(cfg: Config, w: Weights) -> tuple[np.ndarray, np.ndarray, float]:
+    return w.R, w.Qp, np.inf if cfg.outlier_gate is None else float(cfg.outlier_gate)
+
+
 def _sources(model: Model) -> list[Path] | None:
     """Files the compiled step is generated from (for the disk cache key)."""
     import inspect
@@ -217,7 +263,7 @@ def _sources(model: Model) -> list[Path] | None:
         return None
     here = Path(__file__).parent
     return sorted(files | {here / n for n in ("mhe_gn.py", "mhe_problem.py", "arrival.py",
-                                                      "ekf.py")})
+                                                      "mhe_uncertainty.py", "ekf.py")})
 
 
 def compiled_step(model: Model, cfg: Config, w: Weights) -> tuple[ca.Function, float]:
@@ -235,7 +281,8 @@ def compiled_step(model: Model, cfg: Config, w: Weights) -> tuple[ca.Function, f
 
 
 def _trace(model: Model, cfg: Config, U: np.ndarray, Z: np.ndarray, X: np.ndarray,
-           info: np.ndarray, x0: np.ndarray, total: float, setup: float) -> Trace:
+           info: np.ndarray, x0: np.ndarray, total: float, setup: float,
+           x_std: np.ndarray, keep: np.ndarray) -> Trace:
     from .mhe import finish_trace
 
     T = X.shape[0]
@@ -247,7 +294,8 @@ def _trace(model: Model, cfg: Config, U: np.ndarray, Z: np.ndarray, X: np.ndarra
     per = np.full(T, total / T)  # one compiled call for the whole run: only the mean exists
     return finish_trace(model, cfg, U, Z, X, x0, status, iters, per, total, setup,
                         {"timing": "mean of one compiled run",
-                         "last_step": info[2].tolist() if T <= 20000 else None})
+                         "last_step": info[2].tolist() if T <= 20000 else None},
+                        x_std=x_std, gated=np.any(keep < 0.5, axis=0))
 
 
 def run_gn(model: Model, U: np.ndarray, Z: np.ndarray, cfg: Config, w: Weights,
@@ -256,17 +304,18 @@ def run_gn(model: Model, U: np.ndarray, Z: np.ndarray, cfg: Config, w: Weights,
     step, _ = compiled_step(model, cfg, w)
     T = U.shape[0]
     # numpy buffers instead of DM conversions: ≈ 15 µs per EV sample otherwise
-    loop = BufferedCall(step.mapaccum("mhe_gn_run", T, 2))
+    loop = BufferedCall(step.mapaccum("mhe_gn_run", T, ACCUM_IN, ACCUM_OUT))
     rows = window_rows(U, Z, cfg.N)
     X0 = np.tile(x0[:, None], (1, cfg.N + 1))
     Pi0 = np.linalg.inv(w.P0)
+    G0 = np.ones((model.nz, cfg.N + 1))
     setup = time.perf_counter() - t_setup
     t0 = time.perf_counter()
-    out = loop(X0, Pi0, rows.T, x0, w.P0, *_weights_in(model, w))
+    out = loop(X0, Pi0, rows.T, x0, w.P0, *_weights_in(model, w), Pi0, G0, *_gate_in(cfg, w))
     total = time.perf_counter() - t0
     X = out[2].T
     info = out[3]
-    return _trace(model, cfg, U, Z, X, info, x0, total, setup)
+    return _trace(model, cfg, U, Z, X, info, x0, total, setup, out[6].T, out[7])
 
 
 def run_gn_batch(model: Model, data: list[tuple[np.ndarray, np.ndarray]], cfg: Config,
@@ -275,14 +324,15 @@ def run_gn_batch(model: Model, data: list[tuple[np.ndarray, np.ndarray]], cfg: C
     t_setup = time.perf_counter()
     step, _ = compiled_step(model, cfg, w)
     T, R, N = data[0][0].shape[0], len(data), cfg.N
-    loop = BufferedCall(step.mapaccum("mhe_gn_run", T, 2).map(R))
+    loop = BufferedCall(step.mapaccum("mhe_gn_run", T, ACCUM_IN, ACCUM_OUT).map(R))
     rows = np.hstack([window_rows(U, Z, N).T for U, Z in data])
     X0 = np.hstack([np.tile(x[:, None], (1, N + 1)) for x in x0s])
     Pi0 = np.tile(np.linalg.inv(w.P0), (1, R))
     x0m = np.column_stack(x0s)
+    G0 = np.ones((model.nz, (N + 1) * R))
     setup = time.perf_counter() - t_setup
     t0 = time.perf_counter()
-    out = loop(X0, Pi0, rows, x0m, w.P0, *_weights_in(model, w))
+    out = loop(X0, Pi0, rows, x0m, w.P0, *_weights_in(model, w), Pi0, G0, *_gate_in(cfg, w))
     total = (time.perf_counter() - t0) / R
     Xall = out[2]
     info_all = out[3]
@@ -290,5 +340,6 @@ def run_gn_batch(model: Model, data: list[tuple[np.ndarray, np.ndarray]], cfg: C
     for r, (U, Z) in enumerate(data):
         X = Xall[:, r * T:(r + 1) * T].T
         info = info_all[:, r * T:(r + 1) * T]
-        traces.append(_trace(model, cfg, U, Z, X, info, x0s[r], total, setup))
+        traces.append(_trace(model, cfg, U, Z, X, info, x0s[r], total, setup,
+                             out[6][:, r * T:(r + 1) * T].T, out[7][:, r * T:(r + 1) * T]))
     return traces

@@ -1,10 +1,16 @@
-"""MHE through CasADi nlpsol (IPOPT or sqpmethod+qrqp): one NLP per run, window data as
-parameters, one solver call per sample.
+"""MHE through CasADi nlpsol (IPOPT, sqpmethod with qrqp or HPIPM, FATROP): one NLP per run,
+window data as parameters, one solver call per sample.
 
 Decision variables are scaled by the states' nominal values. Multiple shooting: all window
 states (and process-noise terms) are variables, the dynamics are equality constraints, the
 bounds are variable bounds. Single shooting: the first window state (and the noise terms),
 the others propagated; finite bounds become inequality constraints on the propagated states.
+
+The structure-exploiting solvers (FATROP, sqpmethod+HPIPM) detect the window's stages from
+the layout: variables ordered per stage ``[x_0, w_0, x_1, w_1, …, x_N]`` (the process-noise
+terms ``w_s`` are the stage "controls"), one gap per stage in the same order and nothing
+else in ``g``. The gap signs differ: FATROP wants ``x_{s+1} − F(x_s, w_s)``, HPIPM's QP
+``F(x_s, w_s) − x_{s+1}`` (``A x + B u − I x⁺``).
 """
 
 from __future__ import annotations
@@ -21,6 +27,7 @@ from . import live
 from .arrival import window_prior
 from .base import Status, Trace
 from .mhe_problem import ModelFunctions, WindowSymbols, measurement_error, transition, window_rows
+from .mhe_uncertainty import gate_function, mask_sample, std_of, window_covariance
 
 if TYPE_CHECKING:
     from .mhe import Config, Weights
@@ -39,10 +46,27 @@ class NLP:
     ubg: np.ndarray
 
 
-def _solver_options(cfg: Config) -> dict[str, Any]:
+def _solver_options(cfg: Config, n_gaps: int) -> dict[str, Any]:
     # no JIT here: CasADi's nlpsol JIT writes its sources into the working directory; the
     # compiled fast path is solver "gn"
     common: dict[str, Any] = {}
+    if cfg.solver == "fatrop":
+        return {**common, "print_time": False, "structure_detection": "auto",
+                "equality": [True] * n_gaps,
+                # (FATROP rejects IPOPT's acceptable_tol: the solve raises)
+                "fatrop": {"print_level": 0, "max_iter": cfg.iterations_limit, "tol": cfg.tol}}
+    if cfg.solver == "sqp" and cfg.qpsol == "hpipm":
+        # HPIPM's interior point needs a convex QP (the exact Lagrangian Hessian is not: the
+        # flat directions of a weak arrival weight go indefinite) and tighter QP residuals
+        # than its defaults, else the SQP cannot reach tol (battery: 120 ms/sample, 40 %
+        # failed windows without both; 2 ms and the IPOPT solution to 1e-10 with them)
+        res = {k: 1e-10 for k in ("res_g_max", "res_b_max", "res_d_max", "res_m_max")}
+        return {**common, "qpsol": "hpipm", "print_header": False, "print_iteration": False,
+                "print_status": False, "print_time": False, "error_on_fail": False,
+                "max_iter": cfg.iterations_limit, "tol_pr": cfg.tol, "tol_du": cfg.tol,
+                "convexify_strategy": "eigen-clip",
+                "qpsol_options": {"error_on_fail": False,
+                                  "hpipm": {"mode": "robust", "iter_max": 100, **res}}}
     if cfg.solver == "ipopt":
         return {**common, "print_time": False, "ipopt": {
             "print_level": 0, "sb": "yes", "max_iter": cfg.iterations_limit, "tol": cfg.tol,
@@ -74,19 +98,29 @@ def build_nlp(fns: ModelFunctions, cfg: Config, w: Weights) -> NLP:
     g: list[ca.SX] = []
     lbg: list[np.ndarray] = []
     ubg: list[np.ndarray] = []
+    staged = cfg.structured and Wn_s is not None
     if cfg.formulation == "multiple_shooting":
         Xs = ca.SX.sym("X", nx, N + 1)
         X = D @ Xs
+        # hpipm's QP wants F(x, u) − x⁺ gaps; FATROP (and the others) x⁺ − F(x, u)
+        sign = -1.0 if cfg.solver == "sqp" and cfg.qpsol == "hpipm" else 1.0
         for s in range(N):
             nxt = transition(fns, X[:, s], win.U[:, s], win.act[s])
             if Wn is not None:
                 nxt = nxt + win.act[s] * Wn[:, s]
-            g.append((X[:, s + 1] - nxt) / fns.d)
+            g.append(sign * (X[:, s + 1] - nxt) / fns.d)
             lbg.append(np.zeros(nx))
             ubg.append(np.zeros(nx))
-        dec = [ca.vec(Xs)]
-        lbx = [np.tile(lo / fns.d, N + 1)]
-        ubx = [np.tile(hi / fns.d, N + 1)]
+        if staged and Wn_s is not None:
+            # stage order [x_0, w_0, x_1, w_1, …, x_N]: the noise terms are the controls
+            dec = [v for s in range(N) for v in (Xs[:, s], Wn_s[:, s])] + [Xs[:, N]]
+            big = np.full(nx, np.inf)
+            lbx = [v for _ in range(N) for v in (lo / fns.d, -big)] + [lo / fns.d]
+            ubx = [v for _ in range(N) for v in (hi / fns.d, big)] + [hi / fns.d]
+        else:
+            dec = [ca.vec(Xs)]
+            lbx = [np.tile(lo / fns.d, N + 1)]
+            ubx = [np.tile(hi / fns.d, N + 1)]
     else:
         x0s = ca.SX.sym("x0", nx)
         cols = [D @ x0s]
@@ -106,7 +140,7 @@ def build_nlp(fns: ModelFunctions, cfg: Config, w: Weights) -> NLP:
                 g.append(X[idx, s] / fns.d[idx])
                 lbg.append(lo[idx] / fns.d[idx])
                 ubg.append(hi[idx] / fns.d[idx])
-    if Wn_s is not None:
+    if Wn_s is not None and not staged:
         dec.append(ca.vec(Wn_s))
         lbx.append(np.full(nx * N, -np.inf))
         ubx.append(np.full(nx * N, np.inf))
@@ -120,15 +154,20 @@ def build_nlp(fns: ModelFunctions, cfg: Config, w: Weights) -> NLP:
             J += ca.bilin(ca.DM(w.W), Wn[:, s], Wn[:, s])
     wdec = ca.vertcat(*dec)
     nlp = {"x": wdec, "p": p, "f": fscale * J, "g": ca.vertcat(*g) if g else ca.SX(0, 1)}
-    plugin = "ipopt" if cfg.solver == "ipopt" else "sqpmethod"
-    solver = ca.nlpsol("mhe", plugin, nlp, _solver_options(cfg))
+    plugin = {"ipopt": "ipopt", "fatrop": "fatrop", "sqp": "sqpmethod"}[cfg.solver]
+    solver = ca.nlpsol("mhe", plugin, nlp, _solver_options(cfg, int(nlp["g"].numel())))
     traj = ca.Function("traj", [wdec, p], [X])
     cost = ca.Function("cost", [wdec, p], [J])
     Xg = ca.SX.sym("Xg", nx, N + 1)
-    guess_parts = [ca.vec(Xg / ca.repmat(ca.DM(fns.d), 1, N + 1))] \
-        if cfg.formulation == "multiple_shooting" else [Xg[:, 0] / fns.d]
-    if noise:
-        guess_parts.append(ca.SX.zeros(nx * N))
+    Xgs = Xg / ca.repmat(ca.DM(fns.d), 1, N + 1)
+    if staged:
+        guess_parts = [v for s in range(N) for v in (Xgs[:, s], ca.SX.zeros(nx))] \
+            + [Xgs[:, N]]
+    else:
+        guess_parts = [ca.vec(Xgs)] if cfg.formulation == "multiple_shooting" \
+            else [Xg[:, 0] / fns.d]
+        if noise:
+            guess_parts.append(ca.SX.zeros(nx * N))
     guess = ca.Function("guess", [Xg], [ca.vertcat(*guess_parts)])
     prior = prior_function(fns, win, cfg, w)
     return NLP(solver=solver, traj=traj, guess=guess, prior=prior, cost=cost,
@@ -165,9 +204,20 @@ def run_nlp(model: Model, U: np.ndarray, Z: np.ndarray, cfg: Config, w: Weights,
     nlp = build_nlp(fns, cfg, w)
     rows = window_rows(U, Z, cfg.N)
     T, nx, N = U.shape[0], model.nx, cfg.N
+    nu, nz = model.nu, model.nz
+    gate_fn = gate_function(fns)
+    cov_fn = window_covariance(fns, N)
+    gate = np.inf if cfg.outlier_gate is None else cfg.outlier_gate
+    # offsets in a window row (mhe_problem): slot N's z and mask, slot N−1's u and activity
+    o_z, o_m = N * nz, nz * (N + 1) + N * nz
+    o_u = 2 * nz * (N + 1) + (N - 1) * nu
+    o_a = 2 * nz * (N + 1) + nu * (N + 1) + N - 1
     setup_s = time.perf_counter() - t_setup
 
     X_hat = np.empty((T, nx))
+    X_std = np.empty((T, nx))
+    gated = np.zeros(T, dtype=bool)
+    cov = np.linalg.inv(w.P0)  # covariance of the previous estimate (the prior for k = 0)
     status = np.zeros(T, dtype=np.int64)
     iters = np.zeros(T, dtype=np.int64)
     times = np.empty(T)
@@ -179,6 +229,13 @@ def run_nlp(model: Model, U: np.ndarray, Z: np.ndarray, cfg: Config, w: Weights,
     for k in range(T):
         t0 = time.perf_counter()
         row = rows[k]
+        keep, P_pred, _, _ = gate_fn(X_prev[:, N], row[o_u:o_u + nu], row[o_a], cov,
+                                     row[o_z:o_z + nz], row[o_m:o_m + nz], w.R, w.Qp, gate)
+        keep = np.asarray(keep).ravel()
+        if np.any(keep < 0.5):  # an outlier: missing in every window that holds it
+            gated[k] = True
+            mask_sample(rows, k, keep, N, nz, nu)
+            row = rows[k]
         Xg, x_bar, P, Pi = nlp.prior(X_prev, Pi, row, x0, P0)
         p = np.concatenate([np.asarray(x_bar).ravel(), np.asarray(P).ravel(order="F"), row,
                             [1.0]])
@@ -205,10 +262,21 @@ def run_nlp(model: Model, U: np.ndarray, Z: np.ndarray, cfg: Config, w: Weights,
             X = np.asarray(Xg)  # fall back to the prediction from the previous window
             if cfg.bounds:
                 X = np.clip(X, model.x_lower[:, None], model.x_upper[:, None])
+        elif cfg.bounds:
+            # interior-point solvers relax the bounds slightly (IPOPT, FATROP: ~1e-8 relative)
+            Xc = np.clip(X, model.x_lower[:, None], model.x_upper[:, None])
+            if np.any(Xc[:, N] != X[:, N]):
+                status[k] |= int(Status.CLIPPED)
+            X = Xc
+        if status[k] & int(Status.SOLVER_FAILED):
+            cov = np.asarray(P_pred)  # the prediction's covariance
+        else:
+            cov = np.asarray(cov_fn(X, row, P, w.R, w.Wi))
         X_prev = X
         X_hat[k] = X[:, N]
+        X_std[k] = std_of(np.diag(cov))
         times[k] = time.perf_counter() - t0
         live.report(k + 1, T, X_hat, status, model.state_names())  # no-op without a sink
     total = time.perf_counter() - t_run
     return finish_trace(model, cfg, U, Z, X_hat, x0, status, iters, times, total, setup_s,
-                        {"return_status": returns})
+                        {"return_status": returns}, x_std=X_std, gated=gated)

@@ -96,12 +96,14 @@ class ModelFunctions:
 
 class WindowSymbols:
     """One symbolic window data row (see the module docstring for the layout) and named views
-    into it. ``sym`` is ``ca.SX`` (inlined expressions) or ``ca.MX`` (graphs of calls)."""
+    into it. ``sym`` is ``ca.SX`` (inlined expressions) or ``ca.MX`` (graphs of calls);
+    ``row`` gives views into an existing expression instead of a new symbol."""
 
-    def __init__(self, N: int, nx: int, nu: int, nz: int, sym: Any = ca.SX) -> None:
+    def __init__(self, N: int, nx: int, nu: int, nz: int, sym: Any = ca.SX,
+                 row: Any = None) -> None:
         self.N, self.nx, self.nu, self.nz = N, nx, nu, nz
         size = 2 * nz * (N + 1) + nu * (N + 1) + N + nu + nz + 1
-        self.row = sym.sym("row", size)
+        self.row = sym.sym("row", size) if row is None else row
         o = 0
 
         def take(n: int) -> Any:
