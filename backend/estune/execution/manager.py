@@ -32,6 +32,7 @@ from estune.store import ArtifactStore, Database
 from estune.store.tables import JOB_ACTIVE, RUN_FINAL, Job, JobLog, Run, utcnow
 
 from .base import Executor, WorkerLostError
+from .fanout import FanOut
 
 log = logging.getLogger("estune.jobs")
 
@@ -51,6 +52,10 @@ class _Unit:
     run_ids: list[str]
     future: Future[Any]
     cancelled: bool = False
+    #: fanned-out jobs (execution/fanout.py): "part" (with its index) or "combine"
+    stage: str = ""
+    part: int = -1
+
 
 
 @dataclass
@@ -78,6 +83,7 @@ class JobManager:
         self._executor: Executor | None = None
         self._units: dict[str, _Unit] = {}
         self._plans: dict[str, _JobPlan] = {}
+        self._fanouts: dict[str, FanOut] = {}  # job id -> parts of a fanned-out job
         self._counter = itertools.count()
         self._wake = threading.Event()
         self._stop = threading.Event()
@@ -287,6 +293,8 @@ class JobManager:
     def _start_unit(self, job_id: str, plan: _JobPlan, runs: list[Run]) -> None:
         from .tasks import call, run_estimation_units, run_whole_job
 
+        if plan.spec.kind != "estimation" and self._start_fan_out(job_id, plan, runs):
+            return
         key = f"{job_id[:8]}-{next(self._counter)}"
         data_dir = str(self.settings.data_dir)
         ids = [r.id for r in runs]
@@ -330,6 +338,10 @@ class JobManager:
             # the runs' last live chunks go out before their "run" events
             self.live.finish(unit.job_id, [i.split(":", 1)[1] for i in unit.run_ids])
             if unit.cancelled:
+                continue
+            if unit.stage:
+                self._fan_out_done(unit)
+                self._progress(unit.job_id)
                 continue
             exc = unit.future.exception() if not unit.future.cancelled() else WorkerLostError(
                 "task cancelled by the executor")
@@ -467,6 +479,7 @@ class JobManager:
                                "exceeded", "cancelled")
 
     def _stop_job(self, job_id: str, status: str, error: str | None, run_status: str) -> None:
+        self._fanouts.pop(job_id, None)
         for unit in [u for u in self._units.values() if u.job_id == job_id]:
             unit.cancelled = True
             self.executor.cancel(unit.key)
@@ -517,6 +530,7 @@ class JobManager:
                 self._log(s, JobLog(job_id=job_id, message=f"finished: {counts['succeeded']} "
                              f"succeeded, {counts['failed']} failed"))
             self._plans.pop(job_id, None)
+            self._fanouts.pop(job_id, None)
             self.live.forget_job(job_id)
             self.publish(job_id, {"type": "status", "status": "succeeded" if ok else "failed",
                                   "progress": counts})
@@ -569,6 +583,102 @@ class JobManager:
             with self.db.session() as s:
                 self._log(s, JobLog(job_id=job_id, level="warning",
                                     message=f"report: cannot write report.md/figures: {exc}"))
+
+    # ---- fanned-out jobs (a kind module with fan_out/run_part/combine; execution/fanout.py) -
+    def _start_fan_out(self, job_id: str, plan: _JobPlan, runs: list[Run]) -> bool:
+        """Start the parts of a job whose kind spreads over workers; False if it does not."""
+        from .fanout import start
+
+        fo = start(plan.spec, runs[0].id, self._fan_out_context(job_id))
+        if fo is None:
+            return False
+        if isinstance(fo, str):  # fan_out itself failed (bad options, storage unreachable)
+            self._fail_runs(job_id, [runs[0].id], fo)
+            return True
+        self._mark_started(job_id, [runs[0].id])
+        self._fanouts[job_id] = fo
+        with self.db.session() as s:
+            self._log(s, JobLog(job_id=job_id, message=f"fanned out over {len(fo.parts)} "
+                                "workers"))
+        for i in range(len(fo.parts)):
+            self._submit_stage(job_id, fo, "part", i)
+        return True
+
+    def _fan_out_context(self, job_id: str) -> dict[str, Any]:
+        with self.db.session() as s:
+            job = s.get(Job, job_id)
+            resume = job is not None and job.started_at is not None
+        return {"workers": self.executor.capacity, "database_url": self.settings.db_url,
+                "data_dir": str(self.settings.data_dir), "resume": resume}
+
+    def _mark_started(self, job_id: str, ids: list[str]) -> None:
+        now = utcnow()
+        with self.db.session() as s:
+            s.execute(update(Run).where(Run.id.in_(ids)).values(status="running",
+                                                                 started_at=now))
+            job = s.get(Job, job_id)
+            if job is not None and job.status == "queued":
+                job.status, job.started_at = "running", now
+                self._log(s, JobLog(job_id=job_id, message="started"))
+
+    def _submit_stage(self, job_id: str, fo: FanOut, stage: str, part: int = -1) -> None:
+        from .tasks import call
+
+        key = f"{job_id[:8]}-{next(self._counter)}"
+        payload = fo.payload(stage, part, str(self.settings.data_dir))
+        try:
+            fut = self.executor.submit(key, call, payload)
+        except Exception as exc:  # executor gone: the job goes back to the queue
+            self._fanouts.pop(job_id, None)
+            for u in [u for u in self._units.values() if u.job_id == job_id]:
+                u.cancelled = True
+                self.executor.cancel(u.key)
+            with self.db.session() as s:
+                s.execute(update(Run).where(Run.id == fo.run_id, Run.status == "running")
+                          .values(status="pending"))
+                self._log(s, JobLog(job_id=job_id, level="warning",
+                                    message=f"executor: cannot submit ({exc}); will retry"))
+            raise
+        self._units[key] = _Unit(key, job_id, [fo.run_id], fut, stage=stage, part=part)
+        fut.add_done_callback(lambda _f: self._wake.set())
+
+    def _fan_out_done(self, unit: _Unit) -> None:
+        """A part or the combine step returned: retry a lost worker's part (its trials are
+        in the study's storage, a new part goes on from there), fail the job on an error,
+        combine when every part is in, store the combined results."""
+        fo = self._fanouts.get(unit.job_id)
+        if fo is None:
+            return  # the job was stopped meanwhile
+        fut = unit.future
+        exc = fut.exception() if not fut.cancelled() else WorkerLostError("task cancelled")
+        if isinstance(exc, WorkerLostError):
+            n = fo.lost(unit.stage, unit.part)
+            if n < self.settings.run_attempts:
+                with self.db.session() as s:
+                    self._log(s, JobLog(job_id=unit.job_id, level="warning",
+                                        message=f"worker lost ({exc}); {unit.stage} "
+                                        f"{max(unit.part, 0)} restarted (attempt {n + 1})"))
+                self._submit_stage(unit.job_id, fo, unit.stage, unit.part)
+                return
+            exc = RuntimeError(f"worker lost {n} times (limit "
+                               f"{self.settings.run_attempts}): {exc}")
+        if exc is not None:
+            self._fanouts.pop(unit.job_id, None)
+            for u in [u for u in self._units.values() if u.job_id == unit.job_id]:
+                u.cancelled = True
+                self.executor.cancel(u.key)
+            self._fail_runs(unit.job_id, [fo.run_id], f"worker: {exc}")
+            return
+        if unit.stage == "combine":
+            self._fanouts.pop(unit.job_id, None)
+            self._store_whole_job(unit, fut.result())
+            return
+        fo.results[unit.part] = fut.result()
+        with self.db.session() as s:
+            self._log(s, JobLog(job_id=unit.job_id, message=f"part {unit.part}: "
+                                f"{fo.describe(unit.part)}"))
+        if len(fo.results) == len(fo.parts):
+            self._submit_stage(unit.job_id, fo, "combine")
 
     # ---- queries -----------------------------------------------------------------------------
     def progress(self, job_id: str) -> dict[str, int]:

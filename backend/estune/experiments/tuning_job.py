@@ -97,30 +97,113 @@ def _hand_config(entry: Any, problem: Any) -> dict[str, Any]:
     return cfg
 
 
-def run_tuning_job(job: JobSpec, out_dir: Path | None, progress: Any = None,
-                   executor: Any = None) -> list[dict[str, Any]]:
-    from estune.tuning import evaluate, run_study
-    from estune.tuning.study import delete_study
+def fan_out(job: JobSpec, context: dict[str, Any] | None = None) -> list[dict[str, Any]]:
+    """The study's parts, one per worker: create the study and queue its trial slots (database
+    only), then ``context["workers"]`` payloads for :func:`run_part`. ``context`` (from the job
+    manager or the CLI): ``workers``, ``database_url``, ``data_dir`` (where the default
+    storage lives) and ``resume`` (the job ran before: ``fresh`` must not delete its study)."""
+    from estune.tuning.study import delete_study, prepare_study, storage_url
 
-    from .runner import _clean, atomic_write_text
-
+    ctx = context or {}
     opts, tune = _options(job)
-    seeds = job.seed_list
-    held = [seeds[-1] + 1 + k for k in range(opts.eval_realisations)]
-    problem = build_problem(job, tune.estimator, seeds)
-    if opts.fresh:
-        delete_study(tune)
+    url = storage_url(tune.storage, database_url=ctx.get("database_url"),
+                      data_dir=ctx.get("data_dir"))
+    if opts.fresh and not ctx.get("resume"):
+        delete_study(tune, url)
+    prepare_study(tune, url)
+    k = max(1, min(int(ctx.get("workers") or 1), tune.n_trials))
+    return [{"storage": url, "part": i, "parts": k} for i in range(k)]
+
+
+def run_part(job: JobSpec, part: dict[str, Any], progress: Any = None) -> dict[str, Any]:
+    """One worker's share of the study (:func:`estune.tuning.study.run_trials`)."""
+    import time
+
+    from estune.tuning.study import run_trials
+
+    _opts, tune = _options(job)
+    problem = build_problem(job, tune.estimator, job.seed_list)
+    name = worker_name()
 
     def on_trial(number: int, ev: Any) -> None:
         if progress is not None:
             progress(number + 1, tune.n_trials, {"status": "ok", "trial": number,
                                                  "value": ev.value})
 
+    t0 = time.perf_counter()
     try:
-        study = run_study(problem, tune, progress=on_trial)
+        n = run_trials(problem, tune, part["storage"], part=int(part["part"]), worker=name,
+                       progress=on_trial)
     except ValueError as exc:
         raise JobError(f"options.tune.{exc}" if ":" in str(exc) else f"options.tune: {exc}") \
             from None
+    return {"part": part["part"], "storage": part["storage"], "trials": n, "worker": name,
+            "wall_s": time.perf_counter() - t0}
+
+
+def _run_part_task(args: tuple[dict[str, Any], dict[str, Any]]) -> dict[str, Any]:
+    # module level: executors pickle it by name
+    from .runner import load_job
+
+    spec, part = args
+    return run_part(load_job(spec), part)
+
+
+def worker_name() -> str:
+    """The Dask worker's name when running on one, else ``<host>-<pid>``."""
+    import os
+    import socket
+    import sys
+
+    dist = sys.modules.get("distributed")  # never imported here: only looked up
+    if dist is not None:
+        try:
+            return str(dist.get_worker().name)
+        except ValueError:
+            pass
+    return f"{socket.gethostname()}-{os.getpid()}"
+
+
+def _executor_workers(executor: Any) -> int:
+    if executor is None:
+        return 1
+    # estune's executors say capacity; concurrent.futures pools keep it in _max_workers
+    return int(getattr(executor, "capacity", None) or getattr(executor, "_max_workers", 1) or 1)
+
+
+def run_tuning_job(job: JobSpec, out_dir: Path | None, progress: Any = None,
+                   executor: Any = None) -> list[dict[str, Any]]:
+    """The whole job in one call: fan out over ``executor`` (``map``; one part per worker) or
+    run the study here, then :func:`combine`."""
+    parts = fan_out(job, {"workers": _executor_workers(executor)})
+    if executor is None or len(parts) == 1:
+        results = [run_part(job, p, progress) for p in parts]
+    else:
+        spec = job.model_dump(mode="json")
+        results = list(executor.map(_run_part_task, [(spec, p) for p in parts]))
+    return combine(job, out_dir, results)
+
+
+def combine(job: JobSpec, out_dir: Path | None, results: list[dict[str, Any]]
+            ) -> list[dict[str, Any]]:
+    """After every part returned: the best config against the hand tunings (tuning and
+    held-out realisations), results.json and report.md. Returns the comparison records."""
+    from estune.tuning import evaluate
+    from estune.tuning.study import storage_url, study_result
+
+    from .runner import _clean, atomic_write_text
+
+    opts, tune = _options(job)
+    seeds = job.seed_list
+    held = [seeds[-1] + 1 + k for k in range(opts.eval_realisations)]
+    url = results[0]["storage"] if results else storage_url(tune.storage)
+    try:
+        study = study_result(tune, url, new_trials=sum(int(r["trials"]) for r in results),
+                             wall_s=max((float(r["wall_s"]) for r in results), default=0.0))
+    except RuntimeError as exc:
+        raise JobError(f"options.tune: {exc}") from None
+    workers = sorted({str(r["worker"]) for r in results})
+    problem = build_problem(job, tune.estimator, seeds)
     sets = {"tuning": problem}
     if held:
         sets["held-out"] = build_problem(job, tune.estimator, held)
@@ -155,7 +238,8 @@ def run_tuning_job(job: JobSpec, out_dir: Path | None, progress: Any = None,
                "tune": tune.model_dump(mode="json"),
                "study": {"name": study.study_name, "storage": _storage_label(tune),
                          "n_trials": len(study.trials), "new_trials": study.new_trials,
-                         "wall_s": study.wall_s, "space": study.space,
+                         "wall_s": study.wall_s, "workers": workers, "parts": len(results),
+                         "space": study.space,
                          "reference": study.reference, "best_value": study.best_value,
                          "best": study.best_details, "best_config": study.best_config,
                          "pareto": study.pareto},
@@ -164,7 +248,8 @@ def run_tuning_job(job: JobSpec, out_dir: Path | None, progress: Any = None,
         atomic_write_text(out / "results.json",
                           json.dumps(_clean(doc), indent=1, allow_nan=False))
         figs = _figure(study, out)
-        (out / "report.md").write_text(_report(job, tune, study, comparison, seeds, held, figs))
+        (out / "report.md").write_text(_report(job, tune, study, comparison, seeds, held, figs,
+                                               len(results)))
     return records
 
 
@@ -216,7 +301,7 @@ def _fmt(x: Any) -> str:
 
 
 def _report(job: JobSpec, tune: Any, study: Any, comparison: list[dict[str, Any]],
-            seeds: list[int], held: list[int], figs: list[str]) -> str:
+            seeds: list[int], held: list[int], figs: list[str], parts: int = 1) -> str:
     states: dict[str, int] = {}
     for t in study.trials:
         states[t["state"]] = states.get(t["state"], 0) + 1
@@ -224,7 +309,8 @@ def _report(job: JobSpec, tune: Any, study: Any, comparison: list[dict[str, Any]
     lines = [f"# {job.title or job.job}", "", job.description.strip(), "",
              f"Study `{study.study_name}`: {len(study.trials)} trials "
              f"({', '.join(f'{v} {k.lower()}' for k, v in sorted(states.items()))}), "
-             f"{study.new_trials} run in this call in {study.wall_s:.1f} s wall "
+             f"{study.new_trials} run in this call in {study.wall_s:.1f} s wall on "
+             f"{parts} worker{'s' if parts != 1 else ''} "
              f"(sampler {tune.sampler}, seed {tune.seed}; storage {_storage_label(tune)}).",
              f"Objective `{tune.objective.kind}`"
              + (f" of {', '.join(variables)} (Monte Carlo ARMSE over the last "

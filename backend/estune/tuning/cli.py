@@ -27,6 +27,9 @@ def tune_cmd(
                                 help="Optuna RDB URL (default: sqlite in ESTUNE_DATA_DIR)"),
     fresh: bool = typer.Option(False, "--fresh", help="delete a stored study of that name first"),
     quick: bool = typer.Option(False, "--quick", help="reduced run (the job's quick: section)"),
+    workers: int = typer.Option(1, "--workers", "-j", min=1,
+                                help="parallel workers sharing the study (local processes, "
+                                "or the Dask cluster at ESTUNE_DASK_ADDRESS)"),
 ) -> None:
     """Tune an estimator as the job says; write results.json and report.md into --out."""
     from estune.experiments.runner import load_job, run_job
@@ -47,10 +50,46 @@ def tune_cmd(
             options["fresh"] = True
         job = job.model_copy(update={"options": options})
         out_dir = out or Path("results") / job.job
-        records = run_job(job, out_dir, quick=quick)
+        executor = _executor(workers) if workers > 1 else None
+        try:
+            records = run_job(job, out_dir, quick=quick, executor=executor)
+        finally:
+            if executor is not None:
+                executor.close()
     except JobError as exc:
         typer.echo(f"error: {job_file}: {exc}", err=True)
         raise typer.Exit(2) from None
     for r in records:
         typer.echo(f"{r['run_id']}: score {r['metrics']['score']}")
     typer.echo(f"wrote {out_dir}/results.json and {out_dir}/report.md")
+
+
+class _MapOver:
+    """``map`` over one of the service's executors (the tuning job's fan-out calls it)."""
+
+    def __init__(self, executor: Any) -> None:
+        self.executor = executor
+        self.capacity = executor.capacity
+
+    def map(self, fn: Any, *iterables: Any) -> list[Any]:
+        (items,) = iterables  # one argument per task, as the executors take it
+        futures = [self.executor.submit(f"tune-{i}", fn, it) for i, it in enumerate(items)]
+        return [f.result() for f in futures]
+
+    def close(self) -> None:
+        self.executor.close()
+
+
+def _executor(workers: int) -> _MapOver:
+    """The Dask cluster at ESTUNE_DASK_ADDRESS (all its threads), else ``workers`` local
+    processes."""
+    import os
+
+    address = os.environ.get("ESTUNE_DASK_ADDRESS")
+    if address:
+        from estune.execution.dask import DaskExecutor
+
+        return _MapOver(DaskExecutor(address))
+    from estune.execution.local import LocalPool
+
+    return _MapOver(LocalPool(workers))
