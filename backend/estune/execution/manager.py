@@ -57,7 +57,6 @@ class _Unit:
     part: int = -1
 
 
-
 @dataclass
 class _JobPlan:
     spec: Any  # experiments.spec.JobSpec
