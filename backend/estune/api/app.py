@@ -23,6 +23,7 @@ from estune.store import ArtifactStore, Database
 from . import errors
 from .deps import Service
 from .jsonsafe import SafeJSONResponse
+from .schemas import Health
 
 log = logging.getLogger("estune.api")
 
@@ -124,7 +125,7 @@ def create_app(settings: Settings | None = None, *, start_jobs: bool = True) -> 
     app.include_router(events.router, prefix="/api")
     app.include_router(exports.router, prefix="/api")
 
-    @app.get("/api/health", tags=["meta"])
+    @app.get("/api/health", tags=["meta"], response_model=Health)
     def health() -> dict[str, Any]:
         return {"status": "ok", "version": estune.__version__}
 

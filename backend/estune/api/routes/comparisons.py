@@ -12,6 +12,7 @@ from fastapi import APIRouter, Depends, Query
 from sqlalchemy import select
 
 from ..deps import Service, service
+from ..schemas import Comparison, errors
 
 router = APIRouter(prefix="/comparisons", tags=["comparisons"])
 
@@ -22,7 +23,7 @@ def _key_config(cfg: Any) -> str:
     return json.dumps(cfg or {}, sort_keys=True, default=str)
 
 
-@router.get("")
+@router.get("", response_model=Comparison, responses=errors(422))
 def compare(svc: Service = Depends(service),
             dataset: Annotated[str | None, Query(max_length=200)] = None,
             model: Annotated[str | None, Query(max_length=80)] = None,

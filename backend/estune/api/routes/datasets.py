@@ -16,6 +16,7 @@ from ..deps import Service, require_token, service
 from ..downsample import minmax
 from ..errors import ApiError
 from ..jsonsafe import finite_list
+from ..schemas import DatasetDetail, DatasetRow, DatasetSummary, errors
 
 router = APIRouter(prefix="/datasets", tags=["datasets"])
 
@@ -52,7 +53,7 @@ def preview(ds: Any, width: int) -> dict[str, Any]:
     return {"t": finite_list(t, 10), "downsampled": merged, "channels": channels}
 
 
-@router.get("")
+@router.get("", response_model=list[DatasetRow], response_model_exclude_unset=True)
 def list_all() -> list[dict[str, Any]]:
     """Bundled and imported datasets with channels, sample count and time step."""
     from estune.data.registry import list_datasets
@@ -63,7 +64,8 @@ def list_all() -> list[dict[str, Any]]:
     return rows
 
 
-@router.get("/{name}")
+@router.get("/{name}", response_model=DatasetDetail, responses=errors(404, 422),
+            response_model_exclude_unset=True)
 def detail(name: Annotated[str, NAME], svc: Service = Depends(service),
            width: Annotated[int, Query(ge=2, le=20_000)] = 1000) -> dict[str, Any]:
     """Channels, units, provenance, checksum and a preview downsampled to ``width`` points."""
@@ -76,7 +78,8 @@ def detail(name: Annotated[str, NAME], svc: Service = Depends(service),
     return info
 
 
-@router.post("", status_code=201, dependencies=[Depends(require_token)])
+@router.post("", status_code=201, dependencies=[Depends(require_token)],
+             response_model=DatasetSummary, responses=errors(400, 401, 409, 413, 422))
 def upload(file: Annotated[UploadFile, File(description="CSV, Parquet, MAT or a known log")],
            name: Annotated[str, Form(pattern=r"^[a-z0-9][a-z0-9._-]{0,63}$")],
            format: Annotated[str | None, Form(description="csv, parquet, mat, nasa-rw, ...")]
@@ -116,7 +119,8 @@ def upload(file: Annotated[UploadFile, File(description="CSV, Parquet, MAT or a 
     return ds.summary()  # type: ignore[no-any-return]
 
 
-@router.delete("/{name}", status_code=204, dependencies=[Depends(require_token)])
+@router.delete("/{name}", status_code=204, dependencies=[Depends(require_token)],
+               responses=errors(400, 401, 404, 422))
 def delete(name: Annotated[str, NAME], svc: Service = Depends(service)) -> None:
     """Delete an imported dataset (bundled ones cannot be deleted)."""
     from estune.data.registry import delete_dataset

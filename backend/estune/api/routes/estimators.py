@@ -8,6 +8,7 @@ from typing import Any
 from fastapi import APIRouter, Path
 
 from ..errors import not_found
+from ..schemas import EstimatorInfo, errors
 
 router = APIRouter(prefix="/estimators", tags=["estimators"])
 
@@ -30,7 +31,7 @@ def _entry(name: str) -> dict[str, Any]:
     return row
 
 
-@router.get("")
+@router.get("", response_model=list[EstimatorInfo])
 def list_estimators() -> list[dict[str, Any]]:
     """Name, whether it answers quick runs, its doc string, its config schema and whether
     ``POST /api/exports`` can export it (``exportable``, ``export_reason``)."""
@@ -39,7 +40,7 @@ def list_estimators() -> list[dict[str, Any]]:
     return [_entry(n) for n in estimator_names()]
 
 
-@router.get("/{name}")
+@router.get("/{name}", response_model=EstimatorInfo, responses=errors(404, 422))
 def get_estimator(name: str = Path(pattern=r"^[a-z0-9_]{1,40}$")) -> dict[str, Any]:
     from estune.estimators import estimator_names
 

@@ -10,6 +10,7 @@ from typing import Any
 from fastapi import APIRouter
 
 from ..jsonsafe import jsonable
+from ..schemas import ExampleJob
 
 router = APIRouter(prefix="/examples", tags=["examples"])
 
@@ -57,7 +58,7 @@ def example_job(path: Path) -> dict[str, Any]:
     return row
 
 
-@router.get("/jobs")
+@router.get("/jobs", response_model=list[ExampleJob], response_model_exclude_unset=True)
 def list_example_jobs() -> list[dict[str, Any]]:
     """Every ``jobs/*.yaml`` of the checkout, sorted by name, with its YAML text."""
     d = jobs_dir()

@@ -15,6 +15,7 @@ from estune.execution.outputs import FIGURE_NAME
 
 from ..deps import Service, require_token, service
 from ..errors import ApiError
+from ..schemas import FigureOut, JobResults, JobRow, LogLine, StoredRun, errors
 from .runs import run_row
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
@@ -73,7 +74,8 @@ def _get(svc: Service, job_id: str) -> dict[str, Any]:
         raise ApiError(404, f"job: no job with id {job_id!r}", field="job") from None
 
 
-@router.post("", status_code=201, dependencies=[Depends(require_token)])
+@router.post("", status_code=201, dependencies=[Depends(require_token)], response_model=JobRow,
+             responses=errors(401, 413, 422))
 def submit(body: JobSubmit, svc: Service = Depends(service)) -> dict[str, Any]:
     """Validate and store a job; it runs in the background on the local pool or Dask."""
     from estune.execution.manager import JobRejectedError
@@ -89,7 +91,7 @@ def submit(body: JobSubmit, svc: Service = Depends(service)) -> dict[str, Any]:
     return _get(svc, job_id)
 
 
-@router.get("")
+@router.get("", response_model=list[JobRow], responses=errors(422))
 def list_jobs(svc: Service = Depends(service),
               status: Annotated[str | None, Query(max_length=16)] = None,
               limit: Annotated[int, Query(ge=1, le=500)] = 50,
@@ -105,12 +107,13 @@ def list_jobs(svc: Service = Depends(service),
     return [_public(j, svc.jobs.progress(j.id)) for j in jobs]
 
 
-@router.get("/{job_id}")
+@router.get("/{job_id}", response_model=JobRow, responses=errors(404, 422))
 def detail(job_id: Annotated[str, JOB_ID], svc: Service = Depends(service)) -> dict[str, Any]:
     return _get(svc, job_id)
 
 
-@router.post("/{job_id}/cancel", dependencies=[Depends(require_token)])
+@router.post("/{job_id}/cancel", dependencies=[Depends(require_token)], response_model=JobRow,
+             responses=errors(401, 404, 422))
 def cancel(job_id: Annotated[str, JOB_ID], svc: Service = Depends(service)) -> dict[str, Any]:
     """Stop a job: queued runs are dropped and running ones stopped."""
     _get(svc, job_id)
@@ -118,14 +121,16 @@ def cancel(job_id: Annotated[str, JOB_ID], svc: Service = Depends(service)) -> d
     return _get(svc, job_id)
 
 
-@router.get("/{job_id}/results")
+@router.get("/{job_id}/results", response_model=JobResults, responses=errors(404, 422),
+            response_model_exclude_unset=True)
 def results(job_id: Annotated[str, JOB_ID], svc: Service = Depends(service)) -> dict[str, Any]:
     """The results.json document: every finished run's record and, once done, the summary."""
     _get(svc, job_id)
     return svc.jobs.results(job_id)  # type: ignore[no-any-return]
 
 
-@router.get("/{job_id}/runs")
+@router.get("/{job_id}/runs", response_model=list[StoredRun],
+            responses=errors(404, 422))
 def runs(job_id: Annotated[str, JOB_ID], svc: Service = Depends(service)) -> list[dict[str, Any]]:
     from estune.store.tables import Run
 
@@ -136,7 +141,7 @@ def runs(job_id: Annotated[str, JOB_ID], svc: Service = Depends(service)) -> lis
     return [run_row(r) for r in rows]
 
 
-@router.get("/{job_id}/logs")
+@router.get("/{job_id}/logs", response_model=list[LogLine], responses=errors(404, 422))
 def logs(job_id: Annotated[str, JOB_ID], svc: Service = Depends(service),
          after: Annotated[int, Query(ge=0)] = 0) -> list[dict[str, Any]]:
     """Log lines with id > ``after`` (poll with the last id seen)."""
@@ -144,13 +149,8 @@ def logs(job_id: Annotated[str, JOB_ID], svc: Service = Depends(service),
     return job_logs(svc, job_id, after)
 
 
-class FigureOut(BaseModel):
-    name: str
-    url: str
-
-
 @router.get("/{job_id}/report", response_class=PlainTextResponse,
-            responses={200: {"content": {"text/markdown": {}}}})
+            responses={200: {"content": {"text/markdown": {}}}, **errors(404, 422)})
 def report(job_id: Annotated[str, JOB_ID], svc: Service = Depends(service)) -> PlainTextResponse:
     """The job's report.md (as ``estune run`` writes it), once the job has finished."""
     from estune.execution.outputs import output_dir
@@ -162,7 +162,8 @@ def report(job_id: Annotated[str, JOB_ID], svc: Service = Depends(service)) -> P
     return PlainTextResponse(svc.artifacts.path(rel).read_text(), media_type="text/markdown")
 
 
-@router.get("/{job_id}/figures", response_model=list[FigureOut])
+@router.get("/{job_id}/figures", response_model=list[FigureOut],
+            responses=errors(404, 422))
 def figures(job_id: Annotated[str, JOB_ID], svc: Service = Depends(service)) -> list[FigureOut]:
     """The job's PNG figures (empty until the job has finished)."""
     from estune.execution.outputs import figure_names
@@ -173,7 +174,7 @@ def figures(job_id: Annotated[str, JOB_ID], svc: Service = Depends(service)) -> 
 
 
 @router.get("/{job_id}/figures/{name}", response_class=FileResponse,
-            responses={200: {"content": {"image/png": {}}}})
+            responses={200: {"content": {"image/png": {}}}, **errors(404, 422)})
 def figure(job_id: Annotated[str, JOB_ID],
            name: Annotated[str, Path(pattern=FIGURE_NAME, description="figure file name")],
            svc: Service = Depends(service)) -> FileResponse:

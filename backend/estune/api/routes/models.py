@@ -7,6 +7,7 @@ from typing import Any
 from fastapi import APIRouter, Path
 
 from ..errors import not_found
+from ..schemas import ModelInfo, errors
 
 router = APIRouter(prefix="/models", tags=["models"])
 
@@ -20,7 +21,7 @@ def _describe(name: str) -> dict[str, Any]:
     return info  # type: ignore[no-any-return]
 
 
-@router.get("")
+@router.get("", response_model=list[ModelInfo])
 def list_models() -> list[dict[str, Any]]:
     """Every registered model (those whose module imports)."""
     from estune.models import model_names
@@ -28,7 +29,7 @@ def list_models() -> list[dict[str, Any]]:
     return [_describe(n) for n in model_names()]
 
 
-@router.get("/{name}")
+@router.get("/{name}", response_model=ModelInfo, responses=errors(404, 422))
 def get_model_info(name: str = NAME) -> dict[str, Any]:
     from estune.models import model_names
 

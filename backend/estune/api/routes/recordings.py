@@ -12,6 +12,7 @@ from sqlalchemy import select, update
 
 from ..deps import Service, service
 from ..errors import ApiError
+from ..schemas import errors
 
 router = APIRouter(tags=["recordings"])
 
@@ -50,7 +51,7 @@ def run_recording_path(svc: Service, run_id: str) -> str:
 
 @router.get("/runs/{run_id}/recording.rrd", response_class=FileResponse,
             responses={200: {"content": {"application/x-rerun": {}},
-                             "description": "a Rerun recording"}})
+                             "description": "a Rerun recording"}, **errors(404, 422)})
 def run_rrd(run_id: Annotated[str, RUN_ID], svc: Service = Depends(service)) -> Any:
     """The Rerun recording of one run (estimate vs truth with ±2σ, residuals, RMSE(t))."""
     return _file(svc, run_recording_path(svc, run_id), f"{run_id.replace(':', '-')}.rrd")
@@ -58,7 +59,7 @@ def run_rrd(run_id: Annotated[str, RUN_ID], svc: Service = Depends(service)) -> 
 
 @router.get("/jobs/{job_id}/recording.rrd", response_class=FileResponse,
             responses={200: {"content": {"application/x-rerun": {}},
-                             "description": "a Rerun recording"}})
+                             "description": "a Rerun recording"}, **errors(404, 422)})
 def job_rrd(job_id: Annotated[str, JOB_ID], svc: Service = Depends(service)) -> Any:
     """One recording comparing every finished run of a job (estimates and RMSE(t) per
     tuning and noise level). Rebuilt while the job runs; cached once it has finished."""

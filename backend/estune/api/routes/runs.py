@@ -6,12 +6,14 @@ from __future__ import annotations
 import uuid
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Depends, Path, Query
+from fastapi import APIRouter, Depends, Path, Query, Response
 from sqlalchemy import select
 
 from ..deps import Service, require_token, service
 from ..errors import ApiError
+from ..jsonsafe import SafeJSONResponse
 from ..quickrun import QuickRunRequest, downsampled, quick_run
+from ..schemas import QuickRunResult, StoredRun, Traces, errors
 
 router = APIRouter(prefix="/runs", tags=["runs"])
 
@@ -31,15 +33,19 @@ def run_row(r: Any) -> dict[str, Any]:
             "finished_at": r.finished_at}
 
 
-@router.post("", dependencies=[Depends(require_token)])
-def quick(req: QuickRunRequest, svc: Service = Depends(service)) -> dict[str, Any]:
+# The two trace routes answer an already serialised SafeJSONResponse: response_model only
+# documents them (validating ~20 series of 1000 points would cost the slider a few ms per
+# move); tests check the real answers against the models.
+@router.post("", dependencies=[Depends(require_token)], response_model=QuickRunResult,
+             responses=errors(400, 401, 404, 422))
+def quick(req: QuickRunRequest, svc: Service = Depends(service)) -> Response:
     """Run a quick estimator (EKF/UKF/LS/RLS) on a dataset and answer with metrics and traces
     downsampled to ``width`` points. ``save: true`` also stores the run."""
     result = quick_run(svc, req, keep_trace=req.save)
     trace_obj = result.pop("_trace", None)
     if req.save:
         result["id"] = save_quick_run(svc, req, result, trace_obj)
-    return result
+    return SafeJSONResponse(result)
 
 
 def save_quick_run(svc: Service, req: QuickRunRequest, result: dict[str, Any],
@@ -64,7 +70,7 @@ def save_quick_run(svc: Service, req: QuickRunRequest, result: dict[str, Any],
     return rid
 
 
-@router.get("")
+@router.get("", response_model=list[StoredRun], responses=errors(422))
 def list_runs(svc: Service = Depends(service),
               job_id: Annotated[str | None, Query(max_length=32)] = None,
               dataset: Annotated[str | None, Query(max_length=200)] = None,
@@ -96,16 +102,16 @@ def get_run(svc: Service, run_id: str) -> Any:
     return r
 
 
-@router.get("/{run_id}")
+@router.get("/{run_id}", response_model=StoredRun, responses=errors(404, 422))
 def detail(run_id: Annotated[str, RUN_ID], svc: Service = Depends(service)) -> dict[str, Any]:
     return run_row(get_run(svc, run_id))
 
 
-@router.get("/{run_id}/trace")
+@router.get("/{run_id}/trace", response_model=Traces, responses=errors(404, 422))
 def trace(run_id: Annotated[str, RUN_ID], svc: Service = Depends(service),
           width: Annotated[int, Query(ge=2, le=20_000)] = 1000,
           method: Annotated[str, Query(pattern="^(minmax|lttb)$")] = "minmax",
-          variables: Annotated[list[str] | None, Query()] = None) -> dict[str, Any]:
+          variables: Annotated[list[str] | None, Query()] = None) -> Response:
     """The stored trace of a run, downsampled to ``width`` points."""
     from estune.store.traces import from_columns, read_trace
 
@@ -114,4 +120,5 @@ def trace(run_id: Annotated[str, RUN_ID], svc: Service = Depends(service),
         raise ApiError(404, f"run: {run_id!r} has no stored trace", field="run")
     cols, meta = read_trace(svc.artifacts.path(r.trace_path))
     ds, tr = from_columns(cols, meta)
-    return downsampled(ds, tr, min(width, svc.settings.max_trace_width), method, variables)
+    return SafeJSONResponse(downsampled(ds, tr, min(width, svc.settings.max_trace_width),
+                                        method, variables))

@@ -11,6 +11,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from ..deps import Service, require_token, service
 from ..errors import ApiError
+from ..schemas import SceneOut, errors
 from .datasets import cached_dataset
 
 router = APIRouter(prefix="/scenes", tags=["scenes"])
@@ -31,13 +32,6 @@ class SceneRequest(BaseModel):
         if (self.dataset is None) == (self.run_id is None):
             raise ValueError("dataset: give exactly one of dataset or run_id")
         return self
-
-
-class SceneOut(BaseModel):
-    id: str
-    url: str
-    port: int
-    title: str
 
 
 def scene_manager(request: Request) -> Any:
@@ -82,7 +76,7 @@ def _run_motion(svc: Service, run_id: str) -> tuple[Any, str]:
 
 
 @router.post("", status_code=201, response_model=SceneOut,
-             dependencies=[Depends(require_token)])
+             dependencies=[Depends(require_token)], responses=errors(401, 404, 422, 429))
 def start(body: SceneRequest, request: Request,
           svc: Service = Depends(service)) -> SceneOut:
     """Start a 3-D scene server (loopback only) for a vehicle dataset or run; the page at
@@ -105,7 +99,8 @@ def start(body: SceneRequest, request: Request,
     return SceneOut(id=scene.id, url=scene.url, port=scene.port, title=scene.title)
 
 
-@router.delete("/{scene_id}", status_code=204, dependencies=[Depends(require_token)])
+@router.delete("/{scene_id}", status_code=204, dependencies=[Depends(require_token)],
+               responses=errors(401, 404, 422))
 def stop(scene_id: Annotated[str, SCENE_ID], request: Request) -> None:
     """Stop a scene server and free its port."""
     if not scene_manager(request).stop(scene_id):

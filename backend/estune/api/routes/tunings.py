@@ -11,6 +11,7 @@ from sqlalchemy import select
 
 from ..deps import Service, require_token, service
 from ..errors import ApiError, invalid
+from ..schemas import TuningOut, errors
 
 router = APIRouter(prefix="/tunings", tags=["tunings"])
 
@@ -38,7 +39,8 @@ def _public(t: Any) -> dict[str, Any]:
             "metrics": t.metrics, "notes": t.notes, "created_at": t.created_at}
 
 
-@router.post("", status_code=201, dependencies=[Depends(require_token)])
+@router.post("", status_code=201, dependencies=[Depends(require_token)],
+             response_model=TuningOut, responses=errors(401, 409, 422))
 def save(body: TuningIn, svc: Service = Depends(service)) -> dict[str, Any]:
     """Validate the config against its estimator and store it under ``name``."""
     from estune import estimators
@@ -70,7 +72,7 @@ def save(body: TuningIn, svc: Service = Depends(service)) -> dict[str, Any]:
     return _public(t)
 
 
-@router.get("")
+@router.get("", response_model=list[TuningOut], responses=errors(422))
 def list_tunings(svc: Service = Depends(service),
                  model: Annotated[str | None, Query(max_length=80)] = None,
                  estimator: Annotated[str | None, Query(max_length=40)] = None,
@@ -97,13 +99,14 @@ def _get(svc: Service, tuning_id: str) -> Any:
     return t
 
 
-@router.get("/{tuning_id}")
+@router.get("/{tuning_id}", response_model=TuningOut, responses=errors(404, 422))
 def detail(tuning_id: Annotated[str, TUNING_ID], svc: Service = Depends(service)
            ) -> dict[str, Any]:
     return _public(_get(svc, tuning_id))
 
 
-@router.delete("/{tuning_id}", status_code=204, dependencies=[Depends(require_token)])
+@router.delete("/{tuning_id}", status_code=204, dependencies=[Depends(require_token)],
+               responses=errors(401, 404, 422))
 def delete(tuning_id: Annotated[str, TUNING_ID], svc: Service = Depends(service)) -> None:
     from estune.store.tables import Tuning
 

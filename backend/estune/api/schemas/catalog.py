@@ -1,0 +1,145 @@
+"""What the server offers: health, models, estimators, datasets, example job files."""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from pydantic import Field
+
+from .common import ApiModel, Json, Series
+
+
+class Health(ApiModel):
+    status: Literal["ok"]
+    version: str
+
+
+class VarInfo(ApiModel):
+    """A state, input or output of a model."""
+
+    name: str
+    unit: str
+    lower: float | None = Field(description="lower bound; null = unbounded")
+    upper: float | None = Field(description="upper bound; null = unbounded")
+    nominal: float
+    description: str
+
+
+class ModelInfo(ApiModel):
+    name: str
+    title: str
+    description: str
+    continuous: bool
+    Ts: float
+    substeps: int
+    states: list[VarInfo]
+    inputs: list[VarInfo]
+    outputs: list[VarInfo]
+    #: quantities such as wheel slip that metrics treat like states
+    derived: list[str]
+    params: Json = Field(description="current physical constants (model-specific)")
+    params_schema: Json = Field(description="JSON schema of params")
+
+
+class EstimatorInfo(ApiModel):
+    name: str
+    quick: bool = Field(description="answers POST /api/runs (quick synchronous run)")
+    doc: str
+    config_schema: Json = Field(alias="schema", description="JSON schema of its config")
+    exportable: bool | None = Field(default=None, description="POST /api/exports has a "
+                                    "C export path for it")
+    export_reason: str | None = None
+
+
+class ChannelInfo(ApiModel):
+    name: str
+    unit: str
+
+
+class DatasetRow(ApiModel):
+    """A listing row; an unreadable file has only name, source, error."""
+
+    name: str
+    source: Literal["bundled", "imported"]
+    samples: int | None = None
+    dt: float | None = None
+    duration_s: float | None = None
+    inputs: list[ChannelInfo] | None = None
+    outputs: list[ChannelInfo] | None = None
+    states: list[ChannelInfo] | None = None
+    has_truth: bool | None = None
+    provenance: Json | None = None
+    licence: str | None = None
+    description: str | None = None
+    checksum: str | None = None
+    error: str | None = None
+
+
+class DatasetSummary(ApiModel):
+    """A stored dataset (answer of an upload)."""
+
+    name: str
+    samples: int
+    dt: float
+    duration_s: float
+    inputs: list[ChannelInfo]
+    outputs: list[ChannelInfo]
+    states: list[ChannelInfo]
+    has_truth: bool
+    provenance: Json
+    checksum: str
+
+
+class PreviewChannel(ApiModel):
+    name: str
+    role: Literal["input", "output", "truth"]
+    unit: str
+    y: Series
+    #: per-bucket extremes, only when the preview is downsampled
+    lo: Series | None = None
+    hi: Series | None = None
+
+
+class DatasetPreview(ApiModel):
+    t: Series
+    downsampled: bool
+    channels: list[PreviewChannel]
+
+
+class DatasetDetail(DatasetSummary):
+    source: Literal["bundled", "imported"]
+    units: dict[str, str]
+    licence: str | None = None
+    description: str | None = None
+    #: NASA cells: reference-discharge capacities in order [Ah]
+    capacity_ah: list[float] | None = None
+    ocv: Json | None = None
+    selection: Json | None = None
+    model_params: dict[str, Json] | None = Field(
+        default=None, description="model parameters fitted to this dataset, per model name")
+    truth: dict[str, str] | None = Field(default=None,
+                                         description="how each truth channel was obtained")
+    notes: Any = None
+    preview: DatasetPreview
+
+
+class ExampleEstimator(ApiModel):
+    estimator: str
+    label: str
+    config: Json
+
+
+class ExampleJob(ApiModel):
+    """A jobs/*.yaml file; an unreadable one has only name, file, error."""
+
+    name: str
+    file: str
+    job: str | None = None
+    title: str | None = None
+    reproduces: list[str] | None = None
+    model: str | None = None
+    estimators: list[ExampleEstimator] | None = None
+    realisations: int | None = None
+    text: str | None = None
+    spec: Json | None = None
+    error: str | None = None

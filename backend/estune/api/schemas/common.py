@@ -1,0 +1,59 @@
+"""Pieces every response model shares: the error body, timestamps, numeric series."""
+
+from __future__ import annotations
+
+from datetime import UTC, datetime
+from typing import Annotated, Any
+
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field
+
+
+class ApiModel(BaseModel):
+    """Base of the response models. Unknown keys are kept (``extra="allow"``) so a field a
+    route adds is never silently dropped from a response; the tests check that every key a
+    sampled route really returns is declared."""
+
+    model_config = ConfigDict(extra="allow")
+
+
+def _utc(dt: datetime) -> datetime:
+    # SQLite hands back naive UTC datetimes, PostgreSQL aware ones: answer one form
+    return dt.replace(tzinfo=UTC) if dt.tzinfo is None else dt.astimezone(UTC)
+
+
+#: an ISO 8601 UTC timestamp (``2026-01-02T03:04:05.123456Z``)
+Timestamp = Annotated[datetime, AfterValidator(_utc)]
+
+#: a downsampled numeric series; NaN/Inf are null
+Series = list[float | None]
+
+#: a JSON object whose keys depend on the model, estimator or job kind
+Json = dict[str, Any]
+
+
+class FieldError(BaseModel):
+    field: str = Field(description="dotted path of the offending field ('' if none)")
+    message: str
+
+
+class ErrorBody(BaseModel):
+    """Every error answer of the API."""
+
+    detail: str = Field(description="one line naming the field, e.g. 'config.R: ...'")
+    errors: list[FieldError]
+
+
+_WHAT = {
+    400: "invalid input rejected by the library (message names the field)",
+    401: "a valid bearer token is required (ESTUNE_API_TOKEN)",
+    404: "not found",
+    409: "already exists",
+    413: "over the size limit",
+    422: "validation error (message names the field)",
+    429: "too many at once",
+}
+
+
+def errors(*codes: int) -> dict[int | str, dict[str, Any]]:
+    """``responses=`` entries documenting the error statuses of a route with ErrorBody."""
+    return {c: {"model": ErrorBody, "description": _WHAT[c]} for c in codes}
