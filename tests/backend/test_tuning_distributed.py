@@ -132,6 +132,7 @@ def test_dask_cluster_and_postgres_store_every_trial_once(tmp_path: Path) -> Non
     from estune.tuning import storage_url
     from fastapi.testclient import TestClient
     from sqlalchemy import create_engine, inspect, text
+    from sqlalchemy.engine import make_url
 
     assert PG is not None
     schema = "t_" + uuid.uuid4().hex[:10]
@@ -147,7 +148,7 @@ def test_dask_cluster_and_postgres_store_every_trial_once(tmp_path: Path) -> Non
             assert job["status"] == "succeeded", job
             results = c.get(f"/api/jobs/{job['id']}/results").json()
         url = storage_url(None, database_url=db_url)
-        assert f"search_path={schema}_optuna" in url
+        assert make_url(url).query["options"] == f"-csearch_path={schema}_optuna"
         per_worker = _check_study(_trials(url, "tune-dask"), results)
         assert len(per_worker) == 2, per_worker  # the cluster's two workers both ran trials
         # Optuna's tables and its alembic_version live in their own schema: the store's
