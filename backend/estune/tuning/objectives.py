@@ -5,8 +5,19 @@ over the realisations, mean over the last S + 1 samples) of the chosen variables
 variables with different units are combined as the geometric mean of their ARMSE relative to
 a reference config's (1.0 = as good as the reference, 0.5 = half the error), so no unit wins
 by size. Without truth: the output-residual RMSE (relative in the same way), NIS consistency
-(distance of the fraction of NIS samples inside the 95 % chi-square band from 0.95) or
-innovation whiteness (1 − fraction of autocorrelation lags inside the white band).
+(distance of the fraction of NIS samples inside the 95 % chi-square band from 0.95),
+innovation whiteness (1 − fraction of autocorrelation lags inside the white band),
+smoothness of parameter estimates (mean squared first difference of each chosen estimated
+variable over its nominal value, relative to the reference config's) or, for batteries, the
+RMSE of the estimated SOC against Coulomb counting of the dataset's current from a known
+initial SOC (relative like ARMSE). ``smoothness_weight`` w adds the smoothness of
+``smooth_variables`` to any relative objective: value · smoothness^w (both ratios to the
+reference), so a fit that buys accuracy with jittery parameters pays for it.
+
+The Coulomb reference is what real cells have for truth (the NASA extracts' SOC column is a
+Coulomb count too). It rewards following the current exactly: started from the true SOC, a
+filter that never lets the voltage move SOC scores best, so it is for estimators that start
+from an uncertain SOC, with ``soc0`` known from a full charge or a long rest.
 """
 
 from __future__ import annotations
@@ -21,7 +32,8 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from estune.analysis import metrics as M  # noqa: N812
 
-ObjectiveName = Literal["armse", "residual_rmse", "nis", "whiteness"]
+ObjectiveName = Literal["armse", "residual_rmse", "nis", "whiteness", "smoothness",
+                        "coulomb_soc"]
 
 
 class ObjectiveSpec(BaseModel):
@@ -33,6 +45,13 @@ class ObjectiveSpec(BaseModel):
     armse_last: int = Field(default=100, ge=0)
     #: add time per sample [s] as a second objective (a Pareto front)
     time_per_sample: bool = False
+    #: smoothness: the estimated variables whose jitter is scored (default: ``variables``,
+    #: else the model's parameter states, those with zero dynamics)
+    smooth_variables: list[str] = Field(default_factory=list)
+    #: exponent of the smoothness ratio multiplied into a relative objective (0 = off)
+    smoothness_weight: float = Field(default=0.0, ge=0.0)
+    #: coulomb_soc: the known initial SOC; None = the dataset's SOC truth at its first sample
+    soc0: float | None = Field(default=None, ge=0.0, le=1.0)
 
 
 @dataclass
@@ -93,7 +112,18 @@ def _series(problem: Problem, name: str, X: np.ndarray, U: np.ndarray) -> np.nda
 
 def raw_scores(problem: Problem, spec: ObjectiveSpec, traces: list[Any],
                idx: list[int]) -> dict[str, float]:
-    """Per-variable (armse) or per-output (residual_rmse) errors, or a single 'score'."""
+    """Per-variable (armse, smoothness, coulomb_soc) or per-output (residual_rmse) errors, or a
+    single 'score' (nis, whiteness); with ``smoothness_weight``, also ``smooth:<var>``."""
+    out = _raw_scores(problem, spec, traces, idx)
+    if spec.smoothness_weight > 0 and spec.kind not in ("smoothness", "nis", "whiteness"):
+        for k, v in smoothness(problem, _smooth_names(problem, spec), traces,
+                                 idx).items():
+            out[f"smooth:{k}"] = v
+    return out
+
+
+def _raw_scores(problem: Problem, spec: ObjectiveSpec, traces: list[Any],
+                idx: list[int]) -> dict[str, float]:
     if spec.kind == "armse":
         names = spec.variables or problem.model.state_names()
         out = {}
@@ -117,15 +147,107 @@ def raw_scores(problem: Problem, spec: ObjectiveSpec, traces: list[Any],
         s = M.nis_stats(nis, dof=problem.model.nz)
         return {"score": abs(s.fraction_in_band - 0.95), "nis_mean": s.mean,
                 "nis_in_band": s.fraction_in_band}
+    if spec.kind == "smoothness":
+        return smoothness(problem, _smooth_names(problem, spec), traces, idx)
+    if spec.kind == "coulomb_soc":
+        return {"SOC": coulomb_soc_rmse(problem, spec, traces, idx)}
     w = [float(np.nanmean(M.whiteness(np.asarray(tr.innovations)))) for tr in traces]
     return {"score": 1.0 - float(np.mean(w)), "whiteness": float(np.mean(w))}
 
 
+def _smooth_names(problem: Problem, spec: ObjectiveSpec) -> list[str]:
+    names = spec.smooth_variables or (spec.variables if spec.kind == "smoothness" else [])
+    if not names:
+        names = parameter_states(problem.model)
+    if not names:
+        raise ValueError("objective.smooth_variables: the model has no parameter states; "
+                         "name the estimated variables to score")
+    return list(names)
+
+
+def parameter_states(model: Any) -> list[str]:
+    """States with zero dynamics (augmented parameters such as R_s, μp): x+ = x."""
+    x = np.asarray(model.x_nominal, dtype=float)
+    moved = np.zeros(model.nx, dtype=bool)
+    for u in (np.ones(model.nu), -0.5 * np.ones(model.nu)):  # any input moves a real state
+        xn = np.asarray(model.F(x, u), dtype=float).ravel()
+        moved |= np.abs(xn - x) > 1e-12 * np.maximum(1.0, np.abs(x))
+    return [n for n, m in zip(model.state_names(), moved, strict=True) if not m]
+
+
+def smoothness(problem: Problem, names: list[str], traces: list[Any],
+               idx: list[int]) -> dict[str, float]:
+    """Mean squared first difference of each estimated variable, over its squared nominal
+    value (dimensionless; a constant estimate scores 0), averaged over the realisations."""
+    model = problem.model
+    states = model.state_names()
+    nominal = np.asarray(model.x_nominal, dtype=float)
+    out: dict[str, float] = {}
+    for var in names:
+        scale = abs(float(nominal[states.index(var)])) if var in states else 0.0
+        vals = []
+        for tr, i in zip(traces, idx, strict=True):
+            ds = problem.datasets[i]
+            x = _series(problem, var, np.asarray(tr.x_hat, dtype=float), ds.U)
+            d = np.diff(x)
+            ref = scale if scale > 0 else float(np.sqrt(np.nanmean(x ** 2))) or 1.0
+            vals.append(float(np.mean((d / ref) ** 2)) if np.all(np.isfinite(d)) else math.nan)
+        out[var] = float(np.mean(vals))
+    return out
+
+
+def coulomb_reference(model: Any, dataset: Any, soc0: float) -> np.ndarray:
+    """SOC by Coulomb counting of the dataset's current from ``soc0``, with the model's
+    capacity C_n [Ah] and efficiency η (a dataset's fitted C_n is in the model's params):
+    SOC[k] = soc0 − η Ts / (3600 C_n) Σ_{j<k} i[j], the battery model's own SOC update and
+    the estimators' time convention (u[k−1] moves the state from k−1 to k)."""
+    if "SOC" not in model.state_names() or "i" not in model.input_names():
+        raise ValueError("objective.kind: 'coulomb_soc' needs a battery model (state SOC, "
+                         f"input i); model {model.name!r} has neither")
+    i = np.asarray(dataset.U, dtype=float)[:, model.input_names().index("i")]
+    dt = float(dataset.t[1] - dataset.t[0]) if dataset.T > 1 else 0.0
+    p = model.p
+    charge = np.concatenate([[0.0], np.cumsum(i[:-1])]) * dt / 3600.0
+    return np.asarray(soc0 - float(getattr(p, "eta", 1.0)) * charge / float(p.C_n))
+
+
+def coulomb_soc_rmse(problem: Problem, spec: ObjectiveSpec, traces: list[Any],
+                     idx: list[int]) -> float:
+    """RMSE of the estimated SOC against :func:`coulomb_reference` over every sample of the
+    realisations ``idx``."""
+    model = problem.model
+    errs = []
+    for tr, i in zip(traces, idx, strict=True):
+        ds = problem.datasets[i]
+        soc0 = spec.soc0
+        if soc0 is None:
+            if ds.X is None or "SOC" not in ds.state_names:
+                raise ValueError("objective.soc0: the dataset has no SOC truth to start the "
+                                 "Coulomb count from; give the initial SOC")
+            soc0 = float(np.asarray(ds.X)[0, list(ds.state_names).index("SOC")])
+        ref = coulomb_reference(model, ds, soc0)
+        est = np.asarray(tr.x_hat, dtype=float)[:, model.state_names().index("SOC")]
+        errs.append(est - ref)
+    E = np.concatenate(errs)
+    return float(np.sqrt(np.mean(E ** 2))) if np.all(np.isfinite(E)) else math.nan
+
+
 def combine(spec: ObjectiveSpec, raw: dict[str, float],
             reference: dict[str, float] | None) -> float:
-    """One number to minimise from :func:`raw_scores`."""
+    """One number to minimise from :func:`raw_scores`: nis/whiteness scores as they are;
+    the others as the geometric mean of ratios to the reference's, times the smoothness
+    ratio to the power ``smoothness_weight``."""
     if spec.kind in ("nis", "whiteness"):
         return raw["score"]
+    main = {k: v for k, v in raw.items() if not k.startswith("smooth:")}
+    value = _geo_ratio(main, reference)
+    smooth = {k: v for k, v in raw.items() if k.startswith("smooth:")}
+    if smooth and spec.smoothness_weight > 0:
+        value *= _geo_ratio(smooth, reference) ** spec.smoothness_weight
+    return value
+
+
+def _geo_ratio(raw: dict[str, float], reference: dict[str, float] | None) -> float:
     vals = []
     for k, v in raw.items():
         ref = (reference or {}).get(k)
