@@ -61,3 +61,37 @@ class LinearChain(Model):
 
     def output(self, x: ca.SX, u: ca.SX) -> ca.SX:
         return x[0]
+
+
+class LinearOscillator(Model):
+    """A lightly damped discrete oscillator with a constant bias state,
+    x⁺ = A x + B u, z = C x: linear-Gaussian, so MHE with EKF arrival is a Kalman filter."""
+
+    name = "toy_linear_osc"
+    title = "linear oscillator with bias"
+    states = (Var("p", "", -1e3, 1e3, 1.0), Var("v", "", -1e3, 1e3, 1.0),
+              Var("b", "", -1e3, 1e3, 1.0))
+    inputs = (Var("u"),)
+    outputs = (Var("y1"), Var("y2"))
+    continuous = False
+    default_Ts = 0.1
+
+    def step(self, x: ca.SX, u: ca.SX, Ts: float) -> ca.SX:
+        c, s = np.cos(0.3), np.sin(0.3)
+        return ca.vertcat(0.98 * (c * x[0] + s * x[1]), 0.98 * (-s * x[0] + c * x[1]) + u[0],
+                          x[2])
+
+    def output(self, x: ca.SX, u: ca.SX) -> ca.SX:
+        return ca.vertcat(x[0] + x[2], x[1])
+
+
+def linear_data(T: int = 120, noise: float = 0.1, seed: int = 0) -> tuple[LinearOscillator,
+                                                                          Dataset]:
+    m = LinearOscillator()
+    rng = np.random.default_rng(seed)
+    t = np.arange(T) * m.Ts
+    U = 0.2 * np.sin(0.05 * np.arange(T))[:, None]
+    X = m.simulate(np.array([1.0, 0.0, 0.5]), U)
+    Z = np.column_stack([X[:, 0] + X[:, 2], X[:, 1]]) + noise * rng.standard_normal((T, 2))
+    return m, Dataset(name="linear", t=t, U=U, Z=Z, X=X, input_names=["u"],
+                      output_names=["y1", "y2"], state_names=["p", "v", "b"])

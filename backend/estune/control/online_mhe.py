@@ -19,21 +19,21 @@ class OnlineMHE:
 
     def __init__(self, model: Any, config: Any, x0: np.ndarray) -> None:
         from estune.estimators.mhe import Weights
-        from estune.estimators.mhe_gn import _weights_in, compiled_step
+        from estune.estimators.mhe_gn import compiled_step
 
         if config.solver != "gn":
             raise ValueError("solver: the online MHE uses the compiled 'gn' step")
         self.model, self.cfg = model, config
         self.w = Weights.resolve(model, config)
         self.step_fn, self.setup_s = compiled_step(model, config, self.w)
-        self._win = _weights_in(model, self.w)
         self.x0 = np.asarray(x0, dtype=float)
         self.reset()
 
     def reset(self) -> None:
-        N = self.cfg.N
-        self.X = np.tile(self.x0[:, None], (1, N + 1))
-        self.Pi = np.linalg.inv(self.w.P0)
+        from estune.estimators.mhe_gn import initial_carry
+
+        # the step's carried inputs (window, arrival covariance, ...): mhe_gn.build_step
+        self.carry = initial_carry(self.model, self.cfg, self.w, self.x0)
         self.U: list[np.ndarray] = []
         self.Z: list[np.ndarray] = []
         self.x_hat = self.x0.copy()
@@ -41,6 +41,7 @@ class OnlineMHE:
 
     def update(self, u: np.ndarray, z: np.ndarray) -> np.ndarray:
         """Add sample (u, z) — u is the input applied at this sample — and return x̂."""
+        from estune.estimators.mhe_gn import next_carry, step_inputs
         from estune.estimators.mhe_problem import window_rows
 
         N = self.cfg.N
@@ -51,9 +52,9 @@ class OnlineMHE:
             self.U, self.Z = self.U[-keep:], self.Z[-keep:]
         # fewer than N + 2 samples: the row marks the missing slots inactive, as in the batch
         row = window_rows(np.array(self.U), np.array(self.Z), N)[-1]
-        out = self.step_fn(self.X, self.Pi, row, self.x0, self.w.P0, *self._win)
-        self.X = np.asarray(out[0])
-        self.Pi = np.asarray(out[1])
+        out = self.step_fn(*step_inputs(self.model, self.cfg, self.w, self.x0, self.carry,
+                                        row))
+        self.carry = next_carry(out)
         self.x_hat = np.asarray(out[2]).ravel()
         self.ok = bool(np.asarray(out[3]).ravel()[0] > 0.5)
         return self.x_hat

@@ -75,9 +75,12 @@ class Config(EstimatorConfig):
     Q: float | MatrixSpec | None = None
     #: weight W of process-noise terms ‖w_i‖²_W (x_{i+1} = f + w_i); None = exact dynamics
     process_weight: MatrixSpec | None = None
-    #: arrival weight: fixed (P or ρ) or updated by an EKF covariance recursion
-    arrival: Literal["fixed", "ekf"] = "fixed"
-    #: EKF arrival: process-noise covariance (required with ``arrival: ekf``)
+    #: arrival cost: fixed (P or ρ, prior from the previous window's smoothed estimate),
+    #: ekf (prior mean and weight carried by an EKF over the samples that left the window:
+    #: the Kalman filter for a linear model) or ekf_smoothed (EKF weight, smoothed prior
+    #: mean; see ``arrival``)
+    arrival: Literal["fixed", "ekf", "ekf_smoothed"] = "fixed"
+    #: EKF arrival: process-noise covariance (required with ``arrival: ekf``/``ekf_smoothed``)
     arrival_Q: MatrixSpec | None = None
     #: EKF arrival: measurement-noise covariance; default the inverse of Q
     arrival_R: MatrixSpec | None = None
@@ -137,7 +140,7 @@ class Config(EstimatorConfig):
     def _consistent(self) -> Config:
         if self.rho is not None and self.P is not None:
             raise ValueError("rho: give either rho or P, not both")
-        if self.arrival == "ekf" and self.arrival_Q is None:
+        if self.arrival != "fixed" and self.arrival_Q is None:
             raise ValueError("arrival_Q: required with arrival 'ekf' (process-noise covariance)")
         if self.solver == "gn" and self.process_weight is not None:
             raise ValueError("process_weight: not supported by solver 'gn' (exact dynamics "
@@ -196,7 +199,7 @@ class Weights:
         W = None if cfg.process_weight is None else as_matrix(cfg.process_weight, nx,
                                                               "process_weight")
         Qa = Ra = None
-        if cfg.arrival == "ekf":
+        if cfg.arrival != "fixed":
             Qa = as_matrix(cfg.arrival_Q, nx, "arrival_Q")
             Ra = (np.linalg.inv(Q) if cfg.arrival_R is None
                   else as_matrix(cfg.arrival_R, nz, "arrival_R"))

@@ -166,21 +166,24 @@ def _condensed_covariance(fns: ModelFunctions, damping: float) -> ca.Function:
 
 
 #: inputs of the per-sample step and their accumulated (carried) positions in and out
-STEP_INPUTS = ("X_prev", "Pi", "row", "x0", "P0", "Q", "Qa", "Ra", "Pc", "G", "R", "Qp", "gate")
-STEP_OUTPUTS = ("X", "Pi_next", "x_hat", "info", "Pc_next", "G_next", "x_std", "keep")
-ACCUM_IN = [0, 1, 8, 9]
-ACCUM_OUT = [0, 1, 4, 5]
+STEP_INPUTS = ("X_prev", "Pi", "row", "x0", "P0", "Q", "Qa", "Ra", "Pc", "G", "R", "Qp", "gate",
+               "xa")
+STEP_OUTPUTS = ("X", "Pi_next", "x_hat", "info", "Pc_next", "G_next", "x_std", "keep",
+                "xa_next")
+ACCUM_IN = [0, 1, 8, 9, 13]
+ACCUM_OUT = [0, 1, 4, 5, 8]
 
 
 def build_step(fns: ModelFunctions, cfg: Config, w: Weights) -> ca.Function:
     """The per-sample function (inputs ``STEP_INPUTS``, outputs ``STEP_OUTPUTS``)
-    ``(X_prev, Π, row, x0, P0, Q, Qa, Ra, Pc, G, R, Qp, gate) ->
-    (X, Π, x̂, info, Pc, G, x_std, keep)``; the weights are inputs, so changing them never
+    ``(X_prev, Π, row, x0, P0, Q, Qa, Ra, Pc, G, R, Qp, gate, xa) ->
+    (X, Π, x̂, info, Pc, G, x_std, keep, xa)``; the weights are inputs, so changing them never
     recompiles. info = [ok, iterations, last scaled step, finite]. ``Pc`` is the covariance
     of the previous estimate, ``G`` (nz×(N+1)) the outlier gate's keep flags of samples
     k−N−1 … k−1 (ones at the start), ``R = Q⁻¹``, ``Qp`` the gate's process noise, ``gate``
-    its threshold (inf: off); ``keep`` the flags of sample k. ``Π``, ``Pc``, ``X`` and ``G``
-    are carried from sample to sample (``ACCUM_IN``/``ACCUM_OUT``). An MX graph of calls,
+    its threshold (inf: off); ``keep`` the flags of sample k; ``xa`` the previous window's
+    arrival prior (the EKF arrival's mean). ``X``, ``Π``, ``Pc``, ``G`` and ``xa`` are carried
+    from sample to sample (``ACCUM_IN``/``ACCUM_OUT``; ``initial_carry``). An MX graph of calls,
     so each sub-function (model step, Jacobians, GN iteration, solve) is generated once."""
     nx, nz, N = fns.nx, fns.nz, cfg.N
     raw = WindowSymbols(N, nx, fns.nu, nz, sym=ca.MX)
@@ -196,12 +199,15 @@ def build_step(fns: ModelFunctions, cfg: Config, w: Weights) -> ca.Function:
     mR = ca.MX.sym("R", nz, nz)
     mQp = ca.MX.sym("Qp", nx, nx)
     mgate = ca.MX.sym("gate")
+    mxa = ca.MX.sym("xa", nx)
     keep, P_pred, _, _ = gate_function(fns)(mX[:, N], raw.U[:, N - 1], raw.act[N - 1], mPc,
-                                            raw.Z[:, N], raw.M[:, N], mR, mQp, mgate)
+                                            raw.Z[:, N], raw.U[:, N], raw.M[:, N], mR, mQp,
+                                            mgate)
     mrow = gated_row(raw, mG, keep)
     win = WindowSymbols(N, nx, fns.nu, nz, sym=ca.MX, row=mrow)
-    mXg, mxbar, mP, mPin = window_prior(fns, win, mX, mPi, mx0, mP0, cfg.arrival == "ekf",
-                                        mQa, mRa)
+    mXg, mxbar, mP, mPin = window_prior(fns, win, mX, mPi, mx0, mP0, cfg.arrival != "fixed",
+                                        mQa, mRa, mxa,
+                                        smoothed_mean=cfg.arrival == "ekf_smoothed")
     lo = fns.lower if cfg.bounds else np.full(nx, -np.inf)
     hi = fns.upper if cfg.bounds else np.full(nx, np.inf)
     X = _project(mXg, lo, hi)
@@ -227,8 +233,9 @@ def build_step(fns: ModelFunctions, cfg: Config, w: Weights) -> ca.Function:
     x_std = ca.sqrt(ca.fmax(ca.diag(cov), 0))
     info = ca.vertcat(ok, iters, last, finite)
     return ca.Function("mhe_gn_step",
-                       [mX, mPi, raw.vec, mx0, mP0, mQ, mQa, mRa, mPc, mG, mR, mQp, mgate],
-                       [X_out, mPin, X_out[:, N], info, cov, G_next, x_std, keep],
+                       [mX, mPi, raw.vec, mx0, mP0, mQ, mQa, mRa, mPc, mG, mR, mQp, mgate,
+                        mxa],
+                       [X_out, mPin, X_out[:, N], info, cov, G_next, x_std, keep, mxbar],
                        list(STEP_INPUTS), list(STEP_OUTPUTS))
 
 
@@ -248,6 +255,31 @@ def _weights_in(model: Model, w: Weights) -> tuple[np.ndarray, np.ndarray, np.nd
 
 def _gate_in(cfg: Config, w: Weights) -> tuple[np.ndarray, np.ndarray, float]:
     return w.R, w.Qp, np.inf if cfg.outlier_gate is None else float(cfg.outlier_gate)
+
+
+def initial_carry(model: Model, cfg: Config, w: Weights, x0: np.ndarray) -> dict[str, Any]:
+    """The carried step inputs at the first sample: ``X_prev``, ``Pi``, ``Pc``, ``G``,
+    ``xa`` (see ``build_step``)."""
+    x0 = np.asarray(x0, dtype=float)
+    Pi0 = np.linalg.inv(w.P0)
+    return {"X_prev": np.tile(x0[:, None], (1, cfg.N + 1)), "Pi": Pi0, "Pc": Pi0.copy(),
+            "G": np.ones((model.nz, cfg.N + 1)), "xa": x0.copy()}
+
+
+def step_inputs(model: Model, cfg: Config, w: Weights, x0: np.ndarray,
+                carry: dict[str, Any], row: np.ndarray) -> list[Any]:
+    """The step's inputs in ``STEP_INPUTS`` order for one sample."""
+    Q, Qa, Ra = _weights_in(model, w)
+    R, Qp, gate = _gate_in(cfg, w)
+    named = {**carry, "row": row, "x0": np.asarray(x0, dtype=float), "P0": w.P0, "Q": Q,
+             "Qa": Qa, "Ra": Ra, "R": R, "Qp": Qp, "gate": gate}
+    return [named[n] for n in STEP_INPUTS]
+
+
+def next_carry(out: list[Any]) -> dict[str, Any]:
+    """The carried inputs of the next sample from one step's outputs."""
+    return {STEP_INPUTS[i]: np.asarray(out[o]) for i, o in zip(ACCUM_IN, ACCUM_OUT,
+                                                               strict=True)}
 
 
 def _sources(model: Model) -> list[Path] | None:
@@ -306,12 +338,10 @@ def run_gn(model: Model, U: np.ndarray, Z: np.ndarray, cfg: Config, w: Weights,
     # numpy buffers instead of DM conversions: ≈ 15 µs per EV sample otherwise
     loop = BufferedCall(step.mapaccum("mhe_gn_run", T, ACCUM_IN, ACCUM_OUT))
     rows = window_rows(U, Z, cfg.N)
-    X0 = np.tile(x0[:, None], (1, cfg.N + 1))
-    Pi0 = np.linalg.inv(w.P0)
-    G0 = np.ones((model.nz, cfg.N + 1))
+    args = step_inputs(model, cfg, w, x0, initial_carry(model, cfg, w, x0), rows.T)
     setup = time.perf_counter() - t_setup
     t0 = time.perf_counter()
-    out = loop(X0, Pi0, rows.T, x0, w.P0, *_weights_in(model, w), Pi0, G0, *_gate_in(cfg, w))
+    out = loop(*args)
     total = time.perf_counter() - t0
     X = out[2].T
     info = out[3]
@@ -329,10 +359,11 @@ def run_gn_batch(model: Model, data: list[tuple[np.ndarray, np.ndarray]], cfg: C
     X0 = np.hstack([np.tile(x[:, None], (1, N + 1)) for x in x0s])
     Pi0 = np.tile(np.linalg.inv(w.P0), (1, R))
     x0m = np.column_stack(x0s)
-    G0 = np.ones((model.nz, (N + 1) * R))
+    carry = {"X_prev": X0, "Pi": Pi0, "Pc": Pi0.copy(), "G": np.ones((model.nz, (N + 1) * R)),
+             "xa": x0m.copy()}
     setup = time.perf_counter() - t_setup
     t0 = time.perf_counter()
-    out = loop(X0, Pi0, rows, x0m, w.P0, *_weights_in(model, w), Pi0, G0, *_gate_in(cfg, w))
+    out = loop(*step_inputs(model, cfg, w, x0m, carry, rows))
     total = (time.perf_counter() - t0) / R
     Xall = out[2]
     info_all = out[3]

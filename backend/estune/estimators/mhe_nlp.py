@@ -39,7 +39,7 @@ class NLP:
     traj: ca.Function  # (w, p) -> X (nx×(N+1))
     guess: ca.Function  # X (nx×(N+1)) -> w0
     cost: ca.Function  # (w, p) -> unscaled window cost
-    prior: ca.Function  # (X_prev, Pi, row, x0, P0) -> (X_guess, x_bar, P, Pi_next)
+    prior: ca.Function  # (X_prev, Pi, row, x0, P0, xa) -> (X_guess, x_bar, P, Pi_next)
     lbx: np.ndarray
     ubx: np.ndarray
     lbg: np.ndarray
@@ -183,8 +183,10 @@ def prior_function(fns: ModelFunctions, win: WindowSymbols, cfg: Config,
     Pi = ca.SX.sym("Pi", nx, nx)
     x0 = ca.SX.sym("x0", nx)
     P0 = ca.SX.sym("P0", nx, nx)
-    out = window_prior(fns, win, X_prev, Pi, x0, P0, cfg.arrival == "ekf", w.Qa, w.Ra)
-    return ca.Function("prior", [X_prev, Pi, win.vec, x0, P0], list(out))
+    xa = ca.SX.sym("xa", nx)
+    out = window_prior(fns, win, X_prev, Pi, x0, P0, cfg.arrival != "fixed", w.Qa, w.Ra, xa,
+                       smoothed_mean=cfg.arrival == "ekf_smoothed")
+    return ca.Function("prior", [X_prev, Pi, win.vec, x0, P0, xa], list(out))
 
 
 def _stats(solver: ca.Function) -> dict[str, Any]:
@@ -210,7 +212,7 @@ def run_nlp(model: Model, U: np.ndarray, Z: np.ndarray, cfg: Config, w: Weights,
     gate = np.inf if cfg.outlier_gate is None else cfg.outlier_gate
     # offsets in a window row (mhe_problem): slot N's z and mask, slot N−1's u and activity
     o_z, o_m = N * nz, nz * (N + 1) + N * nz
-    o_u = 2 * nz * (N + 1) + (N - 1) * nu
+    o_u = 2 * nz * (N + 1) + (N - 1) * nu  # u of slot N−1; slot N's follows it
     o_a = 2 * nz * (N + 1) + nu * (N + 1) + N - 1
     setup_s = time.perf_counter() - t_setup
 
@@ -224,19 +226,22 @@ def run_nlp(model: Model, U: np.ndarray, Z: np.ndarray, cfg: Config, w: Weights,
     X_prev = np.tile(x0[:, None], (1, N + 1))
     Pi = np.linalg.inv(w.P0)
     P0 = w.P0
+    xa = x0  # the previous window's arrival prior (EKF arrival)
     returns: dict[str, int] = {}
     t_run = time.perf_counter()
     for k in range(T):
         t0 = time.perf_counter()
         row = rows[k]
         keep, P_pred, _, _ = gate_fn(X_prev[:, N], row[o_u:o_u + nu], row[o_a], cov,
-                                     row[o_z:o_z + nz], row[o_m:o_m + nz], w.R, w.Qp, gate)
+                                     row[o_z:o_z + nz], row[o_u + nu:o_u + 2 * nu],
+                                     row[o_m:o_m + nz], w.R, w.Qp, gate)
         keep = np.asarray(keep).ravel()
         if np.any(keep < 0.5):  # an outlier: missing in every window that holds it
             gated[k] = True
             mask_sample(rows, k, keep, N, nz, nu)
             row = rows[k]
-        Xg, x_bar, P, Pi = nlp.prior(X_prev, Pi, row, x0, P0)
+        Xg, x_bar, P, Pi = nlp.prior(X_prev, Pi, row, x0, P0, xa)
+        xa = x_bar
         p = np.concatenate([np.asarray(x_bar).ravel(), np.asarray(P).ravel(order="F"), row,
                             [1.0]])
         w0 = nlp.guess(Xg)

@@ -6,8 +6,10 @@ transition is the identity, so the arrival prior at slot 0 lands on sample 0 unc
 gives the growing window of the thesis with ONE problem of fixed size, built once.
 
 Per-sample window data is one flat row (the "static" parameters), in this order:
-``Z (nz×(N+1)), M (nz×(N+1)), U (nu×(N+1)), active (N), u_prev (nu), m_prev (nz), shift (1)``.
-``u_prev``/``m_prev`` belong to the sample that just left the window (k − N − 1); ``shift`` is
+``Z (nz×(N+1)), M (nz×(N+1)), U (nu×(N+1)), active (N), u_prev (nu), m_prev (nz), z_prev (nz),
+shift (1)``.
+``u_prev``/``m_prev``/``z_prev`` belong to the sample that just left the window (k − N − 1)
+(the EKF arrival updates its prior with that measurement); ``shift`` is
 1 once there is such a sample (k ≥ N + 1), which switches the arrival prior from the initial
 estimate to the prediction from the previous window.
 """
@@ -102,7 +104,7 @@ class WindowSymbols:
     def __init__(self, N: int, nx: int, nu: int, nz: int, sym: Any = ca.SX,
                  row: Any = None) -> None:
         self.N, self.nx, self.nu, self.nz = N, nx, nu, nz
-        size = 2 * nz * (N + 1) + nu * (N + 1) + N + nu + nz + 1
+        size = 2 * nz * (N + 1) + nu * (N + 1) + N + nu + 2 * nz + 1
         self.row = sym.sym("row", size) if row is None else row
         o = 0
 
@@ -118,6 +120,7 @@ class WindowSymbols:
         self.act = take(N)
         self.u_prev = take(nu)
         self.m_prev = take(nz)
+        self.z_prev = take(nz)
         self.shift = take(1)
 
     @property
@@ -160,5 +163,5 @@ def window_rows(U: np.ndarray, Z: np.ndarray, N: int) -> np.ndarray:
     shift = (sample[:, 0] >= 0).astype(float)[:, None]
     return np.hstack([
         Zw[:, 1:].reshape(T, -1), Mw[:, 1:].reshape(T, -1), Uw[:, 1:].reshape(T, -1), act,
-        Uw[:, 0], Mw[:, 0], shift,
+        Uw[:, 0], Mw[:, 0], Zw[:, 0], shift,
     ])

@@ -33,13 +33,14 @@ from .mhe_problem import ModelFunctions, WindowSymbols
 
 
 def gate_function(fns: ModelFunctions) -> ca.Function:
-    """``(x_prev, u_prev, act, P_prev, z, m, R, Qp, gate) -> (keep, P_pred, S_diag, nu)``.
+    """``(x_prev, u_prev, act, P_prev, z, u, m, R, Qp, gate) -> (keep, P_pred, S_diag, nu)``.
 
-    The prediction of sample k from x̂_{k−1} (identity when ``act`` is 0: the first sample),
+    The prediction of sample k from x̂_{k−1} with u_{k−1} (identity when ``act`` is 0: the
+    first sample), the output with sample k's own input u,
     its covariance, and per channel: keep = 1 unless the normalised squared innovation of a
     present channel (mask m) exceeds ``gate``. ``gate = inf`` turns the gate off."""
     nx, nu, nz = fns.nx, fns.nu, fns.nz
-    x, u = ca.SX.sym("x", nx), ca.SX.sym("u", nu)
+    x, u, uz = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("uz", nu)
     act = ca.SX.sym("act")
     Pp = ca.SX.sym("P", nx, nx)
     z, m = ca.SX.sym("z", nz), ca.SX.sym("m", nz)
@@ -50,12 +51,12 @@ def gate_function(fns: ModelFunctions) -> ca.Function:
     x_pred = act * x_next + (1 - act) * x
     P_pred = A @ Pp @ A.T + act * Qp
     P_pred = 0.5 * (P_pred + P_pred.T)
-    z_hat, C = fns.HC(x_pred, u)
+    z_hat, C = fns.HC(x_pred, uz)
     S = ca.diag(C @ P_pred @ C.T + R)
     nu_ = m * (z - z_hat)
     keep = ca.if_else(nu_**2 <= gate * S, 1, 0)
     keep = m * keep + (1 - m)  # missing channels are not outliers
-    return ca.Function("mhe_gate", [x, u, act, Pp, z, m, R, Qp, gate],
+    return ca.Function("mhe_gate", [x, u, act, Pp, z, uz, m, R, Qp, gate],
                        [keep, P_pred, S, nu_], {"cse": True})
 
 
@@ -68,7 +69,7 @@ def gated_row(win: WindowSymbols, hist: Any, keep: Any) -> Any:
     Zf = ca.reshape(win.Z, -1, 1)
     Uf = ca.reshape(win.U, -1, 1)
     return ca.vertcat(Zf, ca.reshape(M, -1, 1), Uf, win.act, win.u_prev,
-                      win.m_prev * hist[:, 0], win.shift)
+                      win.m_prev * hist[:, 0], win.z_prev, win.shift)
 
 
 def window_covariance(fns: ModelFunctions, N: int) -> ca.Function:
