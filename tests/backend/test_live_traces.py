@@ -17,7 +17,7 @@ from service_fixtures import make_settings
 
 MHE_CFG = {"N": 10, "rho": [1e-8, 10.0, 1e-8, 1e-8, 1e-8], "x0": [0.0, 0.9, 0.05, 0.05, 500.0],
            "solver": "ipopt"}
-SAMPLES = 600
+SAMPLES = 1000
 
 LIVE_JOB = f"""
 job: live-mhe-test
@@ -121,6 +121,22 @@ def test_mhe_streams_its_samples_and_is_unchanged_by_the_sink() -> None:
     X = np.concatenate([np.array(c["x_hat"], dtype=float).T for c in out])
     np.testing.assert_array_equal(X, streamed.x_hat)
     assert out[0]["state_names"] == m.state_names()
+
+
+def test_nnmhe_training_reports_its_epochs() -> None:
+    pytest.importorskip("torch")
+    from estune.estimators import live, nnmhe
+    from mhe_toys import tank_data
+
+    m, d = tank_data(120, noise=0.01, seed=5)
+    x0 = np.array([1.0, 0.8])
+    out: list[dict[str, Any]] = []
+    cfg = nnmhe.TrainConfig(N=3, hidden=4, max_epochs=30, patience=100, train_fraction=0.6)
+    with live.using(live.TraceChunker(out.append, min_interval_s=0.0)):
+        nnmhe.train(m, d.U, d.Z, d.X, x0, cfg)
+    assert [o["done"] for o in out] == list(range(1, 31))
+    assert all(o["kind"] == "progress" and o["total"] == 30 and "loss" in o["message"]
+               for o in out)
 
 
 def test_streams_only_the_slow_paths() -> None:
@@ -269,3 +285,50 @@ def _check_recording(data: bytes, path: Path, events: list[dict[str, Any]],
 @pytest.mark.timeout(300)
 def test_live_traces_of_a_slow_mhe_run_on_the_local_pool(tmp_path: Path) -> None:
     live_job_scenario(tmp_path, workers=1)
+
+
+@pytest.mark.timeout(300)
+def test_live_rrd_arrives_and_decodes_while_the_run_executes(tmp_path: Path) -> None:
+    """Through a real HTTP server: the first bytes of live.rrd come while the run is still
+    running, and that prefix already decodes to the samples streamed so far."""
+    import socket
+
+    import httpx
+    import uvicorn
+    from estune.api.app import create_app
+
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    server = uvicorn.Server(uvicorn.Config(create_app(make_settings(tmp_path, workers=1)),
+                                           host="127.0.0.1", port=port, log_level="warning"))
+    thread = threading.Thread(target=server.run, daemon=True)
+    thread.start()
+    base = f"http://127.0.0.1:{port}/api"
+    try:
+        deadline = time.monotonic() + 30
+        while not server.started and time.monotonic() < deadline:
+            time.sleep(0.05)
+        job_id = httpx.post(f"{base}/jobs", json={"yaml": LIVE_JOB}, timeout=30).json()["id"]
+        runs = httpx.get(f"{base}/runs", params={"job_id": job_id}, timeout=30).json()
+        rid = next(r["id"] for r in runs if r["estimator"] == "mhe")
+        received = bytearray()
+        status_at_first = None
+        with httpx.stream("GET", f"{base}/runs/{rid}/live.rrd", timeout=120) as r:
+            assert r.status_code == 200
+            assert r.headers["content-type"] == "application/x-rerun"
+            for part in r.iter_bytes():
+                if status_at_first is None and part:
+                    status_at_first = httpx.get(f"{base}/runs/{rid}", timeout=30).json()["status"]
+                    prefix = tmp_path / "prefix.rrd"
+                    prefix.write_bytes(received + part)
+                    n_prefix = len(_scalars(prefix)["/states/SOC/estimate"][0])
+                received += part
+        assert status_at_first == "running"
+        full = tmp_path / "full.rrd"
+        full.write_bytes(bytes(received))
+        n_full = len(_scalars(full)["/states/SOC/estimate"][0])
+        assert 0 < n_prefix < n_full == SAMPLES  # 1000 samples: stride 1, every sample
+    finally:
+        server.should_exit = True
+        thread.join(timeout=30)

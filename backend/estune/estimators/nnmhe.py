@@ -188,6 +188,8 @@ def train(model: Model, U: np.ndarray, Z: np.ndarray, X_mhe: np.ndarray, x0: np.
     state (against the MHE) and the epochs run."""
     import torch
 
+    from . import live
+
     torch.manual_seed(cfg.seed)
     priors = priors_from_estimates(model, X_mhe, U, cfg.N)
     Iv = information_vectors(model, U, Z, priors, cfg.N, x0)
@@ -213,6 +215,7 @@ def train(model: Model, U: np.ndarray, Z: np.ndarray, X_mhe: np.ndarray, x0: np.
         opt.step()
         with torch.no_grad():
             val = float(torch.mean((net(Xt[n_tr:]) - Yt[n_tr:]) ** 2))
+        live.progress(epoch + 1, cfg.max_epochs, f"epoch {epoch + 1}: validation loss {val:.4g}")
         if val < best[0]:
             best = (val, epoch, {k: v.clone() for k, v in net.state_dict().items()})
         elif epoch - best[1] > cfg.patience:

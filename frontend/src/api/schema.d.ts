@@ -448,6 +448,28 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/runs/{run_id}/live.rrd": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Run Live Rrd
+         * @description The Rerun recording of a job run as it executes: streamed (chunked) while the run
+         *     runs, then complete; a final run answers its finished recording. Open it in the web
+         *     viewer with ``follow_if_http: true``.
+         */
+        get: operations["run_live_rrd_api_runs__run_id__live_rrd_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/runs/{run_id}/recording.rrd": {
         parameters: {
             query?: never;
@@ -598,6 +620,303 @@ export interface components {
              */
             overwrite?: boolean;
         };
+        /** ChannelInfo */
+        ChannelInfo: {
+            /** Name */
+            name: string;
+            /** Unit */
+            unit: string;
+        } & {
+            [key: string]: unknown;
+        };
+        /** Comparison */
+        Comparison: {
+            /**
+             * Best
+             * @description lowest mean of best_by per dataset, estimator, variable and noise
+             */
+            best: components["schemas"]["ComparisonRow"][];
+            /** Rows */
+            rows: components["schemas"]["ComparisonRow"][];
+            /**
+             * Runs
+             * @description stored runs read
+             */
+            runs: number;
+        } & {
+            [key: string]: unknown;
+        };
+        /** ComparisonRow */
+        ComparisonRow: {
+            /** Config */
+            config: {
+                [key: string]: unknown;
+            } | null;
+            /** Dataset */
+            dataset: string;
+            /** Estimator */
+            estimator: string;
+            /** Jobs */
+            jobs: string[];
+            /** Label */
+            label: string;
+            /**
+             * Mean
+             * @description null when no finite value
+             */
+            mean: number | null;
+            /** Metric */
+            metric: string;
+            /** Model */
+            model: string;
+            /** N */
+            n: number;
+            /** Noise */
+            noise: string;
+            /** Std */
+            std: number | null;
+            /** Variable */
+            variable: string;
+        } & {
+            [key: string]: unknown;
+        };
+        /** DatasetDetail */
+        DatasetDetail: {
+            /** Capacity Ah */
+            capacity_ah?: number[] | null;
+            /** Checksum */
+            checksum: string;
+            /** Description */
+            description?: string | null;
+            /** Dt */
+            dt: number;
+            /** Duration S */
+            duration_s: number;
+            /** Has Truth */
+            has_truth: boolean;
+            /** Inputs */
+            inputs: components["schemas"]["ChannelInfo"][];
+            /** Licence */
+            licence?: string | null;
+            /**
+             * Model Params
+             * @description model parameters fitted to this dataset, per model name
+             */
+            model_params?: {
+                [key: string]: {
+                    [key: string]: unknown;
+                };
+            } | null;
+            /** Name */
+            name: string;
+            /** Notes */
+            notes?: unknown;
+            /** Ocv */
+            ocv?: {
+                [key: string]: unknown;
+            } | null;
+            /** Outputs */
+            outputs: components["schemas"]["ChannelInfo"][];
+            preview: components["schemas"]["DatasetPreview"];
+            /** Provenance */
+            provenance: {
+                [key: string]: unknown;
+            };
+            /** Samples */
+            samples: number;
+            /** Selection */
+            selection?: {
+                [key: string]: unknown;
+            } | null;
+            /**
+             * Source
+             * @enum {string}
+             */
+            source: "bundled" | "imported";
+            /** States */
+            states: components["schemas"]["ChannelInfo"][];
+            /**
+             * Truth
+             * @description how each truth channel was obtained
+             */
+            truth?: {
+                [key: string]: string;
+            } | null;
+            /** Units */
+            units: {
+                [key: string]: string;
+            };
+        } & {
+            [key: string]: unknown;
+        };
+        /** DatasetPreview */
+        DatasetPreview: {
+            /** Channels */
+            channels: components["schemas"]["PreviewChannel"][];
+            /** Downsampled */
+            downsampled: boolean;
+            /** T */
+            t: (number | null)[];
+        } & {
+            [key: string]: unknown;
+        };
+        /**
+         * DatasetRow
+         * @description A listing row; an unreadable file has only name, source, error.
+         */
+        DatasetRow: {
+            /** Checksum */
+            checksum?: string | null;
+            /** Description */
+            description?: string | null;
+            /** Dt */
+            dt?: number | null;
+            /** Duration S */
+            duration_s?: number | null;
+            /** Error */
+            error?: string | null;
+            /** Has Truth */
+            has_truth?: boolean | null;
+            /** Inputs */
+            inputs?: components["schemas"]["ChannelInfo"][] | null;
+            /** Licence */
+            licence?: string | null;
+            /** Name */
+            name: string;
+            /** Outputs */
+            outputs?: components["schemas"]["ChannelInfo"][] | null;
+            /** Provenance */
+            provenance?: {
+                [key: string]: unknown;
+            } | null;
+            /** Samples */
+            samples?: number | null;
+            /**
+             * Source
+             * @enum {string}
+             */
+            source: "bundled" | "imported";
+            /** States */
+            states?: components["schemas"]["ChannelInfo"][] | null;
+        } & {
+            [key: string]: unknown;
+        };
+        /**
+         * DatasetSummary
+         * @description A stored dataset (answer of an upload).
+         */
+        DatasetSummary: {
+            /** Checksum */
+            checksum: string;
+            /** Dt */
+            dt: number;
+            /** Duration S */
+            duration_s: number;
+            /** Has Truth */
+            has_truth: boolean;
+            /** Inputs */
+            inputs: components["schemas"]["ChannelInfo"][];
+            /** Name */
+            name: string;
+            /** Outputs */
+            outputs: components["schemas"]["ChannelInfo"][];
+            /** Provenance */
+            provenance: {
+                [key: string]: unknown;
+            };
+            /** Samples */
+            samples: number;
+            /** States */
+            states: components["schemas"]["ChannelInfo"][];
+        } & {
+            [key: string]: unknown;
+        };
+        /**
+         * ErrorBody
+         * @description Every error answer of the API.
+         */
+        ErrorBody: {
+            /**
+             * Detail
+             * @description one line naming the field, e.g. 'config.R: ...'
+             */
+            detail: string;
+            /** Errors */
+            errors: components["schemas"]["FieldError"][];
+        };
+        /** EstimatorInfo */
+        EstimatorInfo: {
+            /** Doc */
+            doc: string;
+            /** Export Reason */
+            export_reason?: string | null;
+            /**
+             * Exportable
+             * @description POST /api/exports has a C export path for it
+             */
+            exportable?: boolean | null;
+            /** Name */
+            name: string;
+            /**
+             * Quick
+             * @description answers POST /api/runs (quick synchronous run)
+             */
+            quick: boolean;
+            /**
+             * Schema
+             * @description JSON schema of its config
+             */
+            schema: {
+                [key: string]: unknown;
+            };
+        } & {
+            [key: string]: unknown;
+        };
+        /** ExampleEstimator */
+        ExampleEstimator: {
+            /** Config */
+            config: {
+                [key: string]: unknown;
+            };
+            /** Estimator */
+            estimator: string;
+            /** Label */
+            label: string;
+        } & {
+            [key: string]: unknown;
+        };
+        /**
+         * ExampleJob
+         * @description A jobs/*.yaml file; an unreadable one has only name, file, error.
+         */
+        ExampleJob: {
+            /** Error */
+            error?: string | null;
+            /** Estimators */
+            estimators?: components["schemas"]["ExampleEstimator"][] | null;
+            /** File */
+            file: string;
+            /** Job */
+            job?: string | null;
+            /** Model */
+            model?: string | null;
+            /** Name */
+            name: string;
+            /** Realisations */
+            realisations?: number | null;
+            /** Reproduces */
+            reproduces?: string[] | null;
+            /** Spec */
+            spec?: {
+                [key: string]: unknown;
+            } | null;
+            /** Text */
+            text?: string | null;
+            /** Title */
+            title?: string | null;
+        } & {
+            [key: string]: unknown;
+        };
         /** ExportIn */
         ExportIn: {
             /** Dataset */
@@ -617,17 +936,41 @@ export interface components {
             target?: "c";
             tuning?: components["schemas"]["InlineTuning"] | null;
         };
+        /** FieldError */
+        FieldError: {
+            /**
+             * Field
+             * @description dotted path of the offending field ('' if none)
+             */
+            field: string;
+            /** Message */
+            message: string;
+        };
         /** FigureOut */
         FigureOut: {
             /** Name */
             name: string;
             /** Url */
             url: string;
+        } & {
+            [key: string]: unknown;
         };
         /** HTTPValidationError */
         HTTPValidationError: {
             /** Detail */
             detail?: components["schemas"]["ValidationError"][];
+        };
+        /** Health */
+        Health: {
+            /**
+             * Status
+             * @constant
+             */
+            status: "ok";
+            /** Version */
+            version: string;
+        } & {
+            [key: string]: unknown;
         };
         /** InlineTuning */
         InlineTuning: {
@@ -650,6 +993,94 @@ export interface components {
                 [key: string]: unknown;
             } | null;
         };
+        /** JobProgress */
+        JobProgress: {
+            /** Cancelled */
+            cancelled: number;
+            /** Failed */
+            failed: number;
+            /** Pending */
+            pending: number;
+            /** Running */
+            running: number;
+            /** Succeeded */
+            succeeded: number;
+            /** Total */
+            total: number;
+        } & {
+            [key: string]: unknown;
+        };
+        /**
+         * JobResults
+         * @description The results.json document of a job: the records so far, the summary once done.
+         */
+        JobResults: {
+            /** Estune Version */
+            estune_version: string;
+            /** Id */
+            id: string;
+            /** Job */
+            job: string;
+            /** Kind */
+            kind: string;
+            /**
+             * Runs
+             * @description run records; their fields depend on the job kind
+             */
+            runs: {
+                [key: string]: unknown;
+            }[];
+            /**
+             * Spec
+             * @description the validated job file
+             */
+            spec: {
+                [key: string]: unknown;
+            };
+            /**
+             * Status
+             * @enum {string}
+             */
+            status: "queued" | "running" | "succeeded" | "failed" | "cancelled";
+            /** Summary */
+            summary: components["schemas"]["SummaryRow"][];
+        } & {
+            [key: string]: unknown;
+        };
+        /** JobRow */
+        JobRow: {
+            /** Cancel Requested */
+            cancel_requested: boolean;
+            /**
+             * Created At
+             * Format: date-time
+             */
+            created_at: string;
+            /** Error */
+            error: string | null;
+            /** Finished At */
+            finished_at: string | null;
+            /** Id */
+            id: string;
+            /** Kind */
+            kind: string;
+            /** Name */
+            name: string;
+            progress: components["schemas"]["JobProgress"];
+            /** Software Version */
+            software_version: string;
+            /** Started At */
+            started_at: string | null;
+            /**
+             * Status
+             * @enum {string}
+             */
+            status: "queued" | "running" | "succeeded" | "failed" | "cancelled";
+            /** Time Limit S */
+            time_limit_s: number;
+        } & {
+            [key: string]: unknown;
+        };
         /**
          * JobSubmit
          * @description A job file: ``spec`` as a JSON object or ``yaml`` as the text of a jobs/*.yaml file.
@@ -663,6 +1094,114 @@ export interface components {
             time_limit_s?: number | null;
             /** Yaml */
             yaml?: string | null;
+        };
+        /** LogLine */
+        LogLine: {
+            /** Id */
+            id: number;
+            /** Level */
+            level: string;
+            /** Message */
+            message: string;
+            /**
+             * Ts
+             * Format: date-time
+             */
+            ts: string;
+        } & {
+            [key: string]: unknown;
+        };
+        /** ModelInfo */
+        ModelInfo: {
+            /** Ts */
+            Ts: number;
+            /** Continuous */
+            continuous: boolean;
+            /** Derived */
+            derived: string[];
+            /** Description */
+            description: string;
+            /** Inputs */
+            inputs: components["schemas"]["VarInfo"][];
+            /** Name */
+            name: string;
+            /** Outputs */
+            outputs: components["schemas"]["VarInfo"][];
+            /**
+             * Params
+             * @description current physical constants (model-specific)
+             */
+            params: {
+                [key: string]: unknown;
+            };
+            /**
+             * Params Schema
+             * @description JSON schema of params
+             */
+            params_schema: {
+                [key: string]: unknown;
+            };
+            /** States */
+            states: components["schemas"]["VarInfo"][];
+            /** Substeps */
+            substeps: number;
+            /** Title */
+            title: string;
+        } & {
+            [key: string]: unknown;
+        };
+        /** PreviewChannel */
+        PreviewChannel: {
+            /** Hi */
+            hi?: (number | null)[] | null;
+            /** Lo */
+            lo?: (number | null)[] | null;
+            /** Name */
+            name: string;
+            /**
+             * Role
+             * @enum {string}
+             */
+            role: "input" | "output" | "truth";
+            /** Unit */
+            unit: string;
+            /** Y */
+            y: (number | null)[];
+        } & {
+            [key: string]: unknown;
+        };
+        /** QuickRunMetrics */
+        QuickRunMetrics: {
+            /** Armse */
+            armse: {
+                [key: string]: number | null;
+            };
+            /** Failed Samples */
+            failed_samples: number;
+            /** R2 */
+            r2: {
+                [key: string]: number | null;
+            };
+            /**
+             * Residual Rmse
+             * @description per output
+             */
+            residual_rmse: {
+                [key: string]: number | null;
+            };
+            /**
+             * Rmse
+             * @description per state with truth
+             */
+            rmse: {
+                [key: string]: number | null;
+            };
+            /** Setup S */
+            setup_s: number | null;
+            /** Time Per Sample S */
+            time_per_sample_s: number | null;
+        } & {
+            [key: string]: unknown;
         };
         /**
          * QuickRunRequest
@@ -744,6 +1283,41 @@ export interface components {
              */
             width?: number;
         };
+        /** QuickRunResult */
+        QuickRunResult: {
+            /**
+             * Config
+             * @description the validated estimator config
+             */
+            config: {
+                [key: string]: unknown;
+            };
+            /** Dataset */
+            dataset: string;
+            /** Dataset Checksum */
+            dataset_checksum: string;
+            /** Elapsed S */
+            elapsed_s: number;
+            /** Estimator */
+            estimator: string;
+            /** Id */
+            id?: string | null;
+            metrics: components["schemas"]["QuickRunMetrics"];
+            /** Model */
+            model: string;
+            /** Samples */
+            samples: number;
+            /**
+             * Status Counts
+             * @description flagged samples per Status flag
+             */
+            status_counts: {
+                [key: string]: number;
+            };
+            traces: components["schemas"]["Traces"];
+        } & {
+            [key: string]: unknown;
+        };
         /** SceneOut */
         SceneOut: {
             /** Id */
@@ -754,6 +1328,8 @@ export interface components {
             title: string;
             /** Url */
             url: string;
+        } & {
+            [key: string]: unknown;
         };
         /**
          * SceneRequest
@@ -764,6 +1340,164 @@ export interface components {
             dataset?: string | null;
             /** Run Id */
             run_id?: string | null;
+        };
+        /**
+         * StoredRun
+         * @description A run of a job (``job_id`` set) or a saved quick run.
+         */
+        StoredRun: {
+            /** Attempts */
+            attempts: number;
+            /** Config */
+            config: {
+                [key: string]: unknown;
+            } | null;
+            /**
+             * Created At
+             * Format: date-time
+             */
+            created_at: string;
+            /** Dataset */
+            dataset: string;
+            /** Dataset Checksum */
+            dataset_checksum: string | null;
+            /** Error */
+            error: string | null;
+            /** Estimator */
+            estimator: string;
+            /** Finished At */
+            finished_at: string | null;
+            /** Has Trace */
+            has_trace: boolean;
+            /** Id */
+            id: string;
+            /** Job Id */
+            job_id: string | null;
+            /** Label */
+            label: string;
+            /**
+             * Metrics
+             * @description the record's metrics (per job kind)
+             */
+            metrics: {
+                [key: string]: unknown;
+            } | null;
+            /** Model */
+            model: string;
+            /**
+             * Noise
+             * @description noise level as text ('' for a quick run)
+             */
+            noise: string;
+            /**
+             * Record
+             * @description the results.json entry of this run
+             */
+            record: {
+                [key: string]: unknown;
+            } | null;
+            /** Run Id */
+            run_id: string;
+            /** Seed */
+            seed: number | null;
+            /** Software Version */
+            software_version: string | null;
+            /** Started At */
+            started_at: string | null;
+            /**
+             * Status
+             * @enum {string}
+             */
+            status: "pending" | "running" | "succeeded" | "failed" | "cancelled";
+        } & {
+            [key: string]: unknown;
+        };
+        /**
+         * SummaryRow
+         * @description One row of an estimation job's summary (other job kinds may add fields).
+         */
+        SummaryRow: {
+            /** Estimator */
+            estimator?: string | null;
+            /** Label */
+            label?: string | null;
+            /** Mean */
+            mean?: number | null;
+            /** Metric */
+            metric?: string | null;
+            /** N */
+            n?: number | null;
+            /** Noise */
+            noise?: number | null;
+            /** Published */
+            published?: number | null;
+            /** Published Std */
+            published_std?: number | null;
+            /** Ratio */
+            ratio?: number | null;
+            /** Source */
+            source?: string | null;
+            /** Std */
+            std?: number | null;
+            /** Variable */
+            variable?: string | null;
+        } & {
+            [key: string]: unknown;
+        };
+        /** TraceChannel */
+        TraceChannel: {
+            /** Band Hi */
+            band_hi?: (number | null)[] | null;
+            /** Band Lo */
+            band_lo?: (number | null)[] | null;
+            /** Hi */
+            hi?: (number | null)[] | null;
+            /** Lo */
+            lo?: (number | null)[] | null;
+            /**
+             * Name
+             * @description '<role>:<variable>', or 'nis'
+             */
+            name: string;
+            /**
+             * Role
+             * @enum {string}
+             */
+            role: "estimate" | "truth" | "measurement" | "residual" | "innovation" | "nis";
+            /** T */
+            t?: (number | null)[] | null;
+            /** Unit */
+            unit: string;
+            /** Variable */
+            variable: string;
+            /** Y */
+            y: (number | null)[];
+        } & {
+            [key: string]: unknown;
+        };
+        /** Traces */
+        Traces: {
+            /** Channels */
+            channels: components["schemas"]["TraceChannel"][];
+            /**
+             * Method
+             * @enum {string}
+             */
+            method: "minmax" | "lttb";
+            /**
+             * Samples
+             * @description samples before downsampling
+             */
+            samples: number;
+            /** Status */
+            status?: number[] | null;
+            /**
+             * T
+             * @description shared time axis (minmax); null for lttb
+             */
+            t: (number | null)[] | null;
+        } & {
+            [key: string]: unknown;
         };
         /** TuningIn */
         TuningIn: {
@@ -796,6 +1530,40 @@ export interface components {
              */
             overwrite?: boolean;
         };
+        /** TuningOut */
+        TuningOut: {
+            /** Config */
+            config: {
+                [key: string]: unknown;
+            };
+            /**
+             * Created At
+             * Format: date-time
+             */
+            created_at: string;
+            /** Dataset */
+            dataset: string | null;
+            /** Estimator */
+            estimator: string;
+            /** Id */
+            id: string;
+            /** Metrics */
+            metrics: {
+                [key: string]: unknown;
+            } | null;
+            /** Model */
+            model: string;
+            /** Model Params */
+            model_params: {
+                [key: string]: unknown;
+            } | null;
+            /** Name */
+            name: string;
+            /** Notes */
+            notes: string;
+        } & {
+            [key: string]: unknown;
+        };
         /** ValidationError */
         ValidationError: {
             /** Context */
@@ -808,6 +1576,32 @@ export interface components {
             msg: string;
             /** Error Type */
             type: string;
+        };
+        /**
+         * VarInfo
+         * @description A state, input or output of a model.
+         */
+        VarInfo: {
+            /** Description */
+            description: string;
+            /**
+             * Lower
+             * @description lower bound; null = unbounded
+             */
+            lower: number | null;
+            /** Name */
+            name: string;
+            /** Nominal */
+            nominal: number;
+            /** Unit */
+            unit: string;
+            /**
+             * Upper
+             * @description upper bound; null = unbounded
+             */
+            upper: number | null;
+        } & {
+            [key: string]: unknown;
         };
     };
     responses: never;
@@ -842,18 +1636,16 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["Comparison"];
                 };
             };
-            /** @description Validation Error */
+            /** @description validation error (message names the field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -873,9 +1665,7 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    }[];
+                    "application/json": components["schemas"]["DatasetRow"][];
                 };
             };
         };
@@ -899,18 +1689,52 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["DatasetSummary"];
                 };
             };
-            /** @description Validation Error */
+            /** @description invalid input rejected by the library (message names the field) */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description a valid bearer token is required (ESTUNE_API_TOKEN) */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description already exists */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description over the size limit */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description validation error (message names the field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -935,18 +1759,25 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["DatasetDetail"];
                 };
             };
-            /** @description Validation Error */
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description validation error (message names the field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -970,13 +1801,40 @@ export interface operations {
                 };
                 content?: never;
             };
-            /** @description Validation Error */
+            /** @description invalid input rejected by the library (message names the field) */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description a valid bearer token is required (ESTUNE_API_TOKEN) */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description validation error (message names the field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -996,9 +1854,7 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    }[];
+                    "application/json": components["schemas"]["EstimatorInfo"][];
                 };
             };
         };
@@ -1020,18 +1876,25 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["EstimatorInfo"];
                 };
             };
-            /** @description Validation Error */
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description validation error (message names the field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -1051,9 +1914,7 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    }[];
+                    "application/json": components["schemas"]["ExampleJob"][];
                 };
             };
         };
@@ -1106,9 +1967,7 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["Health"];
                 };
             };
         };
@@ -1132,18 +1991,16 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    }[];
+                    "application/json": components["schemas"]["JobRow"][];
                 };
             };
-            /** @description Validation Error */
+            /** @description validation error (message names the field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -1167,18 +2024,34 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["JobRow"];
                 };
             };
-            /** @description Validation Error */
+            /** @description a valid bearer token is required (ESTUNE_API_TOKEN) */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description over the size limit */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description validation error (message names the field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -1201,18 +2074,25 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["JobRow"];
                 };
             };
-            /** @description Validation Error */
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description validation error (message names the field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -1235,18 +2115,34 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["JobRow"];
                 };
             };
-            /** @description Validation Error */
+            /** @description a valid bearer token is required (ESTUNE_API_TOKEN) */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description validation error (message names the field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -1272,13 +2168,22 @@ export interface operations {
                     "application/json": components["schemas"]["FigureOut"][];
                 };
             };
-            /** @description Validation Error */
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description validation error (message names the field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -1306,13 +2211,22 @@ export interface operations {
                     "image/png": unknown;
                 };
             };
-            /** @description Validation Error */
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description validation error (message names the field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -1337,18 +2251,25 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    }[];
+                    "application/json": components["schemas"]["LogLine"][];
                 };
             };
-            /** @description Validation Error */
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description validation error (message names the field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -1373,13 +2294,22 @@ export interface operations {
                     "application/x-rerun": unknown;
                 };
             };
-            /** @description Validation Error */
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description validation error (message names the field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -1406,13 +2336,22 @@ export interface operations {
                     "text/plain": string;
                 };
             };
-            /** @description Validation Error */
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "text/plain": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description validation error (message names the field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "text/plain": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -1435,18 +2374,25 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["JobResults"];
                 };
             };
-            /** @description Validation Error */
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description validation error (message names the field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -1469,18 +2415,25 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    }[];
+                    "application/json": components["schemas"]["StoredRun"][];
                 };
             };
-            /** @description Validation Error */
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description validation error (message names the field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -1500,9 +2453,7 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    }[];
+                    "application/json": components["schemas"]["ModelInfo"][];
                 };
             };
         };
@@ -1524,18 +2475,25 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["ModelInfo"];
                 };
             };
-            /** @description Validation Error */
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description validation error (message names the field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -1563,18 +2521,16 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    }[];
+                    "application/json": components["schemas"]["StoredRun"][];
                 };
             };
-            /** @description Validation Error */
+            /** @description validation error (message names the field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -1598,18 +2554,43 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["QuickRunResult"];
                 };
             };
-            /** @description Validation Error */
+            /** @description invalid input rejected by the library (message names the field) */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description a valid bearer token is required (ESTUNE_API_TOKEN) */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description validation error (message names the field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -1632,9 +2613,47 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["StoredRun"];
+                };
+            };
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description validation error (message names the field) */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+        };
+    };
+    run_live_rrd_api_runs__run_id__live_rrd_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                run_id: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description a Rerun recording, streamed while the run executes */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/x-rerun": unknown;
                 };
             };
             /** @description Validation Error */
@@ -1668,13 +2687,22 @@ export interface operations {
                     "application/x-rerun": unknown;
                 };
             };
-            /** @description Validation Error */
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description validation error (message names the field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -1701,18 +2729,25 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["Traces"];
                 };
             };
-            /** @description Validation Error */
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description validation error (message names the field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -1739,13 +2774,40 @@ export interface operations {
                     "application/json": components["schemas"]["SceneOut"];
                 };
             };
-            /** @description Validation Error */
+            /** @description a valid bearer token is required (ESTUNE_API_TOKEN) */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description validation error (message names the field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description too many at once */
+            429: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -1768,13 +2830,31 @@ export interface operations {
                 };
                 content?: never;
             };
-            /** @description Validation Error */
+            /** @description a valid bearer token is required (ESTUNE_API_TOKEN) */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description validation error (message names the field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -1798,18 +2878,16 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    }[];
+                    "application/json": components["schemas"]["TuningOut"][];
                 };
             };
-            /** @description Validation Error */
+            /** @description validation error (message names the field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -1833,18 +2911,34 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["TuningOut"];
                 };
             };
-            /** @description Validation Error */
+            /** @description a valid bearer token is required (ESTUNE_API_TOKEN) */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description already exists */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description validation error (message names the field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -1867,18 +2961,25 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["TuningOut"];
                 };
             };
-            /** @description Validation Error */
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description validation error (message names the field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -1902,13 +3003,31 @@ export interface operations {
                 };
                 content?: never;
             };
-            /** @description Validation Error */
+            /** @description a valid bearer token is required (ESTUNE_API_TOKEN) */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description validation error (message names the field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
