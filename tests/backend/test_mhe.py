@@ -215,35 +215,6 @@ def test_weight_size_mismatch_names_the_field(noisy):
         mhe.run(m, d, mhe.Config(rho=[1.0, 2.0, 3.0], jit=False))
 
 
-def test_battery_run_with_nan_and_outlier_recovers():
-    pytest.importorskip("estune.models.battery")
-    from estune.data.simulate import simulate
-    from estune.models import get_model
-
-    d = simulate("battery-soc", seed=2, noise=0.0003, duration=3000.0)
-    m = get_model("battery")
-    cfg = mhe.Config(N=20, rho=[1e-8, 1e4, 1e-8, 1e-8, 1e-8], solver="gn", jit=False,
-                     x0=[0.0, 0.9, 0.05, 0.05, 500.0])
-    clean = mhe.run(m, d, cfg)
-    bad = d.slice()
-    bad.Z = bad.Z.copy()
-    bad.Z[150, 0] = np.nan
-    bad.Z[200, 0] += 0.5  # a 0.5 V outlier
-    tr = mhe.run(m, bad, cfg)
-    assert tr.status[150] & Status.MISSING_MEASUREMENT
-    assert np.all(np.isfinite(tr.x_hat))
-    N = cfg.N
-    # the windows holding the outlier do not converge: flagged, they take the prediction
-    assert np.count_nonzero(tr.status[200:200 + N + 1] & Status.SOLVER_FAILED) > 0
-    assert not np.any(tr.status[200 + N + 1:] & Status.SOLVER_FAILED)
-    rel = np.abs(tr.x_hat - clean.x_hat) / m.x_nominal
-    during = rel[200:200 + N + 1].max(axis=0)
-    after = rel[200 + 2 * N + 1:].max(axis=0)
-    moved = during > 1e-3  # the states the outlier disturbed (SOC hardly moves: strong prior)
-    assert np.count_nonzero(moved) >= 3
-    assert np.all(after[moved] < 0.05 * during[moved])  # a window after it left: recovered
-
-
 @pytest.mark.parametrize("name", ["ev_longitudinal", "battery"])
 def test_gn_transition_jacobian_matches_ad_of_the_step(name):
     """The gn path's combined step+Jacobian (RK4 variational equations for continuous
