@@ -169,9 +169,8 @@ def test_stored_run_resolves_with_its_job_model(tmp_path: Path) -> None:
 
 
 @pytest.mark.parametrize(("estimator", "code", "needle"), [
-    ("mhe", 2, "mhe export is not implemented yet"),
-    ("nnmhe", 2, "nnmhe export is not implemented yet"),
-    ("ls", 2, "ls has no export path"),
+    ("mhe", 2, "config.solver: MHE with solver 'ipopt' cannot be exported"),
+    ("ls", 2, "config.estimator: ls has no c export path"),
 ])
 def test_unexportable_estimators_fail_in_one_line(tmp_path: Path, estimator: str, code: int,
                                                   needle: str) -> None:
@@ -188,7 +187,8 @@ def test_unexportable_estimators_fail_in_one_line(tmp_path: Path, estimator: str
     (["no-such-run"], "'no-such-run' is no tuning file"),
     (["missing.yaml"], "no such file missing.yaml"),
     (["{src}", "--dataset", "no-such-dataset"], "dataset:"),
-    (["{src}", "--target", "onnx"], "--target: 'onnx' is not implemented yet"),
+    (["{src}", "--target", "onnx"], "config.estimator: ekf has no onnx export path"),
+    (["{src}", "--target", "wasm"], "target: 'wasm' is not an export target"),
 ])
 def test_bad_requests_fail_in_one_line(tmp_path: Path, args: list[str], needle: str) -> None:
     src = _tuning_file(tmp_path, EKF)
@@ -236,8 +236,10 @@ def test_api_exports_a_zip_of_the_same_files(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize(("body", "status", "needle"), [
     ({"source": "no-such-tuning"}, 404, "source:"),
-    ({"tuning": {**BATTERY, "config": {"estimator": "mhe"}}}, 422, "not implemented yet"),
-    ({"tuning": {**BATTERY, "config": {"estimator": "rls"}}}, 422, "has no export path"),
+    ({"tuning": {**BATTERY, "config": {"estimator": "mhe"}}}, 422, "cannot be exported"),
+    ({"tuning": {**BATTERY, "config": {"estimator": "rls"}}}, 422, "has no c export path"),
+    ({"tuning": {**BATTERY, "config": EKF}, "target": "onnx"}, 422,
+     "ekf has no onnx export path"),
     ({"tuning": {**BATTERY, "config": EKF}, "dataset": "no-such"}, 400, "dataset:"),
     ({"tuning": {"model": {"name": "battery", "params": [1]}, "config": EKF}}, 400,
      "model.params"),

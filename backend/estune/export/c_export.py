@@ -11,9 +11,6 @@ from __future__ import annotations
 
 import json
 import math
-import re
-import shutil
-import subprocess
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,13 +19,13 @@ from typing import Any
 import numpy as np
 
 from . import c_templates as tpl
+from .build import CFLAGS, measure_build, measured_text
 from .source import ExportError, ExportRequest, check_exportable
 
 #: C name prefix of the wrapper; the generated step is ``<PREFIX>_casadi_step``
 PREFIX = "estune_filter"
 GEN = f"{PREFIX}_casadi_step"
-#: flags the export is checked and measured with
-CFLAGS = ("-std=c99", "-O2", "-Wall", "-Werror")
+__all__ = ["CFLAGS", "GEN", "PREFIX", "export_c", "export_zip", "prepare"]
 
 
 @dataclass
@@ -50,7 +47,7 @@ def prepare(req: ExportRequest) -> Prepared:
     from estune.data.schema import DatasetError
     from estune.models import get_model, model_names
 
-    check_exportable(str(req.config.get("estimator", "")))
+    check_exportable(str(req.config.get("estimator", "")), req.config)
     if req.model not in model_names():
         raise ExportError(f"model: no model named {req.model!r}; known: {model_names()}")
     if not req.dataset:
@@ -137,6 +134,15 @@ def export_c(req: ExportRequest, out_dir: str | Path, measure: bool = True,
     from estune.estimators.compiled import compiler
     from estune.estimators.kalman import model_columns
 
+    estimator = req.config.get("estimator")
+    if estimator == "nnmhe":
+        from .nnmhe_export import export_nnmhe_c
+
+        return export_nnmhe_c(req, out_dir, measure=measure)
+    if estimator == "mhe":
+        from .mhe_export import export_mhe_c
+
+        return export_mhe_c(req, out_dir, measure=measure)
     p = prepare(req)
     model, ds, cfg = p.model, p.dataset, p.config
     fn, consts = step_and_constants(p)
@@ -183,86 +189,38 @@ def export_c(req: ExportRequest, out_dir: str | Path, measure: bool = True,
         "metrics": req.metrics,
     }
     cc = compiler() if measure else None
-    measured = measure_build(out, cc, bench_steps) if cc else None
+    measured = measure_build(out, cc, bench_steps, PREFIX, GEN) if cc else None
     manifest["measured"] = measured
     (out / "manifest.json").write_text(json.dumps(manifest, indent=2, allow_nan=False) + "\n")
     (out / "README.md").write_text(tpl.README.format(
         **common, estimator=cfg.estimator, casadi=manifest["casadi_version"],
         samples=len(ds.t), cc=cc or "no compiler",
-        measured=_measured_text(measured)))
+        measured=measured_text(measured, PREFIX, "the step's own frame plus the generated "
+                               "functions it calls")))
     return manifest
 
 
-def _measured_text(m: dict[str, Any] | None) -> str:
-    if not m:
-        return "Not measured (no C compiler at export time): run `make report` and `make bench`."
-    lines = [f"- `sizeof({PREFIX}_state)`: {m['state_bytes']} bytes (all the memory the filter "
-             "uses besides the stack)",
-             f"- code size: {m['text_bytes']} bytes of .text "
-             f"({', '.join(f'{k}: {v}' for k, v in m['text_bytes_by_object'].items())}; "
-             "`size`)",
-             f"- stack use of `{PREFIX}_step`: {m['stack_bytes']} bytes "
-             f"({', '.join(f'{k}: {v}' for k, v in m['stack_bytes_by_function'].items())}; "
-             "`-fstack-usage`, the step's own frame plus the generated function it calls)",
-             f"- time per step: {m['step_ns']:.1f} ns ({m['bench_steps']} steps cycling over "
-             "data.csv, `./example data.csv --bench N`, one core of the export machine)"]
-    return "\n".join(lines)
-
-
-def measure_build(out: Path, cc: str, bench_steps: int) -> dict[str, Any] | None:
-    """Build a copy of the export with ``-fstack-usage``; .text bytes, stack use of the step
-    and its time per step. None when a tool is missing (the export itself is still written)."""
-    size = shutil.which("size")
-    with tempfile.TemporaryDirectory(prefix="estune-export-") as tmp:
-        d = Path(tmp)
-        for f in (f"{PREFIX}.c", f"{PREFIX}.h", f"{GEN}.c", f"{GEN}.h", "example.c",
-                  "data.csv"):
-            shutil.copy(out / f, d / f)
-        objs = [f"{PREFIX}.o", f"{GEN}.o"]
-        for src in (f"{PREFIX}.c", f"{GEN}.c", "example.c"):
-            _run([cc, *CFLAGS, "-fstack-usage", "-c", src], d)
-        _run([cc, *CFLAGS, "-o", "example", "example.o", *objs, "-lm"], d)
-        text: dict[str, int] = {}
-        if size:
-            lines = _run([size, *objs], d).splitlines()[1:]
-            for line in lines:
-                parts = line.split()
-                text[parts[-1]] = int(parts[0])
-        stack: dict[str, int] = {}
-        for su in (f"{PREFIX}.su", f"{GEN}.su"):
-            for line in (d / su).read_text().splitlines() if (d / su).exists() else []:
-                m = re.match(r".*:(\w+)\s+(\d+)\s+\w+", line)
-                # the step, the generated entry point and its body (casadi_f0, unless gcc
-                # inlined it): a call chain, so the frames add up
-                if m and (m.group(1) in (f"{PREFIX}_step", GEN)
-                          or re.fullmatch(rf"{GEN}_f\d+", m.group(1))):
-                    stack[m.group(1)] = int(m.group(2))
-        bench = _run(["./example", "data.csv", "--bench", str(bench_steps)], d)
-        fields = dict(li.split(",", 1) for li in bench.splitlines() if "," in li)
-    return {"compiler": cc, "cflags": " ".join(CFLAGS), "text_bytes": sum(text.values()),
-            "text_bytes_by_object": text, "stack_bytes": sum(stack.values()),
-            "stack_bytes_by_function": stack, "step_ns": float(fields["step_ns"]),
-            "bench_steps": bench_steps, "state_bytes": int(fields["state_bytes"])}
-
-
-def _run(cmd: list[str], cwd: Path) -> str:
-    proc = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True)
-    if proc.returncode != 0:
-        raise ExportError(f"build: {' '.join(cmd)} failed: {proc.stderr.strip()[:2000]}")
-    return proc.stdout
-
-
-def export_zip(req: ExportRequest, measure: bool = False) -> tuple[bytes, dict[str, Any]]:
-    """The C export of ``req`` as a zip archive (files under one folder) and its manifest."""
+def export_zip(req: ExportRequest, measure: bool = False,
+               target: str = "c") -> tuple[bytes, dict[str, Any]]:
+    """The export of ``req`` to ``target`` as a zip archive (files under one folder) and its
+    manifest."""
     import io
     import zipfile
 
+    from .targets import export
+
     with tempfile.TemporaryDirectory(prefix="estune-export-") as tmp:
         folder = Path(tmp) / "export"
-        manifest = export_c(req, folder, measure=measure)
+        manifest = export(req, folder, target=target, measure=measure)
         buf = io.BytesIO()
-        root = f"estune-{manifest['estimator']}-{manifest['model']['name']}"
+        root = archive_name(manifest)
         with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as zf:
             for f in sorted(folder.iterdir()):
                 zf.write(f, f"{root}/{f.name}")
     return buf.getvalue(), manifest
+
+
+def archive_name(manifest: dict[str, Any]) -> str:
+    """``estune-<estimator>-<model>`` (C) or ``...-onnx`` (ONNX): the zip's folder and name."""
+    base = f"estune-{manifest['estimator']}-{manifest['model']['name']}"
+    return base if manifest.get("target", "c") == "c" else f"{base}-{manifest['target']}"

@@ -1,7 +1,7 @@
 """``estune export``: write a tuned estimator as portable code.
 
 Errors are one line on stderr: exit 1 for a bad request (unknown tuning/run, bad file or
-config), 2 for an estimator or target without an export path yet.
+config), 2 for an estimator, configuration or target without an export path.
 """
 
 from __future__ import annotations
@@ -12,39 +12,37 @@ import typer
 
 app = typer.Typer(add_completion=False, pretty_exceptions_enable=False)
 
-TARGETS = ("c",)
-
 
 @app.command("export")
 def export_cmd(
-    source: str = typer.Argument(..., metavar="TUNING_FILE_OR_ID",
+    source: str = typer.Argument(..., metavar="SOURCE",
                                  help="a tuning JSON/YAML file {model, dataset, config}, a job "
-                                      "file (with --label), the id or name of a stored "
-                                      "tuning, or a stored run id"),
-    target: str = typer.Option("c", "--target", help="what to write: c (EKF/UKF)"),
+                                      "file (with --label), an NNMHE model folder, the id or "
+                                      "name of a stored tuning, a stored run id, or a stored "
+                                      "nnmhe job id (with --label n10)"),
+    target: str = typer.Option("c", "--target",
+                               help="c (EKF, UKF, NNMHE, MHE with solver gn) or onnx (NNMHE)"),
     out: Path = typer.Option(..., "--out", help="output directory (created)"),
     dataset: str | None = typer.Option(None, "--dataset",
                                        help="tuning dataset (overrides the source's)"),
     label: str | None = typer.Option(None, "--label",
-                                     help="the estimator entry of a job file to export"),
+                                     help="the estimator entry of a job file, or the network "
+                                          "of a stored nnmhe job, to export"),
     measure: bool = typer.Option(True, "--measure/--no-measure",
                                  help="build once to put code size, stack use and step time "
                                       "in the README (needs a C compiler)"),
 ) -> None:
-    """Export a tuned EKF/UKF as a dependency-free C99 library with a header, a Makefile, an
-    example program, a manifest and a README."""
-    from .source import ExportError, NotExportableError, resolve
+    """Export a tuned estimator: C99 (a dependency-free library with a header, a Makefile, an
+    example program, a manifest and a README) or ONNX (the NNMHE network)."""
+    from .source import ExportError, NotExportableError, check_exportable, resolve
+    from .targets import export
 
-    if target not in TARGETS:
-        _fail(f"--target: {target!r} is not implemented yet (available: {', '.join(TARGETS)})",
-              2)
     try:
         req = resolve(source, label=label)
         if dataset is not None:
             req.dataset = dataset
-        from .c_export import export_c
-
-        manifest = export_c(req, out, measure=measure)
+        check_exportable(str(req.config.get("estimator", "")), req.config, target)
+        manifest = export(req, out, target=target, measure=measure)
     except NotExportableError as exc:
         _fail(str(exc), 2)
     except (ExportError, ValueError, OSError) as exc:
@@ -52,7 +50,8 @@ def export_cmd(
     m = manifest.get("measured")
     extra = (f"; step {m['step_ns']:.0f} ns, .text {m['text_bytes']} B, stack "
              f"{m['stack_bytes']} B" if m else "")
-    typer.echo(f"exported {manifest['estimator']} of {manifest['model']['name']} to {out}{extra}")
+    typer.echo(f"exported {manifest['estimator']} of {manifest['model']['name']} "
+               f"({target}) to {out}{extra}")
 
 
 def _fail(msg: str, code: int) -> None:

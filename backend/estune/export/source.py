@@ -4,7 +4,9 @@ A job file (``jobs/*.yaml``) gives one of its estimator entries (``label``). A t
 JSON or YAML ``{model: NAME | {name, params, Ts, substeps}, dataset: NAME,
 config: {estimator: ..., ...}, metrics: {...}?, model_params: {...}?}`` (the shape the
 dashboard's "Save tuning" stores). Anything that is not a file is looked up in the service
-store (``ESTUNE_DATA_DIR`` / ``ESTUNE_DATABASE_URL``): a tuning by id or name, else a run by id.
+store (``ESTUNE_DATA_DIR`` / ``ESTUNE_DATABASE_URL``): a tuning by id or name, else a run by id,
+else an ``nnmhe`` job by id (its saved networks). An NNMHE model folder (``NNMHE.save``) is a
+source of its own.
 """
 
 from __future__ import annotations
@@ -14,10 +16,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-#: estimators with a C export path
-EXPORTABLE = ("ekf", "ukf")
-#: estimators whose export is planned (issue 9) but not written yet
-NOT_YET = ("mhe", "nnmhe")
+#: export targets and the estimators each one has a path for
+TARGETS: dict[str, tuple[str, ...]] = {"c": ("ekf", "ukf", "mhe", "nnmhe"), "onnx": ("nnmhe",)}
+#: MHE solvers with an export path (the fixed-iteration Gauss–Newton step)
+MHE_SOLVERS = ("gn",)
 
 
 class ExportError(ValueError):
@@ -47,15 +49,35 @@ class ExportRequest:
     origin: str = ""
 
 
-def check_exportable(estimator: str) -> None:
-    """Raise ``NotExportableError`` with a one-line reason unless ``estimator`` can be exported."""
-    if estimator in EXPORTABLE:
-        return
-    if estimator in NOT_YET:
-        raise NotExportableError(f"config.estimator: {estimator} export is not implemented yet "
-                            f"(C export exists for {', '.join(EXPORTABLE)})")
-    raise NotExportableError(f"config.estimator: {estimator or 'missing'!s} has no export path "
-                        f"(C export exists for {', '.join(EXPORTABLE)})")
+def check_exportable(estimator: str, config: dict[str, Any] | None = None,
+                     target: str = "c") -> None:
+    """Raise ``NotExportableError`` with a one-line reason (starting with the field) unless
+    ``estimator`` with ``config`` can be exported to ``target``.
+
+    Exportable: ``c``: ekf, ukf, nnmhe, mhe with ``solver: gn``; ``onnx``: nnmhe."""
+    if target not in TARGETS:
+        raise NotExportableError(f"target: {target!r} is not an export target (available: "
+                                 f"{', '.join(TARGETS)})")
+    names = TARGETS[target]
+    if estimator not in names:
+        others = [t for t, est in TARGETS.items() if estimator in est]
+        hint = f"; {estimator} exports to {', '.join(others)}" if others else ""
+        raise NotExportableError(f"config.estimator: {estimator or 'missing'!s} has no "
+                                 f"{target} export path ({target} export exists for "
+                                 f"{', '.join(names)}){hint}")
+    if estimator == "mhe":
+        cfg = config or {}
+        solver = cfg.get("solver", "ipopt")
+        if solver not in MHE_SOLVERS:
+            raise NotExportableError(
+                f"config.solver: MHE with solver {solver!r} cannot be exported: IPOPT and "
+                "sqpmethod/qrqp solve with iterations of varying length on the heap and need "
+                "CasADi's solver runtime; only solver 'gn' (a fixed-iteration Gauss-Newton "
+                "step) compiles to plain C")
+        if cfg.get("process_weight") is not None:
+            raise NotExportableError(
+                "config.process_weight: MHE with process-noise terms cannot be exported: the "
+                "Gauss-Newton step (solver 'gn') supports exact dynamics only")
 
 
 def from_dict(data: Any, origin: str) -> ExportRequest:
@@ -147,14 +169,38 @@ def read_file(path: Path, label: str | None = None) -> ExportRequest:
     return from_dict(data, f"file:{path}")
 
 
-def from_store(key: str, database_url: str | None = None, db: Any = None) -> ExportRequest:
-    """A stored tuning (id or name) or a stored run (id) of the service: in ``db`` (an open
-    ``estune.store.Database``), else in the store at ``database_url`` or the settings'."""
+def from_model_dir(path: Path, origin: str | None = None) -> ExportRequest:
+    """An NNMHE model folder (``NNMHE.save``: model.pt, normalisation.json, config.json)."""
+    for name in ("model.pt", "normalisation.json", "config.json"):
+        if not (path / name).is_file():
+            raise ExportError(f"source: {path} is no NNMHE model folder (no {name})")
+    try:
+        saved = json.loads((path / "config.json").read_text())
+    except (json.JSONDecodeError, OSError) as exc:
+        raise ExportError(f"source: {path}/config.json is not valid JSON ({exc})") from None
+    if not isinstance(saved, dict) or not isinstance(saved.get("model"), str):
+        raise ExportError(f"source: {path}/config.json names no model")
+    dataset = saved.get("dataset")
+    return ExportRequest(model=saved["model"],
+                         config={"estimator": "nnmhe", "model_dir": str(path.resolve())},
+                         dataset=dataset if isinstance(dataset, str) else None,
+                         metrics={"training": saved["history"]}
+                         if isinstance(saved.get("history"), dict) else None,
+                         origin=origin or f"model_dir:{path}")
+
+
+def from_store(key: str, database_url: str | None = None, db: Any = None,
+               label: str | None = None, artifacts_dir: Path | None = None) -> ExportRequest:
+    """A stored tuning (id or name), a stored run (id) or a stored NNMHE job (id; ``label``
+    picks the network, e.g. ``n10``) of the service: in ``db`` (an open
+    ``estune.store.Database``), else in the store at ``database_url`` or the settings'.
+    NNMHE model folders are read from ``artifacts_dir`` (default: the settings')."""
     from estune.settings import get_settings
     from estune.store.db import Database
 
+    artifacts = artifacts_dir or get_settings().artifacts_dir
     if db is not None:
-        return _lookup(key, db)
+        return _lookup(key, db, label, artifacts)
     url = database_url or get_settings().db_url
     if url.startswith("sqlite:///") and not Path(url.removeprefix("sqlite:///")).exists():
         # no service store yet: do not create one just to look a name up
@@ -162,12 +208,12 @@ def from_store(key: str, database_url: str | None = None, db: Any = None) -> Exp
                                   f"service store ({url}) with stored tunings or runs")
     own = Database(url)
     try:
-        return _lookup(key, own)
+        return _lookup(key, own, label, artifacts)
     finally:
         own.dispose()
 
 
-def _lookup(key: str, db: Any) -> ExportRequest:
+def _lookup(key: str, db: Any, label: str | None, artifacts: Path) -> ExportRequest:
     from sqlalchemy import select
 
     from estune.store.tables import Job, Run, Tuning
@@ -179,6 +225,9 @@ def _lookup(key: str, db: Any) -> ExportRequest:
                               "model_params": t.model_params, "metrics": t.metrics},
                              f"tuning:{t.id}")
         r = s.get(Run, key)
+        job = s.get(Job, key) if r is None else None
+        if job is not None and job.kind == "nnmhe":
+            return _nnmhe_job(job, label, artifacts)
         if r is None:
             raise SourceNotFoundError(f"source: {key!r} is no tuning file, stored tuning "
                                       "or run")
@@ -196,13 +245,40 @@ def _lookup(key: str, db: Any) -> ExportRequest:
                           "metrics": metrics}, f"run:{r.id}")
 
 
+def _nnmhe_job(job: Any, label: str | None, artifacts: Path) -> ExportRequest:
+    """One network of a stored ``nnmhe`` job: its model folder among the job's outputs."""
+    folder = artifacts / "jobs" / job.id / "output" / "models"
+    names = sorted(p.name for p in folder.iterdir() if p.is_dir()) if folder.is_dir() else []
+    if not names:
+        raise ExportError(f"source: nnmhe job {job.id} has no stored model folders")
+    if label is None:
+        if len(names) != 1:
+            raise ExportError(f"label: job {job.id} has {len(names)} networks; pick one with "
+                              f"--label (labels: {names})")
+        label = names[0]
+    # "n10", "NNMHE 10 neurons" or the record's run id "<job>-n10"
+    words = label.split()
+    name = (f"n{words[1]}" if len(words) == 3 and words[1].isdigit()
+            else label.rsplit("-", 1)[-1])
+    if name not in names:
+        raise ExportError(f"label: job {job.id} has no network {label!r}; labels: {names}")
+    path = folder / name
+    if not (path / "model.pt").is_file():
+        raise ExportError(f"source: job {job.id} stored no weights for {name} (model.pt is "
+                          "not among the job outputs the service keeps); export the model "
+                          "folder `estune run` writes instead")
+    return from_model_dir(path, origin=f"job:{job.id}/{name}")
+
+
 def resolve(source: str, database_url: str | None = None,
             label: str | None = None) -> ExportRequest:
-    """A tuning or job file path (``label`` picks a job's estimator entry), else a stored
-    tuning/run id (or tuning name)."""
+    """A tuning or job file path (``label`` picks a job's estimator entry), an NNMHE model
+    folder, else a stored tuning/run/NNMHE job id (or tuning name)."""
     path = Path(source)
     if path.is_file():
         return read_file(path, label)
+    if path.is_dir():
+        return from_model_dir(path)
     if path.suffix.lower() in (".json", ".yaml", ".yml") or "/" in source:
         raise SourceNotFoundError(f"source: no such file {source}")
-    return from_store(source, database_url)
+    return from_store(source, database_url, label=label)

@@ -1,5 +1,5 @@
-"""/api/exports: a tuned EKF/UKF (stored tuning, stored run or inline tuning) as a zip of
-portable C99 code (``estune.export``)."""
+"""/api/exports: a tuned estimator (stored tuning, stored run, stored NNMHE job or inline
+tuning) as a zip of portable C99 code or of an ONNX network (``estune.export``)."""
 
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from ..deps import Service, require_token, service
 from ..errors import ApiError
+from ..schemas import errors
 
 router = APIRouter(prefix="/exports", tags=["exports"])
 
@@ -29,23 +30,33 @@ class InlineTuning(BaseModel):
 class ExportIn(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    #: id or name of a stored tuning, or a stored run id (give this or ``tuning``)
+    #: id or name of a stored tuning, a stored run id or a stored nnmhe job id (give this or
+    #: ``tuning``)
     source: str | None = Field(default=None, max_length=200)
+    #: the network of a stored nnmhe job (``n10``, ``NNMHE 10 neurons``)
+    label: str | None = Field(default=None, max_length=200)
     tuning: InlineTuning | None = None
     #: the tuning dataset, overriding the source's
     dataset: str | None = Field(default=None, pattern=r"^[a-z0-9][a-z0-9._-]{0,63}$")
-    target: Literal["c"] = "c"
+    #: ``c``: EKF, UKF, NNMHE, MHE with solver gn; ``onnx``: NNMHE (the network)
+    target: Literal["c", "onnx"] = "c"
     #: build once on the server to put code size, stack use and step time in the README
     measure: bool = False
 
 
 @router.post("", dependencies=[Depends(require_token)], response_class=Response,
              responses={200: {"content": {"application/zip": {}},
-                              "description": "the export as a zip archive"}})
+                              "description": "the export as a zip archive"},
+                        **errors(400, 401, 404, 422)})
 def create_export(body: ExportIn, svc: Service = Depends(service)) -> Response:
-    """Export a tuned EKF/UKF as C99 (header, wrapper, CasADi-generated step, Makefile,
-    example, manifest, README) in a zip. MHE and NNMHE export are not implemented yet (422)."""
-    from estune.export.c_export import export_zip
+    """Export a tuned estimator in a zip: ``target: c`` writes C99 (header, wrapper,
+    CasADi-generated step, Makefile, example, manifest, README) for EKF, UKF, NNMHE (weights,
+    normalisation and information-vector ring buffer included) and MHE with ``solver: gn``;
+    ``target: onnx`` writes the NNMHE network as ONNX (normalisation folded in) with its
+    manifest. Anything else (MHE with ipopt/sqp or process_weight, LS/RLS, ONNX of a Kalman
+    filter) is 422 with the field and the reason; ``estune.export.check_exportable`` is the
+    rule."""
+    from estune.export.c_export import archive_name, export_zip
     from estune.export.source import (
         ExportError,
         NotExportableError,
@@ -62,17 +73,19 @@ def create_export(body: ExportIn, svc: Service = Depends(service)) -> Response:
             req = from_dict(body.tuning.model_dump(exclude_none=True), "request")
         else:
             assert body.source is not None
-            req = from_store(body.source, db=svc.db)
+            req = from_store(body.source, db=svc.db, label=body.label,
+                             artifacts_dir=svc.settings.artifacts_dir)
         if body.dataset is not None:
             req.dataset = body.dataset
-        data, manifest = export_zip(req, measure=body.measure)
+        data, manifest = export_zip(req, measure=body.measure, target=body.target)
     except SourceNotFoundError as exc:
         raise ApiError(404, str(exc), field="source") from None
     except NotExportableError as exc:
-        raise ApiError(422, str(exc), field="config.estimator") from None
+        msg = str(exc)
+        raise ApiError(422, msg, field=msg.split(":", 1)[0]) from None
     except ExportError as exc:
         msg = str(exc)
         raise ApiError(400, msg, field=msg.split(":", 1)[0]) from None
-    name = f"estune-{manifest['estimator']}-{manifest['model']['name']}.zip"
+    name = f"{archive_name(manifest)}.zip"
     return Response(data, media_type="application/zip",
                     headers={"Content-Disposition": f'attachment; filename="{name}"'})
