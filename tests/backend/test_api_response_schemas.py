@@ -110,7 +110,7 @@ def _strict(components: dict[str, Any]) -> dict[str, Any]:
     returns without declaring it fails validation here (the server itself keeps it)."""
     out = copy.deepcopy(components)
     for schema in out["schemas"].values():
-        if schema.get("properties") and schema.get("additionalProperties") is True:
+        if schema.get("properties") and schema.get("additionalProperties", True) is True:
             schema["additionalProperties"] = False
     return out
 

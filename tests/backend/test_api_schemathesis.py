@@ -1,5 +1,6 @@
 """Bounded property-based smoke test of the whole OpenAPI surface (schemathesis): about 200
-generated, mostly malformed requests; none may produce a 5xx or a non-JSON error."""
+generated, mostly malformed requests; none may produce a 5xx or a non-JSON error, and every
+answer must match the schema its status documents (ErrorBody for errors)."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ from typing import Any
 import pytest
 import schemathesis
 from hypothesis import HealthCheck, settings
+from schemathesis.specs.openapi.checks import response_schema_conformance
 
 TOTAL_EXAMPLES = 200
 
@@ -51,3 +53,4 @@ def test_no_server_errors(case: Any) -> None:
         body = response.json()
         assert isinstance(body.get("detail"), str) and body["detail"]
         assert "Traceback" not in response.text
+    case.validate_response(response, checks=[response_schema_conformance])

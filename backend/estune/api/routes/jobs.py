@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Depends, Path, Query
+from fastapi import APIRouter, Depends, Path, Query, Response
 from fastapi.responses import FileResponse, PlainTextResponse
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 from sqlalchemy import select
@@ -149,8 +149,11 @@ def logs(job_id: Annotated[str, JOB_ID], svc: Service = Depends(service),
     return job_logs(svc, job_id, after)
 
 
-@router.get("/{job_id}/report", response_class=PlainTextResponse,
-            responses={200: {"content": {"text/markdown": {}}}, **errors(404, 422)})
+# response_class=Response (no media type of its own): FastAPI would otherwise document the
+# JSON errors of this route as text/plain
+@router.get("/{job_id}/report", response_class=Response,
+            responses={200: {"content": {"text/markdown": {"schema": {"type": "string"}}},
+                             "description": "the report"}, **errors(404, 422)})
 def report(job_id: Annotated[str, JOB_ID], svc: Service = Depends(service)) -> PlainTextResponse:
     """The job's report.md (as ``estune run`` writes it), once the job has finished."""
     from estune.execution.outputs import output_dir

@@ -23,6 +23,7 @@ from fastapi.responses import FileResponse, StreamingResponse
 
 from ..deps import Service, service
 from ..errors import ApiError
+from ..schemas import errors
 from .recordings import RUN_ID, run_recording_path
 
 router = APIRouter(tags=["recordings"])
@@ -86,7 +87,7 @@ async def _follow(svc: Service, run_id: str) -> AsyncIterator[bytes]:
 @router.get("/runs/{run_id}/live.rrd", response_class=StreamingResponse,
             responses={200: {"content": {"application/x-rerun": {}},
                              "description": "a Rerun recording, streamed while the run "
-                                            "executes"}})
+                                            "executes"}, **errors(404, 422)})
 def run_live_rrd(run_id: Annotated[str, RUN_ID], svc: Service = Depends(service)) -> Any:
     """The Rerun recording of a job run as it executes: streamed (chunked) while the run
     runs, then complete; a final run answers its finished recording. Open it in the web

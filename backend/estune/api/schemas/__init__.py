@@ -15,7 +15,16 @@ from .catalog import (
     PreviewChannel,
     VarInfo,
 )
-from .common import ApiModel, ErrorBody, FieldError, Json, Series, Timestamp, errors
+from .common import (
+    ApiModel,
+    ErrorBody,
+    FieldError,
+    Json,
+    Series,
+    TimeAxis,
+    Timestamp,
+    errors,
+)
 from .jobs import FigureOut, JobProgress, JobResults, JobRow, LogLine, SummaryRow
 from .runs import QuickRunMetrics, QuickRunResult, StoredRun, TraceChannel, Traces
 from .store import Comparison, ComparisonRow, SceneOut, TuningOut
@@ -26,5 +35,5 @@ __all__ = [
     "ExampleEstimator", "ExampleJob", "FieldError", "FigureOut", "Health", "JobProgress",
     "JobResults", "JobRow", "Json", "LogLine", "ModelInfo", "PreviewChannel",
     "QuickRunMetrics", "QuickRunResult", "SceneOut", "Series", "StoredRun", "SummaryRow",
-    "Timestamp", "TraceChannel", "Traces", "TuningOut", "VarInfo", "errors",
+    "TimeAxis", "Timestamp", "TraceChannel", "Traces", "TuningOut", "VarInfo", "errors",
 ]

@@ -6,7 +6,7 @@ from typing import Any, Literal
 
 from pydantic import Field
 
-from .common import ApiModel, Json, Series
+from .common import ApiModel, Json, Series, TimeAxis
 
 
 class Health(ApiModel):
@@ -46,9 +46,10 @@ class EstimatorInfo(ApiModel):
     quick: bool = Field(description="answers POST /api/runs (quick synchronous run)")
     doc: str
     config_schema: Json = Field(alias="schema", description="JSON schema of its config")
-    exportable: bool | None = Field(default=None, description="POST /api/exports has a "
-                                    "C export path for it")
-    export_reason: str | None = None
+    exportable: bool = Field(description="POST /api/exports has an export path for it (for "
+                             "some config)")
+    export_reason: str | None = Field(description="why not, or why not with the default "
+                                      "config")
 
 
 class ChannelInfo(ApiModel):
@@ -101,7 +102,7 @@ class PreviewChannel(ApiModel):
 
 
 class DatasetPreview(ApiModel):
-    t: Series
+    t: TimeAxis
     downsampled: bool
     channels: list[PreviewChannel]
 

@@ -8,12 +8,18 @@ from typing import Annotated, Any
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field
 
 
+def _open_schema(schema: dict[str, Any]) -> None:
+    # JSON Schema allows unknown keys by default; an explicit "additionalProperties: true"
+    # would only give every generated TypeScript type an index signature of `unknown`
+    schema.pop("additionalProperties", None)
+
+
 class ApiModel(BaseModel):
     """Base of the response models. Unknown keys are kept (``extra="allow"``) so a field a
     route adds is never silently dropped from a response; the tests check that every key a
     sampled route really returns is declared."""
 
-    model_config = ConfigDict(extra="allow")
+    model_config = ConfigDict(extra="allow", json_schema_extra=_open_schema)
 
 
 def _utc(dt: datetime) -> datetime:
@@ -26,6 +32,9 @@ Timestamp = Annotated[datetime, AfterValidator(_utc)]
 
 #: a downsampled numeric series; NaN/Inf are null
 Series = list[float | None]
+
+#: a time axis [s] (a dataset's grid is finite, so never null)
+TimeAxis = list[float]
 
 #: a JSON object whose keys depend on the model, estimator or job kind
 Json = dict[str, Any]

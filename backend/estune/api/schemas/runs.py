@@ -6,7 +6,7 @@ from typing import Literal
 
 from pydantic import Field
 
-from .common import ApiModel, Json, Series, Timestamp
+from .common import ApiModel, Json, Series, TimeAxis, Timestamp
 
 
 class TraceChannel(ApiModel):
@@ -22,13 +22,13 @@ class TraceChannel(ApiModel):
     band_lo: Series | None = None
     band_hi: Series | None = None
     #: the channel's own time axis (lttb only)
-    t: Series | None = None
+    t: TimeAxis | None = None
 
 
 class Traces(ApiModel):
     method: Literal["minmax", "lttb"]
     samples: int = Field(description="samples before downsampling")
-    t: Series | None = Field(description="shared time axis (minmax); null for lttb")
+    t: TimeAxis | None = Field(description="shared time axis (minmax); null for lttb")
     channels: list[TraceChannel]
     #: per-bucket OR of the Status flags, only when some sample was flagged
     status: list[int] | None = None
