@@ -13,10 +13,11 @@ from . import (
     recordings,
     runs,
     scenes,
+    tuning,
     tunings,
 )
 
 ROUTERS = [models.router, estimators.router, datasets.router, runs.router, jobs.router,
            comparisons.router, tunings.router, recordings.router, live.router, examples.router,
-           scenes.router]
+           scenes.router, tuning.router]
 UPLOAD_ROUTERS = {id(datasets.router)}
