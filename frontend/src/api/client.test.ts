@@ -1,5 +1,6 @@
-import { afterEach, beforeEach, describe, expect, it, vi } from "vitest";
-import { ApiError, api, buildUrl, setToken, wsUrl } from "./client";
+import { afterEach, beforeEach, describe, expect, expectTypeOf, it, vi } from "vitest";
+import { ApiError, api, buildUrl, setToken, wsUrl, type Resp } from "./client";
+import type { QuickRunResult, Traces } from "./views";
 
 function jsonResponse(body: unknown, status = 200): Response {
   return new Response(JSON.stringify(body), { status, headers: { "content-type": "application/json" } });
@@ -88,6 +89,43 @@ describe("api calls", () => {
   it("answers undefined for 204 No Content", async () => {
     vi.stubGlobal("fetch", vi.fn(async () => new Response(null, { status: 204 })));
     await expect(api.del("/api/datasets/{name}", { path: { name: "x" } })).resolves.toBeUndefined();
+  });
+});
+
+// The answers are typed by the generated schema: these are checked by `npm run typecheck`
+// (expectTypeOf and @ts-expect-error fail compilation when a type drifts) and run here.
+describe("typed answers", () => {
+  afterEach(() => vi.unstubAllGlobals());
+
+  it("types each route's JSON answer from its response model", async () => {
+    vi.stubGlobal("fetch", vi.fn(async () => jsonResponse({ status: "ok", version: "0.1.0" })));
+    const health = await api.get("/api/health");
+    expectTypeOf(health).toEqualTypeOf<{ status: "ok"; version: string }>();
+    expect(health.version).toBe("0.1.0");
+    // @ts-expect-error: not a field of Health
+    expect(health.uptime).toBeUndefined();
+
+    expectTypeOf<Resp<"/api/runs", "post">>().toEqualTypeOf<QuickRunResult>();
+    expectTypeOf<QuickRunResult["traces"]>().toEqualTypeOf<Traces>();
+    expectTypeOf<Traces["channels"][number]["role"]>().toEqualTypeOf<
+      "estimate" | "truth" | "measurement" | "residual" | "innovation" | "nis"
+    >();
+    expectTypeOf<QuickRunResult["metrics"]["rmse"]>().toEqualTypeOf<{ [key: string]: number | null }>();
+    expectTypeOf<Resp<"/api/jobs/{job_id}/logs">[number]["message"]>().toBeString();
+    expectTypeOf<Resp<"/api/jobs", "post">["progress"]["total"]>().toBeNumber();
+    expectTypeOf<Resp<"/api/datasets", "post">["checksum"]>().toBeString();
+  });
+
+  it("reads text answers as strings and 204 answers as undefined", async () => {
+    vi.stubGlobal("fetch", vi.fn(async () => new Response("# report", { status: 200, headers: { "content-type": "text/markdown; charset=utf-8" } })));
+    const report = await api.get("/api/jobs/{job_id}/report", { path: { job_id: "0".repeat(32) } });
+    expectTypeOf(report).toBeString();
+    expect(report).toBe("# report");
+
+    vi.stubGlobal("fetch", vi.fn(async () => new Response(null, { status: 204 })));
+    const gone = await api.del("/api/tunings/{tuning_id}", { path: { tuning_id: "0".repeat(32) } });
+    expectTypeOf(gone).toBeUndefined();
+    expect(gone).toBeUndefined();
   });
 });
 

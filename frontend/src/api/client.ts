@@ -1,8 +1,13 @@
 // A thin, typed fetch wrapper over the types GENERATED from the API's OpenAPI document
 // (`schema.d.ts` from `openapi.json` by openapi-typescript; never edit those two by hand).
-// Paths, path parameters, query parameters and JSON bodies are checked against the schema at
-// compile time; errors come back as ApiError with the API's `{detail, errors}` body.
-import type { paths } from "./schema";
+// Paths, path parameters, query parameters, JSON bodies and JSON answers are checked against
+// the schema at compile time (every JSON route declares its response model, see
+// backend/estune/api/schemas); errors come back as ApiError with the API's `{detail, errors}`
+// body.
+import type { components, paths } from "./schema";
+
+/** A named model of the OpenAPI document, e.g. `Schema<"QuickRunResult">`. */
+export type Schema<N extends keyof components["schemas"]> = components["schemas"][N];
 
 export type Method = "get" | "post" | "put" | "delete";
 
@@ -25,7 +30,11 @@ export type PathsWith<M extends Method> = {
 type PathParams<O> = O extends { parameters: { path: infer X } } ? (X extends undefined ? never : X) : never;
 type QueryParams<O> = O extends { parameters: { query?: infer X } } ? X : never;
 type JsonBody<O> = O extends { requestBody?: { content: { "application/json": infer B } } } ? B : never;
-type Content<R> = R extends { content: { "application/json": infer C } } ? C : unknown;
+type Content<R> = R extends { content: { "application/json": infer C } }
+  ? C
+  : R extends { content: { [K in `text/${string}`]: unknown } }
+    ? string // report.md and other text answers are read as text
+    : unknown;
 export type OkBody<O> = O extends { responses: infer R }
   ? R extends { 200: infer A }
     ? Content<A>
@@ -33,8 +42,13 @@ export type OkBody<O> = O extends { responses: infer R }
       ? Content<B>
       : R extends { 202: infer C }
         ? Content<C>
-        : unknown
+        : R extends { 204: unknown }
+          ? undefined
+          : unknown
   : unknown;
+
+/** The parsed success answer of `method path`, e.g. `Resp<"/api/runs", "post">`. */
+export type Resp<P extends PathsWith<M>, M extends Method = "get"> = OkBody<Op<P, M>>;
 
 export interface RequestOptions<O> {
   path?: PathParams<O> extends never ? undefined : PathParams<O>;

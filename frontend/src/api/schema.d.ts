@@ -143,8 +143,13 @@ export interface paths {
         put?: never;
         /**
          * Create Export
-         * @description Export a tuned EKF/UKF as C99 (header, wrapper, CasADi-generated step, Makefile,
-         *     example, manifest, README) in a zip. MHE and NNMHE export are not implemented yet (422).
+         * @description Export a tuned estimator in a zip: ``target: c`` writes C99 (header, wrapper,
+         *     CasADi-generated step, Makefile, example, manifest, README) for EKF, UKF, NNMHE (weights,
+         *     normalisation and information-vector ring buffer included) and MHE with ``solver: gn``;
+         *     ``target: onnx`` writes the NNMHE network as ONNX (normalisation folded in) with its
+         *     manifest. Anything else (MHE with ipopt/sqp or process_weight, LS/RLS, ONNX of a Kalman
+         *     filter) is 422 with the field and the reason; ``estune.export.check_exportable`` is the
+         *     rule.
          */
         post: operations["create_export_api_exports_post"];
         delete?: never;
@@ -551,6 +556,70 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/tuning": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * List Studies
+         * @description Studies in the service's storage, newest first: ``study``, ``directions``,
+         *     ``n_trials`` (stored so far), ``started_at`` and, when a job ran it, ``job_id``,
+         *     ``status``, ``estimator`` and ``n_trials_target``.
+         */
+        get: operations["list_studies_api_tuning_get"];
+        put?: never;
+        /**
+         * Start
+         * @description Start a study: validate, build a ``tuning`` job and submit it to the job manager.
+         *
+         *     Answers 201 ``{"job": <job as GET /api/jobs/{id}>, "study": <name>}``. Errors are JSON
+         *     naming the field: 422 for an invalid field (``base.R``, ``overrides.Q[9]``,
+         *     ``n_trials`` over the server's limit, ``objective.kind: armse`` on data without truth),
+         *     404 for an unknown dataset, 409 when a study of that name exists and ``resume`` is off.
+         */
+        post: operations["start_api_tuning_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/tuning/{study}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Study Detail
+         * @description One study, read live from its storage (poll it while the job runs).
+         *
+         *     - ``job``: the job that runs it (status, progress, error) or null; ``n_trials_target``:
+         *       the study's total; ``finished``: trials complete, pruned or failed so far.
+         *     - ``trials``: ``[{number, state, value, time_per_sample_s, params, raw, error, base,
+         *       duration_s}]`` (``value`` is the objective; ``base`` marks the base config's trial).
+         *     - ``history``: ``[{number, value, best}]`` of complete trials, ``best`` the running best.
+         *     - ``importances``: ``{available, values: [{param, importance}] largest first, reason}``
+         *       (fANOVA of Optuna's ``get_param_importances``; only after a few complete trials).
+         *     - ``pareto``: the Pareto front (objective vs time per sample) when the study has two
+         *       objectives, else null.
+         *     - ``best``: ``{number, value, params, config}``; ``config`` is the full estimator config
+         *       (``estimator`` included) ready for the settings form, null with ``config_reason`` when
+         *       the study's base config is unknown.
+         */
+        get: operations["study_detail_api_tuning__study__get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/tunings": {
         parameters: {
             query?: never;
@@ -594,6 +663,32 @@ export interface paths {
 export type webhooks = Record<string, never>;
 export interface components {
     schemas: {
+        /** BestTrial */
+        BestTrial: {
+            /**
+             * Config
+             * @description full estimator config for the settings form
+             */
+            config: {
+                [key: string]: unknown;
+            } | null;
+            /** Config Reason */
+            config_reason: string | null;
+            /** Number */
+            number: number;
+            /** Params */
+            params: {
+                [key: string]: unknown;
+            };
+            /** Raw */
+            raw: {
+                [key: string]: unknown;
+            } | null;
+            /** Time Per Sample S */
+            time_per_sample_s: number | null;
+            /** Value */
+            value: number;
+        };
         /** Body_upload_api_datasets_post */
         Body_upload_api_datasets_post: {
             /**
@@ -626,8 +721,6 @@ export interface components {
             name: string;
             /** Unit */
             unit: string;
-        } & {
-            [key: string]: unknown;
         };
         /** Comparison */
         Comparison: {
@@ -643,8 +736,6 @@ export interface components {
              * @description stored runs read
              */
             runs: number;
-        } & {
-            [key: string]: unknown;
         };
         /** ComparisonRow */
         ComparisonRow: {
@@ -677,8 +768,6 @@ export interface components {
             std: number | null;
             /** Variable */
             variable: string;
-        } & {
-            [key: string]: unknown;
         };
         /** DatasetDetail */
         DatasetDetail: {
@@ -746,8 +835,6 @@ export interface components {
             units: {
                 [key: string]: string;
             };
-        } & {
-            [key: string]: unknown;
         };
         /** DatasetPreview */
         DatasetPreview: {
@@ -756,9 +843,7 @@ export interface components {
             /** Downsampled */
             downsampled: boolean;
             /** T */
-            t: (number | null)[];
-        } & {
-            [key: string]: unknown;
+            t: number[];
         };
         /**
          * DatasetRow
@@ -798,8 +883,21 @@ export interface components {
             source: "bundled" | "imported";
             /** States */
             states?: components["schemas"]["ChannelInfo"][] | null;
-        } & {
-            [key: string]: unknown;
+        };
+        /**
+         * DatasetSpec
+         * @description Either a simulator (``simulate`` + ``options``) or a registered dataset (``name``).
+         */
+        DatasetSpec: {
+            /** Name */
+            name?: string | null;
+            /** Options */
+            options?: {
+                [key: string]: unknown;
+            };
+            /** Simulate */
+            simulate?: string | null;
+            slice?: components["schemas"]["SliceSpec"] | null;
         };
         /**
          * DatasetSummary
@@ -828,8 +926,6 @@ export interface components {
             samples: number;
             /** States */
             states: components["schemas"]["ChannelInfo"][];
-        } & {
-            [key: string]: unknown;
         };
         /**
          * ErrorBody
@@ -848,13 +944,16 @@ export interface components {
         EstimatorInfo: {
             /** Doc */
             doc: string;
-            /** Export Reason */
-            export_reason?: string | null;
+            /**
+             * Export Reason
+             * @description why not, or why not with the default config
+             */
+            export_reason: string | null;
             /**
              * Exportable
-             * @description POST /api/exports has a C export path for it
+             * @description POST /api/exports has an export path for it (for some config)
              */
-            exportable?: boolean | null;
+            exportable: boolean;
             /** Name */
             name: string;
             /**
@@ -869,8 +968,6 @@ export interface components {
             schema: {
                 [key: string]: unknown;
             };
-        } & {
-            [key: string]: unknown;
         };
         /** ExampleEstimator */
         ExampleEstimator: {
@@ -882,8 +979,6 @@ export interface components {
             estimator: string;
             /** Label */
             label: string;
-        } & {
-            [key: string]: unknown;
         };
         /**
          * ExampleJob
@@ -914,13 +1009,13 @@ export interface components {
             text?: string | null;
             /** Title */
             title?: string | null;
-        } & {
-            [key: string]: unknown;
         };
         /** ExportIn */
         ExportIn: {
             /** Dataset */
             dataset?: string | null;
+            /** Label */
+            label?: string | null;
             /**
              * Measure
              * @default false
@@ -931,9 +1026,9 @@ export interface components {
             /**
              * Target
              * @default c
-             * @constant
+             * @enum {string}
              */
-            target?: "c";
+            target?: "c" | "onnx";
             tuning?: components["schemas"]["InlineTuning"] | null;
         };
         /** FieldError */
@@ -952,13 +1047,6 @@ export interface components {
             name: string;
             /** Url */
             url: string;
-        } & {
-            [key: string]: unknown;
-        };
-        /** HTTPValidationError */
-        HTTPValidationError: {
-            /** Detail */
-            detail?: components["schemas"]["ValidationError"][];
         };
         /** Health */
         Health: {
@@ -969,8 +1057,42 @@ export interface components {
             status: "ok";
             /** Version */
             version: string;
-        } & {
-            [key: string]: unknown;
+        };
+        /** HistoryPoint */
+        HistoryPoint: {
+            /**
+             * Best
+             * @description lowest value up to and including this trial
+             */
+            best: number;
+            /** Number */
+            number: number;
+            /** Value */
+            value: number;
+        };
+        /** Importance */
+        Importance: {
+            /** Importance */
+            importance: number;
+            /** Param */
+            param: string;
+        };
+        /** Importances */
+        Importances: {
+            /** Available */
+            available: boolean;
+            /**
+             * Reason
+             * @description why there are none (yet)
+             */
+            reason: string | null;
+            /** Target */
+            target?: string | null;
+            /**
+             * Values
+             * @description largest first, summing to 1
+             */
+            values: components["schemas"]["Importance"][];
         };
         /** InlineTuning */
         InlineTuning: {
@@ -1007,8 +1129,6 @@ export interface components {
             succeeded: number;
             /** Total */
             total: number;
-        } & {
-            [key: string]: unknown;
         };
         /**
          * JobResults
@@ -1044,8 +1164,6 @@ export interface components {
             status: "queued" | "running" | "succeeded" | "failed" | "cancelled";
             /** Summary */
             summary: components["schemas"]["SummaryRow"][];
-        } & {
-            [key: string]: unknown;
         };
         /** JobRow */
         JobRow: {
@@ -1078,8 +1196,6 @@ export interface components {
             status: "queued" | "running" | "succeeded" | "failed" | "cancelled";
             /** Time Limit S */
             time_limit_s: number;
-        } & {
-            [key: string]: unknown;
         };
         /**
          * JobSubmit
@@ -1108,8 +1224,6 @@ export interface components {
              * Format: date-time
              */
             ts: string;
-        } & {
-            [key: string]: unknown;
         };
         /** ModelInfo */
         ModelInfo: {
@@ -1147,8 +1261,67 @@ export interface components {
             substeps: number;
             /** Title */
             title: string;
-        } & {
-            [key: string]: unknown;
+        };
+        /** ModelSpec */
+        ModelSpec: {
+            /** Ts */
+            Ts?: number | null;
+            /** Name */
+            name: string;
+            /** Params */
+            params?: {
+                [key: string]: unknown;
+            };
+            /** Substeps */
+            substeps?: number | null;
+        };
+        /** ObjectiveSpec */
+        ObjectiveSpec: {
+            /**
+             * Armse Last
+             * @default 100
+             */
+            armse_last?: number;
+            /**
+             * Kind
+             * @default armse
+             * @enum {string}
+             */
+            kind?: "armse" | "residual_rmse" | "nis" | "whiteness" | "smoothness" | "coulomb_soc";
+            /** Smooth Variables */
+            smooth_variables?: string[];
+            /**
+             * Smoothness Weight
+             * @default 0
+             */
+            smoothness_weight?: number;
+            /** Soc0 */
+            soc0?: number | null;
+            /**
+             * Time Per Sample
+             * @default false
+             */
+            time_per_sample?: boolean;
+            /** Variables */
+            variables?: string[];
+        };
+        /**
+         * Override
+         * @description Fix (``fixed``), narrow (``low``/``high``, ``spread``) or offer ``choices`` for an entry.
+         */
+        Override: {
+            /** Choices */
+            choices?: unknown[] | null;
+            /** Fixed */
+            fixed?: unknown;
+            /** High */
+            high?: number | null;
+            /** Log */
+            log?: boolean | null;
+            /** Low */
+            low?: number | null;
+            /** Spread */
+            spread?: number | null;
         };
         /** PreviewChannel */
         PreviewChannel: {
@@ -1167,8 +1340,6 @@ export interface components {
             unit: string;
             /** Y */
             y: (number | null)[];
-        } & {
-            [key: string]: unknown;
         };
         /** QuickRunMetrics */
         QuickRunMetrics: {
@@ -1200,8 +1371,6 @@ export interface components {
             setup_s: number | null;
             /** Time Per Sample S */
             time_per_sample_s: number | null;
-        } & {
-            [key: string]: unknown;
         };
         /**
          * QuickRunRequest
@@ -1315,8 +1484,6 @@ export interface components {
                 [key: string]: number;
             };
             traces: components["schemas"]["Traces"];
-        } & {
-            [key: string]: unknown;
         };
         /** SceneOut */
         SceneOut: {
@@ -1328,8 +1495,6 @@ export interface components {
             title: string;
             /** Url */
             url: string;
-        } & {
-            [key: string]: unknown;
         };
         /**
          * SceneRequest
@@ -1340,6 +1505,16 @@ export interface components {
             dataset?: string | null;
             /** Run Id */
             run_id?: string | null;
+        };
+        /** SliceSpec */
+        SliceSpec: {
+            /**
+             * Start
+             * @default 0
+             */
+            start?: number;
+            /** Stop */
+            stop?: number | null;
         };
         /**
          * StoredRun
@@ -1409,8 +1584,84 @@ export interface components {
              * @enum {string}
              */
             status: "pending" | "running" | "succeeded" | "failed" | "cancelled";
-        } & {
-            [key: string]: unknown;
+        };
+        /** StudyRow */
+        StudyRow: {
+            /**
+             * Directions
+             * @description 'minimize' per objective
+             */
+            directions: string[];
+            /** Estimator */
+            estimator?: string | null;
+            /** Job Id */
+            job_id?: string | null;
+            /**
+             * N Trials
+             * @description trials stored so far (queued slots included)
+             */
+            n_trials: number;
+            /** N Trials Target */
+            n_trials_target?: number | null;
+            /** Started At */
+            started_at: string | null;
+            /** Status */
+            status?: string | null;
+            /** Study */
+            study: string;
+        };
+        /** StudyView */
+        StudyView: {
+            best: components["schemas"]["BestTrial"] | null;
+            /**
+             * Counts
+             * @description trials per state
+             */
+            counts: {
+                [key: string]: number;
+            };
+            /** Directions */
+            directions: string[];
+            /** Estimator */
+            estimator: string | null;
+            /**
+             * Finished
+             * @description trials complete, pruned or failed
+             */
+            finished: number;
+            /** History */
+            history: components["schemas"]["HistoryPoint"][];
+            importances: components["schemas"]["Importances"];
+            job: components["schemas"]["JobRow"] | null;
+            /** N Trials Target */
+            n_trials_target: number | null;
+            /** Objective */
+            objective: {
+                [key: string]: unknown;
+            } | null;
+            /**
+             * Pareto
+             * @description objective vs time per sample front
+             */
+            pareto: components["schemas"]["TrialOut"][] | null;
+            /**
+             * Reference
+             * @description the base config's raw scores
+             */
+            reference: {
+                [key: string]: unknown;
+            } | null;
+            /**
+             * Space
+             * @description the search space's parameters
+             */
+            space: {
+                [key: string]: unknown;
+            }[] | null;
+            /** Study */
+            study: string;
+            /** Trials */
+            trials: components["schemas"]["TrialOut"][];
         };
         /**
          * SummaryRow
@@ -1441,8 +1692,6 @@ export interface components {
             std?: number | null;
             /** Variable */
             variable?: string | null;
-        } & {
-            [key: string]: unknown;
         };
         /** TraceChannel */
         TraceChannel: {
@@ -1465,15 +1714,13 @@ export interface components {
              */
             role: "estimate" | "truth" | "measurement" | "residual" | "innovation" | "nis";
             /** T */
-            t?: (number | null)[] | null;
+            t?: number[] | null;
             /** Unit */
             unit: string;
             /** Variable */
             variable: string;
             /** Y */
             y: (number | null)[];
-        } & {
-            [key: string]: unknown;
         };
         /** Traces */
         Traces: {
@@ -1495,9 +1742,47 @@ export interface components {
              * T
              * @description shared time axis (minmax); null for lttb
              */
-            t: (number | null)[] | null;
-        } & {
-            [key: string]: unknown;
+            t: number[] | null;
+        };
+        /** TrialOut */
+        TrialOut: {
+            /**
+             * Base
+             * @description the base config's trial (the scale of the scores)
+             */
+            base: boolean;
+            /** Duration S */
+            duration_s: number | null;
+            /** Error */
+            error: string | null;
+            /** Number */
+            number: number;
+            /**
+             * Params
+             * @description sampled entries, e.g. {'Q[2]': 1e-6}
+             */
+            params: {
+                [key: string]: unknown;
+            };
+            /**
+             * Raw
+             * @description per-variable scores behind the value
+             */
+            raw: {
+                [key: string]: unknown;
+            } | null;
+            /**
+             * State
+             * @description WAITING, RUNNING, COMPLETE, PRUNED or FAIL
+             */
+            state: string;
+            /** Time Per Sample S */
+            time_per_sample_s: number | null;
+            /**
+             * Value
+             * @description the objective (lower is better); null if none
+             */
+            value: number | null;
         };
         /** TuningIn */
         TuningIn: {
@@ -1561,21 +1846,132 @@ export interface components {
             name: string;
             /** Notes */
             notes: string;
-        } & {
-            [key: string]: unknown;
         };
-        /** ValidationError */
-        ValidationError: {
-            /** Context */
-            ctx?: Record<string, never>;
-            /** Input */
-            input?: unknown;
-            /** Location */
-            loc: (string | number)[];
-            /** Message */
-            msg: string;
-            /** Error Type */
-            type: string;
+        /**
+         * TuningStart
+         * @description A study from the Tune page's settings. ``base`` is the estimator card's config (its
+         *     sliders); every numeric entry of it is searched log-uniformly within ``base / spread ..
+         *     base · spread`` unless ``overrides`` fixes or narrows it.
+         */
+        TuningStart: {
+            /**
+             * Base
+             * @example {
+             *       "P0": [
+             *         0.1,
+             *         0.01,
+             *         0.00001,
+             *         0.00001,
+             *         10000
+             *       ],
+             *       "Q": [
+             *         0.01,
+             *         1e-12,
+             *         0.000001,
+             *         0.000001,
+             *         0.01
+             *       ],
+             *       "R": [
+             *         0.001
+             *       ]
+             *     }
+             */
+            base: {
+                [key: string]: unknown;
+            };
+            /**
+             * Base Seed
+             * @default 0
+             */
+            base_seed?: number;
+            /**
+             * Dataset
+             * @example battery-soc-sim
+             */
+            dataset: string | components["schemas"]["DatasetSpec"];
+            /**
+             * Estimator
+             * @example ekf
+             */
+            estimator: string;
+            /**
+             * Eval Realisations
+             * @default 0
+             */
+            eval_realisations?: number;
+            /**
+             * Model
+             * @example battery
+             */
+            model: string | components["schemas"]["ModelSpec"];
+            /**
+             * N Trials
+             * @default 50
+             */
+            n_trials?: number;
+            /** Name */
+            name?: string | null;
+            /**
+             * Noise
+             * @default 0
+             */
+            noise?: number;
+            objective?: components["schemas"]["ObjectiveSpec"];
+            /**
+             * Overrides
+             * @example {
+             *       "Q[1]": {
+             *         "fixed": 1e-12
+             *       }
+             *     }
+             */
+            overrides?: {
+                [key: string]: components["schemas"]["Override"];
+            };
+            /**
+             * Realisations
+             * @default 1
+             */
+            realisations?: number;
+            /**
+             * Resume
+             * @default false
+             */
+            resume?: boolean;
+            /**
+             * Sampler
+             * @default tpe
+             */
+            sampler?: string;
+            /**
+             * Seed
+             * @default 0
+             */
+            seed?: number;
+            /**
+             * Spread
+             * @default 100
+             */
+            spread?: number;
+            /** Time Limit S */
+            time_limit_s?: number | null;
+            x0?: components["schemas"]["X0Spec"] | null;
+        };
+        /** TuningStarted */
+        TuningStarted: {
+            job: components["schemas"]["JobRow"];
+            /**
+             * Study
+             * @description the study's name (GET /api/tuning/{study})
+             */
+            study: string;
+        };
+        /** UniformSpec */
+        UniformSpec: {
+            /** High */
+            high: number | number[];
+            /** Low */
+            low: number | number[];
         };
         /**
          * VarInfo
@@ -1600,8 +1996,21 @@ export interface components {
              * @description upper bound; null = unbounded
              */
             upper: number | null;
-        } & {
-            [key: string]: unknown;
+        };
+        /**
+         * X0Spec
+         * @description Initial estimate: the dataset's true first state, a fixed vector, or drawn uniformly
+         *     (per seed) between ``low`` and ``high`` (scalars apply to every state).
+         */
+        X0Spec: {
+            /** Fixed */
+            fixed?: number[] | null;
+            /**
+             * Truth
+             * @default false
+             */
+            truth?: boolean;
+            uniform?: components["schemas"]["UniformSpec"] | null;
         };
     };
     responses: never;
@@ -1941,13 +2350,40 @@ export interface operations {
                     "application/zip": unknown;
                 };
             };
-            /** @description Validation Error */
+            /** @description invalid input rejected by the library (message names the field) */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description a valid bearer token is required (ESTUNE_API_TOKEN) */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description validation error (message names the field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -2326,14 +2762,13 @@ export interface operations {
         };
         requestBody?: never;
         responses: {
-            /** @description Successful Response */
+            /** @description the report */
             200: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "text/markdown": unknown;
-                    "text/plain": string;
+                    "text/markdown": string;
                 };
             };
             /** @description not found */
@@ -2342,7 +2777,7 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "text/plain": components["schemas"]["ErrorBody"];
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
             /** @description validation error (message names the field) */
@@ -2351,7 +2786,7 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "text/plain": components["schemas"]["ErrorBody"];
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -2656,13 +3091,22 @@ export interface operations {
                     "application/x-rerun": unknown;
                 };
             };
-            /** @description Validation Error */
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description validation error (message names the field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -2837,6 +3281,136 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description validation error (message names the field) */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+        };
+    };
+    list_studies_api_tuning_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["StudyRow"][];
+                };
+            };
+        };
+    };
+    start_api_tuning_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["TuningStart"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            201: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["TuningStarted"];
+                };
+            };
+            /** @description a valid bearer token is required (ESTUNE_API_TOKEN) */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description already exists */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description over the size limit */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description validation error (message names the field) */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+        };
+    };
+    study_detail_api_tuning__study__get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description study name (the job's name) */
+                study: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["StudyView"];
                 };
             };
             /** @description not found */

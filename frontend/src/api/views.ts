@@ -1,141 +1,39 @@
-// The JSON shapes the dashboard reads. The API's routes return free-form dicts (the OpenAPI
-// document types them as `{[key: string]: unknown}`), so these interfaces name the fields the
-// pages use; they mirror backend/estune/api (quickrun.py, routes/*.py). Requests are typed by
-// the generated schema itself (see client.ts).
+// Names for the JSON answers the dashboard reads. Every one is the GENERATED type of the API's
+// response model (schema.d.ts from backend/estune/api/schemas via `make frontend-openapi`),
+// so a changed route shows up as a type error here or in the pages; only fields whose content
+// the schema cannot express (a JSON schema, metrics saved by this dashboard) are refined.
+import type { Resp, Schema } from "./client";
 import type { JsonSchema } from "../forms/schema";
 
-export interface VarInfo {
-  name: string;
-  unit: string;
-  lower?: number | null;
-  upper?: number | null;
-  nominal?: number;
-  description?: string;
-}
+export type VarInfo = Schema<"VarInfo">;
+export type ModelInfo = Schema<"ModelInfo">;
 
-export interface ModelInfo {
-  name: string;
-  title: string;
-  description: string;
-  continuous: boolean;
-  Ts: number;
-  substeps: number;
-  states: VarInfo[];
-  inputs: VarInfo[];
-  outputs: VarInfo[];
-  derived: string[];
-  params: Record<string, unknown>;
-}
+/** `schema` is the JSON schema of the estimator's config (the settings form is built from it). */
+export type EstimatorInfo = Omit<Schema<"EstimatorInfo">, "schema"> & { schema: JsonSchema };
 
-export interface EstimatorInfo {
-  name: string;
-  quick: boolean;
-  doc: string;
-  schema: JsonSchema;
-}
+export type DatasetRow = Schema<"DatasetRow">;
+export type DatasetSummary = Schema<"DatasetSummary">;
+export type PreviewChannel = Schema<"PreviewChannel">;
+export type DatasetDetail = Schema<"DatasetDetail">;
 
-export interface DatasetRow {
-  name: string;
-  source: "bundled" | "imported" | string;
-  samples?: number;
-  dt?: number;
-  duration_s?: number;
-  inputs?: VarInfo[];
-  outputs?: VarInfo[];
-  states?: VarInfo[];
-  has_truth?: boolean;
-  provenance?: Record<string, unknown>;
-  licence?: string;
-  description?: string;
-  checksum?: string;
-  error?: string;
-}
+export type TraceChannel = Schema<"TraceChannel">;
+export type Traces = Schema<"Traces">;
+export type RunMetrics = Schema<"QuickRunMetrics">;
+export type QuickRunResult = Resp<"/api/runs", "post">;
+export type StoredRun = Schema<"StoredRun">;
 
-export interface PreviewChannel {
-  name: string;
-  role: "input" | "output" | "truth" | string;
-  unit: string;
-  y: (number | null)[];
-  lo?: (number | null)[];
-  hi?: (number | null)[];
-}
+export type JobRow = Schema<"JobRow">;
+export type JobProgress = Schema<"JobProgress">;
+export type LogLine = Schema<"LogLine">;
+export type JobResults = Schema<"JobResults">;
+export type SummaryRow = Schema<"SummaryRow">;
+export type Figure = Schema<"FigureOut">;
 
-export interface DatasetDetail extends DatasetRow {
-  units?: Record<string, string>;
-  preview: { t: number[]; downsampled: boolean; channels: PreviewChannel[] };
-  [extra: string]: unknown;
-}
+export type Comparison = Schema<"Comparison">;
+export type ComparisonRow = Schema<"ComparisonRow">;
+export type ExampleJob = Schema<"ExampleJob">;
+export type Scene = Schema<"SceneOut">;
+export type ErrorBody = Schema<"ErrorBody">;
 
-export interface TraceChannel {
-  name: string;
-  role: "estimate" | "truth" | "measurement" | "residual" | "innovation" | "nis" | string;
-  variable: string;
-  unit: string;
-  y: (number | null)[];
-  /** per-bucket extremes when the trace was merged (minmax) */
-  lo?: (number | null)[];
-  hi?: (number | null)[];
-  /** ±2σ edges for estimates with a covariance */
-  band_lo?: (number | null)[];
-  band_hi?: (number | null)[];
-  /** own time axis (lttb only) */
-  t?: number[];
-}
-
-export interface Traces {
-  method: "minmax" | "lttb";
-  samples: number;
-  t: number[] | null;
-  channels: TraceChannel[];
-  status?: number[];
-}
-
-export interface RunMetrics {
-  rmse: Record<string, number | null>;
-  armse: Record<string, number | null>;
-  r2: Record<string, number | null>;
-  residual_rmse: Record<string, number | null>;
-  time_per_sample_s: number | null;
-  setup_s: number | null;
-  failed_samples: number;
-}
-
-export interface QuickRunResult {
-  model: string;
-  dataset: string;
-  estimator: string;
-  config: Record<string, unknown>;
-  samples: number;
-  dataset_checksum: string;
-  metrics: RunMetrics;
-  status_counts: Record<string, number>;
-  traces: Traces;
-  elapsed_s: number;
-  id?: string;
-}
-
-export interface ExampleJob {
-  name: string;
-  file: string;
-  job?: string;
-  title?: string;
-  reproduces?: string[];
-  model?: string;
-  estimators?: { estimator: string; label: string; config: Record<string, unknown> }[];
-  realisations?: number | null;
-  text?: string;
-  spec?: Record<string, unknown>;
-  error?: string;
-}
-
-export interface Tuning {
-  id: string;
-  name: string;
-  model: string;
-  estimator: string;
-  dataset: string | null;
-  config: Record<string, unknown>;
-  metrics: Partial<RunMetrics> | null;
-  notes: string;
-  created_at: string;
-}
+/** A saved tuning; the dashboard stores quick-run metrics in `metrics`. */
+export type Tuning = Omit<Schema<"TuningOut">, "metrics"> & { metrics: Partial<RunMetrics> | null };

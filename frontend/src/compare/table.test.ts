@@ -53,8 +53,8 @@ describe("RMSE(t) of a tuning", () => {
     const tr = (est: number[]) => ({
       method: "minmax" as const, samples: 2, t: [0, 1],
       channels: [
-        { name: "estimate:SOC", role: "estimate", variable: "SOC", unit: "", y: est },
-        { name: "truth:SOC", role: "truth", variable: "SOC", unit: "", y: [0, 0] },
+        { name: "estimate:SOC", role: "estimate" as const, variable: "SOC", unit: "", y: est },
+        { name: "truth:SOC", role: "truth" as const, variable: "SOC", unit: "", y: [0, 0] },
       ],
     });
     const c = rmseCurve([tr([3, 1]), tr([4, -1])], "SOC")!;

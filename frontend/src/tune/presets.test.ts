@@ -33,7 +33,7 @@ describe("presets from job files", () => {
 
 describe("stored tunings", () => {
   const t = (name: string, armse: Record<string, number> | null): Tuning => ({
-    id: name, name, model: "battery", estimator: "ekf", dataset: null, config: { R: [1] }, metrics: armse ? { armse } : null, notes: "", created_at: "",
+    id: name, name, model: "battery", estimator: "ekf", dataset: null, config: { R: [1] }, model_params: null, metrics: armse ? { armse } : null, notes: "", created_at: "",
   });
   it("put the best (lowest mean ARMSE) first and those without metrics last", () => {
     const ps = presetsFromTunings([t("b", { SOC: 2e-3, U_p: 4e-3 }), t("none", null), t("a", { SOC: 1e-3 })]);
