@@ -131,10 +131,13 @@ def build_iteration(fns: ModelFunctions, cfg: Config, w: Weights) -> ca.Function
     lifted = cfg.formulation == "multiple_shooting"
     solve = _damped_solver(fns, cfg.gn_damping)
     Qm = ca.MX.sym("Q", fns.nz, fns.nz)
-    Xn, step, H, MN = _gn_iteration(fns, win, X, x_bar, P, Qm, cfg.gn_damping, lifted, solve)
+    Xn, _, H, MN = _gn_iteration(fns, win, X, x_bar, P, Qm, cfg.gn_damping, lifted, solve)
     Xn = _project(Xn, lo, hi)
     if not lifted:
         Xn = _propagate(fns, win, Xn[:, 0])
+    # the step actually taken (after projection): at an active bound the unprojected GN step
+    # never shrinks, so measuring it would call a converged, bounded window a failure
+    step = ca.mmax(ca.fabs((Xn - X) / ca.repmat(ca.DM(fns.d), 1, N + 1)))
     return ca.Function("mhe_gn_iteration", [X, x_bar, P, win.vec, Qm], [Xn, step, H, MN])
 
 
