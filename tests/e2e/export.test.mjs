@@ -57,22 +57,33 @@ test("Tune: Export C of the EKF card downloads a zip with manifest.json", async 
     await screenshot(page, "export-tune-ekf");
 
     // MHE solved by IPOPT has no export path (only the fixed-iteration Gauss-Newton solver
-    // compiles to plain C): the server's 422 reason shows next to the button
+    // compiles to plain C): the reason shows by the button (up front, or as the server's 422)
     const card = page.locator('section[aria-label="Estimator 1"]');
     await page.getByLabel("Estimator 1 type").selectOption("mhe");
     const solver = card.getByLabel(/^solver$/i);
     if (!(await solver.isVisible())) await card.locator("details > summary").first().click();
     await solver.selectOption("ipopt");
-    await page.locator('[data-testid="export-c-1"] button').click();
-    const err = page.locator('[data-testid="export-c-1-error"]');
-    await err.waitFor({ timeout: 60_000 });
-    assert.match((await err.textContent()) ?? "", /cannot be exported/);
-    await err.scrollIntoViewIfNeeded();
+    const mheButton = page.locator('[data-testid="export-c-1"] button');
+    let refusals = 0;
+    if ((await mheButton.getAttribute("aria-disabled")) === "true") {
+      // a server without any MHE export path says so up front, in the tooltip and description
+      assert.match((await mheButton.getAttribute("title")) ?? "", /^Cannot export: .*mhe/i);
+      await mheButton.focus();
+      await page.keyboard.press("Enter"); // focusable, but it requests nothing
+      assert.equal(await page.locator('[data-testid="export-c-1-error"]').count(), 0);
+    } else {
+      await mheButton.click();
+      const err = page.locator('[data-testid="export-c-1-error"]');
+      await err.waitFor({ timeout: 60_000 });
+      assert.match((await err.textContent()) ?? "", /cannot be exported/);
+      await err.scrollIntoViewIfNeeded();
+      refusals = 1;
+    }
     await screenshot(page, "export-tune-mhe-refused");
     assert.deepEqual(dialogs, [], "no alert dialogs");
     // the refused export answers 422: that one failed request is expected, not a page error
     const refused = /Failed to load resource: the server responded with a status of 422/;
-    assert.equal(problems.filter((p) => refused.test(p)).length, 1);
+    assert.equal(problems.filter((p) => refused.test(p)).length, refusals);
     assert.deepEqual(problems.filter((p) => !refused.test(p)), [], "no console errors");
   } finally {
     await screenshot(page, "export-tune");

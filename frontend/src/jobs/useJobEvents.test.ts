@@ -4,7 +4,7 @@ import { eventToAction, reduceJob, type JobLive, type JobRow } from "./useJobEve
 const job: JobRow = { id: "j", name: "tiny", kind: "estimation", status: "queued", progress: { pending: 2, total: 2 }, error: null };
 
 function apply(events: Record<string, unknown>[]): JobLive {
-  let s: JobLive = { logs: [], runs: [], connected: true };
+  let s: JobLive = { logs: [], runs: [], traces: {}, connected: true };
   for (const e of events) {
     const a = eventToAction(e);
     if (a) s = reduceJob(s, a);

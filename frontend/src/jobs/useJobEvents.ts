@@ -1,8 +1,10 @@
 // Live state of one job from the WebSocket /api/jobs/{id}/events: a snapshot first (status,
-// progress, the log so far), then status, progress, log and finished-run events. If the socket
-// cannot be opened the hook polls the REST endpoints instead.
+// progress, the log so far, the traces of running runs), then status, progress, log,
+// finished-run, live "trace" and "run_progress" events. If the socket cannot be opened the
+// hook polls the REST endpoints instead (no live traces then).
 import { useEffect, useReducer } from "react";
 import { api, wsUrl } from "../api/client";
+import { mergeChunk, mergeProgress, parseChunk, type LiveTrace, type TraceChunk } from "./liveTrace";
 
 export interface JobRow {
   id: string;
@@ -45,14 +47,20 @@ export interface JobLive {
   job?: JobRow;
   logs: LogLine[];
   runs: RunEvent[];
+  /** live traces by run id (running runs; marked finished when their run event arrives) */
+  traces: Record<string, LiveTrace>;
   connected: boolean;
   error?: string;
 }
 
+const EMPTY: JobLive = { logs: [], runs: [], traces: {}, connected: false };
+
 type Action =
   | { type: "reset" }
   | { type: "connected"; value: boolean }
-  | { type: "snapshot"; job: JobRow; logs: LogLine[] }
+  | { type: "snapshot"; job: JobRow; logs: LogLine[]; traces?: TraceChunk[] }
+  | { type: "trace"; chunk: TraceChunk }
+  | { type: "run_progress"; run_id: string; done: number; total: number }
   | { type: "status"; status: string; error?: string | null; progress?: Record<string, number> }
   | { type: "progress"; progress: Record<string, number> }
   | { type: "log"; line: LogLine }
@@ -65,11 +73,25 @@ export const FINAL = ["succeeded", "failed", "cancelled"];
 export function reduceJob(s: JobLive, a: Action): JobLive {
   switch (a.type) {
     case "reset":
-      return { logs: [], runs: [], connected: false };
+      return EMPTY;
     case "connected":
       return { ...s, connected: a.value };
-    case "snapshot":
-      return { ...s, job: a.job, logs: a.logs, error: undefined };
+    case "snapshot": {
+      // a reconnect's snapshot repeats what we hold: merging leaves it unchanged
+      const traces = { ...s.traces };
+      for (const c of a.traces ?? []) traces[c.run_id] = mergeChunk(traces[c.run_id], c);
+      return { ...s, job: a.job, logs: a.logs, traces, error: undefined };
+    }
+    case "trace": {
+      const prev = s.traces[a.chunk.run_id];
+      if (prev?.finished) return s; // a late chunk of a finished run
+      return { ...s, traces: { ...s.traces, [a.chunk.run_id]: mergeChunk(prev, a.chunk) } };
+    }
+    case "run_progress": {
+      const prev = s.traces[a.run_id];
+      if (prev?.finished) return s;
+      return { ...s, traces: { ...s.traces, [a.run_id]: mergeProgress(prev, a.run_id, a.done, a.total) } };
+    }
     case "status":
       return s.job
         ? { ...s, job: { ...s.job, status: a.status, error: a.error ?? s.job.error, progress: a.progress ?? s.job.progress } }
@@ -78,8 +100,11 @@ export function reduceJob(s: JobLive, a: Action): JobLive {
       return s.job ? { ...s, job: { ...s.job, progress: a.progress } } : s;
     case "log":
       return { ...s, logs: [...s.logs, a.line].slice(-2000) };
-    case "run":
-      return { ...s, runs: [...s.runs.filter((r) => r.run_id !== a.run.run_id), a.run] };
+    case "run": {
+      const tr = s.traces[a.run.run_id];
+      const traces = tr ? { ...s.traces, [a.run.run_id]: { ...tr, finished: true } } : s.traces;
+      return { ...s, runs: [...s.runs.filter((r) => r.run_id !== a.run.run_id), a.run], traces };
+    }
     case "error":
       return { ...s, error: a.detail };
   }
@@ -88,8 +113,23 @@ export function reduceJob(s: JobLive, a: Action): JobLive {
 /** Parse one WebSocket message into an action (unknown types are ignored). */
 export function eventToAction(msg: Record<string, unknown>): Action | null {
   switch (msg.type) {
-    case "snapshot":
-      return { type: "snapshot", job: msg.job as JobRow, logs: (msg.logs as LogLine[]) ?? [] };
+    case "snapshot": {
+      // traces: {run_id: merged trace event}; malformed entries are dropped
+      const raw = msg.traces && typeof msg.traces === "object" ? Object.entries(msg.traces as Record<string, unknown>) : [];
+      const traces = raw
+        .map(([id, c]) => (c && typeof c === "object" ? parseChunk({ run_id: id, ...(c as Record<string, unknown>) }) : null))
+        .filter((c): c is TraceChunk => c !== null);
+      return { type: "snapshot", job: msg.job as JobRow, logs: (msg.logs as LogLine[]) ?? [], traces };
+    }
+    case "trace": {
+      const chunk = parseChunk(msg);
+      return chunk ? { type: "trace", chunk } : null;
+    }
+    case "run_progress": {
+      const { run_id, done, total } = msg;
+      if (typeof run_id !== "string" || typeof done !== "number" || typeof total !== "number") return null;
+      return { type: "run_progress", run_id, done, total };
+    }
     case "status":
       return { type: "status", status: String(msg.status), error: (msg.error as string | null) ?? null, progress: msg.progress as Record<string, number> | undefined };
     case "progress":
@@ -107,7 +147,7 @@ export function eventToAction(msg: Record<string, unknown>): Action | null {
 }
 
 export function useJobEvents(jobId: string | null): JobLive {
-  const [state, dispatch] = useReducer(reduceJob, { logs: [], runs: [], connected: false });
+  const [state, dispatch] = useReducer(reduceJob, EMPTY);
   useEffect(() => {
     dispatch({ type: "reset" });
     if (!jobId) return;

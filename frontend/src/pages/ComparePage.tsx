@@ -39,7 +39,7 @@ export function rmseCurve(traces: Traces[], variable: string): { t: number[]; y:
 }
 
 /** Why an estimator cannot be exported, from GET /api/estimators (null: it can, or unknown). */
-export function exportBlocker(estimators: (EstimatorInfo & { exportable?: boolean; export_reason?: string | null })[] | undefined, name: string): string | null {
+export function exportBlocker(estimators: { name: string; exportable?: boolean | null; export_reason?: string | null }[] | undefined, name: string): string | null {
   const e = estimators?.find((x) => x.name === name);
   return e && e.exportable === false ? (e.export_reason ?? "no export path") : null;
 }

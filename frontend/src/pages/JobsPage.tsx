@@ -9,6 +9,8 @@ import { fmt } from "../forms/logscale";
 import { FINAL, useJobEvents, type JobRow, type RunEvent } from "../jobs/useJobEvents";
 import { ReportTable, type SummaryRow } from "../jobs/ReportTable";
 import { JobOutputs } from "../jobs/JobOutputs";
+import { LiveRecording } from "../jobs/LiveRecording";
+import { LiveTracePlot } from "../jobs/LiveTracePlot";
 import { TimeSeriesPlot } from "../plots/TimeSeriesPlot";
 import { useQueryState } from "../router";
 import { useAsync } from "../useAsync";
@@ -33,6 +35,8 @@ interface StoredRun {
 
 // models the 3-D view can replay (backend viz/scene.py SCENE_MODELS)
 const SCENE_MODELS = ["ev_longitudinal", "single_track"];
+// live plots of running runs shown at once (the others still count in the progress)
+const MAX_LIVE = 4;
 
 function total(progress: Record<string, number> | undefined): { done: number; all: number } {
   const p = progress ?? {};
@@ -211,6 +215,8 @@ function JobDetail({ jobId, onStatus }: { jobId: string; onStatus: (status: stri
     return { series, data };
   }, [plotRuns, v]);
 
+  const running = Object.values(live.traces).filter((t) => !t.finished);
+
   if (live.error && !job) return <ErrorBox error={new Error(live.error)} />;
   if (!job) return <Loading what="the job" />;
   const { done, all } = total(job.progress);
@@ -246,6 +252,21 @@ function JobDetail({ jobId, onStatus }: { jobId: string; onStatus: (status: stri
         {job.progress?.failed ? `, ${job.progress.failed} failed` : ""}
         <progress max={Math.max(1, all)} value={done} />
       </label>
+      {running.length && !final ? (
+        <section aria-label="Running runs" data-testid="job-live-runs">
+          <h3>
+            Running now <span className="muted small">(live trace{running.length > 1 ? "s" : ""}{running.length > MAX_LIVE ? `, first ${MAX_LIVE} of ${running.length}` : ""})</span>
+          </h3>
+          <div className="grid2">
+            {running.slice(0, MAX_LIVE).map((tr, i) => (
+              <div key={tr.run_id}>
+                <LiveTracePlot trace={tr} color={PALETTE[i % PALETTE.length]} height={180} testId={`job-live-${i}`} />
+                {tr.state_names.length ? <LiveRecording jobId={jobId} runId={tr.run_id} label={tr.label} /> : null}
+              </div>
+            ))}
+          </div>
+        </section>
+      ) : null}
       <div className="grid2">
         <div>
           <h3>Log</h3>

@@ -62,7 +62,7 @@ interface Props {
 }
 
 /** GET /api/estimators entries say whether POST /api/exports has a path for the estimator. */
-type Exportability = { exportable?: boolean; export_reason?: string | null };
+type Exportability = { exportable?: boolean | null; export_reason?: string | null };
 
 export function configFor(est: EstimatorInfo, model: ModelInfo, extra: Preset[] = []): ConfigValue {
   const preset = presetsFor(model.name, est.name, extra)[0];
@@ -197,7 +197,7 @@ export function EstimatorCard(p: Props) {
         <div className="toolbar">
           <ExportButton
             testId={`export-c-${p.index + 1}`}
-            disabledReason={(info as EstimatorInfo & Exportability).exportable === false ? ((info as Exportability).export_reason ?? "no export path") : null}
+            disabledReason={(info as Exportability).exportable === false ? ((info as Exportability).export_reason ?? "no export path") : null}
             body={() => ({
               tuning: {
                 model: model.name,

@@ -1,10 +1,12 @@
 // Slow estimators (MHE, NNMHE) on the Tune page: "Run as a job" submits a one-run job on the
-// same dataset and settings, follows it live, and hands the finished run's trace (downsampled to
-// the plots' width) to the page like a quick run's answer.
+// same dataset and settings and follows it live: a determinate progress bar and the state
+// estimate growing as the run's trace chunks arrive. The finished run's trace (downsampled to
+// the plots' width) then goes to the page like a quick run's answer and replaces the live plot.
 import { useEffect, useState } from "react";
 import { api } from "../api/client";
 import type { QuickRunResult, RunMetrics, Traces } from "../api/views";
 import { errorText } from "../components/status";
+import { LiveTracePlot } from "../jobs/LiveTracePlot";
 import { FINAL, useJobEvents } from "../jobs/useJobEvents";
 
 export function singleRunJob(model: string, dataset: string, estimator: string, config: Record<string, unknown>, stamp: string, variables: string[]) {
@@ -42,8 +44,11 @@ export function SlowRun({ model, dataset, estimator, config, width, variables, o
   const [jobId, setJobId] = useState<string | null>(null);
   const [error, setError] = useState<unknown>(null);
   const [busy, setBusy] = useState(false);
+  // the live plot stays until the final result has been handed to the page
+  const [handedOver, setHandedOver] = useState(false);
   const live = useJobEvents(jobId);
   const status = live.job?.status;
+  const trace = Object.values(live.traces)[0];
 
   useEffect(() => {
     if (!jobId || status !== "succeeded") return;
@@ -62,6 +67,7 @@ export function SlowRun({ model, dataset, estimator, config, width, variables, o
         },
         status_counts: {}, traces, elapsed_s: 0, id: run.id,
       });
+      setHandedOver(true);
     })().catch((e: unknown) => {
       if (!ctl.signal.aborted) setError(e);
     });
@@ -71,6 +77,7 @@ export function SlowRun({ model, dataset, estimator, config, width, variables, o
   const submit = async () => {
     setBusy(true);
     setError(null);
+    setHandedOver(false);
     try {
       const stamp = new Date().toISOString().replace(/[-:.TZ]/g, "").slice(0, 17);
       const job = (await api.post("/api/jobs", { body: { spec: singleRunJob(model, dataset, estimator, config, stamp, variables) } })) as unknown as { id: string };
@@ -92,10 +99,17 @@ export function SlowRun({ model, dataset, estimator, config, width, variables, o
         </button>
         {jobId ? <a href={`#/jobs?job=${jobId}`}>job {status ?? "…"}</a> : null}
       </div>
-      {running ? (
+      {running && !trace ? (
         <div role="status" className="small">
+          {/* no samples yet (queued, compiling, or a server without live traces) */}
           <progress aria-label="job progress" />
           {last ? <span className="muted"> {last}</span> : null}
+        </div>
+      ) : null}
+      {trace && !handedOver && status !== "failed" && status !== "cancelled" ? (
+        <div role="status" aria-live="off">
+          <LiveTracePlot trace={trace} height={180} testId={`live-${estimator}`} unit={trace.state_names.length ? "samples" : "steps"} />
+          {last && running ? <p className="muted small">{last}</p> : null}
         </div>
       ) : null}
       {status === "failed" || status === "cancelled" ? <div className="field-error" role="alert">job {status}: {live.job?.error ?? last ?? ""}</div> : null}
