@@ -36,6 +36,8 @@ class TuningOptions(BaseModel):
     tune: dict[str, Any]
     eval_realisations: int = Field(default=0, ge=0, le=1000)
     fresh: bool = False
+    #: the command line that ran the job, for the report (set by ``estune tune``)
+    command: str | None = None
 
 
 def _options(job: JobSpec) -> tuple[TuningOptions, Any]:
@@ -249,7 +251,7 @@ def combine(job: JobSpec, out_dir: Path | None, results: list[dict[str, Any]]
                           json.dumps(_clean(doc), indent=1, allow_nan=False))
         figs = _figure(study, out)
         (out / "report.md").write_text(_report(job, tune, study, comparison, seeds, held, figs,
-                                               len(results)))
+                                               len(results), opts.command))
     return records
 
 
@@ -301,7 +303,8 @@ def _fmt(x: Any) -> str:
 
 
 def _report(job: JobSpec, tune: Any, study: Any, comparison: list[dict[str, Any]],
-            seeds: list[int], held: list[int], figs: list[str], parts: int = 1) -> str:
+            seeds: list[int], held: list[int], figs: list[str], parts: int = 1,
+            command: str | None = None) -> str:
     states: dict[str, int] = {}
     for t in study.trials:
         states[t["state"]] = states.get(t["state"], 0) + 1
@@ -318,6 +321,7 @@ def _report(job: JobSpec, tune: Any, study: Any, comparison: list[dict[str, Any]
                 f"the base config's)" if tune.objective.kind == "armse" else "")
              + f"; tuning realisations: seeds {seeds}"
              + (f"; held-out realisations: seeds {held}." if held else "."), "",
+             *([f"Command: `{command}`", ""] if command else []),
              "## Auto-tuned vs hand tunings", "",
              "| set | tuning | score (lower is better) | "
              + " | ".join(f"ARMSE {v}" for v in variables) + " | time/sample [s] |",

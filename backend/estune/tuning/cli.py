@@ -48,8 +48,14 @@ def tune_cmd(
         options["tune"] = tune
         if fresh:
             options["fresh"] = True
-        job = job.model_copy(update={"options": options})
         out_dir = out or Path("results") / job.job
+        # the report names the command that made it
+        flags = [f"--out {out_dir}"] + ([f"--trials {trials}"] if trials is not None else []) \
+            + (["--storage URL"] if storage is not None else []) \
+            + (["--fresh"] if fresh else []) + (["--quick"] if quick else []) \
+            + ([f"-j {workers}"] if workers > 1 else [])
+        options["command"] = f"estune tune {job_file} {' '.join(flags)}"
+        job = job.model_copy(update={"options": options})
         executor = _executor(workers) if workers > 1 else None
         try:
             records = run_job(job, out_dir, quick=quick, executor=executor)
