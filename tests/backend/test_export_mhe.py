@@ -179,3 +179,25 @@ def test_api_exports_mhe_zip(tmp_path: Path) -> None:
     assert "estune-mhe-battery.zip" in r.headers["content-disposition"]
     names = zipfile.ZipFile(io.BytesIO(r.content)).namelist()
     assert f"estune-mhe-battery/{GEN}.c" in names and "estune-mhe-battery/manifest.json" in names
+
+
+@pytest.mark.parametrize(("config", "target", "ok", "field"), [
+    ({"estimator": "mhe", "solver": "gn"}, "c", True, None),
+    ({"estimator": "mhe", "solver": "ipopt"}, "c", False, "config.solver"),
+    ({"estimator": "nnmhe", "model_dir": "x"}, "onnx", True, None),
+    ({"estimator": "ekf"}, "onnx", False, "config.estimator"),
+])
+def test_api_check_says_what_is_exportable(tmp_path: Path, config: dict[str, Any], target: str,
+                                           ok: bool, field: str | None) -> None:
+    from estune.api.app import create_app
+    from estune.settings import Settings
+    from fastapi.testclient import TestClient
+
+    app_ = create_app(Settings(data_dir=tmp_path / "d", frontend_dist=tmp_path / "none"),
+                      start_jobs=False)
+    with TestClient(app_) as c:
+        r = c.post("/api/exports/check", json={"config": config, "target": target})
+    assert r.status_code == 200, r.text
+    body = r.json()
+    assert body["exportable"] is ok and body["field"] == field
+    assert "mhe" in body["targets"]["c"] and body["targets"]["onnx"] == ["nnmhe"]

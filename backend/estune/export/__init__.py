@@ -1,15 +1,19 @@
 """Export a tuned estimator as portable code (``estune export``).
 
-``c_export.export_c(request, out_dir)`` writes a dependency-free C99 library of a tuned EKF or
-UKF (CasADi code generation of the filter's own symbolic step); ``source.resolve`` turns a
-tuning file, a stored tuning or a stored run into an ``ExportRequest``."""
+``targets.export(request, out_dir, target)`` writes a dependency-free C99 library (``c``: EKF
+and UKF via ``c_export``, NNMHE via ``nnmhe_export``, MHE with ``solver: gn`` via
+``mhe_export``) or the NNMHE network as ONNX (``onnx``); ``source.check_exportable`` says what
+can be exported and why not; ``source.resolve`` turns a tuning file, a job file entry, an NNMHE
+model folder, a stored tuning, run or nnmhe job into an ``ExportRequest``."""
 
 from .source import (
     ExportError,
     ExportRequest,
     NotExportableError,
     SourceNotFoundError,
+    check_exportable,
     resolve,
 )
 
-__all__ = ["ExportError", "ExportRequest", "NotExportableError", "SourceNotFoundError", "resolve"]
+__all__ = ["ExportError", "ExportRequest", "NotExportableError", "SourceNotFoundError",
+           "check_exportable", "resolve"]

@@ -158,6 +158,28 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/exports/check": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Check Export
+         * @description Whether ``POST /api/exports`` would export this config to ``target`` (the rule of
+         *     ``estune.export.check_exportable``; the dashboard's export buttons ask it), without
+         *     building anything. Source and dataset problems are only found by the export itself.
+         */
+        post: operations["check_export_api_exports_check_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/health": {
         parameters: {
             query?: never;
@@ -1009,6 +1031,34 @@ export interface components {
             text?: string | null;
             /** Title */
             title?: string | null;
+        };
+        /** ExportCheck */
+        ExportCheck: {
+            /** Exportable */
+            exportable: boolean;
+            /** Field */
+            field?: string | null;
+            /** Reason */
+            reason?: string | null;
+            /** Target */
+            target: string;
+            /** Targets */
+            targets: {
+                [key: string]: string[];
+            };
+        };
+        /** ExportCheckIn */
+        ExportCheckIn: {
+            /** Config */
+            config: {
+                [key: string]: unknown;
+            };
+            /**
+             * Target
+             * @default c
+             * @enum {string}
+             */
+            target?: "c" | "onnx";
         };
         /** ExportIn */
         ExportIn: {
@@ -2375,6 +2425,39 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description validation error (message names the field) */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+        };
+    };
+    check_export_api_exports_check_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["ExportCheckIn"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ExportCheck"];
                 };
             };
             /** @description validation error (message names the field) */

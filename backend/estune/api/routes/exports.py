@@ -10,7 +10,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from ..deps import Service, require_token, service
 from ..errors import ApiError
-from ..schemas import errors
+from ..schemas import ApiModel, errors
 
 router = APIRouter(prefix="/exports", tags=["exports"])
 
@@ -89,3 +89,39 @@ def create_export(body: ExportIn, svc: Service = Depends(service)) -> Response:
     name = f"{archive_name(manifest)}.zip"
     return Response(data, media_type="application/zip",
                     headers={"Content-Disposition": f'attachment; filename="{name}"'})
+
+
+class ExportCheckIn(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    #: the estimator config (its ``estimator`` field selects the class)
+    config: dict[str, Any]
+    target: Literal["c", "onnx"] = "c"
+
+
+class ExportCheck(ApiModel):
+    exportable: bool
+    target: str
+    #: the field that blocks the export (``config.estimator``, ``config.solver``, ...)
+    field: str | None = None
+    #: one line saying why not
+    reason: str | None = None
+    #: estimators each target has an export path for (MHE: only ``solver: gn``)
+    targets: dict[str, list[str]]
+
+
+@router.post("/check", response_model=ExportCheck, responses=errors(422))
+def check_export(body: ExportCheckIn) -> ExportCheck:
+    """Whether ``POST /api/exports`` would export this config to ``target`` (the rule of
+    ``estune.export.check_exportable``; the dashboard's export buttons ask it), without
+    building anything. Source and dataset problems are only found by the export itself."""
+    from estune.export.source import TARGETS, NotExportableError, check_exportable
+
+    targets = {t: list(names) for t, names in TARGETS.items()}
+    try:
+        check_exportable(str(body.config.get("estimator", "")), body.config, body.target)
+    except NotExportableError as exc:
+        msg = str(exc)
+        return ExportCheck(exportable=False, target=body.target, field=msg.split(":", 1)[0],
+                           reason=msg, targets=targets)
+    return ExportCheck(exportable=True, target=body.target, targets=targets)
