@@ -169,3 +169,29 @@ describe("live plot time axis", () => {
     expect(timeAxis({ k: [0], t: [0], total: 5000 })).toEqual({ label: "time [s]", scale: 1 });
   });
 });
+
+describe("numbered chunks (seq, as the API sends them)", () => {
+  const numbered = events.map((e, i) => ({ ...e, seq: i + 1 }));
+
+  it("a repeated or late chunk from sample 0 is merged, a newer one starts over", () => {
+    const tr = fold(numbered.slice(0, 5));
+    expect(tr.seq).toBe(5);
+    const repeat = mergeChunk(tr, numbered[0]); // seq 1 again: same trace
+    expect(repeat.restarts).toBe(0);
+    expect(repeat.k).toEqual(tr.k);
+    // a retry sends the same first samples again, with a newer number: replace
+    const retry = mergeChunk(tr, { ...numbered[0], seq: 6 });
+    expect(retry.restarts).toBe(1);
+    expect(retry.k).toEqual(fold([numbered[0]]).k);
+    expect(retry.done).toBe(numbered[0].done);
+  });
+
+  it("the snapshot's entry carries the counter: later live chunks continue it", () => {
+    const head = fold(numbered.slice(0, 3));
+    const snap: TraceChunk = { run_id: head.run_id, done: head.done, total: head.total, start: 0, stride: 3, t: head.t, state_names: head.state_names, x_hat: head.x_hat, x_true: head.x_true, flags: head.flags, seq: 3 };
+    const tr = fold([snap, ...shuffled(numbered.slice(3))]);
+    expect(tr.k).toEqual(fold(events).k);
+    expect(tr.restarts).toBe(0);
+    expect(tr.seq).toBe(numbered.length);
+  });
+});

@@ -18,6 +18,8 @@ export interface TraceChunk {
   x_hat: Num[][];
   x_true: Num[][] | null;
   flags?: number[];
+  /** the server's per-run chunk counter (a snapshot entry: the last chunk it holds) */
+  seq?: number;
 }
 
 /** Everything received of one run so far, on the sample indices `k` (sorted, unique). */
@@ -37,6 +39,8 @@ export interface LiveTrace {
   finished?: boolean;
   /** how many times the run started over (a retry): plots keyed on it rebuild */
   restarts: number;
+  /** the highest chunk counter seen (when the server numbers its chunks) */
+  seq?: number;
 }
 
 const isNum = (v: unknown): v is number => typeof v === "number" && Number.isFinite(v);
@@ -45,7 +49,7 @@ const isSeries = (v: unknown, n: number) => Array.isArray(v) && v.length === n &
 
 /** Validate a WebSocket message as a trace chunk (null if malformed: it is dropped). */
 export function parseChunk(msg: Record<string, unknown>): TraceChunk | null {
-  const { run_id, done, total, start, stride, t, state_names, x_hat, x_true, flags, label } = msg;
+  const { run_id, done, total, start, stride, t, state_names, x_hat, x_true, flags, label, seq } = msg;
   if (typeof run_id !== "string" || !run_id) return null;
   if (![done, total, start, stride].every((v) => isNum(v) && Number.isInteger(v) && v >= 0)) return null;
   if ((stride as number) < 1 || !Array.isArray(t) || !t.every(isNumOrNull)) return null;
@@ -66,6 +70,7 @@ export function parseChunk(msg: Record<string, unknown>): TraceChunk | null {
     x_hat: x_hat as Num[][],
     x_true: (x_true as Num[][] | null | undefined) ?? null,
     flags: (flags as number[] | null | undefined) ?? undefined,
+    seq: isNum(seq) ? seq : undefined,
   };
 }
 
@@ -95,20 +100,23 @@ function fromChunk(c: TraceChunk, restarts = 0): LiveTrace {
     x_true: c.x_true ? c.x_true.map((s) => s.slice(0, n)) : null,
     flags: (c.flags ?? []).slice(0, n).concat(Array(Math.max(0, n - (c.flags?.length ?? 0))).fill(0)),
     restarts,
+    seq: c.seq,
   };
 }
 
 const sameNames = (a: string[], b: string[]) => a.length === b.length && a.every((x, i) => x === b[i]);
 
 /**
- * A chunk that starts again at sample 0 with values other than the ones we hold for the same
- * samples is a new attempt of the run (a retry, or a second estimator run in the same worker
- * context), not a repeat: the trace starts over. A repeated chunk (same samples, same values)
- * merges without effect.
+ * Does the chunk start a new attempt of the run (a retry, or a second estimator run in the same
+ * worker context)? Numbered chunks (`seq`): a newer chunk from sample 0 after earlier ones does
+ * (the API's contract); an older or repeated number never does. Without numbers: a chunk from
+ * sample 0 whose values differ from the ones we hold for the same samples does, a repeat does
+ * not.
  */
 function startsOver(prev: LiveTrace, c: TraceChunk): boolean {
   if (!sameNames(prev.state_names, c.state_names) || c.total !== prev.total) return true;
   if (c.start !== 0 || !prev.k.length) return false;
+  if (c.seq !== undefined && prev.seq !== undefined) return c.seq > prev.seq;
   const ks = chunkIndices(c);
   let p = 0;
   for (let i = 0; i < ks.length; i++) {
@@ -128,9 +136,10 @@ export function mergeChunk(prev: LiveTrace | undefined, c: TraceChunk): LiveTrac
   const add = fromChunk(c);
   const label = c.label ?? prev.label;
   const done = Math.max(prev.done, c.done);
+  const seq = c.seq === undefined ? prev.seq : Math.max(prev.seq ?? 0, c.seq);
   const nx = prev.state_names.length;
   const truth = prev.x_true ?? add.x_true;
-  if (!add.k.length) return { ...prev, label, done };
+  if (!add.k.length) return { ...prev, label, done, seq };
   const last = prev.k.length ? prev.k[prev.k.length - 1] : -1;
   // common case: the chunk continues where the trace ends
   if (add.k[0] > last) {
@@ -139,6 +148,7 @@ export function mergeChunk(prev: LiveTrace | undefined, c: TraceChunk): LiveTrac
       ...prev,
       label,
       done,
+      seq,
       k: prev.k.concat(add.k),
       t: prev.t.concat(add.t),
       x_hat: prev.x_hat.map((s, j) => s.concat(add.x_hat[j])),
@@ -159,6 +169,7 @@ export function mergeChunk(prev: LiveTrace | undefined, c: TraceChunk): LiveTrac
     ...prev,
     label,
     done,
+    seq,
     k: ks,
     t: pick((s, i) => s.t[i]),
     x_hat: prev.state_names.map((_, j) => pick((s, i) => s.x_hat[j][i])),
