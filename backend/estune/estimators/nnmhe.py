@@ -12,16 +12,32 @@ the record is processed in blocks of N+1 samples, each one batched forward pass.
 window is full, z and u are padded with the first sample and the prior is the initial state
 (the training set is built the same way).
 
+Two options change what the network learns (``TrainConfig``; the defaults keep the first
+format, the ``nnmhe`` job turns both on):
+
+- ``target: increment``: the network predicts ``x̂_k − x⁺_{k−N}`` (normalised) and ``forward``
+  adds the prior back, so the identity from the prior to the estimate is exact instead of being
+  approximated through two tanh layers (the SOC of a battery barely changes over a window).
+- ``skip: true``: a bias-free linear map from the normalised information vector straight to the
+  normalised output, added to the two hidden layers' output (Coulomb counting and the RC
+  voltage are near-linear in the window's currents).
+
 Files (``save``/``load``): ``model.pt`` (a torch state dict, loaded with
 ``weights_only=True``: tensors only, no pickled code), ``normalisation.json`` and
-``config.json``. torch is imported only inside these functions.
+``config.json``. ``config.json`` has ``format`` (1 when absent, 2 with ``target``/``skip``):
+format 1 and 2 folders without the options hold a ``torch.nn.Sequential`` (keys ``0.*``,
+``2.*``, ``4.*``); with ``skip`` the state dict has ``mlp.0.*``, ``mlp.2.*``, ``mlp.4.*`` and
+``skip.weight``. The estimate is ``(mlp(z) + skip·z) ⊙ y_std + y_mean (+ prior)`` with
+``z = (I_v − x_mean) / x_std`` in float32. torch is imported only inside these functions.
 """
 
 from __future__ import annotations
 
 import json
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 from typing import Any, Literal
 
@@ -54,6 +70,21 @@ class TrainConfig(EstimatorConfig):
     max_epochs: int = Field(3000, ge=1)
     patience: int = Field(200, ge=1)
     lr: float = Field(3e-3, gt=0)
+    #: what the network predicts: the estimate itself or its increment from the window prior
+    target: Literal["state", "increment"] = "state"
+    #: add a linear input-to-output path beside the two hidden layers
+    skip: bool = False
+    #: full-batch Adam (``lr``) or L-BFGS with a strong-Wolfe line search (``lr`` ignored;
+    #: one epoch = up to 20 L-BFGS iterations, so use far fewer epochs and a small patience)
+    optimizer: Literal["adam", "lbfgs"] = "adam"
+    #: after the teacher-forced fit, rounds of closed-loop training: run the network as the
+    #: estimator (priors from its own estimates), add those information vectors with the MHE
+    #: targets to the data and train on (each round up to ``max_epochs``)
+    closed_loop_rounds: int = Field(0, ge=0, le=20)
+    #: augment the training data with one copy whose priors are perturbed by Gaussian noise
+    #: of this many (training) standard deviations per state, targets unchanged: teaches the
+    #: network how little the MHE trusts the prior, which the closed loop needs
+    prior_noise: float = Field(0.0, ge=0.0, le=10.0)
     seed: int = 0
 
 
@@ -126,11 +157,13 @@ class NNMHE:
     hidden: int
     activation: str
     norm: Normalisation
-    net: Any  # torch.nn.Sequential
+    net: Any  # torch.nn.Sequential, or the skip network (``mlp`` + ``skip``)
     history: dict[str, Any] = field(default_factory=dict)
+    target: str = "state"
+    skip: bool = False
 
     def forward(self, Iv: np.ndarray) -> np.ndarray:
-        """Batched inference on information vectors (rows)."""
+        """Batched inference on information vectors (rows): the state estimates."""
         import torch
 
         xm = np.asarray(self.norm.x_mean)
@@ -138,7 +171,10 @@ class NNMHE:
         with torch.no_grad():
             inp = torch.from_numpy(((Iv - xm) / xs).astype(np.float32))
             out = self.net(inp).numpy().astype(float)
-        return out * np.asarray(self.norm.y_std) + np.asarray(self.norm.y_mean)
+        out = out * np.asarray(self.norm.y_std) + np.asarray(self.norm.y_mean)
+        if self.target == "increment":
+            out += Iv[:, :out.shape[1]]
+        return out
 
     def save(self, folder: str | Path, extra: dict[str, Any] | None = None) -> Path:
         import torch
@@ -148,10 +184,10 @@ class NNMHE:
         torch.save(self.net.state_dict(), path / "model.pt")
         (path / "normalisation.json").write_text(json.dumps(self.norm.__dict__, indent=1))
         (path / "config.json").write_text(json.dumps({
-            "model": self.model_name, "state_names": self.state_names, "N": self.N,
-            "hidden": self.hidden, "activation": self.activation,
-            "n_inputs": len(self.norm.x_mean), "history": self.history, **(extra or {})},
-            indent=1))
+            "format": 2, "model": self.model_name, "state_names": self.state_names,
+            "N": self.N, "hidden": self.hidden, "activation": self.activation,
+            "target": self.target, "skip": self.skip, "n_inputs": len(self.norm.x_mean),
+            "history": self.history, **(extra or {})}, indent=1))
         return path
 
     @classmethod
@@ -164,21 +200,45 @@ class NNMHE:
                 raise ValueError(f"model_dir: {path} has no {name}")
         cfg = json.loads((path / "config.json").read_text())
         norm = Normalisation(**json.loads((path / "normalisation.json").read_text()))
+        # format 1 folders have neither key: a Sequential predicting the state
+        target, skip = str(cfg.get("target", "state")), bool(cfg.get("skip", False))
+        if target not in ("state", "increment"):
+            raise ValueError(f"model_dir: config.json has an unknown target {target!r}")
         net = _network(int(cfg["n_inputs"]), int(cfg["hidden"]), len(cfg["state_names"]),
-                       str(cfg["activation"]))
+                       str(cfg["activation"]), skip)
         net.load_state_dict(torch.load(path / "model.pt", weights_only=True))
         net.eval()
         return cls(cfg["model"], list(cfg["state_names"]), int(cfg["N"]), int(cfg["hidden"]),
-                   str(cfg["activation"]), norm, net, cfg.get("history", {}))
+                   str(cfg["activation"]), norm, net, cfg.get("history", {}), target, skip)
 
 
-def _network(n_in: int, hidden: int, n_out: int, activation: str) -> Any:
+def _network(n_in: int, hidden: int, n_out: int, activation: str, skip: bool = False) -> Any:
     import torch
 
     act = torch.nn.Tanh if activation == "tanh" else torch.nn.ReLU
-    return torch.nn.Sequential(torch.nn.Linear(n_in, hidden), act(),
-                               torch.nn.Linear(hidden, hidden), act(),
-                               torch.nn.Linear(hidden, n_out))
+    mlp = torch.nn.Sequential(torch.nn.Linear(n_in, hidden), act(),
+                              torch.nn.Linear(hidden, hidden), act(),
+                              torch.nn.Linear(hidden, n_out))
+    if not skip:
+        return mlp
+    return _skip_network_class()(mlp, torch.nn.Linear(n_in, n_out, bias=False))
+
+
+@lru_cache(maxsize=1)
+def _skip_network_class() -> Any:
+    """``mlp(z) + skip(z)``; defined on first use so that torch stays a lazy import."""
+    import torch
+
+    class SkipNetwork(torch.nn.Module):
+        def __init__(self, mlp: Any, skip: Any) -> None:
+            super().__init__()
+            self.mlp = mlp
+            self.skip = skip
+
+        def forward(self, z: Any) -> Any:
+            return self.mlp(z) + self.skip(z)
+
+    return SkipNetwork
 
 
 def train(model: Model, U: np.ndarray, Z: np.ndarray, X_mhe: np.ndarray, x0: np.ndarray,
@@ -188,8 +248,6 @@ def train(model: Model, U: np.ndarray, Z: np.ndarray, X_mhe: np.ndarray, x0: np.
     state (against the MHE) and the epochs run."""
     import torch
 
-    from . import live
-
     torch.manual_seed(cfg.seed)
     priors = priors_from_estimates(model, X_mhe, U, cfg.N)
     Iv = information_vectors(model, U, Z, priors, cfg.N, x0)
@@ -198,23 +256,64 @@ def train(model: Model, U: np.ndarray, Z: np.ndarray, X_mhe: np.ndarray, x0: np.
     if n_tr < 10 or T - n_tr < 10:
         raise ValueError("train_fraction: leaves fewer than 10 samples for training or "
                          "validation")
-    norm = Normalisation.fit(Iv[:n_tr], X_mhe[:n_tr])
+    Y = X_mhe - Iv[:, :model.nx] if cfg.target == "increment" else X_mhe
+    norm = Normalisation.fit(Iv[:n_tr], Y[:n_tr])
     xm, xs = np.asarray(norm.x_mean), np.asarray(norm.x_std)
     ym, ys = np.asarray(norm.y_mean), np.asarray(norm.y_std)
-    Xt = torch.from_numpy(((Iv - xm) / xs).astype(np.float32))
-    Yt = torch.from_numpy(((X_mhe - ym) / ys).astype(np.float32))
-    net = _network(Iv.shape[1], cfg.hidden, model.nx, cfg.activation)
-    opt = torch.optim.Adam(net.parameters(), lr=cfg.lr)
-    best: tuple[float, int, dict[str, Any] | None] = (np.inf, 0, None)
+    net = _network(Iv.shape[1], cfg.hidden, model.nx, cfg.activation, cfg.skip)
+    nn = NNMHE(model.name, model.state_names(), cfg.N, cfg.hidden, cfg.activation, norm, net,
+               target=cfg.target, skip=cfg.skip)
     t0 = time.perf_counter()
+    parts = [(Iv, Y)]
+    if cfg.prior_noise > 0:
+        rng = np.random.default_rng(cfg.seed)
+        Iv_n = Iv.copy()
+        Iv_n[:, :model.nx] += rng.normal(size=(T, model.nx)) * cfg.prior_noise * \
+            xs[:model.nx]
+        parts.append((Iv_n, X_mhe - Iv_n[:, :model.nx] if cfg.target == "increment"
+                      else X_mhe))
+    epochs = []
+    for rnd in range(cfg.closed_loop_rounds + 1):
+        if rnd > 0:
+            # information vectors the estimator itself sees, with the teacher's targets
+            X_cl = infer(nn, model, U, Z, x0, clip=True)
+            Iv_cl = information_vectors(model, U, Z, priors_from_estimates(model, X_cl, U,
+                                                                           cfg.N), cfg.N, x0)
+            parts.append((Iv_cl, X_mhe - Iv_cl[:, :model.nx] if cfg.target == "increment"
+                          else X_mhe))
+        Xa = np.vstack([(p[0] - xm) / xs for p in parts])
+        Ya = np.vstack([(p[1] - ym) / ys for p in parts])
+        tr = np.concatenate([np.arange(T) < n_tr for _ in parts])
+        epochs.append(_fit(net, cfg, Xa[tr], Ya[tr], Xa[~tr], Ya[~tr]))
+    net.eval()
+    pred = nn.forward(Iv)
+    report = {"epochs": sum(e[0] for e in epochs), "best_epoch": epochs[-1][1],
+              "epochs_per_round": [e[0] for e in epochs], "train_s":
+              time.perf_counter() - t0, "n_train": n_tr, "n_val": T - n_tr,
+              "train": _scores(pred[:n_tr], X_mhe[:n_tr], model.state_names()),
+              "val": _scores(pred[n_tr:], X_mhe[n_tr:], model.state_names())}
+    nn.history = {k: report[k] for k in ("epochs", "best_epoch", "n_train", "n_val")}
+    return nn, report
+
+
+def _fit(net: Any, cfg: TrainConfig, X: np.ndarray, Y: np.ndarray, Xv: np.ndarray,
+         Yv: np.ndarray) -> tuple[int, int]:
+    """Full-batch training with early stopping on the validation rows; keeps the best
+    weights. Returns (epochs run, best epoch)."""
+    import torch
+
+    from . import live
+
+    Xt, Yt = (torch.from_numpy(a.astype(np.float32)) for a in (X, Y))
+    Xv_t, Yv_t = (torch.from_numpy(a.astype(np.float32)) for a in (Xv, Yv))
+    step = _optimizer_step(net, cfg, Xt, Yt)
+    net.train()
+    best: tuple[float, int, dict[str, Any] | None] = (np.inf, 0, None)
     epoch = 0
     for epoch in range(cfg.max_epochs):
-        opt.zero_grad()
-        loss = torch.mean((net(Xt[:n_tr]) - Yt[:n_tr]) ** 2)
-        loss.backward()
-        opt.step()
+        step()
         with torch.no_grad():
-            val = float(torch.mean((net(Xt[n_tr:]) - Yt[n_tr:]) ** 2))
+            val = float(torch.mean((net(Xv_t) - Yv_t) ** 2))
         live.progress(epoch + 1, cfg.max_epochs, f"epoch {epoch + 1}: validation loss {val:.4g}")
         if val < best[0]:
             best = (val, epoch, {k: v.clone() for k, v in net.state_dict().items()})
@@ -223,14 +322,52 @@ def train(model: Model, U: np.ndarray, Z: np.ndarray, X_mhe: np.ndarray, x0: np.
     assert best[2] is not None
     net.load_state_dict(best[2])
     net.eval()
-    nn = NNMHE(model.name, model.state_names(), cfg.N, cfg.hidden, cfg.activation, norm, net)
-    pred = nn.forward(Iv)
-    report = {"epochs": epoch + 1, "best_epoch": best[1] + 1, "train_s":
-              time.perf_counter() - t0, "n_train": n_tr, "n_val": T - n_tr,
-              "train": _scores(pred[:n_tr], X_mhe[:n_tr], model.state_names()),
-              "val": _scores(pred[n_tr:], X_mhe[n_tr:], model.state_names())}
-    nn.history = {k: report[k] for k in ("epochs", "best_epoch", "n_train", "n_val")}
-    return nn, report
+    return epoch + 1, best[1] + 1
+
+
+def _optimizer_step(net: Any, cfg: TrainConfig, X: Any, Y: Any) -> Callable[[], None]:
+    """One full-batch epoch of the chosen optimiser on the training part."""
+    import torch
+
+    def closure() -> Any:
+        opt.zero_grad()
+        loss = torch.mean((net(X) - Y) ** 2)
+        loss.backward()
+        return loss
+
+    if cfg.optimizer == "lbfgs":
+        opt = torch.optim.LBFGS(net.parameters(), lr=1.0, max_iter=20, history_size=50,
+                                line_search_fn="strong_wolfe")
+        return lambda: opt.step(closure)
+    return _adam(net, cfg.lr, closure_loss=lambda: torch.mean((net(X) - Y) ** 2))
+
+
+def _adam(net: Any, lr: float, closure_loss: Callable[[], Any], b1: float = 0.9,
+          b2: float = 0.999, eps: float = 1e-8) -> Callable[[], None]:
+    """Plain Adam (Kingma & Ba, bias-corrected), the same update as ``torch.optim.Adam``
+    with its defaults; written out because the first ``torch.optim`` optimiser imports
+    ``torch._dynamo``, 5-20 s on this machine, longer than most trainings here."""
+    import torch
+
+    params = [p for p in net.parameters() if p.requires_grad]
+    m = [torch.zeros_like(p) for p in params]
+    v = [torch.zeros_like(p) for p in params]
+    t = [0]
+
+    def step() -> None:
+        for p in params:
+            p.grad = None
+        closure_loss().backward()
+        t[0] += 1
+        c1, c2 = 1 - b1 ** t[0], 1 - b2 ** t[0]
+        with torch.no_grad():
+            for p, mi, vi in zip(params, m, v, strict=True):
+                g = p.grad
+                mi.mul_(b1).add_(g, alpha=1 - b1)
+                vi.mul_(b2).addcmul_(g, g, value=1 - b2)
+                p.addcdiv_(mi, (vi / c2).sqrt_().add_(eps), value=-lr / c1)
+
+    return step
 
 
 def _scores(pred: np.ndarray, ref: np.ndarray, names: list[str]) -> dict[str, Any]:
@@ -242,8 +379,11 @@ def _scores(pred: np.ndarray, ref: np.ndarray, names: list[str]) -> dict[str, An
             "r2": dict(zip(names, r2.tolist(), strict=True))}
 
 
-def infer(nn: NNMHE, model: Model, U: np.ndarray, Z: np.ndarray, x0: np.ndarray) -> np.ndarray:
-    """Closed-loop estimates over a record: blocks of N+1 samples, one forward pass each."""
+def infer(nn: NNMHE, model: Model, U: np.ndarray, Z: np.ndarray, x0: np.ndarray,
+          clip: bool = False) -> np.ndarray:
+    """Closed-loop estimates over a record: blocks of N+1 samples, one forward pass each.
+    ``clip`` clips every estimate to the model's state bounds before it feeds a later prior
+    (keeps a stray estimate of a weakly observable parameter from derailing the loop)."""
     T, N = U.shape[0], nn.N
     X = np.empty((T, model.nx))
     Zf = _ffill(np.asarray(Z, dtype=float))
@@ -261,6 +401,8 @@ def infer(nn: NNMHE, model: Model, U: np.ndarray, Z: np.ndarray, x0: np.ndarray)
         prior[(ks - N - 1) < 0] = x0
         n = b1 - b0
         X[b0:b1] = nn.forward(np.hstack([prior[:n], zw[b0:b1], uw[b0:b1]]))
+        if clip:
+            X[b0:b1] = model.clip(X[b0:b1])
     return X
 
 
@@ -276,9 +418,7 @@ def run(model: Model, dataset: Any, config: Config, x0: np.ndarray | None = None
     Z = np.asarray(dataset.Z, dtype=float)
     setup = time.perf_counter() - t_setup
     t0 = time.perf_counter()
-    X = infer(nn, model, U, Z, x_init)
-    if config.clip_to_bounds:
-        X = model.clip(X)
+    X = infer(nn, model, U, Z, x_init, clip=config.clip_to_bounds)
     total = time.perf_counter() - t0
     Z_hat = np.asarray(model.H.map(len(X))(X.T, U.T)).T
     status = np.zeros(len(X), dtype=np.int64)
@@ -287,4 +427,5 @@ def run(model: Model, dataset: Any, config: Config, x0: np.ndarray | None = None
     return Trace(estimator="nnmhe", state_names=model.state_names(), x_hat=X,
                  residuals=Z - Z_hat, status=status, time_per_sample_s=total / len(X),
                  setup_s=setup,
-                 extra={"N": nn.N, "hidden": nn.hidden, "model_dir": config.model_dir})
+                 extra={"N": nn.N, "hidden": nn.hidden, "target": nn.target, "skip": nn.skip,
+                        "model_dir": config.model_dir})

@@ -9,23 +9,57 @@ Job options::
       train_fraction: 0.6157      # thesis: first 20 114 of 32 667 samples train
       target: SOC                 # the monitored state reported in the table
       mhe: {rho: [...], solver: gn}   # the teacher (N is taken from above)
-      train: {max_epochs: 3000, patience: 200, lr: 3.0e-3}
+      train: {max_epochs: 3000, patience: 200, lr: 3.0e-3, target: increment, skip: true}
+      variants:                   # extra trainings at one width, e.g. the earlier settings
+        - {label: "state target, no skip", neurons: 10, train: {target: state, skip: false}}
+      source:                     # import the registered dataset when it is missing
+        file: nasa_randomized_battery_rw26/RW26.mat   # under the shared datasets folder
+        format: nasa-rw
+        mapping: {preset: nnmhe-32667}
+      torch_threads: 1
 
 The record is the job's dataset (first noise level, base seed); x0 from the job's ``x0``.
-Writes ``results.json``, ``report.md`` and one model folder per width under ``models/``.
+``train`` defaults to the increment target with the linear skip path (``estimators/nnmhe.py``).
+The shared datasets folder is ``$ESTUNE_SHARED_DATASETS``, else ``../shared/datasets`` beside
+the repository. Writes ``results.json``, ``report.md`` and one model folder per width under
+``models/``.
 """
 
 from __future__ import annotations
 
 import json
+import os
 import time
-from pathlib import Path
+from pathlib import Path, PurePosixPath
 from typing import Any
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from .spec import JobError, JobSpec
+
+#: thesis Table 9.4 (NASA data, MATLAB, i7 2.6 GHz): neurons -> (s/sample, RMSE, R²)
+PUBLISHED_T94: dict[int, tuple[float, float, float]] = {
+    10: (0.0043, 3.4173e-4, 0.98466), 20: (0.0042, 4.8560e-4, 0.96903),
+    30: (0.0042, 4.3652e-4, 0.97497), 40: (0.0042, 10.8460e-4, 0.84548),
+    50: (0.0043, 6.7308e-3, 0.94049)}
+
+DEFAULT_TRAIN: dict[str, Any] = {"target": "increment", "skip": True}
+
+
+class SourceSpec(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    #: path relative to the shared datasets folder (no absolute paths, no '..')
+    file: str
+    format: str = "nasa-rw"
+    mapping: dict[str, Any] = Field(default_factory=dict)
+
+
+class VariantSpec(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    label: str
+    neurons: int = Field(10, ge=1, le=4096)
+    train: dict[str, Any] = Field(default_factory=dict)
 
 
 class NNMHEOptions(BaseModel):
@@ -36,10 +70,54 @@ class NNMHEOptions(BaseModel):
     target: str = "SOC"
     mhe: dict[str, Any] = Field(default_factory=dict)
     train: dict[str, Any] = Field(default_factory=dict)
+    variants: list[VariantSpec] = Field(default_factory=list)
+    source: SourceSpec | None = None
+    torch_threads: int = Field(1, ge=1, le=64)
+
+
+def shared_datasets_dir() -> Path:
+    env = os.environ.get("ESTUNE_SHARED_DATASETS")
+    if env:
+        return Path(env)
+    from .reproduce import repo_root
+
+    return repo_root().parent / "shared" / "datasets"
+
+
+def ensure_dataset(job: JobSpec, source: SourceSpec | None) -> None:
+    """Import the job's registered dataset from ``source`` if the registry lacks it; a clear
+    ``JobError`` when neither exists."""
+    from estune.data.registry import dataset_exists
+
+    name = job.dataset.name
+    if name is None or dataset_exists(name):
+        return
+    if source is None:
+        raise JobError(f"dataset.name: no dataset called {name!r}; import it first "
+                       "(estune datasets import FILE --name NAME --format nasa-rw --mapping "
+                       "SELECTION.json) or give options.source")
+    rel = PurePosixPath(source.file)
+    if rel.is_absolute() or ".." in rel.parts:
+        raise JobError("options.source.file: give a path inside the shared datasets folder "
+                       "(relative, without '..')")
+    root = shared_datasets_dir()
+    path = root / rel
+    if not path.is_file():
+        raise JobError(f"options.source.file: {source.file} not found under {root} (the real "
+                       "data is not part of the repository: put the NASA RW files there, set "
+                       "ESTUNE_SHARED_DATASETS, or import the dataset yourself)")
+    from estune.data.importer import DatasetImportError, import_file
+
+    try:
+        import_file(path, name, format=source.format, mapping=source.mapping)
+    except DatasetImportError as exc:
+        raise JobError(f"options.source: {exc}") from None
 
 
 def run_nnmhe_job(job: JobSpec, out_dir: Path | None, progress: Any = None,
                   executor: Any = None) -> list[dict[str, Any]]:
+    import torch
+
     from estune.estimators import mhe, nnmhe
 
     from .runner import _clean, atomic_write_text, build_dataset, build_model, draw_x0
@@ -47,8 +125,13 @@ def run_nnmhe_job(job: JobSpec, out_dir: Path | None, progress: Any = None,
     try:
         opts = NNMHEOptions.model_validate(job.options)
         mcfg = mhe.Config.model_validate({**opts.mhe, "N": opts.N, "estimator": "mhe"})
+        train_opts = {**DEFAULT_TRAIN, **opts.train}
+        for v in [opts.train] + [v.train for v in opts.variants]:
+            nnmhe.TrainConfig(N=opts.N, **{**train_opts, **v})
     except Exception as exc:
         raise JobError(f"options: {str(exc).splitlines()[-1]}") from None
+    torch.set_num_threads(opts.torch_threads)
+    ensure_dataset(job, opts.source)
     noise = job.noise[0] if job.noise else 0.0
     ds = build_dataset(job.dataset, noise, job.base_seed, job.limits.max_samples)
     model = build_model(job.model, ds)
@@ -63,76 +146,131 @@ def run_nnmhe_job(job: JobSpec, out_dir: Path | None, progress: Any = None,
         "noise": noise, "seed": job.base_seed,
         "metrics": {"time_per_sample_s": teacher.time_per_sample_s,
                     "failed_samples": teacher.failed_samples}}]
+    priors = nnmhe.priors_from_estimates(model, teacher.x_hat, ds.U, opts.N)
+    Iv = nnmhe.information_vectors(model, ds.U, ds.Z, priors, opts.N, x_init)
+    plan = [(f"n{h}", f"NNMHE {h} neurons", h, train_opts) for h in opts.neurons]
+    plan += [(f"variant{i}", v.label, v.neurons, {**train_opts, **v.train})
+             for i, v in enumerate(opts.variants)]
     rows = []
-    for h in opts.neurons:
+    for key, label, h, topts in plan:
         tcfg = nnmhe.TrainConfig(N=opts.N, hidden=h, train_fraction=opts.train_fraction,
-                                 **opts.train)
+                                 **topts)
         net, rep = nnmhe.train(model, ds.U, ds.Z, teacher.x_hat, x_init, tcfg)
-        priors = nnmhe.priors_from_estimates(model, teacher.x_hat, ds.U, opts.N)
-        Iv = nnmhe.information_vectors(model, ds.U, ds.Z, priors, opts.N, x_init)
-        net.forward(Iv[:10])  # warm up torch before timing
-        t0 = time.perf_counter()
-        net.forward(Iv)
-        batched = (time.perf_counter() - t0) / len(Iv)
-        t0 = time.perf_counter()
-        closed = nnmhe.infer(net, model, ds.U, ds.Z, x_init)
-        closed_s = (time.perf_counter() - t0) / len(Iv)
-        n_tr = rep["n_train"]
-        ref = teacher.x_hat[n_tr:, j]
-        cl_err = closed[n_tr:, j] - ref
-        cl_r2 = 1 - float(np.sum(cl_err**2) / max(np.sum((ref - ref.mean()) ** 2), 1e-300))
-        row = {"neurons": h, "time_batched_s": batched, "time_closed_loop_s": closed_s,
+        row = {"key": key, "label": label, "neurons": h, "variant": key.startswith("variant"),
+               "train_config": {k: topts.get(k) for k in ("target", "skip", "optimizer")},
+               **_timings(net, model, ds, Iv, x_init),
                "rmse_val": rep["val"]["rmse"][opts.target],
                "r2_val": rep["val"]["r2"][opts.target],
                "r2_train": rep["train"]["r2"][opts.target],
-               "rmse_val_closed_loop": float(np.sqrt(np.mean(cl_err**2))),
-               "r2_val_closed_loop": cl_r2, "epochs": rep["epochs"],
-               "train_s": rep["train_s"]}
+               "epochs": rep["epochs"], "train_s": rep["train_s"]}
+        closed = nnmhe.infer(net, model, ds.U, ds.Z, x_init, clip=True)
+        n_tr = rep["n_train"]
+        ref = teacher.x_hat[n_tr:, j]
+        cl_err = closed[n_tr:, j] - ref
+        row["rmse_val_closed_loop"] = float(np.sqrt(np.mean(cl_err**2)))
+        row["r2_val_closed_loop"] = 1 - float(np.sum(cl_err**2) /
+                                              max(np.sum((ref - ref.mean()) ** 2), 1e-300))
+        if h in PUBLISHED_T94 and not row["variant"]:
+            row["published"] = dict(zip(("time_per_sample_s", "rmse", "r2"),
+                                        PUBLISHED_T94[h], strict=True))
         rows.append(row)
-        records.append({"run_id": f"{job.job}-n{h}", "status": "ok", "estimator": "nnmhe",
-                        "label": f"NNMHE {h} neurons", "noise": noise, "seed": job.base_seed,
-                        "metrics": {"time_per_sample_s": batched,
+        records.append({"run_id": f"{job.job}-{key}", "status": "ok", "estimator": "nnmhe",
+                        "label": label, "noise": noise, "seed": job.base_seed,
+                        "metrics": {"time_per_sample_s": row["time_batched_s"],
                                     "rmse": {opts.target: row["rmse_val"]},
                                     "r2": {opts.target: row["r2_val"]}}})
         if out_dir is not None:
-            net.save(Path(out_dir) / "models" / f"n{h}",
+            net.save(Path(out_dir) / "models" / key,
                      extra={"train_config": tcfg.model_dump(), "mhe_config":
                             mcfg.model_dump(), "dataset": ds.name, "job": job.job})
     if out_dir is not None:
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
+        n_tr = int(round(opts.train_fraction * ds.T))
+        ref = teacher.x_hat[:, j]
         doc = {"job": job.job, "title": job.title, "kind": job.kind,
                "reproduces": job.reproduces, "spec": job.model_dump(mode="json"),
                "dataset": ds.name, "samples": ds.T, "target": opts.target,
+               "teacher_std": {"train": float(ref[:n_tr].std()),
+                               "val": float(ref[n_tr:].std())},
                "mhe": {"config": mcfg.model_dump(), "time_per_sample_s":
                        teacher.time_per_sample_s, "failed_samples": teacher.failed_samples},
                "table": rows, "runs": records}
+        if ds.X is not None and opts.target in ds.state_names:
+            truth = ds.X[:, ds.state_names.index(opts.target)]
+            ok = np.isfinite(truth)
+            doc["mhe"]["rmse_vs_reference"] = float(np.sqrt(np.mean((ref - truth)[ok] ** 2)))
         atomic_write_text(out / "results.json", json.dumps(_clean(doc), indent=1,
                                                        allow_nan=False))
-        (out / "report.md").write_text(_report(job, ds, opts, teacher, rows))
+        (out / "report.md").write_text(_report(job, ds, opts, teacher, doc))
     return records
 
 
+def _timings(net: Any, model: Any, ds: Any, Iv: np.ndarray, x_init: np.ndarray,
+             repeats: int = 5) -> dict[str, float]:
+    """Seconds per sample, best of ``repeats``: one batched forward pass over every
+    information vector, the closed loop (blocks of N+1) and one vector at a time."""
+    from estune.estimators import nnmhe
+
+    net.forward(Iv[:10])  # warm up torch before timing
+
+    def best(fn: Any, n: int) -> float:
+        ts = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            fn()
+            ts.append(time.perf_counter() - t0)
+        return min(ts) / n
+
+    single = Iv[:200]
+    return {"time_batched_s": best(lambda: net.forward(Iv), len(Iv)),
+            "time_closed_loop_s": best(lambda: nnmhe.infer(net, model, ds.U, ds.Z, x_init,
+                                                           clip=True), len(Iv)),
+            "time_single_s": best(lambda: [net.forward(single[i:i + 1])
+                                           for i in range(len(single))], len(single))}
+
+
+def _fmt_row(r: dict[str, Any]) -> str:
+    pub = r.get("published")
+    p = (f"{pub['time_per_sample_s']:.1e} | {pub['rmse']:.3e} | {pub['r2']:.5f}" if pub
+         else " | | ")
+    return (f"| {r['label']} | {r['time_batched_s']:.2e} | {r['time_single_s']:.2e} | "
+            f"{r['time_closed_loop_s']:.2e} | {r['rmse_val']:.3e} | {r['r2_val']:.5f} | "
+            f"{r['r2_train']:.5f} | {r['rmse_val_closed_loop']:.3e} | "
+            f"{r['r2_val_closed_loop']:.5f} | {r['epochs']} | {p} |")
+
+
 def _report(job: JobSpec, ds: Any, opts: NNMHEOptions, teacher: Any,
-            rows: list[dict[str, Any]]) -> str:
+            doc: dict[str, Any]) -> str:
     n_tr = int(round(opts.train_fraction * ds.T))
+    rows = doc["table"]
+    std = doc["teacher_std"]
+    mhe_ref = doc["mhe"].get("rmse_vs_reference")
     lines = [f"# {job.title or job.job}", "", job.description.strip(), "",
-             f"Dataset `{ds.name}`: {ds.T} samples; the first {n_tr} train, the rest "
-             f"validate. Teacher: MHE (N = {opts.N}, {teacher.extra.get('solver')}) at "
-             f"{teacher.time_per_sample_s:.3g} s/sample, {teacher.failed_samples} failed "
-             f"samples. Scores of {opts.target} against the MHE estimate. "
-             "\"batched\": one forward pass over all information vectors (the MHE's priors); "
-             "\"closed loop\": the estimator's own priors, blocks of N+1 samples.", "",
-             "| neurons | time/sample batched [s] | time/sample closed loop [s] | RMSE val | "
-             "R² val | R² train | R² val closed loop | epochs |",
-             "|---|---|---|---|---|---|---|---|"]
-    for r in rows:
-        lines.append(f"| {r['neurons']} | {r['time_batched_s']:.2e} | "
-                     f"{r['time_closed_loop_s']:.2e} | {r['rmse_val']:.3e} | "
-                     f"{r['r2_val']:.5f} | {r['r2_train']:.5f} | "
-                     f"{r['r2_val_closed_loop']:.5f} | {r['epochs']} |")
-    lines += ["", "Published (thesis Table 9.4, NASA data, MATLAB): 10 neurons best, R² 0.98466 "
-              "(train 0.99811), RMSE 3.4e-4, 4.3e-3 s/sample, MHSE ≈ 10× slower.", ""]
+             f"Regenerate: `.venv/bin/estune run jobs/{job.job}.yaml --out "
+             f"docs/results/{job.job}`.", "",
+             f"Dataset `{ds.name}`: {ds.T} samples of {ds.dt:g} s; the first {n_tr} train, the "
+             f"rest validate. Teacher: MHE (N = {opts.N}, {teacher.extra.get('solver')}, "
+             f"arrival {teacher.extra.get('arrival', 'fixed')}) at "
+             f"{teacher.time_per_sample_s:.3g} s/sample, {teacher.failed_samples} flagged "
+             "samples (those keep the bounded model prediction and stay in the training set)"
+             + (f"; its {opts.target} differs from the dataset's reference by "
+                f"{mhe_ref:.3g} RMS" if mhe_ref is not None else "") + ". "
+             f"Standard deviation of the teacher's {opts.target}: {std['train']:.3g} (train), "
+             f"{std['val']:.3g} (validation).", "",
+             f"Scores of {opts.target} against the MHE estimate on the validation part. Times "
+             "per sample: \"batched\" = one forward pass over all information vectors (priors "
+             "from the MHE, as in training); \"single\" = one information vector per call; "
+             "\"closed loop\" = the estimator itself (`nnmhe.infer`: priors from its own "
+             "clipped estimates, one forward pass per block of N+1 samples, model steps "
+             "included). Published: thesis Table 9.4 (MATLAB, i7 2.6 GHz).", "",
+             "| network | batched [s] | single [s] | closed loop [s] | RMSE val | R² val | "
+             "R² train | RMSE val closed loop | R² val closed loop | epochs | published "
+             "time [s] | published RMSE | published R² |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines += [_fmt_row(r) for r in rows]
+    lines += ["", f"MHE teacher on the same machine: {teacher.time_per_sample_s:.2e} s/sample "
+              "(compiled Gauss–Newton, one call for the whole record).", ""]
     if job.reproduces:
         lines += [f"Reproduces: {', '.join(job.reproduces)}.", ""]
     return "\n".join(lines)
