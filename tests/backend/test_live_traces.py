@@ -5,9 +5,12 @@ process pool (test_live_traces_dask.py repeats them on a Dask cluster)."""
 
 from __future__ import annotations
 
+import json
 import threading
 import time
 import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -147,24 +150,88 @@ def test_streams_only_the_slow_paths() -> None:
     assert not streams("mhe", {"solver": "gn"}) and not streams("ekf", {})
 
 
+def test_tail_publishes_whole_lines_in_order_and_a_retry_starts_over(tmp_path: Path) -> None:
+    from estune.estimators import live
+    from estune.execution.live_tail import LiveTail
+    from estune.execution.live_worker import JsonLines
+
+    got: list[tuple[str, dict[str, Any]]] = []
+    tail = LiveTail(tmp_path, lambda job, ev: got.append((job, ev)))
+    tail.watch("j1", [("r1", "MHE")])
+    tail.poll()  # no file yet: nothing
+    path = tail.job_dir("j1") / "r1.jsonl"
+    lines: list[dict[str, Any]] = []
+    ch = live.TraceChunker(lines.append, min_interval_s=0.0)
+    X = np.arange(20.0).reshape(10, 2)
+    ch.trace(4, 10, X, None, ["a", "b"])
+    ch.trace(10, 10, X, None, ["a", "b"])
+    path.parent.mkdir(parents=True)
+    text = "".join(json.dumps(x) + "\n" for x in lines)
+    cut = len(json.dumps(lines[0])) + 10  # the first line and part of the second
+    path.write_text(text[:cut])
+    tail.poll()
+    traces = [ev for _, ev in got if ev["type"] == "trace"]
+    assert [(e["start"], e["done"], e["seq"]) for e in traces] == [(0, 4, 1)]
+    with open(path, "a") as f:
+        f.write(text[cut:])
+    tail.poll()
+    traces = [ev for _, ev in got if ev["type"] == "trace"]
+    assert [(e["start"], e["done"], e["seq"]) for e in traces] == [(0, 4, 1), (4, 10, 2)]
+    snap = tail.snapshot("j1")["r1"]
+    assert snap["x_hat"] == [X[:, 0].tolist(), X[:, 1].tolist()] and snap["seq"] == 2
+    # a retry writes a fresh file (a new inode): the run starts over at sample 0
+    retry = JsonLines(path)
+    retry({"kind": "trace", **{k: v for k, v in lines[0].items() if k != "kind"}})
+    tail.poll()
+    assert got[-2][1]["start"] == 0 and got[-2][1]["seq"] == 3
+    assert tail.snapshot("j1")["r1"]["done"] == 4
+    retry.close()
+    tail.finish("j1", ["r1"])
+    assert tail.recording("j1", "r1") == (None, True)  # nobody asked while it ran
+    tail.forget_job("j1")
+    assert tail.snapshot("j1") == {} and not tail.job_dir("j1").exists()
+
+
 # ---- the service -------------------------------------------------------------------------------
-def _events_until_final(ws: Any, limit_s: float = 240) -> list[dict[str, Any]]:
+@contextmanager
+def serving(tmp_path: Path, **settings: Any) -> Iterator[tuple[str, Any]]:
+    """A real HTTP server (uvicorn in a thread) on a free loopback port: its /api base URL and
+    its settings."""
+    import socket
+
+    import uvicorn
+    from estune.api.app import create_app
+
+    s = make_settings(tmp_path, **settings)
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    server = uvicorn.Server(uvicorn.Config(create_app(s), host="127.0.0.1", port=port,
+                                           log_level="warning"))
+    thread = threading.Thread(target=server.run, daemon=True)
+    thread.start()
+    try:
+        deadline = time.monotonic() + 60
+        while not server.started and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert server.started, "the test server did not start"
+        yield f"http://127.0.0.1:{port}/api", s
+    finally:
+        server.should_exit = True
+        thread.join(timeout=30)
+
+
+def _recv(ws: Any) -> dict[str, Any]:
+    return json.loads(ws.recv(timeout=240))  # type: ignore[no-any-return]
+
+
+def _events_until_final(ws: Any) -> list[dict[str, Any]]:
     events = []
-    deadline = time.monotonic() + limit_s
-    while time.monotonic() < deadline:
-        ev = ws.receive_json()
+    while True:
+        ev = _recv(ws)
         events.append(ev)
         if ev["type"] == "status" and ev["status"] in ("succeeded", "failed", "cancelled"):
             return events
-    raise AssertionError("the job did not finish")
-
-
-def _stored_estimate(client: Any, job_id: str, run_id: str) -> dict[str, np.ndarray]:
-    from estune.store.traces import read_trace
-
-    svc = client.app.state.service
-    cols, _ = read_trace(Path(svc.artifacts.path(f"jobs/{job_id}/runs/{run_id}.parquet")))
-    return cols
 
 
 def _check_against_stored(chunks: list[dict[str, Any]], cols: dict[str, np.ndarray],
@@ -183,44 +250,65 @@ def _check_against_stored(chunks: list[dict[str, Any]], cols: dict[str, np.ndarr
     np.testing.assert_allclose(t, cols["t"][idx], rtol=0, atol=1e-9)
 
 
-def live_job_scenario(tmp_path: Path, **settings: Any) -> None:
-    """Submit the job; one client from the start, one joining mid-run; a viewer asking for
-    live.rrd mid-run; check everything against the stored results."""
-    from estune.api.app import create_app
-    from fastapi.testclient import TestClient
+def _watch_live_rrd(url: str, run_url: str, out: dict[str, Any]) -> None:
+    """A viewer's fetch of live.rrd: the whole body, the run's status when the first bytes
+    came, and the bytes received by then."""
+    import httpx
 
-    s = make_settings(tmp_path, **settings)
-    with TestClient(create_app(s)) as c:
-        job_id = c.post("/api/jobs", json={"yaml": LIVE_JOB}).json()["id"]
-        runs = c.get("/api/runs", params={"job_id": job_id}).json()
-        runs = runs.get("runs", runs) if isinstance(runs, dict) else runs
-        mhe_run = next(r for r in runs if r["estimator"] == "mhe")
-        rid = mhe_run["run_id"]
+    body = bytearray()
+    with httpx.stream("GET", url, timeout=240) as r:
+        out["status_code"], out["type"] = r.status_code, r.headers.get("content-type")
+        for part in r.iter_bytes():
+            if part and "first" not in out:
+                out["run_status"] = httpx.get(run_url, timeout=30).json()["status"]
+                out["first"] = bytes(body + part)
+            body += part
+    out["body"] = bytes(body)
+
+
+def live_job_scenario(tmp_path: Path, **settings: Any) -> None:
+    """Submit the job to a real server; one WebSocket client from the start, one joining
+    mid-run; a viewer fetching live.rrd mid-run; all checked against the stored results."""
+    import httpx
+    from estune.store.traces import read_trace
+    from websockets.sync.client import connect
+
+    with serving(tmp_path, **settings) as (base, s):
+        job_id = httpx.post(f"{base}/jobs", json={"yaml": LIVE_JOB}, timeout=60).json()["id"]
+        runs = httpx.get(f"{base}/runs", params={"job_id": job_id}, timeout=30).json()
+        rid = next(r["run_id"] for r in runs if r["estimator"] == "mhe")
+        full_id = f"{job_id}:{rid}"
+        events_url = base.replace("http://", "ws://") + f"/jobs/{job_id}/events"
         first: list[dict[str, Any]] = []
         late: list[dict[str, Any]] = []
         rrd: dict[str, Any] = {}
-        with c.websocket_connect(f"/api/jobs/{job_id}/events") as ws:
-            snap = ws.receive_json()
+        with connect(events_url) as ws:
+            snap = _recv(ws)
             assert snap["type"] == "snapshot" and "traces" in snap
-            first.extend(e for e in snap["traces"].values())
+            first.extend(snap["traces"].values())
             while sum(e["type"] == "trace" for e in first) < 2:
-                ev = ws.receive_json()
+                ev = _recv(ws)
                 assert not (ev["type"] == "run" and ev["run_id"] == rid), \
                     "the MHE run finished before two trace events arrived"
                 first.append(ev)
-            # a viewer opens the live recording while the run executes
-            viewer = threading.Thread(target=lambda: rrd.update(
-                r=c.get(f"/api/runs/{job_id}:{rid}/live.rrd")))
+            viewer = threading.Thread(target=_watch_live_rrd, args=(
+                f"{base}/runs/{full_id}/live.rrd", f"{base}/runs/{full_id}", rrd))
             viewer.start()
-            with c.websocket_connect(f"/api/jobs/{job_id}/events") as ws2:
-                snap2 = ws2.receive_json()
+            ekf_id = f"{job_id}:{next(r['run_id'] for r in runs if r['estimator'] == 'ekf')}"
+            ekf_rrd: dict[str, Any] = {}
+            ekf_viewer = threading.Thread(target=_watch_live_rrd, args=(
+                f"{base}/runs/{ekf_id}/live.rrd", f"{base}/runs/{ekf_id}", ekf_rrd))
+            ekf_viewer.start()
+            with connect(events_url) as ws2:
+                snap2 = _recv(ws2)
                 assert snap2["type"] == "snapshot"
                 hist = snap2["traces"][rid]
                 assert hist["start"] == 0 and 0 < hist["done"] < SAMPLES
                 late.append(hist)
                 late.extend(_events_until_final(ws2))
             first.extend(_events_until_final(ws))
-            viewer.join(timeout=120)
+            viewer.join(timeout=240)
+            ekf_viewer.join(timeout=240)
         mine = [e for e in first if e.get("run_id") == rid]
         kinds = [e["type"] for e in mine]
         run_at = kinds.index("run")
@@ -229,18 +317,29 @@ def live_job_scenario(tmp_path: Path, **settings: Any) -> None:
         assert any(e["type"] == "run_progress" for e in mine)
         # the EKF run is fast and batched: it does not stream
         assert not [e for e in first if e["type"] == "trace" and e["run_id"] != rid]
-        cols = _stored_estimate(c, job_id, rid)
-        _check_against_stored([e for e in mine if e["type"] == "trace"], cols, SAMPLES)
-        # the late client: history in its snapshot, then only new chunks (no repeats)
+        cols, _ = read_trace(s.artifacts_dir / f"jobs/{job_id}/runs/{rid}.parquet")
+        traces = [e for e in mine if e["type"] == "trace"]
+        _check_against_stored(traces, cols, SAMPLES)
+        # the late client: the history in its snapshot, then only new chunks (no repeats)
         _check_against_stored([e for e in late if e.get("run_id") == rid and
                                e["type"] == "trace"], cols, SAMPLES)
-        r = rrd["r"]
-        assert r.status_code == 200 and r.headers["content-type"] == "application/x-rerun"
-        _check_recording(r.content, tmp_path / "live.rrd", mine, cols)
+        # the viewer: bytes while the run executed, a prefix that already decodes, and at the
+        # end a recording of exactly the streamed samples
+        assert rrd["status_code"] == 200 and rrd["type"] == "application/x-rerun"
+        assert rrd["run_status"] == "running"
+        (tmp_path / "prefix.rrd").write_bytes(rrd["first"])
+        n_prefix = len(_scalars(tmp_path / "prefix.rrd")["/states/SOC/estimate"][0])
+        assert 0 < n_prefix < SAMPLES
+        _check_recording(rrd["body"], tmp_path / "live.rrd", traces, cols)
         # once final, live.rrd answers the finished recording
-        done = c.get(f"/api/runs/{job_id}:{rid}/live.rrd")
-        assert done.content == c.get(f"/api/runs/{job_id}:{rid}/recording.rrd").content
-        assert c.get(f"/api/runs/{job_id}:nothere/live.rrd").status_code == 404
+        done = httpx.get(f"{base}/runs/{full_id}/live.rrd", timeout=60)
+        assert done.content == httpx.get(f"{base}/runs/{full_id}/recording.rrd",
+                                         timeout=60).content
+        # a run that does not stream: live.rrd waited for it, then sent its recording
+        assert ekf_rrd["body"] == httpx.get(f"{base}/runs/{ekf_id}/recording.rrd",
+                                            timeout=60).content
+        assert httpx.get(f"{base}/runs/{job_id}:nothere/live.rrd",
+                         timeout=30).status_code == 404
         assert not (s.data_dir / "live" / job_id).exists()  # live files go with the job
 
 
@@ -260,15 +359,14 @@ def _scalars(path: Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
             vcol = next((n for n in names if n.endswith("Scalars:scalars")), None)
             if vcol is None or "time" not in names:
                 continue
-            tcol = rb.column("time")
-            t = tcol.cast(pa.int64()).to_numpy() / 1e9
+            t = rb.column("time").cast(pa.int64()).to_numpy() / 1e9
             v = np.array([x[0] for x in rb.column(vcol).to_pylist()], dtype=float)
             out.setdefault(str(chunk.entity_path), []).append((t, v))
     return {k: (np.concatenate([a for a, _ in parts]), np.concatenate([b for _, b in parts]))
             for k, parts in out.items()}
 
 
-def _check_recording(data: bytes, path: Path, events: list[dict[str, Any]],
+def _check_recording(data: bytes, path: Path, traces: list[dict[str, Any]],
                      cols: dict[str, np.ndarray]) -> None:
     path.write_bytes(data)
     series = _scalars(path)
@@ -276,59 +374,11 @@ def _check_recording(data: bytes, path: Path, events: list[dict[str, Any]],
     assert "/errors/SOC" not in series  # the live recording, not the finished one
     t, v = series["/states/SOC/estimate"]
     order = np.argsort(t, kind="stable")
-    t, v = t[order], v[order]
-    idx = _indices([e for e in events if e["type"] == "trace"])
-    np.testing.assert_allclose(t, cols["t"][idx], atol=1e-6)
-    np.testing.assert_allclose(v, cols["xhat:SOC"][idx], rtol=0, atol=1e-12)
+    idx = _indices(traces)
+    np.testing.assert_allclose(t[order], cols["t"][idx], atol=1e-6)
+    np.testing.assert_allclose(v[order], cols["xhat:SOC"][idx], rtol=0, atol=1e-12)
 
 
-@pytest.mark.timeout(300)
+@pytest.mark.timeout(400)
 def test_live_traces_of_a_slow_mhe_run_on_the_local_pool(tmp_path: Path) -> None:
     live_job_scenario(tmp_path, workers=1)
-
-
-@pytest.mark.timeout(300)
-def test_live_rrd_arrives_and_decodes_while_the_run_executes(tmp_path: Path) -> None:
-    """Through a real HTTP server: the first bytes of live.rrd come while the run is still
-    running, and that prefix already decodes to the samples streamed so far."""
-    import socket
-
-    import httpx
-    import uvicorn
-    from estune.api.app import create_app
-
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        port = sock.getsockname()[1]
-    server = uvicorn.Server(uvicorn.Config(create_app(make_settings(tmp_path, workers=1)),
-                                           host="127.0.0.1", port=port, log_level="warning"))
-    thread = threading.Thread(target=server.run, daemon=True)
-    thread.start()
-    base = f"http://127.0.0.1:{port}/api"
-    try:
-        deadline = time.monotonic() + 30
-        while not server.started and time.monotonic() < deadline:
-            time.sleep(0.05)
-        job_id = httpx.post(f"{base}/jobs", json={"yaml": LIVE_JOB}, timeout=30).json()["id"]
-        runs = httpx.get(f"{base}/runs", params={"job_id": job_id}, timeout=30).json()
-        rid = next(r["id"] for r in runs if r["estimator"] == "mhe")
-        received = bytearray()
-        status_at_first = None
-        with httpx.stream("GET", f"{base}/runs/{rid}/live.rrd", timeout=120) as r:
-            assert r.status_code == 200
-            assert r.headers["content-type"] == "application/x-rerun"
-            for part in r.iter_bytes():
-                if status_at_first is None and part:
-                    status_at_first = httpx.get(f"{base}/runs/{rid}", timeout=30).json()["status"]
-                    prefix = tmp_path / "prefix.rrd"
-                    prefix.write_bytes(received + part)
-                    n_prefix = len(_scalars(prefix)["/states/SOC/estimate"][0])
-                received += part
-        assert status_at_first == "running"
-        full = tmp_path / "full.rrd"
-        full.write_bytes(bytes(received))
-        n_full = len(_scalars(full)["/states/SOC/estimate"][0])
-        assert 0 < n_prefix < n_full == SAMPLES  # 1000 samples: stride 1, every sample
-    finally:
-        server.should_exit = True
-        thread.join(timeout=30)

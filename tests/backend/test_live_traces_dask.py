@@ -16,6 +16,6 @@ pytestmark = [pytest.mark.dask,
                                  "(.ci/run starts a Dask scheduler and two workers)")]
 
 
-@pytest.mark.timeout(300)
+@pytest.mark.timeout(400)
 def test_live_traces_of_a_slow_mhe_run_on_dask(tmp_path: Path) -> None:
     live_job_scenario(tmp_path, dask_address=ADDRESS)
