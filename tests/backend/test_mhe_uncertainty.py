@@ -26,11 +26,11 @@ def _kalman(data, Qp):
 
 @pytest.mark.parametrize("name", list(SOLVERS))
 def test_mhe_with_ekf_arrival_is_the_kalman_filter_on_a_linear_gaussian_model(linear, name):
-    """Exact dynamics, Q = R⁻¹, P = P0⁻¹, ``arrival: ekf`` with no process noise: the MHE
+    """Exact dynamics, Q = R⁻¹, P = P0⁻¹, ``arrival: ekf_filtered``, no process noise: the MHE
     estimate and its standard deviation are the Kalman filter's."""
     m, d = linear
     kf = _kalman(linear, [0.0, 0.0, 0.0])
-    cfg = mhe.Config(N=6, P=[1 / v for v in P0], Q=[1 / v for v in R], arrival="ekf",
+    cfg = mhe.Config(N=6, P=[1 / v for v in P0], Q=[1 / v for v in R], arrival="ekf_filtered",
                      arrival_Q=[0.0, 0.0, 0.0], x0=[0.0, 0.0, 0.0], jit=False,
                      **SOLVERS[name])
     tr = mhe.run(m, d, cfg)
@@ -47,7 +47,7 @@ def test_with_process_noise_terms_too(linear, name):
     m, d = linear
     Qp = [1e-3, 1e-3, 1e-4]
     kf = _kalman(linear, Qp)
-    cfg = mhe.Config(N=6, P=[1 / v for v in P0], Q=[1 / v for v in R], arrival="ekf",
+    cfg = mhe.Config(N=6, P=[1 / v for v in P0], Q=[1 / v for v in R], arrival="ekf_filtered",
                      arrival_Q=Qp, process_weight=[1 / v for v in Qp], x0=[0.0, 0.0, 0.0],
                      **SOLVERS[name])
     tr = mhe.run(m, d, cfg)
@@ -57,12 +57,12 @@ def test_with_process_noise_terms_too(linear, name):
 
 
 def test_smoothed_prior_mean_is_not_the_kalman_filter(linear):
-    """``ekf_smoothed`` (prior mean from the previous window's smoothed estimate) counts the
+    """``ekf`` (prior mean from the previous window's smoothed estimate) counts the
     window's data twice: a different estimate, so the test above can fail."""
     m, d = linear
     kf = _kalman(linear, [0.0, 0.0, 0.0])
     cfg = mhe.Config(N=6, P=[1 / v for v in P0], Q=[1 / v for v in R],
-                     arrival="ekf_smoothed", arrival_Q=[0.0, 0.0, 0.0], x0=[0.0, 0.0, 0.0],
+                     arrival="ekf", arrival_Q=[0.0, 0.0, 0.0], x0=[0.0, 0.0, 0.0],
                      solver="gn", jit=False)
     assert np.abs(mhe.run(m, d, cfg).x_hat - kf.x_hat).max() > 1e-3
 
@@ -78,7 +78,7 @@ def test_two_sigma_bands_cover_the_battery_truth():
     d = simulate("battery-soc", seed=2, noise=0.0003, duration=10.0 * 2999)
     m = get_model("battery")
     sigma = d.provenance["noise_std"]["U_t"]
-    cfg = mhe.Config(N=20, P=[1e4, 1e4, 1e4, 1e4, 1e-6], Q=[1 / sigma**2], arrival="ekf",
+    cfg = mhe.Config(N=20, P=[1e4, 1e4, 1e4, 1e4, 1e-6], Q=[1 / sigma**2], arrival="ekf_filtered",
                      arrival_Q=[1e-8, 1e-11, 1e-8, 1e-8, 1.0], solver="gn",
                      x0=[0.0, 0.9, 0.05, 0.05, 500.0])
     tr = mhe.run(m, d, cfg)
@@ -162,7 +162,7 @@ def test_battery_3000_samples_with_nan_and_outlier(tmp_path):
     d = simulate("battery-soc", seed=2, noise=0.0003, duration=10.0 * 2999)
     m = get_model("battery")
     sigma = d.provenance["noise_std"]["U_t"]
-    cfg = mhe.Config(N=20, P=[1e4, 1e4, 1e4, 1e4, 1e-6], Q=[1 / sigma**2], arrival="ekf",
+    cfg = mhe.Config(N=20, P=[1e4, 1e4, 1e4, 1e4, 1e-6], Q=[1 / sigma**2], arrival="ekf_filtered",
                      arrival_Q=[1e-8, 1e-11, 1e-8, 1e-8, 1.0], solver="gn",
                      x0=[0.0, 0.9, 0.05, 0.05, 500.0], outlier_gate=25.0)
     clean = mhe.run(m, d, cfg)

@@ -5,19 +5,19 @@ The arrival term ``‖x̂_{k−N} − x̄_{k−N}‖²_P`` summarises the data t
 - ``arrival: fixed`` (the thesis): the prior is the prediction ``x̄_{k−N} = F(x̂_{k−N−1|k−1},
   u_{k−N−1})`` from the first state of the previous window (its smoothed estimate), weighted
   by the fixed ρ or P.
-- ``arrival: ekf``: prior mean and weight are carried by an extended Kalman filter along the
-  samples that leave the window: one update with the measurement that just left (sample
-  k−N−1) and one prediction per sample, so ``x̄`` and ``P = Π⁻¹`` are the filter's prediction
-  of sample k−N from z_0 … z_{k−N−1}, and no measurement is counted twice. The Jacobians are
-  taken at the MHE's smoothed estimate of that sample (a better linearisation point than the
-  filter's own prediction; the same for a linear model). For a linear model with Gaussian
-  noise (Q = R⁻¹, exact dynamics, ``arrival_Q`` the process noise), the MHE estimate and its
-  covariance are then the Kalman filter's (``tests/backend/test_mhe_uncertainty.py``).
-- ``arrival: ekf_smoothed``: the weight from the same EKF covariance recursion, but the prior
-  mean as with ``fixed`` (the prediction from the previous window's smoothed estimate). That
-  counts the window's data twice (in the prior mean and again in the window), so it is not
-  the Kalman filter for a linear model and its x_std is optimistic; on drifting parameters it
-  follows the drift faster. (It was ``ekf`` before the filtered mean was added.)
+- ``arrival: ekf``: the weight ``P = Π⁻¹`` from an EKF covariance recursion along the samples
+  that leave the window (one update with the measurement that just left, one prediction per
+  sample, Jacobians at the MHE's smoothed estimate of that sample); the prior mean as with
+  ``fixed`` (the prediction from the previous window's smoothed estimate). That counts the
+  window's data twice (in the prior mean and again in the window): not the Kalman filter for a
+  linear model, and its x_std is optimistic.
+- ``arrival: ekf_filtered``: prior mean and weight both carried by that EKF (the update also
+  moves the mean, linearised about the smoothed estimate), so ``x̄`` and ``Π`` are the
+  filter's prediction of sample k−N from z_0 … z_{k−N−1} and no measurement counts twice.
+  For a linear model with Gaussian noise (Q = R⁻¹, ``arrival_Q`` the process noise, exact
+  dynamics or W = arrival_Q⁻¹) the MHE estimate and its covariance are the Kalman filter's
+  (``tests/backend/test_mhe_uncertainty.py``); its x_std covers the truth ≈ 95 % of the time
+  on the simulated battery with ``arrival_Q`` sized to the parameter drift.
 
 Everything here is symbolic so that the compiled Gauss–Newton path can inline it and the
 NLP path can call it as one compiled function per sample.
@@ -69,7 +69,7 @@ def ekf_arrival_step(fns: ModelFunctions, Qa: Any, Ra: Any, Pi: Any, xa: Any,
 
 def window_prior(fns: ModelFunctions, win: WindowSymbols, X_prev: Any, Pi: Any,
                  x0: Any, P0: Any, ekf: bool, Qa: Any = None, Ra: Any = None,
-                 xa: Any = None, smoothed_mean: bool = False) -> tuple[Any, Any, Any, Any]:
+                 xa: Any = None, smoothed_mean: bool = True) -> tuple[Any, Any, Any, Any]:
     """Warm start, arrival prior and arrival weight of the window at sample k, from the
     previous window's solution ``X_prev`` (nx×(N+1)) and, for the EKF arrival, the previous
     window's prior ``(xa, Π)``.

@@ -76,11 +76,11 @@ class Config(EstimatorConfig):
     #: weight W of process-noise terms ‖w_i‖²_W (x_{i+1} = f + w_i); None = exact dynamics
     process_weight: MatrixSpec | None = None
     #: arrival cost: fixed (P or ρ, prior from the previous window's smoothed estimate),
-    #: ekf (prior mean and weight carried by an EKF over the samples that left the window:
-    #: the Kalman filter for a linear model) or ekf_smoothed (EKF weight, smoothed prior
-    #: mean; see ``arrival``)
-    arrival: Literal["fixed", "ekf", "ekf_smoothed"] = "fixed"
-    #: EKF arrival: process-noise covariance (required with ``arrival: ekf``/``ekf_smoothed``)
+    #: ekf (weight from an EKF covariance recursion, smoothed prior mean) or ekf_filtered
+    #: (prior mean and weight carried by that EKF: the Kalman filter for a linear model);
+    #: see ``estimators/arrival.py``
+    arrival: Literal["fixed", "ekf", "ekf_filtered"] = "fixed"
+    #: EKF arrival: process-noise covariance (required with ``arrival: ekf``/``ekf_filtered``)
     arrival_Q: MatrixSpec | None = None
     #: EKF arrival: measurement-noise covariance; default the inverse of Q
     arrival_R: MatrixSpec | None = None

@@ -210,7 +210,7 @@ def build_step(fns: ModelFunctions, cfg: Config, w: Weights) -> ca.Function:
     win = WindowSymbols(N, nx, fns.nu, nz, sym=ca.MX, row=mrow)
     mXg, mxbar, mP, mPin = window_prior(fns, win, mX, mPi, mx0, mP0, cfg.arrival != "fixed",
                                         mQa, mRa, mxa,
-                                        smoothed_mean=cfg.arrival == "ekf_smoothed")
+                                        smoothed_mean=cfg.arrival != "ekf_filtered")
     lo = fns.lower if cfg.bounds else np.full(nx, -np.inf)
     hi = fns.upper if cfg.bounds else np.full(nx, np.inf)
     X = _project(mXg, lo, hi)

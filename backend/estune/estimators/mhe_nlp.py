@@ -185,7 +185,7 @@ def prior_function(fns: ModelFunctions, win: WindowSymbols, cfg: Config,
     P0 = ca.SX.sym("P0", nx, nx)
     xa = ca.SX.sym("xa", nx)
     out = window_prior(fns, win, X_prev, Pi, x0, P0, cfg.arrival != "fixed", w.Qa, w.Ra, xa,
-                       smoothed_mean=cfg.arrival == "ekf_smoothed")
+                       smoothed_mean=cfg.arrival != "ekf_filtered")
     return ca.Function("prior", [X_prev, Pi, win.vec, x0, P0, xa], list(out))
 
 
