@@ -146,8 +146,9 @@ def test_streams_only_the_slow_paths() -> None:
     from estune.estimators.live import streams
 
     assert streams("mhe", {"solver": "ipopt"}) and streams("mhe", {})
-    assert streams("mhe", {"solver": "sqp"}) and streams("nnmhe", {"model_dir": "x"})
+    assert streams("mhe", {"solver": "sqp"}) and streams("mhe", {"solver": "fatrop"})
     assert not streams("mhe", {"solver": "gn"}) and not streams("ekf", {})
+    assert not streams("nnmhe", {"model_dir": "x"})  # inference: one pass per block
 
 
 def test_tail_publishes_whole_lines_in_order_and_a_retry_starts_over(tmp_path: Path) -> None:

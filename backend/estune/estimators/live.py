@@ -67,13 +67,11 @@ def using(sink: Sink | None) -> Iterator[Sink | None]:
         _SINK.reset(token)
 
 
-# only runs slow enough to watch stream: the others finish in milliseconds and are batched
-# over realisations through CasADi map, which running them one by one would undo
+# only runs slow enough to watch stream: the others (EKF/UKF, gn MHE, NNMHE inference) finish
+# in milliseconds and are batched over realisations, which running them one by one would undo
 def streams(estimator: str, config: Mapping[str, Any]) -> bool:
-    """Whether a run of this estimator and config reports live (see the module docstring)."""
-    if estimator == "mhe":
-        return str(config.get("solver", "ipopt")) != "gn"  # gn: one compiled mapaccum
-    return estimator == "nnmhe"
+    """Whether a job run of this estimator and config reports live (one solve per sample)."""
+    return estimator == "mhe" and str(config.get("solver", "ipopt")) != "gn"
 
 
 def finite_list(a: np.ndarray) -> list[float | None]:

@@ -93,22 +93,28 @@ class LiveTail:
                 if r is None:
                     self._runs[key] = _RunTail(job_id, run_id, label,
                                                self.job_dir(job_id) / f"{run_id}.jsonl")
-                else:
-                    r.watching, r.ended = True, False
+                elif not r.watching:  # re-queued (a lost worker): a new attempt, new files
+                    r.watching, r.ended, r.closed, r.recording = True, False, False, None
 
     def finish(self, job_id: str, run_ids: list[str]) -> None:
-        """The task of these runs returned: read their last lines, stop tailing them."""
+        """The task of these runs returned: read their last lines, stop tailing them and drop
+        their merged chunks (a finished run has its stored trace). Never raises: the manager
+        stores the results right after."""
         with self._lock:
             for run_id in run_ids:
                 r = self._runs.get((job_id, run_id))
-                if r is not None and r.watching:
+                if r is None or not r.watching:
+                    continue
+                try:
                     self._read(r)
-                    r.watching = False
-                    self._close_file(r)
-                    self._close_recording(r)
+                except Exception:
+                    log.exception("live: last read of %s failed", r.path)
+                r.watching, r.merged = False, None
+                self._close_file(r)
+                self._close_recording(r)
 
     def forget_job(self, job_id: str) -> None:
-        """The job is final: drop its state and files."""
+        """The job is final: drop its state and files (never raises)."""
         with self._lock:
             for key in [k for k in self._runs if k[0] == job_id]:
                 r = self._runs.pop(key)
@@ -118,7 +124,8 @@ class LiveTail:
 
     # ---- what clients read -------------------------------------------------------------------
     def snapshot(self, job_id: str) -> dict[str, dict[str, Any]]:
-        """``{run_id: one trace event of every chunk so far}`` (copies)."""
+        """``{run_id: one trace event of every chunk so far}`` of the runs still running
+        (copies)."""
         out: dict[str, dict[str, Any]] = {}
         with self._lock:
             for (jid, run_id), r in self._runs.items():
