@@ -193,6 +193,27 @@ def test_tail_publishes_whole_lines_in_order_and_a_retry_starts_over(tmp_path: P
     assert tail.snapshot("j1") == {} and not tail.job_dir("j1").exists()
 
 
+def test_a_whole_job_kind_streams_as_run_job(tmp_path: Path) -> None:
+    """A window sweep with IPOPT runs as one unit: each of its MHE runs streams under the
+    run id "job" and starts over at sample 0."""
+    from estune.execution.tasks import run_whole_job
+
+    spec = {"job": "live-sweep", "kind": "window_sweep", "model": {"name": "battery"},
+            "dataset": {"simulate": "battery-soc", "options": {"duration": 10.0 * 79}},
+            "noise": [0.0003], "realisations": 1, "metrics": {"variables": ["SOC"]},
+            "options": {"windows": [2, 3], "mhe": {**MHE_CFG, "N": 2}}}
+    out = run_whole_job(spec, data_dir=str(tmp_path / "data"), live_dir=str(tmp_path / "live"))
+    assert len(out["records"]) == 2
+    lines = [json.loads(x) for x in (tmp_path / "live" / "job.jsonl").read_text().splitlines()]
+    traces = [x for x in lines if x["kind"] == "trace"]
+    starts = [i for i, x in enumerate(traces) if x["start"] == 0]
+    assert len(starts) == 2  # two MHE runs, each from sample 0
+    for a, b in zip(starts, [*starts[1:], len(traces)], strict=True):
+        assert traces[b - 1]["done"] == 80
+        np.testing.assert_array_equal(_indices(traces[a:b]), np.arange(80))
+    assert lines[-1] == {"kind": "end"}
+
+
 # ---- the service -------------------------------------------------------------------------------
 @contextmanager
 def serving(tmp_path: Path, **settings: Any) -> Iterator[tuple[str, Any]]:
