@@ -196,6 +196,9 @@ def test_real_answers_validate_against_their_declared_schemas(tmp_path: Path,
                                               "config": EKF_BATTERY})).json()
         check(c.get("/api/tunings"))
         check(c.get(f"/api/tunings/{t['id']}"))
+        check(c.get("/api/tuning"))
+        for cfg in (EKF_BATTERY, {"estimator": "mhe", "solver": "ipopt"}):
+            check(c.post("/api/exports/check", json={"config": cfg}))
 
         job = _wait_final(c, job_id)
         assert job["status"] == "succeeded", job
