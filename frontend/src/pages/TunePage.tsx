@@ -9,6 +9,7 @@ import { useQueryState } from "../router";
 import { EstimatorCard, configFor, type Column, type RunState } from "../tune/EstimatorCard";
 import { MetricsTable } from "../tune/MetricsTable";
 import { MonteCarloButton } from "../tune/MonteCarlo";
+import { TuningPanel } from "../tune/TuningPanel";
 import { presetsFromJobs, presetsFromTunings } from "../tune/presets";
 import {
   isParameterState,
@@ -248,6 +249,8 @@ export function TunePage() {
               Add estimator ({columns.length}/{MAX_COLUMNS})
             </button>
             <MonteCarloButton model={model.name} columns={columns} examples={examples.data ?? []} />
+            <TuningPanel columns={columns} model={model} dataset={datasetName} hasTruth={Boolean(ds?.has_truth)}
+              onApply={(nc) => setColumns((cs) => cs.map((x) => (x.id === nc.id ? nc : x)))} />
           </>
         )}
       </aside>

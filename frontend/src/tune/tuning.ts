@@ -1,0 +1,185 @@
+// Auto-tune on the Tune page: the request that starts a study from an estimator card, the
+// study view the panel polls (GET /api/tuning/{study}), and the pure steps between them.
+import { api } from "../api/client";
+import type { ConfigValue } from "../forms/SchemaForm";
+import type { Column } from "./EstimatorCard";
+
+export type ObjectiveKind = "armse" | "residual_rmse" | "nis" | "whiteness";
+
+export interface TrialRow {
+  number: number;
+  state: string;
+  value: number | null;
+  time_per_sample_s: number | null;
+  params: Record<string, unknown>;
+  base: boolean;
+  error?: string | null;
+}
+
+export interface HistoryPoint {
+  number: number;
+  value: number;
+  best: number;
+}
+
+export interface ImportanceRow {
+  param: string;
+  importance: number;
+}
+
+export interface StudyJob {
+  id: string;
+  status: string;
+  error: string | null;
+  cancel_requested?: boolean;
+}
+
+export interface StudyView {
+  study: string;
+  directions: string[];
+  counts: Record<string, number>;
+  finished: number;
+  trials: TrialRow[];
+  history: HistoryPoint[];
+  best: {
+    number: number;
+    value: number;
+    time_per_sample_s: number | null;
+    params: Record<string, unknown>;
+    config: ConfigValue | null;
+    config_reason: string | null;
+  } | null;
+  pareto: TrialRow[] | null;
+  importances: { available: boolean; values: ImportanceRow[]; reason: string | null };
+  job: StudyJob | null;
+  n_trials_target: number | null;
+  objective?: { kind?: string } | null;
+}
+
+export interface StartForm {
+  columnId: string;
+  objective: ObjectiveKind;
+  nTrials: number;
+  spread: number;
+  pareto: boolean;
+  /** entries kept at the card's current value, e.g. "Q[1]" */
+  fixed: string[];
+}
+
+export const OBJECTIVES: { kind: ObjectiveKind; label: string; truth: boolean; axis: string }[] = [
+  { kind: "armse", label: "ARMSE against the truth", truth: true, axis: "ARMSE ÷ start's [–]" },
+  { kind: "residual_rmse", label: "output residual RMSE", truth: false, axis: "residual RMSE ÷ start's [–]" },
+  { kind: "nis", label: "NIS consistency (χ² band)", truth: false, axis: "|in χ² band − 95 %| [–]" },
+  { kind: "whiteness", label: "innovation whiteness", truth: false, axis: "1 − white lags [–]" },
+];
+
+export const FINAL_STATES = new Set(["succeeded", "failed", "cancelled"]);
+
+export interface Entry {
+  /** the key the API's overrides use: "Q[1]" or "N" */
+  key: string;
+  label: string;
+  value: number;
+}
+
+/**
+ * The entries of a config that the study can search (what the server's space is made of):
+ * positive numbers of diagonal covariances/weights and positive numeric fields; never x0.
+ */
+export function tunableEntries(config: ConfigValue, names: { states: string[]; outputs: string[] }): Entry[] {
+  const out: Entry[] = [];
+  for (const [field, v] of Object.entries(config)) {
+    if (field === "estimator" || field === "x0") continue;
+    if (typeof v === "number" && Number.isFinite(v) && v > 0) out.push({ key: field, label: field, value: v });
+    if (!Array.isArray(v) || !v.every((x) => typeof x === "number")) continue;
+    const vars = field === "R" ? names.outputs : v.length === names.states.length ? names.states : v.length === names.outputs.length ? names.outputs : [];
+    (v as number[]).forEach((x, i) => {
+      if (Number.isFinite(x) && x > 0) out.push({ key: `${field}[${i}]`, label: `${field} ${vars[i] ?? `#${i + 1}`}`, value: x });
+    });
+  }
+  return out;
+}
+
+/** The POST /api/tuning body for a card and the panel's choices. */
+export function startBody(
+  form: StartForm,
+  column: Column,
+  dataset: string,
+  model: string,
+  entries: Entry[],
+): Record<string, unknown> {
+  const overrides: Record<string, { fixed: number }> = {};
+  for (const e of entries) if (form.fixed.includes(e.key)) overrides[e.key] = { fixed: e.value };
+  return {
+    dataset,
+    model,
+    estimator: column.estimator,
+    base: column.config,
+    overrides,
+    spread: form.spread,
+    objective: { kind: form.objective, time_per_sample: form.pareto },
+    n_trials: form.nTrials,
+  };
+}
+
+/** x, trial values and running best for a log-y plot: non-positive values cannot be drawn. */
+export function historySeries(history: HistoryPoint[]): [number[], (number | null)[], (number | null)[]] {
+  const pos = (v: number) => (Number.isFinite(v) && v > 0 ? v : null);
+  return [history.map((h) => h.number), history.map((h) => pos(h.value)), history.map((h) => pos(h.best))];
+}
+
+/** The running best of complete trials in trial order (what the history's `best` is). */
+export function runningBest(trials: TrialRow[]): HistoryPoint[] {
+  let best = Infinity;
+  return trials
+    .filter((t) => t.state === "COMPLETE" && t.value !== null && Number.isFinite(t.value))
+    .sort((a, b) => a.number - b.number)
+    .map((t) => {
+      best = Math.min(best, t.value as number);
+      return { number: t.number, value: t.value as number, best };
+    });
+}
+
+/** Importances largest first (ties by name) with each bar's width in % of the largest. */
+export function importanceBars(rows: ImportanceRow[]): (ImportanceRow & { width: number })[] {
+  const sorted = [...rows].sort((a, b) => b.importance - a.importance || a.param.localeCompare(b.param));
+  const top = sorted[0]?.importance ?? 0;
+  return sorted.map((r) => ({ ...r, width: top > 0 ? (100 * r.importance) / top : 0 }));
+}
+
+/**
+ * The card with the best config put into its settings: every key of the study's config
+ * replaces the card's, keys the study does not know stay; another estimator type is refused.
+ */
+export function applyBest(column: Column, config: ConfigValue): Column {
+  const est = config.estimator;
+  if (typeof est === "string" && est !== column.estimator) {
+    throw new Error(`estimator: the best config is for ${est}, the card runs ${column.estimator}`);
+  }
+  const next: ConfigValue = { ...column.config };
+  for (const [k, v] of Object.entries(config)) next[k] = Array.isArray(v) ? [...v] : v;
+  return { ...column, config: next };
+}
+
+/** "12 / 30 trials" with the state breakdown the count hides. */
+export function progressText(view: StudyView): string {
+  const target = view.n_trials_target ?? view.trials.length;
+  const extra = (["PRUNED", "FAIL"] as const).filter((s) => view.counts[s]).map((s) => `${view.counts[s]} ${s === "FAIL" ? "failed" : "pruned"}`);
+  return `${view.finished} / ${target} trials${extra.length ? ` (${extra.join(", ")})` : ""}`;
+}
+
+// ---- API calls (typed by the generated schema; answers read through the views above) ------
+
+export async function startStudy(body: Record<string, unknown>): Promise<{ study: string; job: StudyJob }> {
+  const res = await api.post("/api/tuning", { body: body as never });
+  return res as unknown as { study: string; job: StudyJob };
+}
+
+export async function fetchStudy(study: string, signal?: AbortSignal): Promise<StudyView> {
+  const res = await api.get("/api/tuning/{study}", { path: { study }, signal });
+  return res as unknown as StudyView;
+}
+
+export async function cancelJob(jobId: string): Promise<void> {
+  await api.post("/api/jobs/{job_id}/cancel", { path: { job_id: jobId } });
+}

@@ -1,0 +1,101 @@
+// Auto-tune end to end: on the bundled battery data, a deliberately poor EKF setting (R three
+// decades too high) is tuned by a 10-trial study run as a job; the trial count grows to done,
+// "Apply best" puts the best config into the card's sliders and the quick run's metrics change.
+import assert from "node:assert/strict";
+import { after, before, test } from "node:test";
+import path from "node:path";
+import { ARTIFACTS, batteryDataset, screenshot, startBrowser, startServer } from "./harness.mjs";
+
+let server;
+let browser;
+let dataset;
+
+before(async () => {
+  server = await startServer();
+  browser = await startBrowser({ width: 1366, height: 1000 });
+  dataset = await batteryDataset(server);
+});
+
+after(async () => {
+  await browser?.close();
+  await server?.stop();
+});
+
+const N_TRIALS = 10;
+
+test("Tune: auto-tune an EKF card, watch the trials, apply the best config", async (t) => {
+  t.diagnostic(dataset.note);
+  const { page, problems } = await browser.newPage();
+  try {
+    await page.goto(`${server.url}/#/tune?dataset=${dataset.name}&model=battery`);
+    await page.waitForSelector('[data-testid="metrics-table"]', { timeout: 180_000 });
+    const metric = page.locator('[data-testid="metrics-table"] td[data-metric="res:U_t"]').first();
+    const rBox = page.locator('[data-testid="ekf-R-0"] input[type="text"]');
+
+    // a poor starting point: R up three decades (one slider step per key press)
+    await page.locator('[data-testid="ekf-R-0"] input[type="range"]').focus();
+    for (let i = 0; i < 60; i++) await page.keyboard.press("ArrowRight");
+    await page.waitForFunction(() => !document.querySelector('[data-testid="run-status"] .busy'));
+    await page.waitForTimeout(500);
+    await page.waitForFunction(() => !document.querySelector('[data-testid="run-status"] .busy'));
+    const rBefore = Number(await rBox.inputValue());
+    const metricBefore = await metric.textContent();
+
+    const panel = page.getByTestId("tuning-panel");
+    await panel.getByLabel("Objective").selectOption("armse");
+    await panel.getByLabel("Trials").fill(String(N_TRIALS));
+    await panel.getByRole("button", { name: /^Auto-tune card 1/ }).click();
+
+    // the count grows while the job runs, up to the study's total
+    const progress = page.getByTestId("tuning-progress");
+    await progress.waitFor({ timeout: 60_000 });
+    const seen = [];
+    const t0 = Date.now();
+    while (Date.now() - t0 < 240_000) {
+      const txt = (await progress.textContent()) ?? "";
+      const n = Number(txt.split("/")[0]);
+      if (seen[seen.length - 1] !== n) seen.push(n);
+      const status = await panel.locator(".badge").first().textContent();
+      if (status === "succeeded" || status === "failed" || status === "cancelled") {
+        assert.equal(status, "succeeded", `the tuning job succeeded (${txt})`);
+        break;
+      }
+      await page.waitForTimeout(250);
+    }
+    t.diagnostic(`trial counts seen: ${seen.join(", ")}`);
+    assert.equal(seen[seen.length - 1], N_TRIALS, "all trials finished");
+    assert.ok(seen.length >= 3, `the count was seen growing (${seen.join(", ")})`);
+    for (let i = 1; i < seen.length; i++) assert.ok(seen[i] > seen[i - 1], "the count never goes back");
+
+    // the history plot has one point per complete trial
+    const points = Number(await page.getByTestId("tuning-history").getAttribute("data-points"));
+    assert.ok(points >= N_TRIALS - 2 && points <= N_TRIALS, `history points: ${points}`);
+    const study = await page.getByTestId("tuning-study").getAttribute("data-study");
+    const view = await (await fetch(`${server.url}/api/tuning/${study}`)).json();
+    assert.ok(view.best.value < 1, `the study beat its start (best ${view.best.value})`);
+    assert.equal(view.importances.available, view.history.length >= 10);
+
+    await panel.getByRole("button", { name: "Apply best to card 1" }).click();
+    await panel.getByText(`applied trial ${view.best.number}`).waitFor();
+    const rAfter = Number(await rBox.inputValue());
+    assert.ok(Math.abs(rAfter - view.best.config.R[0]) <= 0.01 * view.best.config.R[0], `R slider shows the best R (${rAfter} vs ${view.best.config.R[0]})`);
+    assert.notEqual(rAfter, rBefore, "the slider moved");
+    await page.waitForFunction((before) => {
+      const el = document.querySelector('[data-testid="metrics-table"] td[data-metric="res:U_t"]');
+      return el && el.textContent !== before && !document.querySelector('[data-testid="run-status"] .busy');
+    }, metricBefore, { timeout: 60_000 });
+    const metricAfter = await metric.textContent();
+    t.diagnostic(`residual RMSE U_t ${metricBefore} -> ${metricAfter}; R ${rBefore} -> ${rAfter}`);
+    assert.notEqual(metricAfter, metricBefore, "the quick run re-ran with the applied config");
+    assert.deepEqual(problems, [], "no console errors");
+  } finally {
+    await screenshot(page, "tune-auto-tune");
+    // the sidebar scrolls on its own: the panel gets a picture of its own
+    const panel = page.getByTestId("tuning-panel");
+    if (await panel.count()) {
+      await panel.scrollIntoViewIfNeeded().catch(() => {});
+      await panel.screenshot({ path: path.join(ARTIFACTS, "tune-auto-tune-panel.png") }).catch(() => {});
+    }
+    await page.close();
+  }
+});
