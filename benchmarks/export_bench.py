@@ -37,18 +37,23 @@ def _train_network(folder: Path, quick: bool) -> None:
     net.save(folder, extra={"dataset": DATASET})
 
 
-def _python_per_sample(src: Path, repeats: int) -> tuple[float, Any]:
-    """Median wall time per sample of the Python estimator (setup excluded) and its trace."""
+def _python_per_sample(src: Path, repeats: int) -> tuple[float, float, Any]:
+    """Median wall and CPU time per sample of the Python estimator, setup excluded (CPU:
+    process time of the run minus its setup's wall time; a first run warms the caches), and
+    its trace."""
     from estune import estimators
     from estune.export import resolve
     from estune.export.c_export import prepare
 
     p = prepare(resolve(str(src)))
-    times, trace = [], None
+    trace = estimators.run(p.model, p.dataset, p.config)
+    wall, cpu = [], []
     for _ in range(repeats):
+        c0 = time.process_time()
         trace = estimators.run(p.model, p.dataset, p.config)
-        times.append(trace.time_per_sample_s)
-    return float(np.median(times)), trace
+        cpu.append((time.process_time() - c0 - trace.setup_s) / trace.T)
+        wall.append(trace.time_per_sample_s)
+    return float(np.median(wall)), float(np.median(cpu)), trace
 
 
 def _c_estimates(out: Path) -> np.ndarray:
@@ -90,21 +95,23 @@ def run(quick: bool = False) -> str:
             prefix, gen = names[manifest["estimator"]]
             m = measure_build(out, cc, steps // (20 if quick else 1), prefix, gen)
             subprocess.run(["make", "-s", "example"], cwd=out, check=True, capture_output=True)
-            py_s, trace = _python_per_sample(src, 1 if quick else 3)
+            py_s, py_cpu, trace = _python_per_sample(src, 1 if quick else 3)
             C = _c_estimates(out)
             scale = np.maximum(np.abs(trace.x_hat).max(axis=0), 1e-300)
             dev = float((np.abs(C - trace.x_hat) / scale).max())
-            rows.append(f"| {label} | {m['step_ns'] / 1e3:.3f} | {py_s * 1e6:.2f} | "
-                        f"{py_s * 1e9 / m['step_ns']:.1f}× | {m['text_bytes']} | "
+            rows.append(f"| {label} | {m['step_ns'] / 1e3:.3f} | {m['step_cpu_ns'] / 1e3:.3f} | "
+                        f"{py_s * 1e6:.2f} | {py_cpu * 1e6:.2f} | "
+                        f"{py_cpu * 1e9 / m['step_cpu_ns']:.1f}× | {m['text_bytes']} | "
                         f"{m['stack_bytes']} | {m['state_bytes']} | {dev:.1e} | "
                         f"{gen_s:.1f} |")
     return "\n".join([
         f"## {TITLE}", "",
         ("`estune export TUNING --target c` on the bundled `battery-soc-sim` dataset (3241 "
         "samples), built with `gcc -std=c99 -O2 -Wall -Werror`. C step: `./example data.csv "
-        "--bench N` (wall time per `step`, cycling over the data, one core). Python: "
-        "`estimators.run` on the same data, median wall time per sample of 3 runs, setup "
-        "excluded (EKF and MHE gn: one compiled CasADi `mapaccum` call for the whole record; "
+        "--bench N` (wall and process CPU time per `step`, cycling over the data, one "
+        "core). Python: `estimators.run` on the same data after a warm-up run, median of 3 "
+        "runs per sample, setup excluded (CPU: process time of all threads minus the setup's "
+        "wall time; EKF and MHE gn: one compiled CasADi `mapaccum` call for the whole record; "
         "NNMHE: torch forward passes in blocks of N+1 samples, so its per-sample time is a "
         "batched one the C step, one sample at a time, does not get). .text: `size` of the "
         "wrapper and the generated file; stack: `-fstack-usage` of the step plus every "
@@ -112,8 +119,9 @@ def run(quick: bool = False) -> str:
         "frames); state: `sizeof` of the caller-owned state struct. Max rel. dev.: max over "
         "states of max_k |C − Python| / max_k |Python|. Export: seconds to generate the "
         "files (CasADi code generation)."), "",
-        ("| export | C step [µs] | Python [µs/sample] | Python / C | .text [B] | stack [B] | "
+        ("| export | C wall [µs/step] | C CPU [µs/step] | Python wall [µs/sample] | "
+         "Python CPU [µs/sample] | Python / C (CPU) | .text [B] | stack [B] | "
         "state [B] | max rel. dev. | export [s] |"),
-        "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
         *rows, "",
         "Command: `.venv/bin/python -m benchmarks.run --only export_bench`."])

@@ -40,7 +40,7 @@ def _train(folder: Path, **options: Any) -> Path:
 
     ds = load_dataset(DATASET)
     model = get_model("battery", ds.meta["model_params"]["battery"], Ts=ds.dt)
-    cfg = nnmhe.TrainConfig(N=10, hidden=8, max_epochs=25, patience=25, **options)
+    cfg = nnmhe.TrainConfig(N=10, hidden=8, max_epochs=12, patience=12, **options)
     net, _ = nnmhe.train(model, ds.U, ds.Z, np.asarray(ds.X, float), np.asarray(ds.X[0]), cfg)
     net.save(folder, extra={"dataset": DATASET})
     return folder
@@ -160,6 +160,7 @@ def test_cli_exports_a_model_folder_measured(network: Path, tmp_path: Path) -> N
     assert manifest["dataset"]["name"] == DATASET  # from the folder's config.json
     m = manifest["measured"]
     assert m["text_bytes"] > 0 and m["stack_bytes"] > 0 and m["step_ns"] > 0
+    assert m["python_per_sample_s"] > 0  # the Python estimator on the same data, for scale
     assert f"{m['text_bytes']} bytes of .text" in (out / "README.md").read_text()
     proc = subprocess.run(["make", "-s", "example"], cwd=out, capture_output=True, text=True,
                           check=False)

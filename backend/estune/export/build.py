@@ -71,13 +71,28 @@ def measure_build(out: Path, cc: str, bench_steps: int, prefix: str, gen: str,
     return {"compiler": cc, "cflags": " ".join(CFLAGS), "text_bytes": sum(text.values()),
             "text_bytes_by_object": text, "stack_bytes": sum(stack.values()),
             "stack_bytes_by_function": stack, "step_ns": float(fields["step_ns"]),
+            "step_cpu_ns": float(fields["step_cpu_ns"]) if "step_cpu_ns" in fields else None,
             "bench_steps": bench_steps, "state_bytes": int(fields["state_bytes"])}
+
+
+def python_per_sample(model: Any, dataset: Any, config: Any) -> float | None:
+    """Wall time per sample of the Python estimator on the export's dataset (one run, setup
+    such as compiling or loading the compiled step excluded)."""
+    from estune import estimators
+
+    try:
+        return float(estimators.run(model, dataset, config).time_per_sample_s)
+    except Exception:  # the comparison is informative only; the export stands without it
+        return None
 
 
 def measured_text(m: dict[str, Any] | None, prefix: str, stack_note: str) -> str:
     """The README's measured section."""
     if not m:
         return "Not measured (no C compiler at export time): run `make report` and `make bench`."
+    py = m.get("python_per_sample_s")
+    python_line = ([f"- the Python estimator (estune `estimators.run`, setup excluded) on the "
+                    f"same data, same machine: {py * 1e9:.0f} ns per sample"] if py else [])
     return "\n".join([
         f"- `sizeof({prefix}_state)`: {m['state_bytes']} bytes (all the memory the estimator "
         "uses besides the stack)",
@@ -85,8 +100,11 @@ def measured_text(m: dict[str, Any] | None, prefix: str, stack_note: str) -> str
         f"({', '.join(f'{k}: {v}' for k, v in m['text_bytes_by_object'].items())}; `size`)",
         f"- stack use of `{prefix}_step`: {m['stack_bytes']} bytes "
         f"({_largest(m['stack_bytes_by_function'])}; `-fstack-usage`, {stack_note})",
-        f"- time per step: {m['step_ns']:.1f} ns ({m['bench_steps']} steps cycling over "
-        "data.csv, `./example data.csv --bench N`, one core of the export machine)"])
+        f"- time per step: {m['step_ns']:.1f} ns wall"
+        + (f", {m['step_cpu_ns']:.1f} ns CPU" if m.get("step_cpu_ns") else "")
+        + f" ({m['bench_steps']} steps cycling over data.csv, `./example data.csv --bench N`, "
+        "one core of the export machine)",
+        *python_line])
 
 
 def _largest(frames: dict[str, int], n: int = 4) -> str:

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from . import c_templates as tpl
-from .build import CFLAGS, measure_build, measured_text
+from .build import CFLAGS, measure_build, measured_text, python_per_sample
 from .source import ExportError, ExportRequest, check_exportable
 
 #: C name prefix of the wrapper; the generated step is ``<PREFIX>_casadi_step``
@@ -190,6 +190,8 @@ def export_c(req: ExportRequest, out_dir: str | Path, measure: bool = True,
     }
     cc = compiler() if measure else None
     measured = measure_build(out, cc, bench_steps, PREFIX, GEN) if cc else None
+    if measured is not None:
+        measured["python_per_sample_s"] = python_per_sample(model, ds, cfg)
     manifest["measured"] = measured
     (out / "manifest.json").write_text(json.dumps(manifest, indent=2, allow_nan=False) + "\n")
     (out / "README.md").write_text(tpl.README.format(

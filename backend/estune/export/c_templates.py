@@ -221,20 +221,25 @@ int main(int argc, char** argv) {{
     return 1;
   }}
   if (bench > 0 && n > 0) {{
-    struct timespec t0, t1;
-    double sink = 0.0, ns;
+    struct timespec t0, t1, c0, c1;
+    double sink = 0.0, ns, cpu_ns;
     clock_gettime(CLOCK_MONOTONIC, &t0);
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &c0);
     for (k = 0; k < bench; ++k) {{
       const double* r = rows + (k % n) * NCOL;
       if (k % n == 0) {prefix}_init(&s);
       {prefix}_step(&s, r, r + ESTUNE_NU, x);
       sink += x[0];
     }}
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &c1);
     clock_gettime(CLOCK_MONOTONIC, &t1);
     ns = ((double)(t1.tv_sec - t0.tv_sec) * 1e9 + (double)(t1.tv_nsec - t0.tv_nsec)) /
          (double)bench;
-    printf("step_ns,%.1f\\nsteps,%ld\\nstate_bytes,%lu\\nchecksum,%.6g\\n", ns, bench,
-           (unsigned long)sizeof s, sink);
+    /* CPU time of the process: steadier than wall time on a shared machine */
+    cpu_ns = ((double)(c1.tv_sec - c0.tv_sec) * 1e9 + (double)(c1.tv_nsec - c0.tv_nsec)) /
+             (double)bench;
+    printf("step_ns,%.1f\\nstep_cpu_ns,%.1f\\nsteps,%ld\\nstate_bytes,%lu\\nchecksum,%.6g\\n",
+           ns, cpu_ns, bench, (unsigned long)sizeof s, sink);
     free(rows);
     return 0;
   }}

@@ -21,7 +21,7 @@ import numpy as np
 
 from . import c_templates as ctpl
 from . import mhe_templates as tpl
-from .build import measure_build, measured_text
+from .build import measure_build, measured_text, python_per_sample
 from .c_export import Prepared, _c_list, _var_lines, prepare
 from .source import ExportError, ExportRequest, NotExportableError
 
@@ -292,6 +292,8 @@ def export_mhe_c(req: ExportRequest, out_dir: str | Path, measure: bool = True,
     cc = compiler() if measure else None
     measured = (measure_build(out, cc, bench_steps, PREFIX, GEN, ("push_sample",))
                 if cc else None)
+    if measured is not None:
+        measured["python_per_sample_s"] = python_per_sample(p.model, ds, cfg)
     manifest = {
         "estune_version": estune.__version__, "casadi_version": str(ca.CasadiMeta.version()),
         "target": "c", "origin": req.origin, "estimator": "mhe",

@@ -19,7 +19,7 @@ import numpy as np
 
 from . import c_templates as ctpl
 from . import nnmhe_templates as tpl
-from .build import measure_build, measured_text
+from .build import measure_build, measured_text, python_per_sample
 from .source import ExportError, ExportRequest, NotExportableError
 
 PREFIX = "estune_nnmhe"
@@ -260,6 +260,8 @@ def export_nnmhe_c(req: ExportRequest, out_dir: str | Path, measure: bool = True
     (out / "Makefile").write_text(ctpl.MAKEFILE.format(**common))
     cc = compiler() if measure else None
     measured = (measure_build(out, cc, bench_steps, PREFIX, GEN, ("dense",)) if cc else None)
+    if measured is not None:
+        measured["python_per_sample_s"] = python_per_sample(p.model, p.dataset, p.config)
     manifest = _manifest(p, "c", {"measured": measured})
     (out / "manifest.json").write_text(json.dumps(manifest, indent=2, allow_nan=False) + "\n")
     (out / "README.md").write_text(tpl.README.format(
