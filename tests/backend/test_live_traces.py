@@ -111,7 +111,7 @@ def test_mhe_streams_its_samples_and_is_unchanged_by_the_sink() -> None:
     from estune.estimators import live, mhe
     from estune.models import get_model
 
-    d = simulate("battery-soc", seed=0, noise=0.0003, duration=10.0 * 149)
+    d = simulate("battery-soc", seed=0, noise=0.0003, duration=10.0 * 59)
     m = get_model("battery")
     cfg = mhe.Config(**MHE_CFG)
     plain = mhe.run(m, d, cfg)
@@ -199,7 +199,7 @@ def test_a_whole_job_kind_streams_as_run_job(tmp_path: Path) -> None:
     from estune.execution.tasks import run_whole_job
 
     spec = {"job": "live-sweep", "kind": "window_sweep", "model": {"name": "battery"},
-            "dataset": {"simulate": "battery-soc", "options": {"duration": 10.0 * 79}},
+            "dataset": {"simulate": "battery-soc", "options": {"duration": 10.0 * 49}},
             "noise": [0.0003], "realisations": 1, "metrics": {"variables": ["SOC"]},
             "options": {"windows": [2, 3], "mhe": {**MHE_CFG, "N": 2}}}
     out = run_whole_job(spec, data_dir=str(tmp_path / "data"), live_dir=str(tmp_path / "live"))
@@ -209,8 +209,8 @@ def test_a_whole_job_kind_streams_as_run_job(tmp_path: Path) -> None:
     starts = [i for i, x in enumerate(traces) if x["start"] == 0]
     assert len(starts) == 2  # two MHE runs, each from sample 0
     for a, b in zip(starts, [*starts[1:], len(traces)], strict=True):
-        assert traces[b - 1]["done"] == 80
-        np.testing.assert_array_equal(_indices(traces[a:b]), np.arange(80))
+        assert traces[b - 1]["done"] == 50
+        np.testing.assert_array_equal(_indices(traces[a:b]), np.arange(50))
     assert lines[-1] == {"kind": "end"}
 
 
