@@ -25,7 +25,8 @@ HERE = Path(__file__).resolve().parent
 SECTIONS = HERE / "sections"
 RESULTS = HERE / "results.md"
 #: benchmark modules, in the order their sections appear in results.md
-MODULES = ["filters", "dashboard", "api_bench", "control_bench", "mhe_bench", "export_bench"]
+MODULES = ["filters", "dashboard", "api_bench", "control_bench", "mhe_bench", "nnmhe_bench",
+           "export_bench"]
 
 
 def machine_note() -> str:

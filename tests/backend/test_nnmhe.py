@@ -159,6 +159,7 @@ def _short_rw_job(tmp_path: Path, samples: int = 1500) -> object:
     data["options"]["train"] = {"max_epochs": 60, "patience": 20, "lr": 1e-2,
                                 "prior_noise": 0.1}
     data["options"]["variants"] = []
+    data["options"]["timing_repeats"] = 1
     return load_job(data)
 
 

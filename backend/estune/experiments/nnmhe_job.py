@@ -17,6 +17,7 @@ Job options::
         format: nasa-rw
         mapping: {preset: nnmhe-32667}
       torch_threads: 1
+      timing_repeats: 5
 
 The record is the job's dataset (first noise level, base seed); x0 from the job's ``x0``.
 ``train`` defaults to the increment target with the linear skip path (``estimators/nnmhe.py``).
@@ -73,6 +74,8 @@ class NNMHEOptions(BaseModel):
     variants: list[VariantSpec] = Field(default_factory=list)
     source: SourceSpec | None = None
     torch_threads: int = Field(1, ge=1, le=64)
+    #: timings are the best of this many runs
+    timing_repeats: int = Field(5, ge=1, le=100)
 
 
 def shared_datasets_dir() -> Path:
@@ -158,7 +161,7 @@ def run_nnmhe_job(job: JobSpec, out_dir: Path | None, progress: Any = None,
         net, rep = nnmhe.train(model, ds.U, ds.Z, teacher.x_hat, x_init, tcfg)
         row = {"key": key, "label": label, "neurons": h, "variant": key.startswith("variant"),
                "train_config": {k: topts.get(k) for k in ("target", "skip", "optimizer")},
-               **_timings(net, model, ds, Iv, x_init),
+               **_timings(net, model, ds, Iv, x_init, opts.timing_repeats),
                "rmse_val": rep["val"]["rmse"][opts.target],
                "r2_val": rep["val"]["r2"][opts.target],
                "r2_train": rep["train"]["r2"][opts.target],
@@ -195,14 +198,17 @@ def run_nnmhe_job(job: JobSpec, out_dir: Path | None, progress: Any = None,
                                "val": float(ref[n_tr:].std())},
                "mhe": {"config": mcfg.model_dump(), "time_per_sample_s":
                        teacher.time_per_sample_s, "failed_samples": teacher.failed_samples},
+               "dt": ds.dt, "N": opts.N, "train_fraction": opts.train_fraction,
                "table": rows, "runs": records}
+        doc["mhe"].update(solver=teacher.extra.get("solver"),
+                          arrival=teacher.extra.get("arrival", mcfg.arrival))
         if ds.X is not None and opts.target in ds.state_names:
             truth = ds.X[:, ds.state_names.index(opts.target)]
             ok = np.isfinite(truth)
             doc["mhe"]["rmse_vs_reference"] = float(np.sqrt(np.mean((ref - truth)[ok] ** 2)))
         atomic_write_text(out / "results.json", json.dumps(_clean(doc), indent=1,
                                                        allow_nan=False))
-        (out / "report.md").write_text(_report(job, ds, opts, teacher, doc))
+        (out / "report.md").write_text(report_from_results(job, doc))
     return records
 
 
@@ -240,37 +246,93 @@ def _fmt_row(r: dict[str, Any]) -> str:
             f"{r['r2_val_closed_loop']:.5f} | {r['epochs']} | {p} |")
 
 
-def _report(job: JobSpec, ds: Any, opts: NNMHEOptions, teacher: Any,
-            doc: dict[str, Any]) -> str:
-    n_tr = int(round(opts.train_fraction * ds.T))
+def report_from_results(job: JobSpec, doc: dict[str, Any]) -> str:
+    """``report.md`` from the results document (re-rendered without retraining by
+    ``python -m estune.experiments.nnmhe_job JOB.yaml RESULTS_DIR``)."""
+    T = int(doc["samples"])
+    n_tr = int(round(float(doc.get("train_fraction", 0.6157)) * T))
+    target = doc["target"]
     rows = doc["table"]
     std = doc["teacher_std"]
-    mhe_ref = doc["mhe"].get("rmse_vs_reference")
+    m = doc["mhe"]
+    cfg = m.get("config", {})
+    mhe_ref = m.get("rmse_vs_reference")
     lines = [f"# {job.title or job.job}", "", job.description.strip(), "",
              f"Regenerate: `.venv/bin/estune run jobs/{job.job}.yaml --out "
              f"docs/results/{job.job}`.", "",
-             f"Dataset `{ds.name}`: {ds.T} samples of {ds.dt:g} s; the first {n_tr} train, the "
-             f"rest validate. Teacher: MHE (N = {opts.N}, {teacher.extra.get('solver')}, "
-             f"arrival {teacher.extra.get('arrival', 'fixed')}) at "
-             f"{teacher.time_per_sample_s:.3g} s/sample, {teacher.failed_samples} flagged "
+             f"Dataset `{doc['dataset']}`: {T} samples of {doc.get('dt', 10.0):g} s; the first "
+             f"{n_tr} train, the rest validate. Teacher: MHE (N = {doc.get('N', cfg.get('N'))}, "
+             f"{m.get('solver', cfg.get('solver'))}, arrival "
+             f"{m.get('arrival', cfg.get('arrival', 'fixed'))}) at "
+             f"{m['time_per_sample_s']:.3g} s/sample, {m['failed_samples']} flagged "
              "samples (those keep the bounded model prediction and stay in the training set)"
-             + (f"; its {opts.target} differs from the dataset's reference by "
+             + (f"; its {target} differs from the dataset's reference by "
                 f"{mhe_ref:.3g} RMS" if mhe_ref is not None else "") + ". "
-             f"Standard deviation of the teacher's {opts.target}: {std['train']:.3g} (train), "
+             f"Standard deviation of the teacher's {target}: {std['train']:.3g} (train), "
              f"{std['val']:.3g} (validation).", "",
-             f"Scores of {opts.target} against the MHE estimate on the validation part. Times "
+             f"Scores of {target} against the MHE estimate on the validation part. Times "
              "per sample: \"batched\" = one forward pass over all information vectors (priors "
-             "from the MHE, as in training); \"single\" = one information vector per call; "
-             "\"closed loop\" = the estimator itself (`nnmhe.infer`: priors from its own "
-             "clipped estimates, one forward pass per block of N+1 samples, model steps "
-             "included). Published: thesis Table 9.4 (MATLAB, i7 2.6 GHz).", "",
+             "from the MHE, as in training; Table 9.4's setting); \"single\" = one information "
+             "vector per call; \"closed loop\" = the estimator itself (`nnmhe.infer`: priors "
+             "from its own clipped estimates, one forward pass per block of N+1 samples, model "
+             "steps included). Published: thesis Table 9.4 (MATLAB, i7 2.6 GHz).", "",
              "| network | batched [s] | single [s] | closed loop [s] | RMSE val | R² val | "
              "R² train | RMSE val closed loop | R² val closed loop | epochs | published "
              "time [s] | published RMSE | published R² |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     lines += [_fmt_row(r) for r in rows]
-    lines += ["", f"MHE teacher on the same machine: {teacher.time_per_sample_s:.2e} s/sample "
+    lines += ["", f"MHE teacher on the same machine: {m['time_per_sample_s']:.2e} s/sample "
               "(compiled Gauss–Newton, one call for the whole record).", ""]
+    lines += _comparison(rows, std["val"])
     if job.reproduces:
         lines += [f"Reproduces: {', '.join(job.reproduces)}.", ""]
     return "\n".join(lines)
+
+
+def _comparison(rows: list[dict[str, Any]], std_val: float) -> list[str]:
+    """Before/after lines and the published RMSE/R² consistency check, from the numbers."""
+    out = ["## Before and after", ""]
+    main = [r for r in rows if not r["variant"]]
+    var = [r for r in rows if r["variant"]]
+    for r in var + main[:1]:
+        out.append(f"- {r['label']}: RMSE val {r['rmse_val']:.3e}, R² val {r['r2_val']:.5f}; "
+                   f"closed loop RMSE {r['rmse_val_closed_loop']:.3e}, R² "
+                   f"{r['r2_val_closed_loop']:.5f}.")
+    if main:
+        best = min(main, key=lambda r: r["rmse_val"])
+        worst_cl = min(main, key=lambda r: r["r2_val_closed_loop"])
+        out += ["", f"Best width here: {best['neurons']} neurons (RMSE val "
+                f"{best['rmse_val']:.3e}); lowest closed-loop R² over the sweep "
+                f"{worst_cl['r2_val_closed_loop']:.5f} ({worst_cl['neurons']} neurons)."]
+    pub = PUBLISHED_T94[10]
+    implied = pub[1] / np.sqrt(1 - pub[2])
+    out += ["", "## Published RMSE against R²", "",
+            f"RMSE = std(reference) · sqrt(1 − R²). The published 10-neuron pair (RMSE "
+            f"{pub[1]:.3e}, R² {pub[2]}) implies a validation SOC standard deviation of "
+            f"{implied:.2e}; the teacher's SOC here varies with a standard deviation of "
+            f"{std_val:.3g} over the validation part, so R² = {pub[2]} would mean an RMSE of "
+            f"{std_val * np.sqrt(1 - pub[2]):.2e} on our record. The R² columns compare; the "
+            "RMSE columns only compare on records whose SOC spans the same range.", ""]
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Re-render report.md from an existing results.json (no retraining)."""
+    import sys
+
+    from .runner import load_job
+
+    args = sys.argv[1:] if argv is None else argv
+    if len(args) != 2:
+        print("usage: python -m estune.experiments.nnmhe_job JOB.yaml RESULTS_DIR",
+              file=sys.stderr)
+        return 2
+    job = load_job(args[0])
+    out = Path(args[1])
+    doc = json.loads((out / "results.json").read_text())
+    (out / "report.md").write_text(report_from_results(job, doc))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
