@@ -208,6 +208,13 @@ def test_real_answers_validate_against_their_declared_schemas(tmp_path: Path,
                     f"/api/runs?job_id={job_id}", f"/api/comparisons?job_id={job_id}"):
             check(c.get(url))
         check(c.post(f"/api/jobs/{job_id}/cancel"))
+        with c.websocket_connect(f"/api/jobs/{job_id}/events") as ws:
+            snap = ws.receive_json()
+        rest = c.get(f"/api/jobs/{job_id}").json()
+        logs = c.get(f"/api/jobs/{job_id}/logs").json()
+        # one timestamp form (UTC, Z) over REST and the WebSocket
+        assert snap["job"]["created_at"] == rest["created_at"] and rest["created_at"][-1] == "Z"
+        assert snap["logs"][0]["ts"] == logs[0]["ts"] and logs[0]["ts"][-1] == "Z"
         results = c.get(f"/api/jobs/{job_id}/results").json()
         assert results["summary"] and results["runs"]  # the summary rows were checked
     assert len({(m, p) for m, p, _ in check.checked}) >= 25

@@ -15,7 +15,7 @@ from estune.execution.outputs import FIGURE_NAME
 
 from ..deps import Service, require_token, service
 from ..errors import ApiError
-from ..schemas import FigureOut, JobResults, JobRow, LogLine, StoredRun, errors
+from ..schemas import FigureOut, JobResults, JobRow, LogLine, StoredRun, as_utc, errors
 from .runs import run_row
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
@@ -54,8 +54,10 @@ def _public(job: Any, progress: dict[str, int]) -> dict[str, Any]:
     return {"id": job.id, "name": job.name, "kind": job.kind, "status": job.status,
             "progress": progress, "error": job.error, "time_limit_s": job.time_limit_s,
             "cancel_requested": job.cancel_requested,
-            "software_version": job.software_version, "created_at": job.created_at,
-            "started_at": job.started_at, "finished_at": job.finished_at}
+            "software_version": job.software_version, "created_at": as_utc(job.created_at),
+            # the job WebSocket sends this row as it is: the same UTC form as the REST answer
+            "started_at": job.started_at and as_utc(job.started_at),
+            "finished_at": job.finished_at and as_utc(job.finished_at)}
 
 
 def job_logs(svc: Service, job_id: str, after: int) -> list[dict[str, Any]]:
@@ -64,7 +66,8 @@ def job_logs(svc: Service, job_id: str, after: int) -> list[dict[str, Any]]:
     with svc.db.session() as s:
         rows = s.scalars(select(JobLog).where(JobLog.job_id == job_id, JobLog.id > after)
                          .order_by(JobLog.id).limit(1000))
-        return [{"id": r.id, "ts": r.ts, "level": r.level, "message": r.message} for r in rows]
+        return [{"id": r.id, "ts": as_utc(r.ts), "level": r.level, "message": r.message}
+                for r in rows]
 
 
 def _get(svc: Service, job_id: str) -> dict[str, Any]:

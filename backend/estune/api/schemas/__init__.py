@@ -23,6 +23,7 @@ from .common import (
     Series,
     TimeAxis,
     Timestamp,
+    as_utc,
     errors,
 )
 from .jobs import FigureOut, JobProgress, JobResults, JobRow, LogLine, SummaryRow
@@ -35,5 +36,5 @@ __all__ = [
     "ExampleEstimator", "ExampleJob", "FieldError", "FigureOut", "Health", "JobProgress",
     "JobResults", "JobRow", "Json", "LogLine", "ModelInfo", "PreviewChannel",
     "QuickRunMetrics", "QuickRunResult", "SceneOut", "Series", "StoredRun", "SummaryRow",
-    "TimeAxis", "Timestamp", "TraceChannel", "Traces", "TuningOut", "VarInfo", "errors",
+    "TimeAxis", "Timestamp", "TraceChannel", "Traces", "TuningOut", "VarInfo", "as_utc", "errors",
 ]

@@ -22,13 +22,14 @@ class ApiModel(BaseModel):
     model_config = ConfigDict(extra="allow", json_schema_extra=_open_schema)
 
 
-def _utc(dt: datetime) -> datetime:
-    # SQLite hands back naive UTC datetimes, PostgreSQL aware ones: answer one form
+def as_utc(dt: datetime) -> datetime:
+    """A stored datetime as an aware UTC one: SQLite hands back naive UTC datetimes,
+    PostgreSQL aware ones; answers use one form (``...Z`` in JSON)."""
     return dt.replace(tzinfo=UTC) if dt.tzinfo is None else dt.astimezone(UTC)
 
 
 #: an ISO 8601 UTC timestamp (``2026-01-02T03:04:05.123456Z``)
-Timestamp = Annotated[datetime, AfterValidator(_utc)]
+Timestamp = Annotated[datetime, AfterValidator(as_utc)]
 
 #: a downsampled numeric series; NaN/Inf are null
 Series = list[float | None]
