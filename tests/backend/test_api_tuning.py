@@ -264,3 +264,44 @@ def test_two_objectives_give_a_pareto_front(tmp_path: Path) -> None:
         assert not any(v2 <= v and s2 <= s and (v2, s2) != (v, s) for v2, s2 in allp)
     # no base config known for a study made outside a job: said, not guessed
     assert view["best"]["config"] is None and view["best"]["config_reason"]
+
+
+# ---- estune tune --server ----------------------------------------------------------------
+
+
+def test_cli_tune_submits_to_a_server(app_client: Any, tmp_path: Path,
+                                      monkeypatch: pytest.MonkeyPatch) -> None:
+    import httpx
+    import yaml
+    from estune.tuning.cli import app
+    from typer.testing import CliRunner
+
+    class _Same:
+        """httpx.Client(base_url=...) -> the test app's client (already started)."""
+
+        def __init__(self, **_kw: Any) -> None:
+            pass
+
+        def __enter__(self) -> Any:
+            return app_client
+
+        def __exit__(self, *_a: object) -> None:
+            return None
+
+    monkeypatch.setattr(httpx, "Client", _Same)
+    job = {"job": "cli-server-tune", "kind": "tuning", "model": {"name": "battery"},
+           "dataset": {"name": "battery-soc-sim"},
+           "estimators": [{"estimator": "ekf", "label": "hand", "config": BASE}],
+           "metrics": {"variables": ["SOC"]},
+           "options": {"tune": {"estimator": "ekf", "base": "hand", "n_trials": 50,
+                                "sampler": "random"}}}
+    f = tmp_path / "tune.yaml"
+    f.write_text(yaml.safe_dump(job))
+    res = CliRunner().invoke(app, ["tune", str(f), "--server", "http://testserver",
+                                   "--trials", "3"])
+    assert res.exit_code == 0, res.output
+    assert "study cli-server-tune" in res.output and "best: trial" in res.output
+    view = app_client.get("/api/tuning/cli-server-tune").json()
+    assert view["finished"] == 3 and view["n_trials_target"] == 3  # --trials reached the job
+    res = CliRunner().invoke(app, ["tune", str(f), "--server", "http://testserver", "--quick"])
+    assert res.exit_code == 2 and "--server" in res.output

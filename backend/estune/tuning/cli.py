@@ -30,6 +30,10 @@ def tune_cmd(
     workers: int = typer.Option(1, "--workers", "-j", min=1,
                                 help="parallel workers sharing the study (local processes, "
                                 "or the Dask cluster at ESTUNE_DASK_ADDRESS)"),
+    server: str = typer.Option(None, "--server",
+                               help="submit to a running estune server at this URL instead "
+                               "(like `estune submit`; the study runs on its workers)"),
+    token: str = typer.Option(None, envvar="ESTUNE_API_TOKEN", help="the server's token"),
 ) -> None:
     """Tune an estimator as the job says; write results.json and report.md into --out."""
     from estune.experiments.runner import load_job, run_job
@@ -56,6 +60,11 @@ def tune_cmd(
             + ([f"-j {workers}"] if workers > 1 else [])
         options["command"] = f"estune tune {job_file} {' '.join(flags)}"
         job = job.model_copy(update={"options": options})
+        if server:
+            if quick or storage is not None or out is not None or workers > 1:
+                raise JobError("--server: --quick, --storage, --out and -j are the server's "
+                               "business; give --trials and --fresh only")
+            raise typer.Exit(_submit(job, server, token))
         executor = _executor(workers) if workers > 1 else None
         try:
             records = run_job(job, out_dir, quick=quick, executor=executor)
@@ -68,6 +77,36 @@ def tune_cmd(
     for r in records:
         typer.echo(f"{r['run_id']}: score {r['metrics']['score']}")
     typer.echo(f"wrote {out_dir}/results.json and {out_dir}/report.md")
+
+
+def _submit(job: Any, server: str, token: str | None) -> int:
+    """POST the job to the server, follow it like ``estune submit``, print the best trial;
+    the exit code (0 = the job succeeded)."""
+    import httpx
+
+    from estune.api.cli import _detail, _follow
+
+    headers = {"Authorization": f"Bearer {token}"} if token else {}
+    base = server.rstrip("/")
+    spec = job.model_dump(mode="json")
+    study = spec["options"]["tune"].get("study_name", job.job)
+    try:
+        with httpx.Client(base_url=base, headers=headers, timeout=30) as c:
+            r = c.post("/api/jobs", json={"spec": spec})
+            if r.status_code >= 400:
+                typer.echo(f"error: {_detail(r)}", err=True)
+                return 1
+            job_id = r.json()["id"]
+            typer.echo(f"{job_id} (study {study}: GET {base}/api/tuning/{study})")
+            status = _follow(c, job_id)
+            view = c.get(f"/api/tuning/{study}").json()
+    except httpx.HTTPError as exc:
+        typer.echo(f"error: server: cannot reach {base}: {exc}", err=True)
+        return 1
+    best = view.get("best") or {}
+    if best:
+        typer.echo(f"best: trial {best['number']}, score {best['value']}")
+    return 0 if status == "succeeded" else 1
 
 
 class _MapOver:
