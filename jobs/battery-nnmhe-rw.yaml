@@ -46,3 +46,23 @@ options:
        train: {prior_noise: 0.0}}
     - {label: "10 neurons, state target, no skip, no prior noise (before)", neurons: 10,
        train: {target: state, skip: false, prior_noise: 0.0}}
+  notes: >-
+    What changed against the first version (its settings are the "before" row): (1) the
+    network predicts the increment x̂_k − x⁺_{k−N} and forward adds the prior back, so the
+    identity from the prior is exact; (2) a bias-free linear path from the normalised
+    information vector to the output runs beside the two tanh layers (SOC over a window is
+    Coulomb counting, linear in the currents); together they cut the teacher-forced RMSE by
+    about ten. (3) With the prior passed through exactly, the closed loop (the network's own
+    estimates as priors) integrates its own errors and drifts to a bound (the "no prior noise"
+    row); one training copy with priors perturbed by 0.1 training standard deviations per
+    state teaches the network how weakly the MHE trusts the prior and keeps the closed loop
+    at R² ≥ 0.98. Tried and not kept (scratch runs on this extract, 10 neurons): float64
+    instead of float32 gave the same RMSE to four digits; L-BFGS instead of Adam the same
+    accuracy; patience 200 instead of 100 no change; two DAgger-style closed-loop training
+    rounds (closed_loop_rounds: 2) a worse closed loop than the perturbed priors at three
+    times the training time; perturbations of 0.05 (closed loop still drifts) or 0.2–0.3
+    (teacher-forced R² drops to ≈0.996). Inputs were already standardised per column (the
+    current and voltage scales do not matter). What limits us now: the MHE's own window
+    corrections (≈2e-3 RMS in SOC against the propagated prior), its EKF arrival weight, which
+    the information vector does not contain, and the flagged samples that keep the model
+    prediction: the MHE estimate is not a function of I_v alone.

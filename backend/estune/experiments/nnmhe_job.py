@@ -76,6 +76,8 @@ class NNMHEOptions(BaseModel):
     torch_threads: int = Field(1, ge=1, le=64)
     #: timings are the best of this many runs
     timing_repeats: int = Field(5, ge=1, le=100)
+    #: free text for the report (what was tried and why the settings are what they are)
+    notes: str = ""
 
 
 def shared_datasets_dir() -> Path:
@@ -284,6 +286,9 @@ def report_from_results(job: JobSpec, doc: dict[str, Any]) -> str:
     lines += ["", f"MHE teacher on the same machine: {m['time_per_sample_s']:.2e} s/sample "
               "(compiled Gauss–Newton, one call for the whole record).", ""]
     lines += _comparison(rows, std["val"])
+    notes = str(job.options.get("notes", "")).strip()
+    if notes:
+        lines += ["## Notes", "", notes, ""]
     if job.reproduces:
         lines += [f"Reproduces: {', '.join(job.reproduces)}.", ""]
     return "\n".join(lines)
