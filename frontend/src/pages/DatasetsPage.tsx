@@ -3,7 +3,7 @@
 // shown beside the offending column.
 import { useMemo, useState } from "react";
 import { ApiError, api } from "../api/client";
-import type { DatasetDetail, DatasetRow } from "../api/views";
+import type { DatasetDetail } from "../api/views";
 import { Empty, ErrorBox, Loading, errorText } from "../components/status";
 import {
   buildMapping,
@@ -73,7 +73,7 @@ function Provenance({ value }: { value: Record<string, unknown> | undefined }) {
 }
 
 function DatasetDetailPanel({ name, onDeleted }: { name: string; onDeleted: () => void }) {
-  const d = useAsync((signal) => api.get("/api/datasets/{name}", { path: { name }, query: { width: 800 }, signal }) as unknown as Promise<DatasetDetail>, [name]);
+  const d = useAsync((signal) => api.get("/api/datasets/{name}", { path: { name }, query: { width: 800 }, signal }), [name]);
   const [confirm, setConfirm] = useState(false);
   const [error, setError] = useState<unknown>(null);
   if (d.loading) return <Loading what={`dataset ${name}`} />;
@@ -185,7 +185,7 @@ function UploadPanel({ onImported }: { onImported: (name: string) => void }) {
       if (isCsv && cols.length) {
         form.append("mapping", JSON.stringify(buildMapping(cols, { nonfinite, timeScale: Number(timeScale) || 1 })));
       }
-      const out = (await api.post("/api/datasets", { form })) as unknown as DatasetRow;
+      const out = await api.post("/api/datasets", { form });
       onImported(out.name);
       setFile(null);
       setPreview(null);
@@ -281,7 +281,7 @@ function UploadPanel({ onImported }: { onImported: (name: string) => void }) {
 export default function DatasetsPage() {
   const [q, setQ] = useQueryState("datasets");
   const selected = q.get("name");
-  const list = useAsync((signal) => api.get("/api/datasets", { signal }) as unknown as Promise<DatasetRow[]>, []);
+  const list = useAsync((signal) => api.get("/api/datasets", { signal }), []);
   return (
     <div className="jobs-page">
       <div className="jobs-side">

@@ -38,7 +38,7 @@ function stopScene(id: string, onLeave = false): void {
 }
 
 export default function ScenePage() {
-  const list = useAsync((signal) => api.get("/api/datasets", { signal }) as unknown as Promise<DatasetRow[]>, []);
+  const list = useAsync((signal) => api.get("/api/datasets", { signal }), []);
   const choices = sceneDatasets(list.data ?? []);
   // #/scene?run=<id> or ?dataset=<name> (links from other pages) pre-select the source
   const [q] = useQueryState("scene");
