@@ -38,9 +38,9 @@ def _train_network(folder: Path, quick: bool) -> None:
 
 
 def _python_per_sample(src: Path, repeats: int) -> tuple[float, float, Any]:
-    """Median wall and CPU time per sample of the Python estimator, setup excluded (CPU:
-    process time of the run minus its setup's wall time; a first run warms the caches), and
-    its trace."""
+    """Median wall time per sample of the Python estimator (setup excluded) and CPU time per
+    sample (process time of the whole call, so with its setup: a cache hit after the warm-up
+    run), and its trace."""
     from estune import estimators
     from estune.export import resolve
     from estune.export.c_export import prepare
@@ -51,7 +51,7 @@ def _python_per_sample(src: Path, repeats: int) -> tuple[float, float, Any]:
     for _ in range(repeats):
         c0 = time.process_time()
         trace = estimators.run(p.model, p.dataset, p.config)
-        cpu.append((time.process_time() - c0 - trace.setup_s) / trace.T)
+        cpu.append((time.process_time() - c0) / trace.T)
         wall.append(trace.time_per_sample_s)
     return float(np.median(wall)), float(np.median(cpu)), trace
 
@@ -110,8 +110,8 @@ def run(quick: bool = False) -> str:
         "samples), built with `gcc -std=c99 -O2 -Wall -Werror`. C step: `./example data.csv "
         "--bench N` (wall and process CPU time per `step`, cycling over the data, one "
         "core). Python: `estimators.run` on the same data after a warm-up run, median of 3 "
-        "runs per sample, setup excluded (CPU: process time of all threads minus the setup's "
-        "wall time; EKF and MHE gn: one compiled CasADi `mapaccum` call for the whole record; "
+        "runs per sample, wall with setup excluded, CPU = process time of all threads for "
+        "the whole call, setup (a cache hit) included; EKF and MHE gn: one compiled CasADi `mapaccum` call for the whole record; "
         "NNMHE: torch forward passes in blocks of N+1 samples, so its per-sample time is a "
         "batched one the C step, one sample at a time, does not get). .text: `size` of the "
         "wrapper and the generated file; stack: `-fstack-usage` of the step plus every "
