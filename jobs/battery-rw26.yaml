@@ -9,6 +9,24 @@
 # the resistance of the simulated one, so the parameter priors are wide.
 job: battery-rw26
 title: "Battery SOC on the NASA RW26 cell (9 h extract), EKF and MHE"
+description: >-
+  Real cell, no simulated truth: SOC is scored against the Coulomb-counting reference.
+  MHE flagged windows (issue 3 note: 222 of 3241 not converged with 6 Gauss–Newton
+  iterations). Causes, measured on this record: (1) the gn convergence test used the step
+  before the projection onto the bounds; the record starts at full charge (SOC = 1, its upper
+  bound), where the projected window is stationary but the unprojected step never shrinks
+  (fixed in the code: 222 → 167); (2) the growing first windows hold too few samples to fix
+  all five states (O9: rank deficient at small N; C_p prior weight 1e-6), so GN takes
+  near-singular steps of order one; (3) high-current samples (mean |i| of the flagged ones
+  2.9 A against 0.6 A overall) make the OCV/RC response more nonlinear and GN needs more
+  than 6 iterations (iteration limit). With max_iter 10 and Levenberg–Marquardt damping 1e-6
+  only the first 20 samples (the growing window) stay flagged (they fall back to the model
+  prediction). Converging those windows does not lower the SOC error against the reference
+  (mean |e| 0.0063 with 167 fallbacks, 0.0090 with 20): a fallback is the model prediction,
+  i.e. Coulomb counting, the reference itself, while a converged window follows the OCV fit
+  stored with the extract, whose error on this cell limits SOC. The Kalman-consistent
+  'ekf_filtered' arrival (same weights, 20 iterations) gives mean |e| 0.0051 with 35 flagged
+  windows.
 model:
   name: battery
   Ts: 10.0
@@ -26,6 +44,7 @@ estimators:
   - estimator: mhe
     label: MHSE EKF arrival
     config: {N: 20, P: [1.0e+4, 1.0e+2, 1.0e+3, 1.0e+3, 1.0e-6], Q: [1.0e+5], solver: gn,
+             max_iter: 10, gn_damping: 1.0e-6,
              arrival: ekf, arrival_Q: [1.0e-8, 1.0e-10, 1.0e-9, 1.0e-9, 1.0e-2]}
 metrics:
   variables: [SOC]
