@@ -44,9 +44,12 @@ def _job(name: str, **tune: Any) -> dict[str, Any]:
 
 def _trials(url: str, name: str) -> list[Any]:
     import optuna
+    from estune.tuning.study import open_storage
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    return optuna.load_study(study_name=name, storage=url).get_trials(deepcopy=False)
+    # open_storage: the server may be creating Optuna's tables at this very moment
+    return optuna.load_study(study_name=name, storage=open_storage(url)).get_trials(
+        deepcopy=False)
 
 
 def _wait(c: Any, job_id: str, timeout: float = 300) -> dict[str, Any]:
@@ -229,3 +232,47 @@ def test_study_resumes_after_the_server_is_killed(tmp_path: Path) -> None:
     # the trials the kill interrupted were failed (stale heartbeat), each counted once
     killed = [t for t in after if t.state.name == "FAIL" and t.number not in before]
     assert len(killed) <= 2
+
+
+def test_a_killed_pool_worker_is_replaced_and_its_trial_counted_once(tmp_path: Path) -> None:
+    import signal
+
+    from estune.api.app import create_app
+    from estune.tuning import storage_url
+    from fastapi.testclient import TestClient
+
+    s = make_settings(tmp_path, workers=2)
+    job = _job("tune-worker-kill")
+    job["dataset"] = {**job["dataset"], "options": {**job["dataset"]["options"],
+                                                    "duration": 32400.0}}
+    url = storage_url(None, database_url=s.db_url, data_dir=s.data_dir)
+    with TestClient(create_app(s)) as c:
+        job_id = c.post("/api/jobs", json={"yaml": yaml.safe_dump(job)}).json()["id"]
+        pool = c.app.state.service.jobs.executor  # type: ignore[attr-defined]
+        deadline = time.monotonic() + 300
+        running: list[Any] = []
+        while time.monotonic() < deadline:
+            time.sleep(0.05)
+            status = c.get(f"/api/jobs/{job_id}").json()["status"]
+            assert status in ("queued", "running"), status
+            try:
+                trials = _trials(url, "tune-worker-kill")
+            except KeyError:  # the study is not created yet
+                continue
+            running = [t for t in trials if t.state.name == "RUNNING"]
+            if sum(t.state.is_finished() for t in trials) >= 4 and running:
+                break
+        victim = running[0].user_attrs["worker"]["pid"]
+        assert victim in pool.pids()
+        os.kill(victim, signal.SIGKILL)  # the pool worker dies in the middle of a trial
+        doc = _wait(c, job_id, timeout=600)
+        logs = [x["message"] for x in c.get(f"/api/jobs/{job_id}/logs").json()]
+    assert doc["status"] == "succeeded", doc
+    assert any("worker lost" in m and "restarted" in m for m in logs), logs
+    after = _trials(url, "tune-worker-kill")
+    assert len(after) == N_TRIALS and all(t.state.is_finished() for t in after)
+    assert sorted(t.number for t in after) == list(range(N_TRIALS))
+    killed = next(t for t in after if t.number == running[0].number)
+    assert killed.state.name == "FAIL"  # failed by a heartbeat check, not run again
+    pids = {t.user_attrs["worker"]["pid"] for t in after}
+    assert victim in pids and len(pids) == 3  # the replacement worker took over its part

@@ -211,6 +211,11 @@ def combine(job: JobSpec, out_dir: Path | None, results: list[dict[str, Any]]
         sets["held-out"] = build_problem(job, tune.estimator, held)
     candidates: list[tuple[str, str, Any]] = [
         (f"{tune.estimator.upper()} auto-tuned", tune.estimator, study.best_config)]
+    windows = by_window(study.trials)
+    small = smallest_window(windows, study.best_config)
+    if small is not None:  # the best trial of the smallest N that is as good as the base
+        candidates.append((f"{tune.estimator.upper()} auto-tuned, N = {small['N']}",
+                           tune.estimator, tune.space().config_from(small["params"])))
     candidates += [(e.label, e.estimator, e) for e in job.estimators]
     records, comparison = [], []
     for set_name, prob in sets.items():
@@ -244,7 +249,7 @@ def combine(job: JobSpec, out_dir: Path | None, results: list[dict[str, Any]]
                          "space": study.space,
                          "reference": study.reference, "best_value": study.best_value,
                          "best": study.best_details, "best_config": study.best_config,
-                         "pareto": study.pareto},
+                         "pareto": study.pareto, "by_window": windows},
                "tuning_seeds": seeds, "held_out_seeds": held,
                "comparison": comparison, "trials": study.trials, "runs": records}
         atomic_write_text(out / "results.json",
@@ -253,6 +258,35 @@ def combine(job: JobSpec, out_dir: Path | None, results: list[dict[str, Any]]
         (out / "report.md").write_text(_report(job, tune, study, comparison, seeds, held, figs,
                                                len(results), opts.command))
     return records
+
+
+def by_window(trials: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """For studies with an integer window ``N`` in their space: the best finished trial per N
+    (``N``, ``trials``, ``value``, ``number``, ``params``), by N; empty otherwise."""
+    best: dict[int, dict[str, Any]] = {}
+    count: dict[int, int] = {}
+    for t in trials:
+        n = (t.get("params") or {}).get("N")
+        if not isinstance(n, int):
+            continue
+        count[n] = count.get(n, 0) + 1
+        v = t.get("value")
+        if t["state"] != "COMPLETE" or v is None or not math.isfinite(v):
+            continue
+        if n not in best or v < best[n]["value"]:
+            best[n] = {"N": n, "value": v, "number": t["number"], "params": t["params"]}
+    return [{**best.get(n, {"N": n, "value": None, "number": None, "params": None}),
+             "trials": count[n]} for n in sorted(count)]
+
+
+def smallest_window(windows: list[dict[str, Any]], best_config: dict[str, Any]
+                    ) -> dict[str, Any] | None:
+    """The smallest N whose best trial scores <= 1 (as good as the base), if it is smaller
+    than the best config's N."""
+    ok = [w for w in windows if w["value"] is not None and w["value"] <= 1.0]
+    if not ok or not isinstance(best_config.get("N"), int) or ok[0]["N"] >= best_config["N"]:
+        return None
+    return ok[0]
 
 
 def _with_estimator(problem: Any, estimator: str) -> Any:
@@ -331,7 +365,18 @@ def _report(job: JobSpec, tune: Any, study: Any, comparison: list[dict[str, Any]
         lines.append(f"| {r['set']} | {r['label']} | {_fmt(r['score'])} | "
                      + " | ".join(_fmt(raw.get(v)) for v in variables)
                      + f" | {_fmt(r['time_per_sample_s'])} |")
-    lines += ["", "Score 1 = the base config's error on the tuning realisations.", "",
+    lines += ["", "Score 1 = the base config's error on the tuning realisations.", ""]
+    windows = by_window(study.trials)
+    if windows:
+        lines += ["## Best score by window N", "",
+                  "The best finished trial of each window length the study tried (tuning "
+                  "realisations; score 1 = the base config). A row with a score <= 1 and a "
+                  "smaller N than the base reaches the base tuning's error with a shorter "
+                  "window.", "", "| N | trials | best score | trial |", "|---|---|---|---|"]
+        lines += [f"| {w['N']} | {w['trials']} | {_fmt(w['value'])} | {w['number']} |"
+                  for w in windows]
+        lines.append("")
+    lines += [
               "## Best config", "", "```json",
               json.dumps(study.best_config, indent=1), "```", "",
               "## Search space", "", "| parameter | kind | low | high | log |",

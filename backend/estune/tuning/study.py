@@ -154,11 +154,22 @@ def open_storage(url: str, tune: TuneConfig | None = None) -> Any:
                               else {"pool_pre_ping": True})
     if url.startswith("sqlite:///"):
         _sqlite_wal(url.removeprefix("sqlite:///"))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
-        return optuna.storages.RDBStorage(url, engine_kwargs=kwargs,
-                                          heartbeat_interval=max(1, stale // 6),
-                                          grace_period=stale)
+    from sqlalchemy.exc import IntegrityError, OperationalError
+
+    for attempt in range(5):
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+                return optuna.storages.RDBStorage(url, engine_kwargs=kwargs,
+                                                  heartbeat_interval=max(1, stale // 6),
+                                                  grace_period=stale)
+        except (OperationalError, IntegrityError):
+            # two processes creating Optuna's tables at once (first use of a storage): one
+            # loses the race ("table already exists"); the tables are there on the next try
+            if attempt == 4:
+                raise
+            time.sleep(0.2 * (attempt + 1))
+    raise AssertionError("unreachable")
 
 
 def _sqlite_wal(path: str) -> None:
