@@ -19,6 +19,7 @@ import {
   fetchStudy,
   historySeries,
   importanceBars,
+  objectivesFor,
   progressText,
   startBody,
   startStudy,
@@ -106,7 +107,7 @@ function HistoryPlot({ view, yLabel }: { view: StudyView; yLabel: string }) {
 export function TuningPanel({ columns, model, dataset, hasTruth, onApply }: Props) {
   const [columnId, setColumnId] = useState(columns[0]?.id ?? "");
   const column = columns.find((c) => c.id === columnId) ?? columns[0];
-  const objectives = OBJECTIVES.filter((o) => hasTruth || !o.truth);
+  const objectives = objectivesFor(hasTruth, model.name);
   const [objective, setObjective] = useState<ObjectiveKind>(hasTruth ? "armse" : "residual_rmse");
   const kind = objectives.some((o) => o.kind === objective) ? objective : objectives[0].kind;
   const [nTrials, setNTrials] = useState(30);
@@ -119,6 +120,11 @@ export function TuningPanel({ columns, model, dataset, hasTruth, onApply }: Prop
   const [startError, setStartError] = useState<unknown>(null);
   const [applied, setApplied] = useState<number | null>(null);
   const { view, error } = useStudy(study);
+  // a study belongs to the data and model it was started on
+  useEffect(() => {
+    setStudy(null);
+    setApplied(null);
+  }, [dataset, model.name]);
 
   const names = useMemo(() => ({ states: model.states.map((s) => s.name), outputs: model.outputs.map((o) => o.name) }), [model]);
   const entries = useMemo(() => (column ? tunableEntries(column.config, names) : []), [column, names]);

@@ -4,7 +4,7 @@ import { api } from "../api/client";
 import type { ConfigValue } from "../forms/SchemaForm";
 import type { Column } from "./EstimatorCard";
 
-export type ObjectiveKind = "armse" | "residual_rmse" | "nis" | "whiteness";
+export type ObjectiveKind = "armse" | "residual_rmse" | "nis" | "whiteness" | "smoothness" | "coulomb_soc";
 
 export interface TrialRow {
   number: number;
@@ -66,12 +66,19 @@ export interface StartForm {
   fixed: string[];
 }
 
-export const OBJECTIVES: { kind: ObjectiveKind; label: string; truth: boolean; axis: string }[] = [
+export const OBJECTIVES: { kind: ObjectiveKind; label: string; truth: boolean; axis: string; models?: string[] }[] = [
   { kind: "armse", label: "ARMSE against the truth", truth: true, axis: "ARMSE ÷ start's [–]" },
   { kind: "residual_rmse", label: "output residual RMSE", truth: false, axis: "residual RMSE ÷ start's [–]" },
   { kind: "nis", label: "NIS consistency (χ² band)", truth: false, axis: "|in χ² band − 95 %| [–]" },
   { kind: "whiteness", label: "innovation whiteness", truth: false, axis: "1 − white lags [–]" },
+  { kind: "smoothness", label: "smooth parameter estimates", truth: false, axis: "parameter jitter ÷ start's [–]" },
+  { kind: "coulomb_soc", label: "SOC against Coulomb counting", truth: false, axis: "SOC error ÷ start's [–]", models: ["battery"] },
 ];
+
+/** The objectives a dataset and model allow (ARMSE needs truth; Coulomb counting a cell). */
+export function objectivesFor(hasTruth: boolean, model: string): typeof OBJECTIVES {
+  return OBJECTIVES.filter((o) => (hasTruth || !o.truth) && (!o.models || o.models.includes(model)));
+}
 
 export const FINAL_STATES = new Set(["succeeded", "failed", "cancelled"]);
 
