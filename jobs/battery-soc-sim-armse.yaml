@@ -9,6 +9,19 @@ description: >-
   truth R_s 0.055 → 0.060 Ω, R_p 0.045 → 0.040 Ω, C_p 1500 → 1700 F (linear drift; our choice,
   the thesis does not print its truth), random-walk current (new setpoint every minute, SOC
   swept between ≈ 0.15 and 0.9). Noise 0.03 % of the rms voltage ≈ 1.1 mV.
+  Why our MHE numbers are above Table 9.2 (measured, not guessed): "MHSE thesis" uses
+  ρ_SOC = 10, so each window nearly refits SOC and it wanders by several 1e-4 (89× the
+  published 6.8e-6); with ρ_SOC = 1e4 ("strong SOC prior") SOC matches (0.87×). For U_p, R_s,
+  R_p and C_p the limit is the information in this record: the Kalman-consistent MHE
+  ("MHSE EKF-filtered arrival", whose ±2σ bands hold the truth 95–100 % of the time) reports a
+  median posterior std of 2.9e-4 V, 1.7e-4 Ω, 3.4e-4 Ω and 9.7 F at 1.1 mV noise under our
+  random-walk current and drift, 2–8× the published RMSEs (1.3e-4, 4.9e-5, 5.5e-5, 1.3), and
+  its errors (mean |e| 2.2e-4, 1.3e-4, 2.4e-4, 8.8) match those stds. An estimator
+  consistent with these data cannot be expected to do much better; the thesis's record must
+  carry more information (less noise, a
+  richer current or smaller drift; its truth and current are not printed), so the ratios
+  measure the data, not the estimator. (The std is for random-walk parameters sized to the
+  drift, a slightly looser model than the true linear ramp.)
 reproduces: [T9.3]
 model:
   name: battery
@@ -45,6 +58,10 @@ estimators:
   # "MHSE strong SOC prior" raises ρ_SOC to 1e4 (SPEC: the published SOC RMSE needs it);
   # "MHSE EKF arrival" weights the voltage by 1/σ² (σ ≈ 1.16 mV) and updates the arrival weight
   # with the EKF covariance recursion (Q as the noise-matched EKF's). Compiled Gauss–Newton.
+  # "MHSE EKF-filtered arrival" carries the prior mean through that EKF too (the arrival that
+  # makes MHE the Kalman filter on a linear model, estimators/arrival.py), with the random-walk
+  # variances sized to the parameter drift (its ±2σ bands cover the truth ≈ 95 % of the time,
+  # tests/backend/test_mhe_uncertainty.py).
   - estimator: mhe
     label: MHSE thesis
     config: {N: 20, rho: [1.0e-8, 10.0, 1.0e-8, 1.0e-8, 1.0e-8], solver: gn}
@@ -55,6 +72,10 @@ estimators:
     label: MHSE EKF arrival
     config: {N: 20, P: [1.0e+4, 1.0e+4, 1.0e+4, 1.0e+4, 1.0e-6], Q: [7.5e+5], solver: gn,
              arrival: ekf, arrival_Q: [1.0e-10, 1.0e-12, 1.0e-10, 1.0e-10, 1.0e-2]}
+  - estimator: mhe
+    label: MHSE EKF-filtered arrival
+    config: {N: 20, P: [1.0e+4, 1.0e+4, 1.0e+4, 1.0e+4, 1.0e-6], Q: [7.5e+5], solver: gn,
+             arrival: ekf_filtered, arrival_Q: [1.0e-8, 1.0e-11, 1.0e-8, 1.0e-8, 1.0]}
 metrics:
   variables: [SOC, U_t, U_p, R_s, R_p, C_p]
   armse_last: 100
