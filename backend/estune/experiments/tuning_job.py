@@ -325,6 +325,18 @@ def _figure(study: Any, out: Path) -> list[str]:
     return [path.name]
 
 
+def _span(trials: list[dict[str, Any]]) -> str:
+    """First trial start to last trial end (over every call that ran trials of the study)."""
+    from datetime import datetime
+
+    starts = [t["start"] for t in trials if t.get("start")]
+    ends = [t["complete"] for t in trials if t.get("complete")]
+    if not starts or not ends:
+        return ""
+    span = datetime.fromisoformat(max(ends)) - datetime.fromisoformat(min(starts))
+    return f"; the trials span {span.total_seconds():.1f} s from the first start to the last end"
+
+
 def _storage_label(tune: Any) -> str:
     """The storage as given; the default is named, not spelled as this machine's path."""
     return f"`{tune.storage}`" if tune.storage else "`tuning.db` in ESTUNE_DATA_DIR"
@@ -348,7 +360,8 @@ def _report(job: JobSpec, tune: Any, study: Any, comparison: list[dict[str, Any]
              f"({', '.join(f'{v} {k.lower()}' for k, v in sorted(states.items()))}), "
              f"{study.new_trials} run in this call in {study.wall_s:.1f} s wall on "
              f"{parts} worker{'s' if parts != 1 else ''} "
-             f"(sampler {tune.sampler}, seed {tune.seed}; storage {_storage_label(tune)}).",
+             f"(sampler {tune.sampler}, seed {tune.seed}; storage {_storage_label(tune)})"
+             + _span(study.trials) + ".",
              f"Objective `{tune.objective.kind}`"
              + (f" of {', '.join(variables)} (Monte Carlo ARMSE over the last "
                 f"{tune.objective.armse_last + 1} samples, geometric mean of the ratios to "

@@ -205,7 +205,9 @@ def _trial_record(t: Any) -> dict[str, Any]:
             "time_per_sample_s": t.user_attrs.get("time_per_sample_s"),
             "params": dict(t.params), "raw": t.user_attrs.get("raw"),
             "worker": t.user_attrs.get("worker"),
-            "duration_s": t.duration.total_seconds() if t.duration is not None else None}
+            "duration_s": t.duration.total_seconds() if t.duration is not None else None,
+            "start": t.datetime_start.isoformat() if t.datetime_start else None,
+            "complete": t.datetime_complete.isoformat() if t.datetime_complete else None}
 
 
 def _sampler(tune: TuneConfig, part: int) -> Any:
