@@ -1,6 +1,8 @@
 // Jobs end to end: submit a small MHE job from the browser, watch it finish over the live
-// WebSocket, read its report, open a run's recording in the embedded Rerun viewer.
+// WebSocket, read its report (table and rendered report.md with its figures), open a run's
+// recording in the embedded Rerun viewer, compare its runs and export one as C.
 import assert from "node:assert/strict";
+import { readFileSync } from "node:fs";
 import { after, before, test } from "node:test";
 import { screenshot, startBrowser, startServer } from "./harness.mjs";
 
@@ -105,7 +107,36 @@ test("Jobs: submit an MHE job, watch it finish, open a run's recording, compare 
     await table.locator("tbody tr input[type=checkbox]").first().check();
     await page.locator('[data-testid="compare-rmse"] canvas').waitFor({ timeout: 60_000 });
     assert.match(page.url(), /sel=/, "the selection is part of the shareable URL");
-    assert.deepEqual(problems, [], "no console errors");
+
+    // Export C of saved tunings on the Compare page: the EKF's zip downloads; the IPOPT MHE's
+    // refusal shows inline beside its button. (Rows of runs on simulated data, like this job's,
+    // are refused by the server: the export needs a stored dataset; see the report.)
+    for (const t of [
+      { name: "e2e EKF", model: "battery", dataset: "battery-soc-sim", config: { estimator: "ekf", P0: [1e-3, 1e-4, 1e-3, 1e-3, 1e6], Q: [1e-5, 1e-9, 1e-8, 1e-8, 10], R: [1e-3] } },
+      { name: "e2e MHE ipopt", model: "battery", dataset: "battery-soc-sim", config: { estimator: "mhe", N: 5, solver: "ipopt" } },
+    ]) {
+      const r = await fetch(`${server.url}/api/tunings`, { method: "POST", headers: { "Content-Type": "application/json" }, body: JSON.stringify(t) });
+      assert.equal(r.status, 201, await r.text());
+    }
+    await page.reload();
+    const saved = page.locator('[data-testid="saved-tunings"]');
+    await saved.waitFor({ timeout: 30_000 });
+    const ekfRow = saved.locator("tbody tr", { hasText: "e2e EKF" });
+    const [download] = await Promise.all([page.waitForEvent("download", { timeout: 180_000 }), ekfRow.getByRole("button", { name: "Export C" }).click()]);
+    assert.match(download.suggestedFilename(), /^estune-ekf-battery\.zip$/);
+    const zip = readFileSync(await download.path());
+    assert.equal(zip.subarray(0, 4).toString("latin1"), "PK\x03\x04", "a zip archive");
+    assert.ok(zip.includes("manifest.json"), "with its manifest");
+    const mheTuning = saved.locator("tbody tr", { hasText: "e2e MHE ipopt" });
+    await mheTuning.getByRole("button", { name: "Export C" }).click();
+    const refusal = mheTuning.locator('[data-testid$="-error"]');
+    await refusal.waitFor({ timeout: 60_000 });
+    assert.match((await refusal.textContent()) ?? "", /cannot be exported/);
+    await refusal.scrollIntoViewIfNeeded();
+    await screenshot(page, "jobs-compare-export");
+    const refused = /Failed to load resource: the server responded with a status of 422/;
+    assert.equal(problems.filter((p) => refused.test(p)).length, 1, "the one expected 422");
+    assert.deepEqual(problems.filter((p) => !refused.test(p)), [], "no console errors");
   } finally {
     await screenshot(page, "jobs-compare");
     await page.close();

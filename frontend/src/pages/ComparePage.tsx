@@ -58,7 +58,7 @@ function SavedTunings({ blocker }: { blocker: (estimator: string) => string | nu
         <p className="muted">No saved tunings yet: “Save tuning…” on the <a href="#/tune">Tune</a> page stores one.</p>
       ) : (
         <div className="table-scroll">
-          <table className="data" data-testid="saved-tunings">
+          <table className="data saved-tunings" data-testid="saved-tunings">
             <thead>
               <tr>
                 <th scope="col">name</th>
