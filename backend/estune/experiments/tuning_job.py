@@ -361,7 +361,10 @@ def _report(job: JobSpec, tune: Any, study: Any, comparison: list[dict[str, Any]
              f"{study.new_trials} run in this call in {study.wall_s:.1f} s wall on "
              f"{parts} worker{'s' if parts != 1 else ''} "
              f"(sampler {tune.sampler}, seed {tune.seed}; storage {_storage_label(tune)})"
-             + _span(study.trials) + ".",
+             + _span(study.trials) + "."
+             + (" With several workers the order in which trials see each other's results "
+                "depends on timing, so a rerun gives another study; one worker with the same "
+                "seed repeats it exactly." if parts > 1 else ""),
              f"Objective `{tune.objective.kind}`"
              + (f" of {', '.join(variables)} (Monte Carlo ARMSE over the last "
                 f"{tune.objective.armse_last + 1} samples, geometric mean of the ratios to "
