@@ -305,3 +305,20 @@ def test_cli_tune_submits_to_a_server(app_client: Any, tmp_path: Path,
     assert view["finished"] == 3 and view["n_trials_target"] == 3  # --trials reached the job
     res = CliRunner().invoke(app, ["tune", str(f), "--server", "http://testserver", "--quick"])
     assert res.exit_code == 2 and "--server" in res.output
+
+
+def test_cancel_stops_the_study_and_keeps_its_trials(app_client: Any,
+                                                      finished: dict[str, Any]) -> None:
+    r = app_client.post("/api/tuning", json=_body(name="api-tune-cancel", n_trials=50))
+    assert r.status_code == 201, r.text
+    job_id = r.json()["job"]["id"]
+    t0 = time.monotonic()
+    while app_client.get("/api/tuning/api-tune-cancel").json()["finished"] < 2:
+        assert time.monotonic() - t0 < 120, "no trial finished"
+        time.sleep(0.3)
+    assert app_client.post(f"/api/jobs/{job_id}/cancel").status_code == 200
+    view = _wait(app_client, "api-tune-cancel", timeout=60)
+    assert view["job"]["status"] == "cancelled"
+    assert 2 <= view["finished"] < 50
+    # what finished before the cancel is still there, with its running best
+    assert len(view["history"]) >= 2 and view["best"]["config"] is not None

@@ -93,8 +93,44 @@ test("Tune: auto-tune an EKF card, watch the trials, apply the best config", asy
     // the sidebar scrolls on its own: the panel gets a picture of its own
     const panel = page.getByTestId("tuning-panel");
     if (await panel.count()) {
-      await panel.scrollIntoViewIfNeeded().catch(() => {});
+      // the sidebar is a sticky scroll box as tall as the window: a tall window shows it all
+      await page.setViewportSize({ width: 1366, height: 2600 });
       await panel.screenshot({ path: path.join(ARTIFACTS, "tune-auto-tune-panel.png") }).catch(() => {});
+    }
+    await page.close();
+  }
+});
+
+test("Tune: auto-tune with time per sample as a second objective draws the Pareto front", async (t) => {
+  const { page, problems } = await browser.newPage();
+  try {
+    await page.goto(`${server.url}/#/tune?dataset=${dataset.name}&model=battery`);
+    await page.waitForSelector('[data-testid="metrics-table"]', { timeout: 180_000 });
+    const panel = page.getByTestId("tuning-panel");
+    await panel.getByLabel("Trials").fill("8");
+    await panel.getByLabel(/time per sample/).check();
+    // keep R where it is: only the covariances P0 and Q are searched
+    await panel.locator("details > summary").click();
+    await panel.getByRole("checkbox", { name: /R U_t/ }).check();
+    await panel.getByRole("button", { name: /^Auto-tune card 1/ }).click();
+    await page.waitForFunction(() => /^(succeeded|failed|cancelled)$/.test(document.querySelector('[data-testid="tuning-panel"] .badge')?.textContent ?? ""), null, { timeout: 240_000 });
+    assert.equal(await panel.locator(".badge").first().textContent(), "succeeded");
+    const study = await page.getByTestId("tuning-study").getAttribute("data-study");
+    const view = await (await fetch(`${server.url}/api/tuning/${study}`)).json();
+    assert.deepEqual(view.directions, ["minimize", "minimize"]);
+    assert.ok(view.trials.every((tr) => !("R[0]" in tr.params)), "R was kept fixed");
+    const front = view.pareto.filter((p) => p.value > 0 && p.time_per_sample_s > 0);
+    t.diagnostic(`Pareto front: ${front.length} of ${view.trials.length} trials`);
+    assert.ok(front.length >= 1);
+    await panel.getByTestId("scatter").waitFor();
+    assert.equal(await panel.locator('[data-testid="scatter"] circle').count(), front.length);
+    assert.deepEqual(problems, [], "no console errors");
+  } finally {
+    const panel = page.getByTestId("tuning-panel");
+    if (await panel.count()) {
+      // the sidebar is a sticky scroll box as tall as the window: a tall window shows it all
+      await page.setViewportSize({ width: 1366, height: 2600 });
+      await panel.screenshot({ path: path.join(ARTIFACTS, "tune-auto-tune-pareto.png") }).catch(() => {});
     }
     await page.close();
   }
