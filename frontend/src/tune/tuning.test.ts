@@ -10,7 +10,7 @@ const card: Column = {
   config: { estimator: "ekf", P0: [0.1, 0.01, 1e-5, 1e-5, 1e4], Q: [1e-2, 0, 1e-6, 1e-6, 1e-2], R: [1e-3], x0: [0, 0.9, 0.05, 0.05, 500], jit: true },
 };
 
-const trial = (number: number, state: string, value: number | null): TrialRow => ({ number, state, value, time_per_sample_s: null, params: {}, base: number === 0 });
+const trial = (number: number, state: string, value: number | null): TrialRow => ({ number, state, value, time_per_sample_s: null, params: {}, base: number === 0, raw: null, error: null, duration_s: null });
 
 describe("running best and the history plot", () => {
   it("keeps the lowest complete value in trial order, skipping unfinished and failed trials", () => {

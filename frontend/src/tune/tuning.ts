@@ -1,60 +1,18 @@
 // Auto-tune on the Tune page: the request that starts a study from an estimator card, the
 // study view the panel polls (GET /api/tuning/{study}), and the pure steps between them.
-import { api } from "../api/client";
+import { api, type Schema } from "../api/client";
 import type { ConfigValue } from "../forms/SchemaForm";
 import type { Column } from "./EstimatorCard";
 
 export type ObjectiveKind = "armse" | "residual_rmse" | "nis" | "whiteness" | "smoothness" | "coulomb_soc";
 
-export interface TrialRow {
-  number: number;
-  state: string;
-  value: number | null;
-  time_per_sample_s: number | null;
-  params: Record<string, unknown>;
-  base: boolean;
-  error?: string | null;
-}
-
-export interface HistoryPoint {
-  number: number;
-  value: number;
-  best: number;
-}
-
-export interface ImportanceRow {
-  param: string;
-  importance: number;
-}
-
-export interface StudyJob {
-  id: string;
-  status: string;
-  error: string | null;
-  cancel_requested?: boolean;
-}
-
-export interface StudyView {
-  study: string;
-  directions: string[];
-  counts: Record<string, number>;
-  finished: number;
-  trials: TrialRow[];
-  history: HistoryPoint[];
-  best: {
-    number: number;
-    value: number;
-    time_per_sample_s: number | null;
-    params: Record<string, unknown>;
-    config: ConfigValue | null;
-    config_reason: string | null;
-  } | null;
-  pareto: TrialRow[] | null;
-  importances: { available: boolean; values: ImportanceRow[]; reason: string | null };
-  job: StudyJob | null;
-  n_trials_target: number | null;
-  objective?: { kind?: string } | null;
-}
+// the answers' shapes come from the API's OpenAPI document (api/routes/tuning.py)
+export type TrialRow = Schema<"TrialOut">;
+export type HistoryPoint = Schema<"HistoryPoint">;
+export type ImportanceRow = Schema<"Importance">;
+export type StudyView = Schema<"StudyView">;
+export type StudyJob = Schema<"JobRow">;
+export type StartRequest = Schema<"TuningStart">;
 
 export interface StartForm {
   columnId: string;
@@ -114,7 +72,7 @@ export function startBody(
   dataset: string,
   model: string,
   entries: Entry[],
-): Record<string, unknown> {
+): StartRequest {
   const overrides: Record<string, { fixed: number }> = {};
   for (const e of entries) if (form.fixed.includes(e.key)) overrides[e.key] = { fixed: e.value };
   return {
@@ -177,14 +135,12 @@ export function progressText(view: StudyView): string {
 
 // ---- API calls (typed by the generated schema; answers read through the views above) ------
 
-export async function startStudy(body: Record<string, unknown>): Promise<{ study: string; job: StudyJob }> {
-  const res = await api.post("/api/tuning", { body: body as never });
-  return res as unknown as { study: string; job: StudyJob };
+export async function startStudy(body: StartRequest): Promise<Schema<"TuningStarted">> {
+  return api.post("/api/tuning", { body });
 }
 
 export async function fetchStudy(study: string, signal?: AbortSignal): Promise<StudyView> {
-  const res = await api.get("/api/tuning/{study}", { path: { study }, signal });
-  return res as unknown as StudyView;
+  return api.get("/api/tuning/{study}", { path: { study }, signal });
 }
 
 export async function cancelJob(jobId: string): Promise<void> {
