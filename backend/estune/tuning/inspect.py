@@ -26,14 +26,18 @@ _importance_cache: OrderedDict[tuple[Any, ...], dict[str, Any]] = OrderedDict()
 
 def open_storage(url: str) -> Any:
     """One Optuna storage object per URL, kept for the process (each new RDBStorage checks
-    the schema version, which would cost a round trip on every poll)."""
+    the schema version, which would cost a round trip on every poll); opened as the workers
+    open it (study.open_storage: SQLite in WAL mode with a long busy timeout, so a poll
+    waits for a writing worker instead of failing)."""
     import optuna
+
+    from .study import open_storage as open_rdb
 
     with _lock:
         st = _storages.get(url)
         if st is None:
             optuna.logging.set_verbosity(optuna.logging.WARNING)
-            st = optuna.storages.RDBStorage(url)
+            st = open_rdb(url)
             _storages[url] = st
         return st
 
