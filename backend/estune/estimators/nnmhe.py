@@ -383,27 +383,89 @@ def infer(nn: NNMHE, model: Model, U: np.ndarray, Z: np.ndarray, x0: np.ndarray,
           clip: bool = False) -> np.ndarray:
     """Closed-loop estimates over a record: blocks of N+1 samples, one forward pass each.
     ``clip`` clips every estimate to the model's state bounds before it feeds a later prior
-    (keeps a stray estimate of a weakly observable parameter from derailing the loop)."""
-    T, N = U.shape[0], nn.N
-    X = np.empty((T, model.nx))
+    (keeps a stray estimate of a weakly observable parameter from derailing the loop).
+
+    Only the prior depends on earlier estimates, so the measurement/input part of the first
+    layer (and of the skip path) is one batched product over the whole record; per block
+    the prior's part and the rest of the network run in numpy float32 (the same arithmetic
+    as ``forward``, without torch's per-call overhead), after one compiled model step
+    (``compiled.py``, through its buffer interface; CasADi's VM without a compiler)."""
+    T, N, nx = U.shape[0], nn.N, model.nx
+    X = np.empty((T, nx))
     Zf = _ffill(np.asarray(Z, dtype=float))
     idx_all = np.clip(np.arange(T)[:, None] - N + np.arange(N + 1)[None, :], 0, None)
-    zw = Zf[idx_all].reshape(T, -1)
-    uw = np.asarray(U, dtype=float)[idx_all].reshape(T, -1)
+    zu = np.hstack([Zf[idx_all].reshape(T, -1), np.asarray(U, dtype=float)[idx_all]
+                    .reshape(T, -1)])
+    net = _DenseNet.from_nnmhe(nn)
+    xm, xs = np.asarray(nn.norm.x_mean), np.asarray(nn.norm.x_std)
+    ym, ys = np.asarray(nn.norm.y_mean), np.asarray(nn.norm.y_std)
+    zu_n = ((zu - xm[nx:]) / xs[nx:]).astype(np.float32)
+    first = zu_n @ net.W[0][:, nx:].T + net.b[0]
+    skip = zu_n @ net.S[:, nx:].T if net.S is not None else None
     block = N + 1
-    fmap = model.F.map(block)  # built once: one call per block
+    fmap = _block_step(model, block)
     for b0 in range(0, T, block):
         b1 = min(T, b0 + block)
         ks = np.arange(b0, b0 + block)
         j = np.clip(ks - N - 1, 0, T - 1)
-        prior = np.asarray(fmap(X[j].T if b0 > 0 else np.tile(x0[:, None], (1, block)),
-                                U[j].T)).T
+        prior = fmap(X[j].T if b0 > 0 else np.tile(x0[:, None], (1, block)), U[j].T)[0].T
         prior[(ks - N - 1) < 0] = x0
         n = b1 - b0
-        X[b0:b1] = nn.forward(np.hstack([prior[:n], zw[b0:b1], uw[b0:b1]]))
-        if clip:
-            X[b0:b1] = model.clip(X[b0:b1])
+        p_n = ((prior[:n] - xm[:nx]) / xs[:nx]).astype(np.float32)
+        out = net.rest(p_n @ net.W[0][:, :nx].T + first[b0:b1])
+        if skip is not None and net.S is not None:
+            out = out + (p_n @ net.S[:, :nx].T + skip[b0:b1])
+        est = out.astype(float) * ys + ym
+        if nn.target == "increment":
+            est += prior[:n]
+        X[b0:b1] = model.clip(est) if clip else est
     return X
+
+
+@dataclass
+class _DenseNet:
+    """The network's weights as float32 arrays (two hidden layers, optional skip matrix)."""
+
+    W: list[np.ndarray]
+    b: list[np.ndarray]
+    S: np.ndarray | None
+    relu: bool
+
+    @classmethod
+    def from_nnmhe(cls, nn: NNMHE) -> _DenseNet:
+        mlp = nn.net.mlp if nn.skip else nn.net
+        lin = [mlp[i] for i in (0, 2, 4)]
+        W = [m.weight.detach().cpu().numpy().astype(np.float32) for m in lin]
+        b = [m.bias.detach().cpu().numpy().astype(np.float32) for m in lin]
+        S = (nn.net.skip.weight.detach().cpu().numpy().astype(np.float32) if nn.skip
+             else None)
+        return cls(W, b, S, nn.activation == "relu")
+
+    def rest(self, a1: np.ndarray) -> np.ndarray:
+        """From the first layer's pre-activation to the (normalised) output."""
+        def act(a: np.ndarray) -> np.ndarray:
+            return np.maximum(a, 0) if self.relu else np.tanh(a)
+
+        h = act(a1)
+        h = act(h @ self.W[1].T + self.b[1])
+        return h @ self.W[2].T + self.b[2]
+
+
+def _block_step(model: Model, block: int) -> Any:
+    """``F`` mapped over ``block`` columns, compiled once per model/params/Ts and cached,
+    called through CasADi's buffer interface (numpy↔DM conversion costs ~6× the step)."""
+    import casadi as ca
+
+    from .compiled import BufferedCall, get_compiled
+
+    def build(name: str) -> Any:
+        x = ca.MX.sym("x", model.nx, block)
+        u = ca.MX.sym("u", model.nu, block)
+        return ca.Function(name, [x, u], [model.F.map(block)(x, u)])
+
+    key = {"kind": "nnmhe_prior_step", "model": model.name, "params": model.p.model_dump(),
+           "Ts": model.Ts, "substeps": model.substeps, "block": block}
+    return BufferedCall(get_compiled(key, build).fn)
 
 
 def run(model: Model, dataset: Any, config: Config, x0: np.ndarray | None = None) -> Trace:
