@@ -84,6 +84,24 @@ def test_closed_loop_with_own_priors_stays_bounded(teacher, trained_increment):
     assert np.sqrt(np.mean(err[-q:] ** 2)) < 2 * np.sqrt(np.mean(err[:q] ** 2)) + 0.01
 
 
+@pytest.mark.parametrize("which", ["trained", "trained_increment"])
+def test_infer_matches_the_torch_forward_closed_loop(which, request):
+    """``infer``'s numpy/compiled path against the closed loop written with ``forward``:
+    priors from the model step of the previous estimates, clipped, one sample at a time."""
+    m, d, x0, _, plain, _ = request.getfixturevalue("trained")
+    net = plain if which == "trained" else request.getfixturevalue(which)[0]
+    N, T = net.N, 120
+    U, Z = d.U[:T], d.Z[:T]
+    X = np.empty((T, m.nx))
+    for k in range(T):
+        prior = x0 if k - N <= 0 else np.asarray(m.F(X[k - N - 1], U[k - N - 1])).ravel()
+        idx = np.clip(np.arange(k - N, k + 1), 0, None)
+        iv = np.concatenate([prior, Z[idx, 0], U[idx, 0]])[None, :]
+        X[k] = m.clip(net.forward(iv))[0]
+    np.testing.assert_allclose(nnmhe.infer(net, m, U, Z, x0, clip=True), X, rtol=1e-5,
+                               atol=1e-6)
+
+
 def test_information_vector_layout():
     m, d = tank_data(30)
     X_prior = np.arange(60, dtype=float).reshape(30, 2)
