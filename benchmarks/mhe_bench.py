@@ -152,22 +152,29 @@ def _ev_rows(quick: bool) -> list[str]:
     lines = [(f"EV friction level (ev_longitudinal, Ts = 2 ms, 10 RK4 sub-steps, {ds.T} "
               "samples, noise 0.01 on v, x0 = [0.8, 2.5, 2.5, 2.5, 2.5, 0.7]), the MHE rows "
               "of jobs/ev-friction-sim.yaml: gn, N = 10, 3 iterations, P = diag(1, 1, 1, 1, "
-              "1, 100); the NLP solvers (to convergence) on the thesis weights. μp ARMSE over "
-              "the last 1000 samples. Issue 3 target: ≤ 1 ms per sample (thesis Table 8.4: "
-              "12.7 ms)."), "",
+              "1, 100); the NLP solvers (to convergence) on the thesis weights, on the first "
+              "samples only (and gn beside them). μp ARMSE over the last 1000 samples (the "
+              "short rows: the last half). Issue 3 target: ≤ 1 ms per sample (thesis Table "
+              "8.4: 12.7 ms)."), "",
              "| estimator | wall s/sample | CPU s/sample | setup [s] | μp ARMSE | failed |",
              "|---|---|---|---|---|---|"]
-    runs = [(f"gn, {label}", {"solver": "gn", "max_iter": 3, **extra})
+    # the NLP solvers are slow here (10 RK4 sub-steps expanded in the NLP): the first
+    # T_nlp samples (constant μp before the ramp at 1 s: a timing row), beside gn on them
+    T_nlp = 101 if quick else 301
+    short = ds.slice(0, T_nlp)
+    runs = [(f"gn, {label}", {"solver": "gn", "max_iter": 3, **extra}, ds, 1000)
             for label, extra in EV_ROWS.items()]
-    runs += [(f"{name}, thesis weights", {**kw, **EV_ROWS["thesis weights"]})
-             for name, kw in SOLVERS.items() if name not in ("gn", "sqp+qrqp")]
-    for label, kw in runs:
+    runs += [(f"{name}, thesis weights, first {T_nlp} samples",
+              {**kw, **EV_ROWS["thesis weights"], **({"max_iter": 3} if name == "gn" else {})},
+              short, T_nlp // 2)
+             for name, kw in SOLVERS.items() if name != "sqp+qrqp"]
+    for label, kw, data, last in runs:
         cfg = mhe.Config(N=10, P=[1.0] * 5 + [100.0], **kw)
-        mhe.run(model, ds.slice(0, 30), cfg, x0=x0)  # build/compile once (disk cache)
+        mhe.run(model, data.slice(0, 30), cfg, x0=x0)  # build/compile once (disk cache)
         t0 = time.process_time()
-        tr = mhe.run(model, ds, cfg, x0=x0)
-        cpu = (time.process_time() - t0) / ds.T
-        err = tr.x_hat[-1000:, 5] - ds.X[-1000:, 5]
+        tr = mhe.run(model, data, cfg, x0=x0)
+        cpu = (time.process_time() - t0) / data.T
+        err = tr.x_hat[-last:, 5] - data.X[-last:, 5]
         lines.append(f"| estune MHE, {label} | {tr.time_per_sample_s:.3e} | {cpu:.3e} | "
                      f"{tr.setup_s:.2f} | {float(np.sqrt(np.mean(err**2))):.3e} | "
                      f"{tr.failed_samples} |")
