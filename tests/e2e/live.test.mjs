@@ -89,6 +89,11 @@ test("Tune: an IPOPT MHE job's plot grows while it runs, then the result replace
     }, rrdHref);
     assert.deepEqual(magic, { status: 200, magic: "RRF2" }, "a Rerun recording stream");
     await screenshot(jobsView.page, "live-jobs-running");
+    // the embedded viewer follows the growing recording
+    await jobsView.page.getByRole("button", { name: "Open live recording" }).click();
+    await jobsView.page.locator('[data-testid="live-rerun-viewer"] canvas').waitFor({ timeout: 60_000 });
+    await jobsView.page.waitForTimeout(3000); // let the viewer lay out what it has so far
+    await screenshot(jobsView.page, "live-jobs-recording");
 
     // more samples later, still before the job has finished: the plot grows in place
     const later = await (await page.waitForFunction(

@@ -1,6 +1,6 @@
 // "Open live recording" of a running run: the Rerun web viewer (loaded on demand, like the
 // Recording page) following GET /api/runs/{job}:{run}/live.rrd, which grows while the run goes.
-import { Component, Suspense, lazy, useState, type ReactNode } from "react";
+import { Component, Suspense, lazy, type ReactNode } from "react";
 import { Loading } from "../components/status";
 
 const WebViewer = lazy(() => import("@rerun-io/web-viewer-react"));
@@ -27,24 +27,28 @@ class Boundary extends Component<{ children: ReactNode }, { error: unknown }> {
   }
 }
 
-export function LiveRecording({ jobId, runId, label }: { jobId: string; runId: string; label: string }) {
-  const [open, setOpen] = useState(false);
-  const path = liveRecordingPath(jobId, runId);
+/** The toggle and the download link of one running run's live recording. */
+export function LiveRecordingLinks({ jobId, runId, open, onToggle }: { jobId: string; runId: string; open: boolean; onToggle: () => void }) {
   return (
     <div className="live-recording small">
-      <button type="button" className="link" aria-expanded={open} onClick={() => setOpen((o) => !o)} data-testid="open-live-recording">
+      <button type="button" className="link" aria-expanded={open} onClick={onToggle} data-testid="open-live-recording">
         {open ? "Close live recording" : "Open live recording"}
       </button>
-      <a href={path} download={`${runId}-live.rrd`}>download .rrd so far</a>
-      {open ? (
-        <Boundary>
-          <Suspense fallback={<Loading what="the Rerun viewer" />}>
-            <div className="viewer-host" data-testid="live-rerun-viewer" aria-label={`Live recording of ${label}`}>
-              <WebViewer rrd={new URL(path, window.location.href).toString()} follow_if_http width="100%" height="60vh" hide_welcome_screen />
-            </div>
-          </Suspense>
-        </Boundary>
-      ) : null}
+      <a href={liveRecordingPath(jobId, runId)} download={`${runId}-live.rrd`}>download .rrd so far</a>
     </div>
+  );
+}
+
+/** The Rerun web viewer following a running run's growing recording. */
+export function LiveRecordingViewer({ jobId, runId, label }: { jobId: string; runId: string; label: string }) {
+  const path = liveRecordingPath(jobId, runId);
+  return (
+    <Boundary>
+      <Suspense fallback={<Loading what="the Rerun viewer" />}>
+        <div className="viewer-host" data-testid="live-rerun-viewer" aria-label={`Live recording of ${label}`}>
+          <WebViewer rrd={new URL(path, window.location.href).toString()} follow_if_http width="100%" height="60vh" hide_welcome_screen />
+        </div>
+      </Suspense>
+    </Boundary>
   );
 }

@@ -40,4 +40,14 @@ describe("job events", () => {
     const s = apply([{ type: "error", detail: "job: no job 'x'" }]);
     expect(s.error).toBe("job: no job 'x'");
   });
+
+  it("a queued job whose runs are running reads as running (no 'running' status event comes)", () => {
+    const queued = { ...job, status: "queued" };
+    expect(apply([{ type: "snapshot", job: queued, logs: [] }, { type: "progress", progress: { pending: 1, total: 1 } }]).job?.status).toBe("queued");
+    expect(apply([{ type: "snapshot", job: queued, logs: [] }, { type: "progress", progress: { running: 1, total: 1 } }]).job?.status).toBe("running");
+    const chunk = { type: "trace", run_id: "r1", done: 1, total: 10, start: 0, stride: 1, t: [0], state_names: ["x"], x_hat: [[1]], x_true: null, flags: [0] };
+    expect(apply([{ type: "snapshot", job: queued, logs: [] }, chunk]).job?.status).toBe("running");
+    // a final status is never overwritten by a late event
+    expect(apply([{ type: "snapshot", job: queued, logs: [] }, { type: "status", status: "cancelled" }, { type: "progress", progress: { running: 1 } }]).job?.status).toBe("cancelled");
+  });
 });

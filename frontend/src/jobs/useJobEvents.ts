@@ -69,6 +69,14 @@ type Action =
 
 export const FINAL = ["succeeded", "failed", "cancelled"];
 
+/**
+ * The manager announces "queued" and the final status but no "running": a job whose runs are
+ * running (progress counts, live samples) reads as running.
+ */
+function startedIf(job: JobRow, running: boolean): JobRow {
+  return running && job.status === "queued" ? { ...job, status: "running" } : job;
+}
+
 /** Apply one event to the live state (pure; unit-tested). */
 export function reduceJob(s: JobLive, a: Action): JobLive {
   switch (a.type) {
@@ -85,7 +93,7 @@ export function reduceJob(s: JobLive, a: Action): JobLive {
     case "trace": {
       const prev = s.traces[a.chunk.run_id];
       if (prev?.finished) return s; // a late chunk of a finished run
-      return { ...s, traces: { ...s.traces, [a.chunk.run_id]: mergeChunk(prev, a.chunk) } };
+      return { ...s, job: s.job && startedIf(s.job, true), traces: { ...s.traces, [a.chunk.run_id]: mergeChunk(prev, a.chunk) } };
     }
     case "run_progress": {
       const prev = s.traces[a.run_id];
@@ -97,7 +105,7 @@ export function reduceJob(s: JobLive, a: Action): JobLive {
         ? { ...s, job: { ...s.job, status: a.status, error: a.error ?? s.job.error, progress: a.progress ?? s.job.progress } }
         : s;
     case "progress":
-      return s.job ? { ...s, job: { ...s.job, progress: a.progress } } : s;
+      return s.job ? { ...s, job: { ...startedIf(s.job, (a.progress.running ?? 0) > 0), progress: a.progress } } : s;
     case "log":
       return { ...s, logs: [...s.logs, a.line].slice(-2000) };
     case "run": {

@@ -9,7 +9,7 @@ import { fmt } from "../forms/logscale";
 import { FINAL, useJobEvents, type JobRow, type RunEvent } from "../jobs/useJobEvents";
 import { ReportTable, type SummaryRow } from "../jobs/ReportTable";
 import { JobOutputs } from "../jobs/JobOutputs";
-import { LiveRecording } from "../jobs/LiveRecording";
+import { LiveRecordingLinks, LiveRecordingViewer } from "../jobs/LiveRecording";
 import { LiveTracePlot } from "../jobs/LiveTracePlot";
 import { TimeSeriesPlot } from "../plots/TimeSeriesPlot";
 import { useQueryState } from "../router";
@@ -216,6 +216,9 @@ function JobDetail({ jobId, onStatus }: { jobId: string; onStatus: (status: stri
   }, [plotRuns, v]);
 
   const running = Object.values(live.traces).filter((t) => !t.finished);
+  // the run whose live recording is open (full width, below the live plots)
+  const [recording, setRecording] = useState<string | null>(null);
+  const recordingRun = running.find((t) => t.run_id === recording);
 
   if (live.error && !job) return <ErrorBox error={new Error(live.error)} />;
   if (!job) return <Loading what="the job" />;
@@ -261,10 +264,13 @@ function JobDetail({ jobId, onStatus }: { jobId: string; onStatus: (status: stri
             {running.slice(0, MAX_LIVE).map((tr, i) => (
               <div key={tr.run_id}>
                 <LiveTracePlot trace={tr} color={PALETTE[i % PALETTE.length]} height={180} testId={`job-live-${i}`} />
-                {tr.state_names.length ? <LiveRecording jobId={jobId} runId={tr.run_id} label={tr.label} /> : null}
+                {tr.state_names.length ? (
+                  <LiveRecordingLinks jobId={jobId} runId={tr.run_id} open={recording === tr.run_id} onToggle={() => setRecording((r) => (r === tr.run_id ? null : tr.run_id))} />
+                ) : null}
               </div>
             ))}
           </div>
+          {recordingRun ? <LiveRecordingViewer jobId={jobId} runId={recordingRun.run_id} label={recordingRun.label} /> : null}
         </section>
       ) : null}
       <div className="grid2">
