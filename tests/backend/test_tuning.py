@@ -185,3 +185,25 @@ def test_pruned_chunks_score_like_one_batch(problem: Any, tmp_path: Path) -> Non
         whole = evaluate(problem, tune.objective, space.config_from(t["params"]),
                          res.reference)
         assert whole.value == pytest.approx(t["value"], rel=1e-9)
+
+
+@pytest.mark.parametrize("name", ["tune-battery", "tune-battery-ukf", "tune-battery-mhe",
+                                  "tune-ev-friction", "tune-ev-friction-ukf",
+                                  "tune-ev-friction-mhe"])
+def test_tuning_job_files_build_their_studies(name: str) -> None:
+    from estune.experiments.tuning_job import _options
+
+    root = Path(__file__).resolve().parents[2]
+    job = load_job(root / "jobs" / f"{name}.yaml")
+    opts, tune = _options(job)
+    assert opts.eval_realisations > 0 and tune.study_name == name
+    labels = {e.label for e in job.estimators}
+    space = {p.name: p for p in tune.space().params}
+    suffix = name.split("-")[-1]
+    assert space and tune.estimator == (suffix if suffix in ("ukf", "mhe") else "ekf")
+    if tune.estimator == "mhe":
+        # the window is an integer of the space, never above the hand-tuned (base) window
+        hand = next(e for e in job.estimators if e.label == job.options["tune"]["base"])
+        assert space["N"].kind == "int" and space["N"].high <= hand.config["N"]
+        assert tune.base["solver"] == "gn"
+    assert job.options["tune"]["base"] in labels
