@@ -2,9 +2,16 @@
 // "Export C" downloads a zip with the export's manifest.json; an MHE configuration without an
 // export path gets the server's reason next to its button (no alert dialog).
 import assert from "node:assert/strict";
-import { readFileSync } from "node:fs";
+import { mkdirSync, readFileSync } from "node:fs";
+import path from "node:path";
 import { after, before, test } from "node:test";
-import { batteryDataset, screenshot, startBrowser, startServer } from "./harness.mjs";
+import { ARTIFACTS, batteryDataset, screenshot, startBrowser, startServer } from "./harness.mjs";
+
+/** The settings column scrolls on its own: photograph an element (and what is around it). */
+async function shotOf(locator, name) {
+  mkdirSync(ARTIFACTS, { recursive: true });
+  await locator.screenshot({ path: path.join(ARTIFACTS, `${name}.png`) });
+}
 
 let server;
 let browser;
@@ -53,8 +60,7 @@ test("Tune: Export C of the EKF card downloads a zip with manifest.json", async 
     assert.ok(names.some((n) => n === "manifest.json" || n.endsWith("/manifest.json")), `manifest.json in ${names.join(", ")}`);
     assert.ok(names.some((n) => n.endsWith(".h")), "with a C header");
     await exportBox.getByText("downloaded estune-ekf-battery.zip").waitFor({ timeout: 10_000 });
-    await exportBox.scrollIntoViewIfNeeded(); // the settings column scrolls on its own
-    await screenshot(page, "export-tune-ekf");
+    await shotOf(exportBox, "export-tune-ekf");
 
     // MHE solved by IPOPT has no export path (only the fixed-iteration Gauss-Newton solver
     // compiles to plain C): the reason shows by the button (up front, or as the server's 422)
@@ -79,7 +85,7 @@ test("Tune: Export C of the EKF card downloads a zip with manifest.json", async 
       await err.scrollIntoViewIfNeeded();
       refusals = 1;
     }
-    await screenshot(page, "export-tune-mhe-refused");
+    await shotOf(page.locator('[data-testid="export-c-1"]'), "export-tune-mhe-refused");
     assert.deepEqual(dialogs, [], "no alert dialogs");
     // the refused export answers 422: that one failed request is expected, not a page error
     const refused = /Failed to load resource: the server responded with a status of 422/;
