@@ -12,8 +12,8 @@ the record is processed in blocks of N+1 samples, each one batched forward pass.
 window is full, z and u are padded with the first sample and the prior is the initial state
 (the training set is built the same way).
 
-Two options change what the network learns (``TrainConfig``; the defaults keep the first
-format, the ``nnmhe`` job turns both on):
+Options that change what the network learns (``TrainConfig``; the defaults keep the first
+version's behaviour, the ``nnmhe`` job turns the first three on):
 
 - ``target: increment``: the network predicts ``x̂_k − x⁺_{k−N}`` (normalised) and ``forward``
   adds the prior back, so the identity from the prior to the estimate is exact instead of being
@@ -21,6 +21,12 @@ format, the ``nnmhe`` job turns both on):
 - ``skip: true``: a bias-free linear map from the normalised information vector straight to the
   normalised output, added to the two hidden layers' output (Coulomb counting and the RC
   voltage are near-linear in the window's currents).
+- ``prior_noise``: one extra training copy with perturbed priors and unchanged targets. With the
+  prior passed through exactly, a network trained only on the MHE's own priors follows them
+  blindly and, fed its own estimates, drifts; the copy teaches it how little the MHE trusts
+  the prior.
+- ``closed_loop_rounds`` (DAgger-like retraining on the closed loop's own information
+  vectors) and ``optimizer: lbfgs``: available, not better on the battery records.
 
 Files (``save``/``load``): ``model.pt`` (a torch state dict, loaded with
 ``weights_only=True``: tensors only, no pickled code), ``normalisation.json`` and
