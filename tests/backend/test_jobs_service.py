@@ -134,6 +134,8 @@ def test_job_over_http_on_the_process_pool_with_live_events(client: Any) -> None
         assert {"run", "progress", "log"} <= {e["type"] for e in events}
         run_ev = next(e for e in events if e["type"] == "run")
         assert run_ev["partial"]["estimate"]["SOC"] and run_ev["metrics"]["armse"]["SOC"]
+        if events[0]["job"]["status"] == "queued":  # a page opened early learns it started
+            assert any(e["type"] == "status" and e["status"] == "running" for e in events)
     deadline = time.monotonic() + 240
     while time.monotonic() < deadline:
         job = client.get(f"/api/jobs/{job['id']}").json()

@@ -297,15 +297,7 @@ class JobManager:
         key = f"{job_id[:8]}-{next(self._counter)}"
         data_dir = str(self.settings.data_dir)
         ids = [r.id for r in runs]
-        now = utcnow()
-        with self.db.session() as s:
-            s.execute(update(Run).where(Run.id.in_(ids)).values(status="running",
-                                                                 started_at=now))
-            job = s.get(Job, job_id)
-            if job is not None and job.status == "queued":
-                job.status = "running"
-                job.started_at = now
-                self._log(s, JobLog(job_id=job_id, message="started"))
+        self._mark_started(job_id, ids)
         payload: tuple[Any, tuple[Any, ...], dict[str, Any]]
         live_dir = str(self.live.job_dir(job_id))
         if plan.spec.kind == "estimation":
@@ -616,9 +608,12 @@ class JobManager:
             s.execute(update(Run).where(Run.id.in_(ids)).values(status="running",
                                                                  started_at=now))
             job = s.get(Job, job_id)
-            if job is not None and job.status == "queued":
+            started = job is not None and job.status == "queued"
+            if job is not None and started:
                 job.status, job.started_at = "running", now
                 self._log(s, JobLog(job_id=job_id, message="started"))
+        if started:  # pages that connected while the job was queued switch to "running"
+            self.publish(job_id, {"type": "status", "status": "running"})
 
     def _submit_stage(self, job_id: str, fo: FanOut, stage: str, part: int = -1) -> None:
         from .tasks import call
