@@ -168,6 +168,31 @@ def test_stored_run_resolves_with_its_job_model(tmp_path: Path) -> None:
     assert prepare(req).model.p.eta == 0.98
 
 
+def test_stored_run_on_simulated_data_regenerates_its_realisation(tmp_path: Path) -> None:
+    from estune.experiments.runner import build_dataset
+    from estune.experiments.spec import DatasetSpec
+    from estune.store.db import Database
+    from estune.store.tables import Job, Run
+
+    data = {"simulate": "battery-soc", "options": {"duration": 2000.0}}
+    url = f"sqlite:///{tmp_path / 'estune.db'}"
+    db = Database(url)
+    with db.session() as s:
+        s.add(Job(id="b" * 32, name="sim", spec={"model": {"name": "battery"}, "dataset": data},
+                  time_limit_s=60.0, software_version="test"))
+        s.flush()
+        s.add(Run(id="run-2", job_id="b" * 32, run_id="r2", estimator="ekf", model="battery",
+                  dataset="sim:battery-soc", config=EKF, status="succeeded", seed=7,
+                  noise="0.01"))
+    db.dispose()
+    req = resolve("run-2", database_url=url)
+    p = prepare(req)  # "sim:battery-soc" is no registry name: the realisation is rebuilt
+    expected = build_dataset(DatasetSpec.model_validate(data), 0.01, 7, 10**9)
+    np.testing.assert_array_equal(p.dataset.Z, expected.Z)
+    assert not np.array_equal(p.dataset.Z, build_dataset(DatasetSpec.model_validate(data),
+                                                         0.01, 8, 10**9).Z)
+
+
 @pytest.mark.parametrize(("estimator", "code", "needle"), [
     ("mhe", 2, "config.solver: MHE with solver 'ipopt' cannot be exported"),
     ("ls", 2, "config.estimator: ls has no c export path"),

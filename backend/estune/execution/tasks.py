@@ -55,7 +55,8 @@ def run_estimation_units(runs: list[Any], data_dir: str | None = None,
 
 
 #: files of a handler's out_dir sent back to the API as job artifacts
-OUTPUT_SUFFIXES = (".md", ".png", ".json", ".parquet", ".rrd")
+#: (".pt": NNMHE weights, read back only with torch.load(weights_only=True))
+OUTPUT_SUFFIXES = (".md", ".png", ".json", ".parquet", ".rrd", ".pt")
 MAX_OUTPUT_BYTES = 200_000_000
 
 

@@ -50,12 +50,15 @@ def prepare(req: ExportRequest) -> Prepared:
     check_exportable(str(req.config.get("estimator", "")), req.config)
     if req.model not in model_names():
         raise ExportError(f"model: no model named {req.model!r}; known: {model_names()}")
-    if not req.dataset:
+    if req.simulated is not None and not req.dataset:
+        ds = _simulated_dataset(req.simulated)
+    elif not req.dataset:
         raise ExportError("dataset: required (the tuning dataset: give --dataset NAME)")
-    try:
-        ds = load_dataset(req.dataset)
-    except DatasetError as exc:
-        raise ExportError(f"dataset: {exc}") from None
+    else:
+        try:
+            ds = load_dataset(req.dataset)
+        except DatasetError as exc:
+            raise ExportError(f"dataset: {exc}") from None
     try:
         cfg = estimators.parse_config(req.config)
     except ValidationError as exc:
@@ -69,6 +72,21 @@ def prepare(req: ExportRequest) -> Prepared:
     except (ValueError, TypeError) as exc:
         raise ExportError(f"model: {exc}") from None
     return Prepared(model, ds, cfg, req)
+
+
+def _simulated_dataset(sim: dict[str, Any]) -> Any:
+    """The realisation a stored run on simulated data was tuned on (same spec, noise, seed)."""
+    from pydantic import ValidationError
+
+    from estune.experiments.runner import build_dataset
+    from estune.experiments.spec import DatasetSpec
+
+    try:
+        spec = DatasetSpec.model_validate(sim["spec"])
+        return build_dataset(spec, sim["noise"], sim["seed"], 10**9)
+    except (ValidationError, ValueError, KeyError) as exc:
+        raise ExportError(f"dataset: the run's simulated dataset cannot be rebuilt ({exc})"
+                          ) from None
 
 
 def _c_list(a: np.ndarray) -> str:

@@ -45,6 +45,9 @@ class ExportRequest:
     Ts: float | None = None
     substeps: int | None = None
     metrics: dict[str, Any] | None = None
+    #: a stored run on simulated data: its job's dataset spec, noise and seed, so the
+    #: export regenerates the run's realisation ({"spec": {...}, "noise": x, "seed": n})
+    simulated: dict[str, Any] | None = None
     #: "file:<path>", "tuning:<id>" or "run:<id>"
     origin: str = ""
 
@@ -234,15 +237,23 @@ def _lookup(key: str, db: Any, label: str | None, artifacts: Path) -> ExportRequ
         if r.config is None:
             raise ExportError(f"source: run {key} has no estimator config")
         model: dict[str, Any] = {"name": r.model}
+        simulated = None
         if r.job_id is not None:
             job = s.get(Job, r.job_id)
-            spec_model = (job.spec or {}).get("model") if job is not None else None
+            spec = (job.spec or {}) if job is not None else {}
+            spec_model = spec.get("model")
             if isinstance(spec_model, dict) and spec_model.get("name") == r.model:
                 model = {k: v for k, v in spec_model.items()
                          if k in ("name", "params", "Ts", "substeps") and v is not None}
+            spec_data = spec.get("dataset")
+            if isinstance(spec_data, dict) and spec_data.get("simulate"):
+                simulated = {"spec": spec_data, "noise": float(r.noise or 0),
+                             "seed": int(r.seed or 0)}
         metrics = (r.record or {}).get("metrics")
-        return from_dict({"model": model, "dataset": r.dataset, "config": r.config,
-                          "metrics": metrics}, f"run:{r.id}")
+        req = from_dict({"model": model, "dataset": None if simulated else r.dataset,
+                         "config": r.config, "metrics": metrics}, f"run:{r.id}")
+        req.simulated = simulated
+        return req
 
 
 def _nnmhe_job(job: Any, label: str | None, artifacts: Path) -> ExportRequest:
@@ -264,9 +275,9 @@ def _nnmhe_job(job: Any, label: str | None, artifacts: Path) -> ExportRequest:
         raise ExportError(f"label: job {job.id} has no network {label!r}; labels: {names}")
     path = folder / name
     if not (path / "model.pt").is_file():
-        raise ExportError(f"source: job {job.id} stored no weights for {name} (model.pt is "
-                          "not among the job outputs the service keeps); export the model "
-                          "folder `estune run` writes instead")
+        raise ExportError(f"source: job {job.id} stored no weights for {name} (no model.pt "
+                          "among its outputs, e.g. a job run before the service kept them); "
+                          "export the model folder `estune run` writes instead")
     return from_model_dir(path, origin=f"job:{job.id}/{name}")
 
 
