@@ -99,3 +99,20 @@ def test_reproduce_writes_results_and_index(monkeypatch: pytest.MonkeyPatch,
     assert "[tiny/report.md](tiny/report.md)" in index
     assert "- [some-analysis](some-analysis/README.md)" in index
     assert "--quick" in (out / "tiny" / "report.md").read_text()
+
+
+def test_reproduce_goes_on_after_a_job_that_cannot_run(monkeypatch: pytest.MonkeyPatch,
+                                                       tmp_path: Path) -> None:
+    """A reproduction whose real data is absent is reported (exit 2), the others still run."""
+    from estune.experiments import reproduce
+
+    fakes.install(monkeypatch)
+    monkeypatch.setenv("ESTUNE_DATA_DIR", str(tmp_path / "data"))
+    monkeypatch.setenv("ESTUNE_SHARED_DATASETS", str(tmp_path / "no-shared-data"))
+    job = tmp_path / "tiny.yaml"
+    job.write_text(yaml.safe_dump(fakes.job_dict()))
+    real = reproduce.repo_root() / "jobs" / "battery-nnmhe-rw.yaml"
+    out = tmp_path / "results"
+    assert reproduce.main([str(real), str(job), "--out", str(out), "--quick"]) == 2
+    assert (out / "tiny" / "results.json").is_file()
+    assert not (out / "battery-nnmhe-rw" / "results.json").exists()

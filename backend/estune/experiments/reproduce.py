@@ -100,7 +100,12 @@ def main(argv: list[str] | None = None) -> int:
         t0 = time.perf_counter()
         cmd = f"estune run jobs/{p.name} --out docs/results/{job.job}" + \
             (" --quick" if args.quick else "")
-        results = run_job(job, out, quick=args.quick, command=cmd)
+        try:
+            results = run_job(job, out, quick=args.quick, command=cmd)
+        except JobError as exc:  # e.g. real data absent: say so, go on with the others
+            print(f"error: {job.job}: {exc}", file=sys.stderr)
+            status = 2
+            continue
         wall = time.perf_counter() - t0
         _stamp_wall(out / "results.json", wall)
         bad = sum(1 for r in results if getattr(r, "status", "ok") != "ok")
