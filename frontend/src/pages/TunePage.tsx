@@ -261,7 +261,11 @@ export function TunePage() {
           {ds ? <span>{ds.samples} samples{ds.dt ? ` at ${ds.dt} s` : ""}{ds.has_truth ? ", with ground truth" : ", no ground truth"}</span> : null}
         </div>
         {model && !views.length ? (
-          busy ? <Loading what="the first run" /> : <Empty title="No result yet">Change a setting on the left to run the estimators.</Empty>
+          busy ? <Loading what="the first run" /> : columns.some((c) => ests.find((e) => e.name === c.estimator)?.quick) ? (
+            <Empty title="No result yet">Change a setting on the left to run the estimators.</Empty>
+          ) : (
+            <Empty title="Slow estimators run as jobs">Press “Run as a job” on a card on the left: its progress and the estimate, growing while the job runs, show in that card; the plots here fill when it finishes.</Empty>
+          )
         ) : null}
         {model && views.length ? (
           <>
