@@ -81,5 +81,13 @@ def run(quick: bool = False) -> str:
     lines += ["", ("Best score: geometric mean of the six ARMSE ratios to the thesis tuning "
               "(1 = the thesis EKF). Two workers sample with TPE's constant liar from a "
               "shared history, so their best differs from one worker's with the same seed."),
+              "", ("Why two workers are not faster here: each trial's 5 realisations already "
+                   "run as one CasADi map over 2 threads (estimators/kalman.py MC_THREADS), "
+                   "so one worker keeps both cores of this machine busy during evaluation, "
+                   "and Optuna's per-trial bookkeeping (TPE sampling over the history, "
+                   "SQLite writes; the mean trial minus the EKF runs) is a large share of a "
+                   "trial this cheap. The fan-out pays where workers have their own cores "
+                   "(the Dask cluster on several machines) or trials are expensive (MHE, UKF:"
+                   " see the tune-*-mhe/-ukf reports)."),
               "", "Command: `.venv/bin/python -m benchmarks.run --only tuning_bench`."]
     return "\n".join(lines)
