@@ -4,8 +4,8 @@
 import assert from "node:assert/strict";
 import { mkdirSync, readFileSync } from "node:fs";
 import path from "node:path";
-import { after, before, test } from "node:test";
-import { ARTIFACTS, batteryDataset, screenshot, startBrowser, startServer } from "./harness.mjs";
+import { test } from "node:test";
+import { ARTIFACTS, batteryTuneSuite, screenshot } from "./harness.mjs";
 
 /** The settings column scrolls on its own: photograph an element (and what is around it). */
 async function shotOf(locator, name) {
@@ -13,20 +13,7 @@ async function shotOf(locator, name) {
   await locator.screenshot({ path: path.join(ARTIFACTS, `${name}.png`) });
 }
 
-let server;
-let browser;
-let dataset;
-
-before(async () => {
-  server = await startServer();
-  browser = await startBrowser({ width: 1366, height: 900 });
-  dataset = await batteryDataset(server);
-});
-
-after(async () => {
-  await browser?.close();
-  await server?.stop();
-});
+const suite = batteryTuneSuite();
 
 /** File names in a zip's central directory (PK\x01\x02 records). */
 function zipNames(buf) {
@@ -39,6 +26,7 @@ function zipNames(buf) {
 }
 
 test("Tune: Export C of the EKF card downloads a zip with manifest.json", async (t) => {
+  const { server, browser, dataset } = suite;
   t.diagnostic(dataset.note);
   const { page, problems } = await browser.newPage();
   const dialogs = [];

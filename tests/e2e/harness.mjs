@@ -6,6 +6,7 @@ import { createRequire } from "node:module";
 import net from "node:net";
 import { tmpdir } from "node:os";
 import path from "node:path";
+import { after, before } from "node:test";
 import { fileURLToPath } from "node:url";
 
 export const ROOT = path.resolve(path.dirname(fileURLToPath(import.meta.url)), "../..");
@@ -150,6 +151,26 @@ export async function batteryDataset(server) {
   const { execFileSync } = await import("node:child_process");
   execFileSync(path.join(ROOT, ".venv/bin/python"), ["-c", code], { env: { ...process.env, ESTUNE_DATA_DIR: server.dataDir }, stdio: "pipe" });
   return { name, note: `no bundled battery dataset in datasets/ yet: using simulate('battery-soc', seed=0, noise=0.0003) as ${name}` };
+}
+
+/**
+ * The shared setup of the Tune-page test files: registers the calling file's node:test hooks
+ * that start one `estune serve`, one Chromium window of the given size and the battery dataset
+ * (`batteryDataset`) before its tests, and close them after. The returned object's `server`,
+ * `browser` and `dataset` are set once the `before` hook has run (read them inside tests).
+ */
+export function batteryTuneSuite({ width = 1366, height = 900 } = {}) {
+  const suite = { server: undefined, browser: undefined, dataset: undefined };
+  before(async () => {
+    suite.server = await startServer();
+    suite.browser = await startBrowser({ width, height });
+    suite.dataset = await batteryDataset(suite.server);
+  });
+  after(async () => {
+    await suite.browser?.close();
+    await suite.server?.stop();
+  });
+  return suite;
 }
 
 /** Wait until a plot's data-version attribute passes `after`; returns the new version. */

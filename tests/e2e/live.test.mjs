@@ -3,25 +3,12 @@
 // plot grow before the job finishes, then the final result replaces them. The running job's
 // page on the Jobs view shows the same live trace and its live Rerun recording.
 import assert from "node:assert/strict";
-import { after, before, test } from "node:test";
+import { test } from "node:test";
 import { mkdirSync } from "node:fs";
 import path from "node:path";
-import { ARTIFACTS, batteryDataset, screenshot, startBrowser, startServer } from "./harness.mjs";
+import { ARTIFACTS, batteryTuneSuite, screenshot } from "./harness.mjs";
 
-let server;
-let browser;
-let dataset;
-
-before(async () => {
-  server = await startServer();
-  browser = await startBrowser({ width: 1366, height: 900 });
-  dataset = await batteryDataset(server);
-});
-
-after(async () => {
-  await browser?.close();
-  await server?.stop();
-});
+const suite = batteryTuneSuite();
 
 const LIVE = '[data-testid="live-mhe"]';
 
@@ -33,6 +20,7 @@ const readLive = (sel) => {
 };
 
 test("Tune: an IPOPT MHE job's plot grows while it runs, then the result replaces it", async (t) => {
+  const { server, browser, dataset } = suite;
   t.diagnostic(dataset.note);
   const { page, problems } = await browser.newPage();
   const jobsView = await browser.newPage();

@@ -1,25 +1,13 @@
 // Tune page end to end: the bundled battery data, the EKF R slider moves, the plot and the
 // metrics change, and the page logs no console errors.
 import assert from "node:assert/strict";
-import { after, before, test } from "node:test";
-import { batteryDataset, screenshot, startBrowser, startServer, waitPlotVersion } from "./harness.mjs";
+import { test } from "node:test";
+import { batteryTuneSuite, screenshot, waitPlotVersion } from "./harness.mjs";
 
-let server;
-let browser;
-let dataset;
-
-before(async () => {
-  server = await startServer();
-  browser = await startBrowser({ width: 1366, height: 900 });
-  dataset = await batteryDataset(server);
-});
-
-after(async () => {
-  await browser?.close();
-  await server?.stop();
-});
+const suite = batteryTuneSuite();
 
 test("Tune: moving the EKF R slider updates the plot and the metrics", async (t) => {
+  const { server, browser, dataset } = suite;
   t.diagnostic(dataset.note);
   const { page, problems } = await browser.newPage();
   try {
@@ -59,6 +47,7 @@ test("Tune: moving the EKF R slider updates the plot and the metrics", async (t)
 });
 
 test("Tune: Save tuning stores the settings and offers them as a preset", async () => {
+  const { server, browser, dataset } = suite;
   const { page, problems } = await browser.newPage();
   try {
     await page.goto(`${server.url}/#/tune?dataset=${dataset.name}&model=battery`);

@@ -2,28 +2,16 @@
 // decades too high) is tuned by a 10-trial study run as a job; the trial count grows to done,
 // "Apply best" puts the best config into the card's sliders and the quick run's metrics change.
 import assert from "node:assert/strict";
-import { after, before, test } from "node:test";
+import { test } from "node:test";
 import path from "node:path";
-import { ARTIFACTS, batteryDataset, screenshot, startBrowser, startServer } from "./harness.mjs";
+import { ARTIFACTS, batteryTuneSuite, screenshot } from "./harness.mjs";
 
-let server;
-let browser;
-let dataset;
-
-before(async () => {
-  server = await startServer();
-  browser = await startBrowser({ width: 1366, height: 1000 });
-  dataset = await batteryDataset(server);
-});
-
-after(async () => {
-  await browser?.close();
-  await server?.stop();
-});
+const suite = batteryTuneSuite({ height: 1000 });
 
 const N_TRIALS = 10;
 
 test("Tune: auto-tune an EKF card, watch the trials, apply the best config", async (t) => {
+  const { server, browser, dataset } = suite;
   t.diagnostic(dataset.note);
   const { page, problems } = await browser.newPage();
   try {
@@ -102,6 +90,7 @@ test("Tune: auto-tune an EKF card, watch the trials, apply the best config", asy
 });
 
 test("Tune: auto-tune with time per sample as a second objective draws the Pareto front", async (t) => {
+  const { server, browser, dataset } = suite;
   const { page, problems } = await browser.newPage();
   try {
     await page.goto(`${server.url}/#/tune?dataset=${dataset.name}&model=battery`);
