@@ -63,24 +63,38 @@ function findClosingBackticks(s: string, from: number, n: number): number {
   return -1;
 }
 
+/** The backtick run starting at `i`: its length and where the run that closes it starts (-1: none). */
+function backtickRun(s: string, i: number): { n: number; close: number } {
+  let n = 0;
+  while (s[i + n] === "`") n++;
+  return { n, close: findClosingBackticks(s, i + n, n) };
+}
+
+/**
+ * For a scan looking for a delimiter: the last index of the literal that starts at `i` (a
+ * backslash escape or a whole code span, inside which delimiters do not count), or `i` itself
+ * when none starts there. An unclosed backtick run is skipped whole only with `skipUnclosedRun`.
+ */
+function endOfLiteral(s: string, i: number, skipUnclosedRun: boolean): number {
+  if (s[i] === "\\") return i + 1;
+  if (s[i] === "`") {
+    const { n, close } = backtickRun(s, i);
+    if (close >= 0) return close + n - 1;
+    if (skipUnclosedRun) return i + n - 1;
+  }
+  return i;
+}
+
 /** Index of the `]` matching the `[` at `open` (nesting and escapes respected), or -1. */
 function matchBracket(s: string, open: number): number {
   let depth = 0;
   for (let i = open; i < s.length; i++) {
-    const c = s[i];
-    if (c === "\\") {
-      i++;
+    const skipTo = endOfLiteral(s, i, false);
+    if (skipTo !== i) {
+      i = skipTo;
       continue;
     }
-    if (c === "`") {
-      let n = 0;
-      while (s[i + n] === "`") n++;
-      const close = findClosingBackticks(s, i + n, n);
-      if (close >= 0) {
-        i = close + n - 1;
-        continue;
-      }
-    }
+    const c = s[i];
     if (c === "[") depth++;
     else if (c === "]" && --depth === 0) return i;
   }
@@ -116,23 +130,13 @@ const isSpace = (c: string | undefined) => c === undefined || /\s/.test(c);
 function findCloser(s: string, from: number, delim: string): number {
   const ch = delim[0];
   for (let i = from; i < s.length; i++) {
-    const c = s[i];
-    if (c === "\\") {
-      i++;
+    // an unclosed run of backticks is plain text, so delimiters in it do not close either
+    const skipTo = endOfLiteral(s, i, true);
+    if (skipTo !== i) {
+      i = skipTo;
       continue;
     }
-    if (c === "`") {
-      let n = 0;
-      while (s[i + n] === "`") n++;
-      const close = findClosingBackticks(s, i + n, n);
-      if (close >= 0) {
-        i = close + n - 1;
-        continue;
-      }
-      i += n - 1;
-      continue;
-    }
-    if (c === ch) {
+    if (s[i] === ch) {
       // a whole run of the delimiter character: `**` inside `*…*` is not its closer
       let run = 0;
       while (s[i + run] === ch) run++;
@@ -172,9 +176,7 @@ export function parseInline(s: string): Inline[] {
       }
     }
     if (c === "`") {
-      let n = 0;
-      while (s[i + n] === "`") n++;
-      const close = findClosingBackticks(s, i + n, n);
+      const { n, close } = backtickRun(s, i);
       if (close >= 0) {
         flush();
         let code = s.slice(i + n, close).replace(/\n/g, " ");
