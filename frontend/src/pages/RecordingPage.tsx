@@ -1,30 +1,10 @@
 // Recording view: the Rerun web viewer (pinned to the SDK's version, 0.33.0) opening a run's or
 // a job's .rrd served by the API, with a download link for sharing the file.
-import { Component, Suspense, lazy, useState, type ReactNode } from "react";
+import { useState } from "react";
+import { RerunViewer } from "../components/RerunViewer";
 import { Empty, Loading } from "../components/status";
 import { useQueryState } from "../router";
 import { useAsync } from "../useAsync";
-
-// the viewer (tens of MB of wasm) loads only when a recording is opened
-const WebViewer = lazy(() => import("@rerun-io/web-viewer-react"));
-
-class ViewerBoundary extends Component<{ children: ReactNode }, { error: unknown }> {
-  state = { error: null as unknown };
-  static getDerivedStateFromError(error: unknown) {
-    return { error };
-  }
-  render() {
-    if (this.state.error) {
-      return (
-        <div className="state state-error" role="alert">
-          The Rerun viewer could not start in this browser ({String(this.state.error)}). Download the
-          .rrd and open it with <code>rerun</code> 0.33 instead.
-        </div>
-      );
-    }
-    return this.props.children;
-  }
-}
 
 /** The API path of the recording for a run or a job id. */
 export function recordingPath(kind: "run" | "job", id: string): string {
@@ -94,13 +74,7 @@ export default function RecordingPage() {
           Cannot open the recording of {kind} {id}: {String((head.error as Error).message ?? head.error)}
         </div>
       ) : (
-        <ViewerBoundary>
-          <Suspense fallback={<Loading what="the Rerun viewer" />}>
-            <div className="viewer-host" data-testid="rerun-viewer">
-              <WebViewer rrd={new URL(path, window.location.href).toString()} width="100%" height="75vh" hide_welcome_screen />
-            </div>
-          </Suspense>
-        </ViewerBoundary>
+        <RerunViewer path={path} height="75vh" testId="rerun-viewer" />
       )}
     </section>
   );
