@@ -6,6 +6,7 @@ import { useMemo, useRef, useState } from "react";
 import { api } from "../api/client";
 import type { EstimatorInfo, Traces, Tuning } from "../api/views";
 import { ExportButton } from "../export/ExportButton";
+import { DataTable } from "../components/DataTable";
 import { Empty, ErrorBox, Loading } from "../components/status";
 import { SORTABLE, applyView, joinRows, toCsv, type ComparisonRow, type StoredRunLite, type View } from "../compare/table";
 import { Scatter, download, svgToPng, type Point } from "../compare/Scatter";
@@ -57,34 +58,20 @@ function SavedTunings({ blocker }: { blocker: (estimator: string) => string | nu
       ) : !tunings.data?.length ? (
         <p className="muted">No saved tunings yet: “Save tuning…” on the <a href="#/tune">Tune</a> page stores one.</p>
       ) : (
-        <div className="table-scroll">
-          <table className="data saved-tunings" data-testid="saved-tunings">
-            <thead>
-              <tr>
-                <th scope="col">name</th>
-                <th scope="col">model</th>
-                <th scope="col">estimator</th>
-                <th scope="col">dataset</th>
-                <th scope="col">saved</th>
-                <th scope="col">C export</th>
-              </tr>
-            </thead>
-            <tbody>
-              {tunings.data.map((t) => (
-                <tr key={t.id}>
-                  <td>{t.name}</td>
-                  <td>{t.model}</td>
-                  <td>{t.estimator}</td>
-                  <td>{t.dataset ?? "—"}</td>
-                  <td className="muted small">{(t.created_at ?? "").replace("T", " ").slice(0, 19)}</td>
-                  <td>
-                    <ExportButton body={() => ({ source: t.id })} disabledReason={blocker(t.estimator)} testId={`export-tuning-${t.id}`} />
-                  </td>
-                </tr>
-              ))}
-            </tbody>
-          </table>
-        </div>
+        <DataTable testId="saved-tunings" className="saved-tunings" columns={["name", "model", "estimator", "dataset", "saved", "C export"]}>
+          {tunings.data.map((t) => (
+            <tr key={t.id}>
+              <td>{t.name}</td>
+              <td>{t.model}</td>
+              <td>{t.estimator}</td>
+              <td>{t.dataset ?? "—"}</td>
+              <td className="muted small">{(t.created_at ?? "").replace("T", " ").slice(0, 19)}</td>
+              <td>
+                <ExportButton body={() => ({ source: t.id })} disabledReason={blocker(t.estimator)} testId={`export-tuning-${t.id}`} />
+              </td>
+            </tr>
+          ))}
+        </DataTable>
       )}
     </section>
   );
@@ -218,52 +205,48 @@ export default function ComparePage() {
         </div>
       </section>
       <section className="panel" aria-label="Comparison table">
-        <div className="table-scroll">
-          <table className="data" data-testid="compare-table">
-            <thead>
-              <tr>
-                <th scope="col"><span className="visually-hidden">overlay</span></th>
-                {SORTABLE.map((k) => (
-                  <th key={k} scope="col" aria-sort={view.sort === k ? (view.desc ? "descending" : "ascending") : "none"}>
-                    <button type="button" className="sort" onClick={() => setSort(k)}>
-                      {k === "mean" ? `${metricLabel} mean` : k === "time_per_sample_s" ? "time per sample [s]" : k === "label" ? "tuning" : k}
-                      {view.sort === k ? (view.desc ? " ▼" : " ▲") : ""}
-                    </button>
-                  </th>
-                ))}
-                <th scope="col">C export</th>
-              </tr>
-            </thead>
-            <tbody>
-              {shown.map((r) => (
-                <tr key={r.key} className={r.best ? "best-row" : undefined}>
-                  <td>
-                    <input type="checkbox" aria-label={`overlay RMSE(t) of ${r.label} ${r.variable}`} checked={selected.has(r.id)} onChange={() => toggle(r.id)} />
-                  </td>
-                  <td>{r.dataset}</td>
-                  <td>{r.estimator}</td>
-                  <td>
-                    <span className="swatch" style={{ background: colorOf(r) }} aria-hidden="true" /> {r.label}
-                    {r.best ? <span className="badge done" title="lowest mean for this dataset, estimator, variable and noise"> best</span> : null}
-                  </td>
-                  <td>{fmt(r.noise as number | string | null)}</td>
-                  <td>{r.variable}</td>
-                  <td>{fmt(r.mean, 4)}</td>
-                  <td>{fmt(r.std, 2)}</td>
-                  <td>{r.n}</td>
-                  <td>{fmt(r.time_per_sample_s, 3)}</td>
-                  <td>
-                    <ExportButton
-                      body={() => ({ source: r.runIds[0] })}
-                      disabledReason={r.runIds.length ? blocker(r.estimator) : "no stored run of this tuning to export from"}
-                      testId={`export-row-${r.id}`}
-                    />
-                  </td>
-                </tr>
-              ))}
-            </tbody>
-          </table>
-        </div>
+        <DataTable
+          testId="compare-table"
+          columns={[
+            <th scope="col"><span className="visually-hidden">overlay</span></th>,
+            ...SORTABLE.map((k) => (
+              <th scope="col" aria-sort={view.sort === k ? (view.desc ? "descending" : "ascending") : "none"}>
+                <button type="button" className="sort" onClick={() => setSort(k)}>
+                  {k === "mean" ? `${metricLabel} mean` : k === "time_per_sample_s" ? "time per sample [s]" : k === "label" ? "tuning" : k}
+                  {view.sort === k ? (view.desc ? " ▼" : " ▲") : ""}
+                </button>
+              </th>
+            )),
+            "C export",
+          ]}
+        >
+          {shown.map((r) => (
+            <tr key={r.key} className={r.best ? "best-row" : undefined}>
+              <td>
+                <input type="checkbox" aria-label={`overlay RMSE(t) of ${r.label} ${r.variable}`} checked={selected.has(r.id)} onChange={() => toggle(r.id)} />
+              </td>
+              <td>{r.dataset}</td>
+              <td>{r.estimator}</td>
+              <td>
+                <span className="swatch" style={{ background: colorOf(r) }} aria-hidden="true" /> {r.label}
+                {r.best ? <span className="badge done" title="lowest mean for this dataset, estimator, variable and noise"> best</span> : null}
+              </td>
+              <td>{fmt(r.noise as number | string | null)}</td>
+              <td>{r.variable}</td>
+              <td>{fmt(r.mean, 4)}</td>
+              <td>{fmt(r.std, 2)}</td>
+              <td>{r.n}</td>
+              <td>{fmt(r.time_per_sample_s, 3)}</td>
+              <td>
+                <ExportButton
+                  body={() => ({ source: r.runIds[0] })}
+                  disabledReason={r.runIds.length ? blocker(r.estimator) : "no stored run of this tuning to export from"}
+                  testId={`export-row-${r.id}`}
+                />
+              </td>
+            </tr>
+          ))}
+        </DataTable>
       </section>
       <div className="grid2">
         <section className="panel" aria-label="Accuracy against speed">

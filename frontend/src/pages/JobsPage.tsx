@@ -4,6 +4,7 @@
 import { useEffect, useMemo, useState } from "react";
 import { api } from "../api/client";
 import type { ExampleJob, Traces } from "../api/views";
+import { DataTable } from "../components/DataTable";
 import { Empty, ErrorBox, Loading, errorText } from "../components/status";
 import { fmt } from "../forms/logscale";
 import { FINAL, useJobEvents, type JobRow, type RunEvent } from "../jobs/useJobEvents";
@@ -298,36 +299,22 @@ function JobDetail({ jobId, onStatus }: { jobId: string; onStatus: (status: stri
       </div>
       <h3>Runs</h3>
       {runs.data?.length ? (
-        <div className="table-scroll">
-          <table className="data" data-testid="job-runs">
-            <thead>
-              <tr>
-                <th scope="col">label</th>
-                <th scope="col">seed</th>
-                <th scope="col">noise</th>
-                <th scope="col">status</th>
-                <th scope="col">time per sample [s]</th>
-                <th scope="col">recording</th>
-              </tr>
-            </thead>
-            <tbody>
-              {runs.data.map((r) => (
-                <tr key={r.id}>
-                  <td>{r.label}</td>
-                  <td>{r.seed ?? "—"}</td>
-                  <td>{fmt(r.noise)}</td>
-                  <td><span className={`badge ${r.status}`}>{r.status}</span>{r.error ? <span className="field-error"> {r.error}</span> : null}</td>
-                  <td>{fmt(r.metrics?.time_per_sample_s as number | undefined)}</td>
-                  <td>
-                    {r.status === "succeeded" && !r.record?.trajectory ? <a href={`#/recording?run=${r.id}`}>open</a> : null}
-                    {r.has_trace && SCENE_MODELS.includes(r.model ?? "") ? <> <a href={`#/scene?run=${encodeURIComponent(r.id)}`}>3-D</a></> : null}
-                    {r.status !== "succeeded" ? "—" : null}
-                  </td>
-                </tr>
-              ))}
-            </tbody>
-          </table>
-        </div>
+        <DataTable testId="job-runs" columns={["label", "seed", "noise", "status", "time per sample [s]", "recording"]}>
+          {runs.data.map((r) => (
+            <tr key={r.id}>
+              <td>{r.label}</td>
+              <td>{r.seed ?? "—"}</td>
+              <td>{fmt(r.noise)}</td>
+              <td><span className={`badge ${r.status}`}>{r.status}</span>{r.error ? <span className="field-error"> {r.error}</span> : null}</td>
+              <td>{fmt(r.metrics?.time_per_sample_s as number | undefined)}</td>
+              <td>
+                {r.status === "succeeded" && !r.record?.trajectory ? <a href={`#/recording?run=${r.id}`}>open</a> : null}
+                {r.has_trace && SCENE_MODELS.includes(r.model ?? "") ? <> <a href={`#/scene?run=${encodeURIComponent(r.id)}`}>3-D</a></> : null}
+                {r.status !== "succeeded" ? "—" : null}
+              </td>
+            </tr>
+          ))}
+        </DataTable>
       ) : (
         <p className="muted">{runs.loading ? "loading runs…" : "No runs stored yet."}</p>
       )}
