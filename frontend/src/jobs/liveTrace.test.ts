@@ -1,6 +1,6 @@
 import { describe, expect, it } from "vitest";
 import { flaggedCount, fractionDone, mergeChunk, mergeProgress, parseChunk, timeAxis, type LiveTrace, type TraceChunk } from "./liveTrace";
-import { eventToAction, reduceJob, type JobLive } from "./useJobEvents";
+import { replayJobEvents } from "./fixtures/replayJobEvents";
 // trace events of a real IPOPT MHE run (frontend/scripts/record_live_trace_fixture.py)
 import fixture from "./fixtures/mhe-trace-events.json";
 
@@ -131,19 +131,10 @@ describe("live trace merging", () => {
 
 describe("live traces in the job state", () => {
   const job = { id: "j", name: "tune-mhe", kind: "estimation", status: "running", progress: { running: 1, total: 1 }, error: null };
-  function apply(msgs: Record<string, unknown>[]): JobLive {
-    let s: JobLive = { logs: [], runs: [], traces: {}, connected: true };
-    for (const m of msgs) {
-      const a = eventToAction(m);
-      if (a) s = reduceJob(s, a);
-    }
-    return s;
-  }
-
   it("reads the snapshot's traces, then trace and run_progress events, until the run's end", () => {
     const head = fold(events.slice(0, 2));
     const snap = { type: "snapshot", job, logs: [], traces: { [head.run_id]: { done: head.done, total: head.total, start: 0, stride: 3, t: head.t, state_names: head.state_names, x_hat: head.x_hat, x_true: head.x_true, flags: head.flags, label: head.label } } };
-    const s = apply([
+    const s = replayJobEvents([
       snap,
       ...(events.slice(2) as unknown as Record<string, unknown>[]),
       { type: "run_progress", run_id: "other", done: 5, total: 50 },

@@ -1,20 +1,12 @@
 import { describe, expect, it } from "vitest";
-import { eventToAction, reduceJob, type JobLive, type JobRow } from "./useJobEvents";
+import type { JobRow } from "./useJobEvents";
+import { replayJobEvents } from "./fixtures/replayJobEvents";
 
 const job: JobRow = { id: "j", name: "tiny", kind: "estimation", status: "queued", progress: { pending: 2, total: 2 }, error: null };
 
-function apply(events: Record<string, unknown>[]): JobLive {
-  let s: JobLive = { logs: [], runs: [], traces: {}, connected: true };
-  for (const e of events) {
-    const a = eventToAction(e);
-    if (a) s = reduceJob(s, a);
-  }
-  return s;
-}
-
 describe("job events", () => {
   it("starts from the snapshot and follows status, progress, log and run events", () => {
-    const s = apply([
+    const s = replayJobEvents([
       { type: "snapshot", job, logs: [{ id: 1, ts: "2026-01-01T00:00:00", level: "info", message: "submitted: 2 runs" }] },
       { type: "status", status: "running" },
       { type: "log", level: "info", message: "started" },
@@ -32,22 +24,22 @@ describe("job events", () => {
   });
 
   it("ignores events before the snapshot and unknown event types", () => {
-    const s = apply([{ type: "status", status: "running" }, { type: "mystery" }]);
+    const s = replayJobEvents([{ type: "status", status: "running" }, { type: "mystery" }]);
     expect(s.job).toBeUndefined();
   });
 
   it("keeps the error of an unknown job", () => {
-    const s = apply([{ type: "error", detail: "job: no job 'x'" }]);
+    const s = replayJobEvents([{ type: "error", detail: "job: no job 'x'" }]);
     expect(s.error).toBe("job: no job 'x'");
   });
 
   it("a queued job whose runs are running reads as running (no 'running' status event comes)", () => {
     const queued = { ...job, status: "queued" };
-    expect(apply([{ type: "snapshot", job: queued, logs: [] }, { type: "progress", progress: { pending: 1, total: 1 } }]).job?.status).toBe("queued");
-    expect(apply([{ type: "snapshot", job: queued, logs: [] }, { type: "progress", progress: { running: 1, total: 1 } }]).job?.status).toBe("running");
+    expect(replayJobEvents([{ type: "snapshot", job: queued, logs: [] }, { type: "progress", progress: { pending: 1, total: 1 } }]).job?.status).toBe("queued");
+    expect(replayJobEvents([{ type: "snapshot", job: queued, logs: [] }, { type: "progress", progress: { running: 1, total: 1 } }]).job?.status).toBe("running");
     const chunk = { type: "trace", run_id: "r1", done: 1, total: 10, start: 0, stride: 1, t: [0], state_names: ["x"], x_hat: [[1]], x_true: null, flags: [0] };
-    expect(apply([{ type: "snapshot", job: queued, logs: [] }, chunk]).job?.status).toBe("running");
+    expect(replayJobEvents([{ type: "snapshot", job: queued, logs: [] }, chunk]).job?.status).toBe("running");
     // a final status is never overwritten by a late event
-    expect(apply([{ type: "snapshot", job: queued, logs: [] }, { type: "status", status: "cancelled" }, { type: "progress", progress: { running: 1 } }]).job?.status).toBe("cancelled");
+    expect(replayJobEvents([{ type: "snapshot", job: queued, logs: [] }, { type: "status", status: "cancelled" }, { type: "progress", progress: { running: 1 } }]).job?.status).toBe("cancelled");
   });
 });
