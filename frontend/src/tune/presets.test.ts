@@ -26,6 +26,11 @@ describe("presets from job files", () => {
     expect(presetsFor("battery", "ukf", ps)).toEqual([]);
   });
 
+  it("puts the reproductions of published tables first", () => {
+    const other: ExampleJob = { ...job, name: "battery-rw26", reproduces: [], estimators: [job.estimators![0]] };
+    expect(presetsFromJobs([other, job]).map((p) => p.title)).toEqual(["EKF thesis — battery-soc-sim (T9.2)", "EKF thesis — battery-rw26"]);
+  });
+
   it("skips files that failed to parse", () => {
     expect(presetsFromJobs([{ name: "bad", file: "jobs/bad.yaml", error: "file: cannot read" }])).toEqual([]);
   });

@@ -19,10 +19,12 @@ export interface Preset {
  * Presets from the repository's job files: every estimator entry of a job on this model (the
  * thesis tunings live there). Entries with `match_noise` are skipped: their R is set by the job
  * runner from each simulated dataset's noise, so the file's R is only a placeholder.
+ * Reproductions of published tables come first, so a new column starts from a thesis tuning.
  */
 export function presetsFromJobs(jobs: ExampleJob[]): Preset[] {
   const out: Preset[] = [];
-  for (const j of jobs) {
+  const reproducing = (j: ExampleJob) => (j.reproduces?.length ? 0 : 1);
+  for (const j of [...jobs].sort((a, b) => reproducing(a) - reproducing(b))) {
     if (j.error || !j.model) continue;
     const rawEntries = ((j.spec?.estimators as Record<string, unknown>[] | undefined) ?? []);
     const x0 = (j.spec?.x0 as { fixed?: number[] } | undefined)?.fixed;
