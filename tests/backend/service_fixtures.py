@@ -4,6 +4,7 @@ small simulated battery dataset stored in the test's data directory."""
 from __future__ import annotations
 
 import os
+import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -33,6 +34,17 @@ def battery_dataset(name: str = "battery-test", samples: int = 600) -> Any:
     ds.name = name
     save_dataset(ds, overwrite=True)
     return ds
+
+
+def wait_final(client: Any, job_id: str, limit_s: float = 240) -> dict[str, Any]:
+    """Poll GET /api/jobs/{job_id} until the job is succeeded, failed or cancelled; its JSON."""
+    deadline = time.monotonic() + limit_s
+    while time.monotonic() < deadline:
+        job = client.get(f"/api/jobs/{job_id}").json()
+        if job["status"] in ("succeeded", "failed", "cancelled"):
+            return job  # type: ignore[no-any-return]
+        time.sleep(0.3)
+    raise AssertionError(f"job {job_id} did not finish within {limit_s} s")
 
 
 @pytest.fixture

@@ -4,7 +4,6 @@ and a double-lane-change control run stored as a trace the 3-D view replays."""
 from __future__ import annotations
 
 import re
-import time
 from pathlib import Path
 from typing import Any
 
@@ -32,16 +31,6 @@ published:
   - {{estimator: ekf, variable: SOC, metric: rmse, value: {PUBLISHED_RMSE_SOC}, source: Test table}}
 """
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
-
-
-def wait_final(client: Any, job_id: str, limit_s: float = 240) -> dict[str, Any]:
-    deadline = time.monotonic() + limit_s
-    while time.monotonic() < deadline:
-        job = client.get(f"/api/jobs/{job_id}").json()
-        if job["status"] in ("succeeded", "failed", "cancelled"):
-            return job  # type: ignore[no-any-return]
-        time.sleep(0.3)
-    raise AssertionError("job did not finish")
 
 
 def test_estimation_job_report_and_figures_over_http(client: Any) -> None:

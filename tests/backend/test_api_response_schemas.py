@@ -7,13 +7,12 @@ from __future__ import annotations
 
 import copy
 import re
-import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import pytest
-from service_fixtures import EKF_BATTERY, battery_dataset, make_settings
+from service_fixtures import EKF_BATTERY, battery_dataset, make_settings, wait_final
 
 jsonschema = pytest.importorskip("jsonschema")
 
@@ -150,16 +149,6 @@ class Checker:
         return r
 
 
-def _wait_final(client: Any, job_id: str, limit_s: float = 240) -> dict[str, Any]:
-    deadline = time.monotonic() + limit_s
-    while time.monotonic() < deadline:
-        job = client.get(f"/api/jobs/{job_id}").json()
-        if job["status"] in ("succeeded", "failed", "cancelled"):
-            return job  # type: ignore[no-any-return]
-        time.sleep(0.3)
-    raise AssertionError("job did not finish")
-
-
 def test_real_answers_validate_against_their_declared_schemas(tmp_path: Path,
                                                               doc: dict[str, Any]) -> None:
     from estune.api.app import create_app
@@ -200,7 +189,7 @@ def test_real_answers_validate_against_their_declared_schemas(tmp_path: Path,
         for cfg in (EKF_BATTERY, {"estimator": "mhe", "solver": "ipopt"}):
             check(c.post("/api/exports/check", json={"config": cfg}))
 
-        job = _wait_final(c, job_id)
+        job = wait_final(c, job_id)
         assert job["status"] == "succeeded", job
         for url in ("/api/jobs", f"/api/jobs/{job_id}", f"/api/jobs/{job_id}/results",
                     f"/api/jobs/{job_id}/runs", f"/api/jobs/{job_id}/logs",

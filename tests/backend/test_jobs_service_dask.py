@@ -10,23 +10,13 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from service_fixtures import make_settings
+from service_fixtures import make_settings, wait_final
 from test_jobs_service import JOB_YAML, N_RUNS
 
 ADDRESS = os.environ.get("ESTUNE_TEST_DASK_ADDRESS")
 pytestmark = [pytest.mark.dask,
               pytest.mark.skipif(not ADDRESS, reason="ESTUNE_TEST_DASK_ADDRESS not set "
                                  "(.ci/run starts a Dask scheduler and two workers)")]
-
-
-def _wait(c: Any, job_id: str, timeout: float = 300) -> dict[str, Any]:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        job = c.get(f"/api/jobs/{job_id}").json()
-        if job["status"] in ("succeeded", "failed", "cancelled"):
-            return job  # type: ignore[no-any-return]
-        time.sleep(0.3)
-    raise AssertionError(f"job {job_id} did not finish")
 
 
 def _estune_tasks() -> int:
@@ -48,7 +38,7 @@ def test_monte_carlo_job_runs_on_the_dask_workers(tmp_path: Path) -> None:
     s = make_settings(tmp_path, dask_address=ADDRESS)
     with TestClient(create_app(s)) as c:
         job = c.post("/api/jobs", json={"yaml": JOB_YAML}).json()
-        job = _wait(c, job["id"])
+        job = wait_final(c, job["id"], limit_s=300)
         assert job["status"] == "succeeded", job
         assert job["progress"]["succeeded"] == N_RUNS
         res = c.get(f"/api/jobs/{job['id']}/results").json()
@@ -75,7 +65,7 @@ def test_job_completes_when_a_dask_worker_is_killed(tmp_path: Path) -> None:
             time.sleep(0.02)
         assert victim is not None, "no estune task was seen processing on a worker"
         os.kill(pids[victim], signal.SIGKILL)  # kill the worker while it holds a task
-        job = _wait(c, job["id"], timeout=600)
+        job = wait_final(c, job["id"], limit_s=600)
         assert job["status"] == "succeeded", job
         assert job["progress"]["succeeded"] == N_RUNS
         runs = c.get(f"/api/jobs/{job['id']}/runs").json()

@@ -67,10 +67,10 @@ def test_smoothed_prior_mean_is_not_the_kalman_filter(linear):
     assert np.abs(mhe.run(m, d, cfg).x_hat - kf.x_hat).max() > 1e-3
 
 
-def test_two_sigma_bands_cover_the_battery_truth():
-    """Simulated T9.2 battery record (drifting R_s, R_p, C_p), the noise-matched MHE with EKF
-    arrival (process noise sized to the drift): the ±2σ band holds the truth ≈ 95 % of the
-    time for every state."""
+def _battery_mhe(**over):
+    """The simulated 3 000-sample T9.2 battery record (drifting R_s, R_p, C_p), its measurement
+    noise σ and the noise-matched Gauss–Newton MHE with EKF arrival (process noise sized to the
+    drift); ``over`` adds Config fields."""
     pytest.importorskip("estune.models.battery")
     from estune.data.simulate import simulate
     from estune.models import get_model
@@ -80,7 +80,15 @@ def test_two_sigma_bands_cover_the_battery_truth():
     sigma = d.provenance["noise_std"]["U_t"]
     cfg = mhe.Config(N=20, P=[1e4, 1e4, 1e4, 1e4, 1e-6], Q=[1 / sigma**2], arrival="ekf_filtered",
                      arrival_Q=[1e-8, 1e-11, 1e-8, 1e-8, 1.0], solver="gn",
-                     x0=[0.0, 0.9, 0.05, 0.05, 500.0])
+                     x0=[0.0, 0.9, 0.05, 0.05, 500.0], **over)
+    return m, d, sigma, cfg
+
+
+def test_two_sigma_bands_cover_the_battery_truth():
+    """Simulated T9.2 battery record (drifting R_s, R_p, C_p), the noise-matched MHE with EKF
+    arrival (process noise sized to the drift): the ±2σ band holds the truth ≈ 95 % of the
+    time for every state."""
+    m, d, _, cfg = _battery_mhe()
     tr = mhe.run(m, d, cfg)
     assert tr.x_std is not None and tr.failed_samples <= 5
     inside = np.abs(tr.x_hat - d.X)[100:] <= 2 * tr.x_std[100:]
@@ -110,13 +118,15 @@ def tank():
     return tank_data(150, noise=SIGMA, seed=3)
 
 
-def _corrupt(d, nan_at=None, outlier_at=None):
+def _corrupt(d, nan_at=None, outlier_at=None, sigma=SIGMA):
+    """A copy of ``d`` with NaN at sample ``nan_at`` and a 100σ outlier at ``outlier_at`` in
+    the first measurement."""
     bad = d.slice()
     bad.Z = bad.Z.copy()
     if nan_at is not None:
         bad.Z[nan_at, 0] = np.nan
     if outlier_at is not None:
-        bad.Z[outlier_at, 0] += 100 * SIGMA
+        bad.Z[outlier_at, 0] += 100 * sigma
     return bad
 
 
@@ -155,22 +165,9 @@ def test_without_the_gate_the_outlier_pulls_the_estimate(tank, name):
 def test_battery_3000_samples_with_nan_and_outlier(tmp_path):
     """Issue 3: a 3 000-sample battery run with a NaN measurement and a 100σ outlier
     completes, flags both samples and is back on the clean run within N samples."""
-    pytest.importorskip("estune.models.battery")
-    from estune.data.simulate import simulate
-    from estune.models import get_model
-
-    d = simulate("battery-soc", seed=2, noise=0.0003, duration=10.0 * 2999)
-    m = get_model("battery")
-    sigma = d.provenance["noise_std"]["U_t"]
-    cfg = mhe.Config(N=20, P=[1e4, 1e4, 1e4, 1e4, 1e-6], Q=[1 / sigma**2], arrival="ekf_filtered",
-                     arrival_Q=[1e-8, 1e-11, 1e-8, 1e-8, 1.0], solver="gn",
-                     x0=[0.0, 0.9, 0.05, 0.05, 500.0], outlier_gate=25.0)
+    m, d, sigma, cfg = _battery_mhe(outlier_gate=25.0)
     clean = mhe.run(m, d, cfg)
-    bad = d.slice()
-    bad.Z = bad.Z.copy()
-    bad.Z[150, 0] = np.nan
-    bad.Z[1500, 0] += 100 * sigma
-    tr = mhe.run(m, bad, cfg)
+    tr = mhe.run(m, _corrupt(d, nan_at=150, outlier_at=1500, sigma=sigma), cfg)
     assert tr.T == 3000 and np.all(np.isfinite(tr.x_hat))
     assert tr.status[150] & Status.MISSING_MEASUREMENT
     assert tr.status[1500] & Status.OUTLIER

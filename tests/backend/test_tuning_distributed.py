@@ -15,25 +15,17 @@ from typing import Any
 
 import pytest
 import yaml
-from service_fixtures import make_settings
+from service_fixtures import make_settings, wait_final
+from test_tuning import JOB as TINY_JOB
 
 N_TRIALS = 40
 
-# a short T9.2 battery experiment (3 h at Ts = 10 s, 2 realisations): ~0.1 s per trial
+# test_tuning's short T9.2 battery experiment (3 h at Ts = 10 s, 2 realisations, ~0.1 s per
+# trial) as a larger TPE study whose dead workers' trials go stale after 6 s
 JOB: dict[str, Any] = {
-    "job": "tune-dist", "kind": "tuning",
-    "model": {"name": "battery", "Ts": 10.0},
-    "dataset": {"simulate": "battery-soc",
-                "options": {"duration": 10800.0, "soc0": 0.9, "R_s": [0.055, 0.060],
-                            "R_p": [0.045, 0.040], "C_p": [1500.0, 1700.0]}},
-    "noise": [0.0003], "realisations": 2,
-    "x0": {"fixed": [0.0, 0.9, 0.05, 0.05, 500.0]},
-    "estimators": [{"estimator": "ekf", "label": "EKF bad", "config": {
-        "P0": [0.1, 1e-8, 1e-8, 1e-8, 1.0], "Q": [1e-2, 1e-14, 1e-14, 1e-14, 1e-8],
-        "R": [1.0]}}],
-    "metrics": {"variables": ["SOC", "R_s"], "armse_last": 100},
-    "options": {"tune": {"estimator": "ekf", "base": "EKF bad", "spread": 1e4,
-                         "n_trials": N_TRIALS, "sampler": "tpe", "stale_after_s": 6}},
+    **TINY_JOB, "job": "tune-dist",
+    "options": {"tune": {**TINY_JOB["options"]["tune"], "n_trials": N_TRIALS, "sampler": "tpe",
+                         "stale_after_s": 6}},
 }
 
 
@@ -50,16 +42,6 @@ def _trials(url: str, name: str) -> list[Any]:
     # open_storage: the server may be creating Optuna's tables at this very moment
     return optuna.load_study(study_name=name, storage=open_storage(url)).get_trials(
         deepcopy=False)
-
-
-def _wait(c: Any, job_id: str, timeout: float = 300) -> dict[str, Any]:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        job = c.get(f"/api/jobs/{job_id}").json()
-        if job["status"] in ("succeeded", "failed", "cancelled"):
-            return job  # type: ignore[no-any-return]
-        time.sleep(0.3)
-    raise AssertionError(f"job {job_id} did not finish")
 
 
 def _check_study(trials: list[Any], results: dict[str, Any]) -> Counter[str]:
@@ -87,7 +69,7 @@ def test_two_local_workers_run_one_study_exactly_once(tmp_path: Path) -> None:
     s = make_settings(tmp_path, workers=2)
     with TestClient(create_app(s)) as c:
         job = c.post("/api/jobs", json={"yaml": yaml.safe_dump(_job("tune-local"))}).json()
-        job = _wait(c, job["id"])
+        job = wait_final(c, job["id"], limit_s=300)
         assert job["status"] == "succeeded", job
         results = c.get(f"/api/jobs/{job['id']}/results").json()
         logs = [x["message"] for x in c.get(f"/api/jobs/{job['id']}/logs").json()]
@@ -147,7 +129,7 @@ def test_dask_cluster_and_postgres_store_every_trial_once(tmp_path: Path) -> Non
         s = make_settings(tmp_path, dask_address=DASK, database_url=db_url)
         with TestClient(create_app(s)) as c:
             job = c.post("/api/jobs", json={"yaml": yaml.safe_dump(_job("tune-dask"))}).json()
-            job = _wait(c, job["id"], timeout=600)
+            job = wait_final(c, job["id"], limit_s=600)
             assert job["status"] == "succeeded", job
             results = c.get(f"/api/jobs/{job['id']}/results").json()
         url = storage_url(None, database_url=db_url)
@@ -214,7 +196,7 @@ def test_study_resumes_after_the_server_is_killed(tmp_path: Path) -> None:
         proc = _serve(data, port)
         with httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=30) as c:
             _wait_up(c, proc)
-            doc = _wait(c, job_id, timeout=600)
+            doc = wait_final(c, job_id, limit_s=600)
             assert doc["status"] == "succeeded", doc
             logs = [x["message"] for x in c.get(f"/api/jobs/{job_id}/logs").json()]
     finally:
@@ -265,7 +247,7 @@ def test_a_killed_pool_worker_is_replaced_and_its_trial_counted_once(tmp_path: P
         victim = running[0].user_attrs["worker"]["pid"]
         assert victim in pool.pids()
         os.kill(victim, signal.SIGKILL)  # the pool worker dies in the middle of a trial
-        doc = _wait(c, job_id, timeout=600)
+        doc = wait_final(c, job_id, limit_s=600)
         logs = [x["message"] for x in c.get(f"/api/jobs/{job_id}/logs").json()]
     assert doc["status"] == "succeeded", doc
     assert any("worker lost" in m and "restarted" in m for m in logs), logs
