@@ -4,17 +4,17 @@ reproduces the Python filter on the bundled battery dataset; bad requests fail c
 from __future__ import annotations
 
 import json
-import subprocess
 import uuid
 from pathlib import Path
 from typing import Any
 
+import export_helpers as eh
 import numpy as np
 import pytest
 from estune import estimators
 from estune.estimators.compiled import compiler
 from estune.export import ExportError, NotExportableError, resolve
-from estune.export.c_export import CFLAGS, GEN, PREFIX, export_c, prepare
+from estune.export.c_export import GEN, PREFIX, export_c, prepare
 from estune.export.cli import app
 from typer.testing import CliRunner
 
@@ -36,31 +36,14 @@ def _tuning_file(tmp_path: Path, config: dict[str, Any], **extra: Any) -> Path:
 
 
 def _build_and_run(export_dir: Path, csv: str = "data.csv") -> np.ndarray:
-    """Compile the export with the issue's flags (not its Makefile) and run the example."""
-    cc = compiler()
-    assert cc is not None
-    for src in (f"{PREFIX}.c", f"{GEN}.c", "example.c"):
-        subprocess.run([cc, *CFLAGS, "-c", src], cwd=export_dir, check=True,
-                       capture_output=True)
-    subprocess.run([cc, *CFLAGS, "-o", "example", "example.o", f"{PREFIX}.o", f"{GEN}.o",
-                    "-lm"], cwd=export_dir, check=True, capture_output=True)
-    proc = subprocess.run(["./example", csv], cwd=export_dir, check=True,
-                          capture_output=True, text=True)
-    rows = proc.stdout.strip().splitlines()
-    return np.array([[float(v) for v in r.split(",")] for r in rows[1:]])
+    eh.build_example(export_dir, PREFIX, GEN)
+    return eh.run_example(export_dir, csv)
 
 
 def _assert_matches_python(out: np.ndarray, src: Path) -> None:
     p = prepare(resolve(str(src)))
     trace = estimators.run(p.model, p.dataset, p.config)
-    assert out.shape == (trace.T, p.model.nx + 2)
-    np.testing.assert_array_equal(out[:, 0], np.arange(trace.T))
-    X = out[:, 1:-1]
-    scale = np.maximum(np.abs(trace.x_hat).max(axis=0), 1e-300)
-    err = np.abs(X - trace.x_hat) / scale
-    assert err.max() <= 1e-9, f"max relative deviation {err.max():.3g} per state {err.max(0)}"
-    assert trace.status is not None
-    np.testing.assert_array_equal(out[:, -1].astype(int), trace.status)
+    eh.assert_matches(out, trace, 1e-9)
     # the filter moved away from its prior: a broken step would not pass by accident
     assert np.abs(trace.x_hat[-1] - trace.x_hat[0]).max() > 1e-3
 
@@ -85,11 +68,7 @@ def test_missing_measurements_match_python(tmp_path: Path) -> None:
     ds = load_dataset("battery-soc-sim")
     Z = np.array(ds.Z, float)
     Z[5:40:3] = np.nan
-    holed = type(ds)(**{**{f: getattr(ds, f) for f in ("t", "U", "input_names",
-                                                       "output_names", "X", "state_names",
-                                                       "units", "provenance", "meta")},
-                        "name": "battery-holes", "Z": Z})
-    save_dataset(holed)
+    save_dataset(eh.with_measurements(ds, Z))
     src = tmp_path / "t.json"
     src.write_text(json.dumps({**BATTERY, "dataset": "battery-holes", "config": EKF}))
     export_c(resolve(str(src)), tmp_path / "e", measure=False)
@@ -104,28 +83,17 @@ def test_export_files_manifest_and_measured_readme(tmp_path: Path) -> None:
 
     src = _tuning_file(tmp_path, EKF)
     out_dir = tmp_path / "export"
-    result = CliRunner().invoke(app, [str(src), "--target", "c", "--out", str(out_dir)])
-    assert result.exit_code == 0, result.output
-    for f in (f"{PREFIX}.h", f"{PREFIX}.c", f"{GEN}.c", f"{GEN}.h", "example.c", "Makefile",
-              "README.md", "manifest.json", "data.csv"):
-        assert (out_dir / f).is_file(), f
-    manifest = json.loads((out_dir / "manifest.json").read_text())
+    manifest, readme = eh.cli_export_measured([str(src), "--target", "c"], out_dir, PREFIX, GEN)
     ds = load_dataset("battery-soc-sim")
     assert manifest["dataset"] == {"name": "battery-soc-sim", "checksum": ds.checksum(),
                                    "samples": len(ds.t)}
     assert manifest["config"]["P0"] == EKF["P0"] and manifest["metrics"] == BATTERY["metrics"]
     assert manifest["model"]["params"]["C_n"] == ds.meta["model_params"]["battery"]["C_n"]
-    m = manifest["measured"]
-    assert m["text_bytes"] > 0 and m["stack_bytes"] > 0 and m["step_ns"] > 0
-    readme = (out_dir / "README.md").read_text()
-    assert f"{m['text_bytes']} bytes of .text" in readme and "stack use" in readme
+    assert "stack use" in readme
     header = (out_dir / f"{PREFIX}.h").read_text()
     assert "[1] SOC" in header and "U_t [V]" in header and "malloc" not in (
         out_dir / f"{PREFIX}.c").read_text()
-    # the Makefile builds with the same strict flags
-    proc = subprocess.run(["make", "-s", "example"], check=False, cwd=out_dir, capture_output=True,
-                          text=True)
-    assert proc.returncode == 0, proc.stderr
+    eh.assert_makefile_builds(out_dir)
 
 
 def test_stored_tuning_resolves(tmp_path: Path) -> None:

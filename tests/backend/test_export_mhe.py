@@ -6,16 +6,15 @@ the field and the reason (exit 2, HTTP 422)."""
 from __future__ import annotations
 
 import json
-import subprocess
 from pathlib import Path
 from typing import Any
 
+import export_helpers as eh
 import numpy as np
 import pytest
 from estune import estimators
 from estune.estimators.compiled import compiler
 from estune.export import NotExportableError, resolve
-from estune.export.build import CFLAGS
 from estune.export.c_export import prepare
 from estune.export.cli import app
 from estune.export.mhe_export import GEN, PREFIX
@@ -38,23 +37,6 @@ CONFIGS = {
 }
 
 
-def _build(export_dir: Path) -> None:
-    cc = compiler()
-    assert cc is not None
-    for src in (f"{PREFIX}.c", f"{GEN}.c", "example.c"):
-        subprocess.run([cc, *CFLAGS, "-c", src], cwd=export_dir, check=True,
-                       capture_output=True)
-    subprocess.run([cc, *CFLAGS, "-o", "example", "example.o", f"{PREFIX}.o", f"{GEN}.o",
-                    "-lm"], cwd=export_dir, check=True, capture_output=True)
-
-
-def _run_example(export_dir: Path, csv: str = "data.csv") -> np.ndarray:
-    proc = subprocess.run(["./example", csv], cwd=export_dir, check=True,
-                          capture_output=True, text=True)
-    rows = proc.stdout.strip().splitlines()
-    return np.array([[float(v) for v in r.split(",")] for r in rows[1:]])
-
-
 @pytest.fixture(scope="module", params=sorted(CONFIGS))
 def built(request: pytest.FixtureRequest,
           tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
@@ -66,17 +48,12 @@ def built(request: pytest.FixtureRequest,
     src.write_text(json.dumps({**BATTERY, "config": CONFIGS[request.param]}))
     out = tmp / "export"
     manifest = export(resolve(str(src)), out, target="c", measure=False)
-    _build(out)
+    eh.build_example(out, PREFIX, GEN)
     return {"src": src, "out": out, "manifest": manifest}
 
 
 def _assert_matches(C: np.ndarray, trace: Any) -> None:
-    assert C.shape == (trace.T, trace.x_hat.shape[1] + 2)
-    np.testing.assert_array_equal(C[:, 0], np.arange(trace.T))
-    scale = np.maximum(np.abs(trace.x_hat).max(axis=0), 1e-300)
-    err = np.abs(C[:, 1:-1] - trace.x_hat) / scale
-    assert err.max() <= 1e-9, f"max relative deviation {err.max():.3g} per state {err.max(0)}"
-    np.testing.assert_array_equal(C[:, -1].astype(int), trace.status)
+    eh.assert_matches(C, trace, 1e-9)
     assert np.abs(trace.x_hat[-1] - trace.x_hat[0]).max() > 1e-3
 
 
@@ -84,7 +61,7 @@ def _assert_matches(C: np.ndarray, trace: Any) -> None:
 def test_c_reproduces_python_mhe(built: dict[str, Any]) -> None:
     p = prepare(resolve(str(built["src"])))
     trace = estimators.run(p.model, p.dataset, p.config)
-    _assert_matches(_run_example(built["out"]), trace)
+    _assert_matches(eh.run_example(built["out"]), trace)
     m = built["manifest"]
     assert m["estimator"] == "mhe" and m["config"]["solver"] == "gn"
     from estune.estimators.mhe_problem import WindowSymbols
@@ -97,20 +74,8 @@ def test_c_reproduces_python_mhe(built: dict[str, Any]) -> None:
 
 @needs_cc
 def test_c_missing_measurements_match_python(built: dict[str, Any]) -> None:
-    p = prepare(resolve(str(built["src"])))
-    ds = p.dataset
-    Z = np.array(ds.Z, float)
-    Z[3:60:4] = np.nan
-    Z[700:705] = np.inf
-    holed = type(ds)(**{**{f: getattr(ds, f) for f in (
-        "t", "U", "input_names", "output_names", "X", "state_names", "units", "provenance",
-        "meta")}, "name": "battery-holes", "Z": Z})
-    lines = (built["out"] / "data.csv").read_text().splitlines()
-    rows = [lines[0]] + [f"{float(u)!r},{float(z)!r}" for u, z in zip(ds.U[:, 0], Z[:, 0],
-                                                                     strict=True)]
-    (built["out"] / "holes.csv").write_text("\n".join(rows) + "\n")
-    C = _run_example(built["out"], "holes.csv")
-    trace = estimators.run(p.model, holed, p.config)
+    C, trace = eh.run_with_holes(built["out"], built["src"],
+                                 [(np.s_[3:60:4], np.nan), (np.s_[700:705], np.inf)])
     assert np.all(C[3:60:4, -1].astype(int) & 32)
     _assert_matches(C, trace)
 
@@ -119,15 +84,8 @@ def test_c_missing_measurements_match_python(built: dict[str, Any]) -> None:
 def test_cli_export_measured_readme(tmp_path: Path) -> None:
     src = tmp_path / "t.json"
     src.write_text(json.dumps({**BATTERY, "config": CONFIGS["fixed-N10"]}))
-    out = tmp_path / "c"
-    result = CliRunner().invoke(app, [str(src), "--out", str(out)])
-    assert result.exit_code == 0, result.output
-    manifest = json.loads((out / "manifest.json").read_text())
-    m = manifest["measured"]
-    assert m["text_bytes"] > 0 and m["stack_bytes"] > 0 and m["step_ns"] > 0
-    assert m["python_per_sample_s"] > 0  # the Python estimator on the same data, for scale
-    readme = (out / "README.md").read_text()
-    assert f"{m['text_bytes']} bytes of .text" in readme and "Gauss-Newton" in readme
+    _, readme = eh.cli_export_measured([str(src)], tmp_path / "c", PREFIX, GEN)
+    assert "Gauss-Newton" in readme
     # (the Makefile is the EKF export's, built by test_export_c and test_export_nnmhe)
 
 

@@ -8,17 +8,16 @@ from __future__ import annotations
 import io
 import json
 import shutil
-import subprocess
 import zipfile
 from pathlib import Path
 from typing import Any
 
+import export_helpers as eh
 import numpy as np
 import pytest
 from estune import estimators
 from estune.estimators.compiled import compiler
 from estune.export import ExportError, resolve
-from estune.export.build import CFLAGS
 from estune.export.c_export import prepare
 from estune.export.cli import app
 from estune.export.nnmhe_export import GEN, PREFIX
@@ -52,23 +51,6 @@ def _tuning(folder: Path, path: Path) -> Path:
     return path
 
 
-def _build(export_dir: Path) -> None:
-    cc = compiler()
-    assert cc is not None
-    for src in (f"{PREFIX}.c", f"{GEN}.c", "example.c"):
-        subprocess.run([cc, *CFLAGS, "-c", src], cwd=export_dir, check=True,
-                       capture_output=True)
-    subprocess.run([cc, *CFLAGS, "-o", "example", "example.o", f"{PREFIX}.o", f"{GEN}.o",
-                    "-lm"], cwd=export_dir, check=True, capture_output=True)
-
-
-def _run_example(export_dir: Path, csv: str = "data.csv") -> np.ndarray:
-    proc = subprocess.run(["./example", csv], cwd=export_dir, check=True,
-                          capture_output=True, text=True)
-    rows = proc.stdout.strip().splitlines()
-    return np.array([[float(v) for v in r.split(",")] for r in rows[1:]])
-
-
 @pytest.fixture(scope="module")
 def network(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return _train(tmp_path_factory.mktemp("nnmhe") / "model")
@@ -82,17 +64,12 @@ def built(network: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[str, 
     out = tmp / "export"
     manifest = export(resolve(str(src)), out, target="c", measure=False)
     if compiler() is not None:
-        _build(out)
+        eh.build_example(out, PREFIX, GEN)
     return {"src": src, "out": out, "manifest": manifest}
 
 
 def _assert_matches(C: np.ndarray, trace: Any, tol: float) -> None:
-    assert C.shape == (trace.T, trace.x_hat.shape[1] + 2)
-    np.testing.assert_array_equal(C[:, 0], np.arange(trace.T))
-    scale = np.maximum(np.abs(trace.x_hat).max(axis=0), 1e-300)
-    err = np.abs(C[:, 1:-1] - trace.x_hat) / scale
-    assert err.max() <= tol, f"max relative deviation {err.max():.3g} per state {err.max(0)}"
-    np.testing.assert_array_equal(C[:, -1].astype(int), trace.status)
+    eh.assert_matches(C, trace, tol)
     # the estimates move: a C step that ignored its inputs would not pass by accident
     assert np.ptp(trace.x_hat[:, 1]) > 1e-3
 
@@ -101,7 +78,7 @@ def _assert_matches(C: np.ndarray, trace: Any, tol: float) -> None:
 def test_c_reproduces_python_nnmhe(built: dict[str, Any]) -> None:
     p = prepare(resolve(str(built["src"])))
     trace = estimators.run(p.model, p.dataset, p.config)
-    _assert_matches(_run_example(built["out"]), trace, 1e-5)
+    _assert_matches(eh.run_example(built["out"]), trace, 1e-5)
     header = (built["out"] / f"{PREFIX}.h").read_text()
     assert "[1] SOC" in header and "U_t [V]" in header and "ring buffer" in header
     assert "malloc" not in (built["out"] / f"{PREFIX}.c").read_text()
@@ -112,20 +89,8 @@ def test_c_reproduces_python_nnmhe(built: dict[str, Any]) -> None:
 @needs_cc
 def test_c_missing_measurements_match_python(built: dict[str, Any]) -> None:
     """NaN measurements inside the record repeat the last finite value, as in Python."""
-    p = prepare(resolve(str(built["src"])))
-    ds = p.dataset
-    Z = np.array(ds.Z, float)
-    Z[50:120:3] = np.nan
-    Z[400:430] = np.inf
-    holed = type(ds)(**{**{f: getattr(ds, f) for f in (
-        "t", "U", "input_names", "output_names", "X", "state_names", "units", "provenance",
-        "meta")}, "name": "battery-holes", "Z": Z})
-    lines = (built["out"] / "data.csv").read_text().splitlines()
-    rows = [lines[0]] + [f"{float(u)!r},{float(z)!r}" for u, z in zip(ds.U[:, 0], Z[:, 0],
-                                                                     strict=True)]
-    (built["out"] / "holes.csv").write_text("\n".join(rows) + "\n")
-    C = _run_example(built["out"], "holes.csv")
-    trace = estimators.run(p.model, holed, p.config)
+    C, trace = eh.run_with_holes(built["out"], built["src"],
+                                 [(np.s_[50:120:3], np.nan), (np.s_[400:430], np.inf)])
     assert np.all(C[50:120:3, -1].astype(int) & 32)
     _assert_matches(C, trace, 1e-5)
 
@@ -141,30 +106,19 @@ def test_c_format2_network_skip_and_increment(tmp_path: Path) -> None:
     src = _tuning(folder, tmp_path / "t.json")
     manifest = export(resolve(str(src)), tmp_path / "e", target="c", measure=False)
     assert manifest["network"]["skip"] and manifest["network"]["target"] == "increment"
-    _build(tmp_path / "e")
+    eh.build_example(tmp_path / "e", PREFIX, GEN)
     p = prepare(resolve(str(src)))
-    _assert_matches(_run_example(tmp_path / "e"), estimators.run(p.model, p.dataset, p.config),
+    _assert_matches(eh.run_example(tmp_path / "e"), estimators.run(p.model, p.dataset, p.config),
                     1e-5)
 
 
 @needs_cc
 def test_cli_exports_a_model_folder_measured(network: Path, tmp_path: Path) -> None:
     out = tmp_path / "c"
-    result = CliRunner().invoke(app, [str(network), "--target", "c", "--out", str(out)])
-    assert result.exit_code == 0, result.output
-    for f in (f"{PREFIX}.h", f"{PREFIX}.c", f"{GEN}.c", f"{GEN}.h", "example.c", "Makefile",
-              "README.md", "manifest.json", "data.csv"):
-        assert (out / f).is_file(), f
-    manifest = json.loads((out / "manifest.json").read_text())
+    manifest, _ = eh.cli_export_measured([str(network), "--target", "c"], out, PREFIX, GEN)
     assert manifest["origin"] == f"model_dir:{network}"
     assert manifest["dataset"]["name"] == DATASET  # from the folder's config.json
-    m = manifest["measured"]
-    assert m["text_bytes"] > 0 and m["stack_bytes"] > 0 and m["step_ns"] > 0
-    assert m["python_per_sample_s"] > 0  # the Python estimator on the same data, for scale
-    assert f"{m['text_bytes']} bytes of .text" in (out / "README.md").read_text()
-    proc = subprocess.run(["make", "-s", "example"], cwd=out, capture_output=True, text=True,
-                          check=False)
-    assert proc.returncode == 0, proc.stderr
+    eh.assert_makefile_builds(out)
 
 
 def test_onnx_reproduces_forward(network: Path, tmp_path: Path) -> None:

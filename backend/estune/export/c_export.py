@@ -9,8 +9,6 @@ filter gives the Python estimates to rounding.
 
 from __future__ import annotations
 
-import json
-import math
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,8 +16,10 @@ from typing import Any
 
 import numpy as np
 
+from . import c_files
 from . import c_templates as tpl
-from .build import CFLAGS, measure_build, measured_text, python_per_sample
+from .build import CFLAGS, measure_build, python_per_sample
+from .c_files import c_list
 from .source import ExportError, ExportRequest, check_exportable
 
 #: C name prefix of the wrapper; the generated step is ``<PREFIX>_casadi_step``
@@ -89,19 +89,6 @@ def _simulated_dataset(sim: dict[str, Any]) -> Any:
                           ) from None
 
 
-def _c_list(a: np.ndarray) -> str:
-    """Exact C literals (17 significant digits round-trip a double)."""
-    out = []
-    for v in np.asarray(a, float).ravel(order="F"):
-        if math.isnan(v):
-            out.append("NAN")
-        elif math.isinf(v):
-            out.append("INFINITY" if v > 0 else "-INFINITY")
-        else:
-            out.append(format(float(v), ".17g"))
-    return ", ".join(out)
-
-
 def step_and_constants(p: Prepared) -> tuple[Any, dict[str, np.ndarray]]:
     """The filter's symbolic step renamed for C, and the constants the Python driver feeds it
     (``kalman.run_filter``)."""
@@ -134,23 +121,14 @@ def step_and_constants(p: Prepared) -> tuple[Any, dict[str, np.ndarray]]:
     return fn, consts
 
 
-def _var_lines(vars_: Any) -> str:
-    return "\n".join(f" *   [{i}] {v.name}" + (f" [{v.unit}]" if v.unit else "")
-                     + (f": {v.description}" if getattr(v, "description", "") else "")
-                     for i, v in enumerate(vars_))
-
-
 def export_c(req: ExportRequest, out_dir: str | Path, measure: bool = True,
              bench_steps: int = 1_000_000) -> dict[str, Any]:
     """Write the C export of ``req`` into ``out_dir`` (created; existing files of the same
     names are replaced). With ``measure`` and a C compiler, builds it once to put the .text
     size, the stack use of the step and its time per step into README.md. Returns the
     manifest."""
-    import casadi as ca
 
-    import estune
     from estune.estimators.compiled import compiler
-    from estune.estimators.kalman import model_columns
 
     estimator = req.config.get("estimator")
     if estimator == "nnmhe":
@@ -166,57 +144,25 @@ def export_c(req: ExportRequest, out_dir: str | Path, measure: bool = True,
     fn, consts = step_and_constants(p)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    gen = ca.CodeGenerator(f"{GEN}.c", {"with_header": True, "casadi_real": "double"})
-    gen.add(fn)
-    gen.generate(str(out) + "/")
+    c_files.generate(fn, out, GEN)
 
-    nx, nu, nz = model.nx, model.nu, model.nz
-    title = f"Tuned {cfg.estimator.upper()} for the {model.name} model"
-    checksum = ds.checksum()
-    common = {"prefix": PREFIX, "gen": GEN, "version": estune.__version__, "nx": nx, "nu": nu,
-              "nz": nz, "model": model.name, "Ts": f"{model.Ts:g}", "dataset": ds.name,
-              "checksum": checksum, "origin": req.origin or "a tuning", "title": title}
+    nx, nz = model.nx, model.nz
+    common = c_files.common_fields(PREFIX, GEN, model, ds, req.origin or "a tuning",
+                                   f"Tuned {cfg.estimator.upper()} for the {model.name} model")
     (out / f"{PREFIX}.h").write_text(tpl.HEADER.format(
-        **common, guard=f"{PREFIX.upper()}_H", ny=nx + 2 * nz + 2,
-        states=_var_lines(model.states), inputs=_var_lines(model.inputs),
-        outputs=_var_lines(model.outputs),
-        sz_arg=max(fn.sz_arg(), 9), sz_res=max(fn.sz_res(), 3), sz_iw=max(fn.sz_iw(), 1),
-        sz_w=max(fn.sz_w(), 1)))
+        **common, **c_files.header_fields(PREFIX, model, fn, 9, 3), ny=nx + 2 * nz + 2))
     (out / f"{PREFIX}.c").write_text(tpl.SOURCE.format(
-        **common, n_theta=consts["theta"].size,
-        **{k: _c_list(v) for k, v in consts.items()}))
-    columns = [f"u:{n}" for n in model.input_names()] + [f"z:{n}" for n in model.output_names()]
-    (out / "example.c").write_text(tpl.EXAMPLE.format(
-        **common, columns=", ".join(columns),
-        state_names=", ".join(json.dumps(n) for n in model.state_names())))
-    (out / "Makefile").write_text(tpl.MAKEFILE.format(**common))
-    U, Z = model_columns(model, ds)
-    rows = [",".join(columns)] + [",".join(repr(float(v)) for v in row)
-                                  for row in np.hstack([U, Z])]
-    (out / "data.csv").write_text("\n".join(rows) + "\n")
+        **common, n_theta=consts["theta"].size, **{k: c_list(v) for k, v in consts.items()}))
+    c_files.write_example(out, model, ds, common)
 
-    manifest = {
-        "estune_version": estune.__version__, "casadi_version": str(ca.CasadiMeta.version()),
-        "target": "c", "origin": req.origin, "estimator": cfg.estimator,
-        "model": {"name": model.name, "params": model.p.model_dump(mode="json"),
-                  "Ts": model.Ts, "substeps": model.substeps,
-                  "states": model.state_names(), "inputs": model.input_names(),
-                  "outputs": model.output_names()},
-        "dataset": {"name": ds.name, "checksum": checksum, "samples": int(len(ds.t))},
-        "config": cfg.model_dump(mode="json"), "x0": consts["x0"].tolist(),
-        "metrics": req.metrics,
-    }
     cc = compiler() if measure else None
     measured = measure_build(out, cc, bench_steps, PREFIX, GEN) if cc else None
     if measured is not None:
         measured["python_per_sample_s"] = python_per_sample(model, ds, cfg)
-    manifest["measured"] = measured
-    (out / "manifest.json").write_text(json.dumps(manifest, indent=2, allow_nan=False) + "\n")
-    (out / "README.md").write_text(tpl.README.format(
-        **common, estimator=cfg.estimator, casadi=manifest["casadi_version"],
-        samples=len(ds.t), cc=cc or "no compiler",
-        measured=measured_text(measured, PREFIX, "the step's own frame plus the generated "
-                               "functions it calls")))
+    manifest = c_files.base_manifest("c", req.origin, cfg.estimator, model, ds, cfg,
+                                     consts["x0"], metrics=req.metrics, measured=measured)
+    c_files.write_manifest_readme(out, manifest, tpl.README, common, cc, "the step's own frame "
+                                  "plus the generated functions it calls", estimator=cfg.estimator)
     return manifest
 
 

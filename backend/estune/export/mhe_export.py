@@ -11,7 +11,6 @@ caller's state struct and updates the row one sample at a time exactly as
 
 from __future__ import annotations
 
-import json
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,10 +18,11 @@ from typing import Any
 
 import numpy as np
 
-from . import c_templates as ctpl
+from . import c_files
 from . import mhe_templates as tpl
-from .build import measure_build, measured_text, python_per_sample
-from .c_export import Prepared, _c_list, _var_lines, prepare
+from .build import measure_build, python_per_sample
+from .c_export import Prepared, prepare
+from .c_files import c_list
 from .source import ExportError, ExportRequest, NotExportableError
 
 PREFIX = "estune_mhe"
@@ -203,11 +203,11 @@ def _sections(lay: StepLayout, nx: int, nz: int) -> dict[str, Any]:
     output_fields = "\n".join(f"  double out_{_c_name(n)}[{numel_out[n]}];"
                                for n in names_out)
     const_arrays = "\n".join(f"static const double C_{_c_name(n)}[{v.size}] = "
-                              f"{{{_c_list(v)}}};" for n, v in lay.constants.items())
+                              f"{{{c_list(v)}}};" for n, v in lay.constants.items())
     init = "\n".join(f"  memcpy(s->{_c_name(n)}, C_INIT_{_c_name(n)}, sizeof s->{_c_name(n)});"
                       for n in lay.carried if n not in lay.from_x0)
     init_arrays = "\n".join(f"static const double C_INIT_{_c_name(n)}[{v.size}] = "
-                             f"{{{_c_list(v)}}};" for n, v in lay.carried.items()
+                             f"{{{c_list(v)}}};" for n, v in lay.carried.items()
                              if n not in lay.from_x0)
     set_x0 = "\n".join(f"  for (j = 0; j < {lay.carried[n].size // nx}; ++j) "
                         f"memcpy(s->{_c_name(n)} + j * ESTUNE_NX, x0, sizeof s->x0);"
@@ -243,11 +243,7 @@ def export_mhe_c(req: ExportRequest, out_dir: str | Path, measure: bool = True,
                  bench_steps: int = 20_000) -> dict[str, Any]:
     """Write the C export of an MHE (solver gn) request into ``out_dir``; returns the
     manifest."""
-    import casadi as ca
-
-    import estune
     from estune.estimators.compiled import compiler
-    from estune.estimators.kalman import model_columns
 
     p = prepare(req)
     model, ds, cfg = p.model, p.dataset, p.config
@@ -258,62 +254,34 @@ def export_mhe_c(req: ExportRequest, out_dir: str | Path, measure: bool = True,
     fn = lay.fn
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    gen = ca.CodeGenerator(f"{GEN}.c", {"with_header": True, "casadi_real": "double"})
-    gen.add(fn)
-    gen.generate(str(out) + "/")
+    c_files.generate(fn, out, GEN)
 
-    nx, nu, nz, N = model.nx, model.nu, model.nz, cfg.N
-    sections = _sections(lay, nx, nz)
-    checksum = ds.checksum()
-    common = {"prefix": PREFIX, "gen": GEN, "version": estune.__version__, "nx": nx, "nu": nu,
-              "nz": nz, "N": N, "model": model.name, "Ts": f"{model.Ts:g}",
-              "dataset": ds.name, "checksum": checksum, "origin": req.origin or "a tuning",
-              "title": f"Tuned MHE (Gauss-Newton) for the {model.name} model",
-              "formulation": cfg.formulation.replace("_", " "), "arrival": cfg.arrival,
-              "iterations": cfg.iterations_limit, "tol": f"{cfg.tol:g}"}
+    sections = _sections(lay, model.nx, model.nz)
+    common = {**c_files.common_fields(PREFIX, GEN, model, ds, req.origin or "a tuning",
+                                      f"Tuned MHE (Gauss-Newton) for the {model.name} model"),
+              "N": cfg.N, "formulation": cfg.formulation.replace("_", " "),
+              "arrival": cfg.arrival, "iterations": cfg.iterations_limit, "tol": f"{cfg.tol:g}"}
     nrow = int(fn.numel_in(fn.name_in().index("row")))
     (out / f"{PREFIX}.h").write_text(tpl.HEADER.format(
-        **common, guard=f"{PREFIX.upper()}_H", nrow=nrow, states=_var_lines(model.states),
-        inputs=_var_lines(model.inputs), outputs=_var_lines(model.outputs),
-        sz_arg=max(fn.sz_arg(), fn.n_in()), sz_res=max(fn.sz_res(), fn.n_out()),
-        sz_iw=max(fn.sz_iw(), 1), sz_w=max(fn.sz_w(), 1), **sections))
+        **common, **c_files.header_fields(PREFIX, model, fn, fn.n_in(), fn.n_out()),
+        nrow=nrow, **sections))
     (out / f"{PREFIX}.c").write_text(tpl.SOURCE.format(
-        **common, x0=_c_list(lay.x0), xhat="x_hat", **sections))
-    columns = [f"u:{n}" for n in model.input_names()] + [f"z:{n}" for n in model.output_names()]
-    (out / "example.c").write_text(ctpl.EXAMPLE.format(
-        **common, columns=", ".join(columns),
-        state_names=", ".join(json.dumps(n) for n in model.state_names())))
-    (out / "Makefile").write_text(ctpl.MAKEFILE.format(**common))
-    U, Z = model_columns(model, ds)
-    rows = [",".join(columns)] + [",".join(repr(float(v)) for v in row)
-                                  for row in np.hstack([U, Z])]
-    (out / "data.csv").write_text("\n".join(rows) + "\n")
+        **common, x0=c_list(lay.x0), xhat="x_hat", **sections))
+    c_files.write_example(out, model, ds, common)
 
     cc = compiler() if measure else None
     measured = (measure_build(out, cc, bench_steps, PREFIX, GEN, ("push_sample",))
                 if cc else None)
     if measured is not None:
         measured["python_per_sample_s"] = python_per_sample(p.model, ds, cfg)
-    manifest = {
-        "estune_version": estune.__version__, "casadi_version": str(ca.CasadiMeta.version()),
-        "target": "c", "origin": req.origin, "estimator": "mhe",
-        "model": {"name": model.name, "params": model.p.model_dump(mode="json"),
-                  "Ts": model.Ts, "substeps": model.substeps,
-                  "states": model.state_names(), "inputs": model.input_names(),
-                  "outputs": model.output_names()},
-        "dataset": {"name": ds.name, "checksum": checksum, "samples": int(len(ds.t))},
-        "config": cfg.model_dump(mode="json"), "x0": lay.x0.tolist(),
-        "step": {"inputs": fn.name_in(), "outputs": fn.name_out(),
-                 "carried": list(lay.carried), "carried_from_x0": lay.from_x0,
-                 "constants": list(lay.constants)},
-        "window_row": {"length": nrow, "layout": "Z (nz x (N+1)), M (nz x (N+1)), U (nu x "
-                       "(N+1)), active (N), u_prev (nu), m_prev (nz), shift (1)"},
-        "metrics": req.metrics, "measured": measured,
-    }
-    (out / "manifest.json").write_text(json.dumps(manifest, indent=2, allow_nan=False) + "\n")
-    (out / "README.md").write_text(tpl.README.format(
-        **common, casadi=manifest["casadi_version"], samples=len(ds.t),
-        cc=cc or "no compiler", measured=measured_text(
-            measured, PREFIX, "the sum of the frames of the step, push_sample and every "
-            "function of the generated file: an upper bound of the deepest call chain")))
+    manifest = c_files.base_manifest(
+        "c", req.origin, "mhe", model, ds, cfg, lay.x0,
+        step={"inputs": fn.name_in(), "outputs": fn.name_out(), "carried": list(lay.carried),
+              "carried_from_x0": lay.from_x0, "constants": list(lay.constants)},
+        window_row={"length": nrow, "layout": "Z (nz x (N+1)), M (nz x (N+1)), U (nu x "
+                    "(N+1)), active (N), u_prev (nu), m_prev (nz), shift (1)"},
+        metrics=req.metrics, measured=measured)
+    c_files.write_manifest_readme(out, manifest, tpl.README, common, cc, "the sum of the frames "
+                                  "of the step, push_sample and every function of the generated "
+                                  "file: an upper bound of the deepest call chain")
     return manifest

@@ -17,9 +17,10 @@ from typing import Any
 
 import numpy as np
 
-from . import c_templates as ctpl
+from . import c_files
 from . import nnmhe_templates as tpl
-from .build import measure_build, measured_text, python_per_sample
+from .build import measure_build, python_per_sample
+from .c_files import c_list
 from .source import ExportError, ExportRequest, NotExportableError
 
 PREFIX = "estune_nnmhe"
@@ -140,46 +141,26 @@ def prepare_nnmhe(req: ExportRequest) -> PreparedNN:
 
 
 def _common(p: PreparedNN) -> dict[str, Any]:
-    import estune
-
-    model, ds = p.model, p.dataset
-    return {"prefix": PREFIX, "gen": GEN, "version": estune.__version__, "nx": model.nx,
-            "nu": model.nu, "nz": model.nz, "model": model.name, "Ts": f"{model.Ts:g}",
-            "dataset": ds.name, "checksum": ds.checksum(), "origin": p.request.origin
-            or "a model folder", "N": p.nn.N,
-            "layers": describe_layers(p.layers, p.skip is not None, p.increment),
-            "title": f"Trained NNMHE for the {model.name} model"}
+    return {**c_files.common_fields(PREFIX, GEN, p.model, p.dataset,
+                                    p.request.origin or "a model folder",
+                                    f"Trained NNMHE for the {p.model.name} model"),
+            "N": p.nn.N, "layers": describe_layers(p.layers, p.skip is not None, p.increment)}
 
 
 def _manifest(p: PreparedNN, target: str, extra: dict[str, Any]) -> dict[str, Any]:
-    import casadi as ca
-
-    import estune
-
-    model, ds, nn = p.model, p.dataset, p.nn
-    folder = Path(p.config.model_dir)
-    saved = json.loads((folder / "config.json").read_text())
-    return {
-        "estune_version": estune.__version__, "casadi_version": str(ca.CasadiMeta.version()),
-        "target": target, "origin": p.request.origin, "estimator": "nnmhe",
-        "model": {"name": model.name, "params": model.p.model_dump(mode="json"),
-                  "Ts": model.Ts, "substeps": model.substeps,
-                  "states": model.state_names(), "inputs": model.input_names(),
-                  "outputs": model.output_names()},
-        "dataset": {"name": ds.name, "checksum": ds.checksum(), "samples": int(len(ds.t))},
-        "config": p.config.model_dump(mode="json"), "x0": p.x0.tolist(),
-        "network": {"N": nn.N, "layers": [{"n_in": int(L.W.shape[1]),
-                                           "n_out": int(L.W.shape[0]),
-                                           "activation": ["none", "tanh", "relu"][L.act]}
-                                          for L in p.layers],
-                    "skip": p.skip is not None, "target": "increment" if p.increment
-                    else "state", "saved_config": saved},
-        "normalisation": {"in_mean": list(nn.norm.x_mean), "in_std": list(nn.norm.x_std),
-                          "out_mean": list(nn.norm.y_mean), "out_std": list(nn.norm.y_std)},
-        "information_vector": _iv_layout(model, nn.N,
-                                         prior_is_clipped(p.config.clip_to_bounds)),
-        "metrics": p.request.metrics, **extra,
-    }
+    model, nn = p.model, p.nn
+    saved = json.loads((Path(p.config.model_dir) / "config.json").read_text())
+    return c_files.base_manifest(
+        target, p.request.origin, "nnmhe", model, p.dataset, p.config, p.x0,
+        network={"N": nn.N, "layers": [{"n_in": int(L.W.shape[1]), "n_out": int(L.W.shape[0]),
+                                        "activation": ["none", "tanh", "relu"][L.act]}
+                                       for L in p.layers],
+                 "skip": p.skip is not None, "target": "increment" if p.increment
+                 else "state", "saved_config": saved},
+        normalisation={"in_mean": list(nn.norm.x_mean), "in_std": list(nn.norm.x_std),
+                       "out_mean": list(nn.norm.y_mean), "out_std": list(nn.norm.y_std)},
+        information_vector=_iv_layout(model, nn.N, prior_is_clipped(p.config.clip_to_bounds)),
+        metrics=p.request.metrics, **extra)
 
 
 def _iv_layout(model: Any, N: int, clipped: bool) -> dict[str, Any]:
@@ -193,17 +174,6 @@ def _iv_layout(model: Any, N: int, clipped: bool) -> dict[str, Any]:
                        "value", "prior_uses_clipped_estimate": clipped}
 
 
-def _write_data(out: Path, model: Any, ds: Any) -> list[str]:
-    from estune.estimators.kalman import model_columns
-
-    columns = [f"u:{n}" for n in model.input_names()] + [f"z:{n}" for n in model.output_names()]
-    U, Z = model_columns(model, ds)
-    rows = [",".join(columns)] + [",".join(repr(float(v)) for v in row)
-                                  for row in np.hstack([U, Z])]
-    (out / "data.csv").write_text("\n".join(rows) + "\n")
-    return columns
-
-
 def export_nnmhe_c(req: ExportRequest, out_dir: str | Path, measure: bool = True,
                    bench_steps: int = 1_000_000) -> dict[str, Any]:
     """Write the C export of an NNMHE request into ``out_dir``; returns the manifest."""
@@ -211,64 +181,49 @@ def export_nnmhe_c(req: ExportRequest, out_dir: str | Path, measure: bool = True
 
     from estune.estimators.compiled import compiler
 
-    from .c_export import _c_list, _var_lines
-
     p = prepare_nnmhe(req)
     model, nn = p.model, p.nn
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     x, u = ca.SX.sym("x", model.nx), ca.SX.sym("u", model.nu)
     fn = ca.Function(GEN, [x, u], [model.F(x, u)], ["x", "u"], ["x_next"], {"cse": True})
-    gen = ca.CodeGenerator(f"{GEN}.c", {"with_header": True, "casadi_real": "double"})
-    gen.add(fn)
-    gen.generate(str(out) + "/")
+    c_files.generate(fn, out, GEN)
 
     common = _common(p)
     ni = p.layers[0].W.shape[1]
     nh = max(L.W.shape[0] for L in p.layers)
     (out / f"{PREFIX}.h").write_text(tpl.HEADER.format(
-        **common, guard=f"{PREFIX.upper()}_H", ni=ni, nh=nh,
+        **common, **c_files.header_fields(PREFIX, model, fn, 2, 1), ni=ni, nh=nh,
         clip=1 if p.config.clip_to_bounds else 0,
         prior_clipped=1 if prior_is_clipped(p.config.clip_to_bounds) else 0,
-        increment=1 if p.increment else 0, states=_var_lines(model.states),
-        inputs=_var_lines(model.inputs), outputs=_var_lines(model.outputs),
-        sz_arg=max(fn.sz_arg(), 2), sz_res=max(fn.sz_res(), 1), sz_iw=max(fn.sz_iw(), 1),
-        sz_w=max(fn.sz_w(), 1)))
+        increment=1 if p.increment else 0))
     weights, forward = [], []
     for i, L in enumerate(p.layers):
         n_out, n_in = L.W.shape
         weights.append(f"static const double W{i}[{n_out * n_in}] = {{"
-                       f"{_c_list(L.W.T)}}};")  # _c_list is column-major: W.T gives rows
-        weights.append(f"static const double B{i}[{n_out}] = {{{_c_list(L.b)}}};")
+                       f"{c_list(L.W.T)}}};")  # c_list is column-major: W.T gives rows
+        weights.append(f"static const double B{i}[{n_out}] = {{{c_list(L.b)}}};")
         src = "s->iv" if i == 0 else f"s->h[{(i - 1) % 2}]"
         forward.append(f"  dense(W{i}, B{i}, {n_in}, {n_out}, {L.act}, {src}, s->h[{i % 2}]);")
     last = (len(p.layers) - 1) % 2
     if p.skip is not None:
-        weights.append(f"static const double WS[{p.skip.size}] = {{{_c_list(p.skip.T)}}};")
+        weights.append(f"static const double WS[{p.skip.size}] = {{{c_list(p.skip.T)}}};")
         forward.append(f"  skip_add(WS, s->iv, s->h[{last}]);")
     norm = nn.norm
     (out / f"{PREFIX}.c").write_text(tpl.SOURCE.format(
-        **common, x0=_c_list(p.x0), lb=_c_list(model.x_lower), ub=_c_list(model.x_upper),
-        in_mean=_c_list(np.asarray(norm.x_mean)), in_std=_c_list(np.asarray(norm.x_std)),
-        out_mean=_c_list(np.asarray(norm.y_mean)), out_std=_c_list(np.asarray(norm.y_std)),
+        **common, x0=c_list(p.x0), lb=c_list(model.x_lower), ub=c_list(model.x_upper),
+        in_mean=c_list(np.asarray(norm.x_mean)), in_std=c_list(np.asarray(norm.x_std)),
+        out_mean=c_list(np.asarray(norm.y_mean)), out_std=c_list(np.asarray(norm.y_std)),
         weights="\n".join(weights), forward="\n".join(forward), last=last,
         skip_fn=tpl.SKIP_ADD if p.skip is not None else ""))
-    columns = _write_data(out, model, p.dataset)
-    (out / "example.c").write_text(ctpl.EXAMPLE.format(
-        **common, columns=", ".join(columns),
-        state_names=", ".join(json.dumps(n) for n in model.state_names())))
-    (out / "Makefile").write_text(ctpl.MAKEFILE.format(**common))
+    c_files.write_example(out, model, p.dataset, common)
     cc = compiler() if measure else None
     measured = (measure_build(out, cc, bench_steps, PREFIX, GEN, ("dense",)) if cc else None)
     if measured is not None:
         measured["python_per_sample_s"] = python_per_sample(p.model, p.dataset, p.config)
     manifest = _manifest(p, "c", {"measured": measured})
-    (out / "manifest.json").write_text(json.dumps(manifest, indent=2, allow_nan=False) + "\n")
-    (out / "README.md").write_text(tpl.README.format(
-        **common, casadi=manifest["casadi_version"], samples=len(p.dataset.t),
-        cc=cc or "no compiler", measured=measured_text(
-            measured, PREFIX, "the step's own frame plus dense() and the generated model step "
-            "it calls")))
+    c_files.write_manifest_readme(out, manifest, tpl.README, common, cc, "the step's own frame "
+                                  "plus dense() and the generated model step it calls")
     return manifest
 
 
