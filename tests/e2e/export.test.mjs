@@ -26,7 +26,7 @@ function zipNames(buf) {
 }
 
 test("Tune: Export C of the EKF card downloads a zip with manifest.json", async (t) => {
-  const { server, browser, dataset } = suite;
+  const { browser, dataset } = suite;
   t.diagnostic(dataset.note);
   const { page, problems } = await browser.newPage();
   const dialogs = [];
@@ -35,8 +35,7 @@ test("Tune: Export C of the EKF card downloads a zip with manifest.json", async 
     void d.dismiss();
   });
   try {
-    await page.goto(`${server.url}/#/tune?dataset=${dataset.name}&model=battery`);
-    await page.waitForSelector('[data-testid="metrics-table"]', { timeout: 180_000 });
+    await suite.openTune(page);
     const exportBox = page.locator('[data-testid="export-c-1"]');
     const button = exportBox.getByRole("button", { name: "Export C" });
     assert.equal(await button.getAttribute("aria-disabled"), null, "EKF has an export path");

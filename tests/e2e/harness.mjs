@@ -157,10 +157,21 @@ export async function batteryDataset(server) {
  * The shared setup of the Tune-page test files: registers the calling file's node:test hooks
  * that start one `estune serve`, one Chromium window of the given size and the battery dataset
  * (`batteryDataset`) before its tests, and close them after. The returned object's `server`,
- * `browser` and `dataset` are set once the `before` hook has run (read them inside tests).
+ * `browser` and `dataset` are set once the `before` hook has run (read them inside tests);
+ * `openTune(page)` opens the Tune page on that dataset.
  */
 export function batteryTuneSuite({ width = 1366, height = 900 } = {}) {
-  const suite = { server: undefined, browser: undefined, dataset: undefined };
+  const suite = {
+    server: undefined,
+    browser: undefined,
+    dataset: undefined,
+    /** Open the Tune page on the dataset and wait for its first quick run's metrics (the first
+     * run also compiles the filter: seconds). */
+    async openTune(page) {
+      await page.goto(`${suite.server.url}/#/tune?dataset=${suite.dataset.name}&model=battery`);
+      await page.waitForSelector('[data-testid="metrics-table"]', { timeout: 180_000 });
+    },
+  };
   before(async () => {
     suite.server = await startServer();
     suite.browser = await startBrowser({ width, height });

@@ -25,8 +25,7 @@ test("Tune: an IPOPT MHE job's plot grows while it runs, then the result replace
   const { page, problems } = await browser.newPage();
   const jobsView = await browser.newPage();
   try {
-    await page.goto(`${server.url}/#/tune?dataset=${dataset.name}&model=battery`);
-    await page.waitForSelector('[data-testid="metrics-table"]', { timeout: 180_000 });
+    await suite.openTune(page);
     await page.getByLabel("Estimator 1 type").selectOption("mhe");
     const card = page.locator('section[aria-label="Estimator 1"]');
     const solver = card.getByLabel(/^solver$/i);

@@ -7,13 +7,11 @@ import { batteryTuneSuite, screenshot, waitPlotVersion } from "./harness.mjs";
 const suite = batteryTuneSuite();
 
 test("Tune: moving the EKF R slider updates the plot and the metrics", async (t) => {
-  const { server, browser, dataset } = suite;
+  const { browser, dataset } = suite;
   t.diagnostic(dataset.note);
   const { page, problems } = await browser.newPage();
   try {
-    await page.goto(`${server.url}/#/tune?dataset=${dataset.name}&model=battery`);
-    // the first run also compiles the filter (seconds); later ones are quick
-    await page.waitForSelector('[data-testid="metrics-table"]', { timeout: 180_000 });
+    await suite.openTune(page);
     const plotId = "plot-residual-U_t";
     const v0 = await waitPlotVersion(page, plotId, 0);
     const metric = page.locator('[data-testid="metrics-table"] td[data-metric="res:U_t"]').first();
@@ -47,11 +45,10 @@ test("Tune: moving the EKF R slider updates the plot and the metrics", async (t)
 });
 
 test("Tune: Save tuning stores the settings and offers them as a preset", async () => {
-  const { server, browser, dataset } = suite;
+  const { server, browser } = suite;
   const { page, problems } = await browser.newPage();
   try {
-    await page.goto(`${server.url}/#/tune?dataset=${dataset.name}&model=battery`);
-    await page.waitForSelector('[data-testid="metrics-table"]', { timeout: 180_000 });
+    await suite.openTune(page);
     await page.getByRole("button", { name: "Save tuning…" }).click();
     await page.getByLabel("Name").fill("e2e low R");
     await page.getByRole("button", { name: "Save", exact: true }).click();

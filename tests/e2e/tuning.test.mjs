@@ -15,8 +15,7 @@ test("Tune: auto-tune an EKF card, watch the trials, apply the best config", asy
   t.diagnostic(dataset.note);
   const { page, problems } = await browser.newPage();
   try {
-    await page.goto(`${server.url}/#/tune?dataset=${dataset.name}&model=battery`);
-    await page.waitForSelector('[data-testid="metrics-table"]', { timeout: 180_000 });
+    await suite.openTune(page);
     const metric = page.locator('[data-testid="metrics-table"] td[data-metric="res:U_t"]').first();
     const rBox = page.locator('[data-testid="ekf-R-0"] input[type="text"]');
 
@@ -90,11 +89,10 @@ test("Tune: auto-tune an EKF card, watch the trials, apply the best config", asy
 });
 
 test("Tune: auto-tune with time per sample as a second objective draws the Pareto front", async (t) => {
-  const { server, browser, dataset } = suite;
+  const { server, browser } = suite;
   const { page, problems } = await browser.newPage();
   try {
-    await page.goto(`${server.url}/#/tune?dataset=${dataset.name}&model=battery`);
-    await page.waitForSelector('[data-testid="metrics-table"]', { timeout: 180_000 });
+    await suite.openTune(page);
     const panel = page.getByTestId("tuning-panel");
     await panel.getByLabel("Trials").fill("8");
     await panel.getByLabel(/time per sample/).check();
