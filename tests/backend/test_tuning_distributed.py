@@ -254,7 +254,11 @@ def test_a_killed_pool_worker_is_replaced_and_its_trial_counted_once(tmp_path: P
     after = _trials(url, "tune-worker-kill")
     assert len(after) == N_TRIALS and all(t.state.is_finished() for t in after)
     assert sorted(t.number for t in after) == list(range(N_TRIALS))
-    killed = next(t for t in after if t.number == running[0].number)
-    assert killed.state.name == "FAIL"  # failed by a heartbeat check, not run again
+    # the trial the worker was in when killed (often not the one seen RUNNING above: a trial
+    # takes ~0.2 s) was failed by a heartbeat check and never run again; a kill between two
+    # trials leaves none
+    failed = [t for t in after if t.state.name == "FAIL" and t.user_attrs["worker"]["pid"] == victim]
+    assert len(failed) <= 1, failed
+    assert all(t.state.name == "COMPLETE" for t in after if t not in failed)
     pids = {t.user_attrs["worker"]["pid"] for t in after}
     assert victim in pids and len(pids) == 3  # the replacement worker took over its part

@@ -179,7 +179,17 @@ def _sqlite_wal(path: str) -> None:
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     con = sqlite3.connect(path, timeout=60)
     try:
-        con.execute("PRAGMA journal_mode=WAL")
+        # switching needs the file to itself (SQLite answers "locked" at once, without waiting
+        # the timeout, while workers write); once switched, reading the mode needs no lock
+        for attempt in range(50):
+            if con.execute("PRAGMA journal_mode").fetchone()[0] == "wal":
+                return
+            try:
+                con.execute("PRAGMA journal_mode=WAL")
+            except sqlite3.OperationalError:
+                if attempt == 49:
+                    raise
+                time.sleep(0.1)
     finally:
         con.close()
 
