@@ -1,5 +1,5 @@
 // Auto-tune end to end: on the bundled battery data, a deliberately poor EKF setting (R three
-// decades too high) is tuned by a 10-trial study run as a job; the trial count grows to done,
+// decades too high) is tuned by a 40-trial study run as a job; the trial count grows to done,
 // "Apply best" puts the best config into the card's sliders and the quick run's metrics change.
 import assert from "node:assert/strict";
 import { test } from "node:test";
@@ -8,7 +8,9 @@ import { ARTIFACTS, batteryTuneSuite, screenshot } from "./harness.mjs";
 
 const suite = batteryTuneSuite({ height: 1000 });
 
-const N_TRIALS = 10;
+// enough trials that the panel's 1 s polls see the count between 0 and done even on an idle machine
+// (10 trials once finished between two polls)
+const N_TRIALS = 40;
 
 test("Tune: auto-tune an EKF card, watch the trials, apply the best config", async (t) => {
   const { server, browser, dataset } = suite;
