@@ -221,6 +221,21 @@ def test_restart_requeues_and_every_run_is_stored_exactly_once(tmp_path: Path, s
     assert len(done_lines(second, job_id)) == N_RUNS
 
 
+def test_restart_removes_live_files_of_jobs_that_ended(tmp_path: Path) -> None:
+    first = manager(tmp_path, Hanging())
+    job_id = first.submit(JOB_YAML)
+    first.tick()
+    live = first.live.root
+    (live / job_id).mkdir(parents=True, exist_ok=True)
+    (live / job_id / "r0.jsonl").write_text("{}\n")
+    (live / ("f" * 32)).mkdir()  # a job that ended while the server was dying
+    (live / ("f" * 32) / "r0.jsonl").write_text("{}\n")
+    second = manager(tmp_path, Inline())
+    second.recover()
+    assert (live / job_id / "r0.jsonl").is_file()  # still active: its files stay
+    assert not (live / ("f" * 32)).exists()
+
+
 def _spec(m: Any, job_id: str) -> Any:
     from estune.store.tables import Job
 

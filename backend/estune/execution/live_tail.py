@@ -122,6 +122,16 @@ class LiveTail:
                 self._close_recording(r)
         shutil.rmtree(self.job_dir(job_id), ignore_errors=True)
 
+    def remove_stale(self, active: set[str]) -> int:
+        """Delete the live files of jobs that are not active (a server that died after a job
+        ended left them); returns how many jobs' folders went."""
+        if not self.root.is_dir():
+            return 0
+        stale = [d for d in self.root.iterdir() if d.is_dir() and d.name not in active]
+        for d in stale:
+            shutil.rmtree(d, ignore_errors=True)
+        return len(stale)
+
     # ---- what clients read -------------------------------------------------------------------
     def snapshot(self, job_id: str) -> dict[str, dict[str, Any]]:
         """``{run_id: one trace event of every chunk so far}`` of the runs still running

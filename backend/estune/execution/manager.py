@@ -130,6 +130,7 @@ class JobManager:
         """Put runs a previous server left running back in the queue; returns how many."""
         with self.db.session() as s:
             active = list(s.scalars(select(Job.id).where(Job.status.in_(JOB_ACTIVE))))
+            self.live.remove_stale(set(active))
             if not active:
                 return 0
             n = _rowcount(s.execute(update(Run).where(Run.job_id.in_(active),
