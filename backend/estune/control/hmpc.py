@@ -20,7 +20,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from estune.models.base import rk4
 
-from .nmpc import NMPC, NMPCConfig
+from .nmpc import NMPC, NMPCConfig, plant_steps_per_update
 from .pid import PID, PIDConfig
 from .static_relation import StableBranch
 
@@ -55,11 +55,8 @@ class QuarterCarHMPC:
         p = model.p
         self.p, self.config, self.reference = p, config, reference
         Ts_mpc = config.mpc.Ts if config.mpc.Ts is not None else plant_Ts
-        ratio = Ts_mpc / plant_Ts
-        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-            raise ValueError(f"mpc.Ts: {Ts_mpc:g} s must be a whole multiple of the plant's "
-                             f"{plant_Ts:g} s")
-        self.every, self.Ts_mpc, self.plant_Ts = int(round(ratio)), Ts_mpc, plant_Ts
+        self.every = plant_steps_per_update(Ts_mpc, plant_Ts, "mpc.Ts")
+        self.Ts_mpc, self.plant_Ts = Ts_mpc, plant_Ts
         self.branch = StableBranch(model.friction)
         mg = p.m * p.g
         F = chassis_model(p.m, p.c_aer, Ts_mpc, config.chassis_substeps)
@@ -151,15 +148,10 @@ class SingleTrackHMPC:
 
     def __init__(self, model: Any, config: SingleTrackHMPCConfig, reference: Any,
                  plant_Ts: float) -> None:
-        from .static_relation import StableBranch
-
         self.m, self.p, self.config, self.reference = model, model.p, config, reference
         Ts_mpc = config.mpc.Ts if config.mpc.Ts is not None else plant_Ts
-        ratio = Ts_mpc / plant_Ts
-        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-            raise ValueError(f"mpc.Ts: {Ts_mpc:g} s must be a whole multiple of the plant's "
-                             f"{plant_Ts:g} s")
-        self.every, self.Ts_mpc = int(round(ratio)), Ts_mpc
+        self.every = plant_steps_per_update(Ts_mpc, plant_Ts, "mpc.Ts")
+        self.Ts_mpc = Ts_mpc
         self.Fz = np.array(model.axle_loads)
         mf = self.p.magic_formula
         from estune.models.tyres import magic_formula
@@ -255,15 +247,10 @@ class EVHMPC:
                  estimator: Any = None, mu_fixed: float = 1.0) -> None:
         from estune.models.tyres import ev_shape
 
-        from .static_relation import StableBranch
-
         self.m, self.p, self.config, self.reference = model, model.p, config, reference
         Ts_mpc = config.mpc.Ts if config.mpc.Ts is not None else plant_Ts
-        ratio = Ts_mpc / plant_Ts
-        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-            raise ValueError(f"mpc.Ts: {Ts_mpc:g} s must be a whole multiple of the plant's "
-                             f"{plant_Ts:g} s")
-        self.every, self.Ts_mpc, self.plant_Ts = int(round(ratio)), Ts_mpc, plant_Ts
+        self.every = plant_steps_per_update(Ts_mpc, plant_Ts, "mpc.Ts")
+        self.Ts_mpc, self.plant_Ts = Ts_mpc, plant_Ts
         shape = self.p.shape
         self.shape = lambda lam: ev_shape(lam, shape)
         self.branch = StableBranch(self.shape)

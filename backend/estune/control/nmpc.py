@@ -287,6 +287,16 @@ def _vec(override: list[float] | None, default: np.ndarray, n: int, name: str) -
     return a
 
 
+def plant_steps_per_update(Ts: float, plant_Ts: float, field: str) -> int:
+    """Plant samples per controller update; a ValueError naming ``field`` unless the
+    controller's ``Ts`` is a whole multiple of the plant's."""
+    ratio = Ts / plant_Ts
+    if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+        raise ValueError(f"{field}: {Ts:g} s must be a whole multiple of the plant's "
+                         f"{plant_Ts:g} s")
+    return int(round(ratio))
+
+
 class NMPCController:
     """Closed-loop wrapper: solves every ``every`` plant samples (the NMPC's ``Ts`` over the
     plant's) with the reference previewed over the horizon, and holds the first input.
@@ -298,11 +308,8 @@ class NMPCController:
                  u_ref: np.ndarray | None = None) -> None:
         if mpc.Ts is None:
             raise ValueError("Ts: the NMPC needs a sampling time")
-        ratio = mpc.Ts / plant_Ts
-        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-            raise ValueError(f"Ts: the NMPC's Ts = {mpc.Ts:g} s must be a whole multiple of "
-                             f"the plant's {plant_Ts:g} s")
-        self.mpc, self.reference, self.every = mpc, reference, int(round(ratio))
+        self.mpc, self.reference = mpc, reference
+        self.every = plant_steps_per_update(mpc.Ts, plant_Ts, "Ts")
         self.u_ref = u_ref
         self.reset()
 
