@@ -12,7 +12,6 @@ the cone lanes and compute times per layer.
 
 from __future__ import annotations
 
-import json
 import os
 from pathlib import Path
 from typing import Any
@@ -78,8 +77,7 @@ def run_dlc(job: JobSpec, opts: Any, out_dir: Path | None, progress: Any) -> lis
         if progress is not None:
             progress(i + 1, len(opts.entries), rec)
     if out_dir is not None:
-        from .control_job import write_trajectory
-        from .runner import _clean, atomic_write_text
+        from .control_job import write_results, write_trajectory
 
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
@@ -101,14 +99,9 @@ def run_dlc(job: JobSpec, opts: Any, out_dir: Path | None, progress: Any) -> lis
                 references={"speed/vx": first["R"][:, 0], "yaw/psi": first["R"][:, 5]},
                 path={"lanes": ref.lanes, "reference": first["R"][:, 3:5],
                       "width": opts.dlc.vehicle_width, "length": opts.dlc.vehicle_length})
-        load = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
-        doc = {"job": job.job, "title": job.title, "kind": job.kind,
-               "reproduces": job.reproduces, "spec": job.model_dump(mode="json"),
-               "scenario": opts.scenario, "sample_time_s": plant.Ts,
-               "vehicle_width_m": opts.dlc.vehicle_width, "lanes": ref.lanes,
-               "plant_tyre": opts.dlc.plant_tyre, "load_average": list(load),
-               "cpu_count": os.cpu_count(), "runs": records}
-        atomic_write_text(out / "results.json", json.dumps(_clean(doc), indent=1, allow_nan=False))
+        load = write_results(out, job, opts.scenario, plant, records,
+                             vehicle_width_m=opts.dlc.vehicle_width, lanes=ref.lanes,
+                             plant_tyre=opts.dlc.plant_tyre)
         (out / "report.md").write_text(_report(job, opts, records, plant, ref, figs, load))
     return records
 

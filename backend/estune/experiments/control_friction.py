@@ -12,7 +12,6 @@ stable-branch bound of p(λ), μ̂ error, compute per layer.
 
 from __future__ import annotations
 
-import json
 import os
 from pathlib import Path
 from typing import Any
@@ -42,12 +41,11 @@ def run_friction(job: JobSpec, opts: Any, out_dir: Path | None,
         if progress is not None:
             progress(i + 1, len(opts.entries), rec)
     if out_dir is not None:
-        from .runner import _clean, atomic_write_text
 
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         figs = _figures(traces, records, out)
-        from .control_job import write_trajectory
+        from .control_job import write_results, write_trajectory
 
         for rec in records:
             rec["trajectory"] = write_trajectory(out, job, plant, str(rec["label"]),
@@ -63,13 +61,8 @@ def run_friction(job: JobSpec, opts: Any, out_dir: Path | None,
                     "current": {"i3": tr["U"][:, 2]}}}
                 for label, tr in traces.items()},
                 references={"speed/v": first["v_ref"]})
-        load = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
-        doc = {"job": job.job, "title": job.title, "kind": job.kind,
-               "reproduces": job.reproduces, "spec": job.model_dump(mode="json"),
-               "scenario": opts.scenario, "sample_time_s": plant.Ts,
-               "friction_profile": [list(p) for p in prof], "load_average": list(load),
-               "cpu_count": os.cpu_count(), "runs": records}
-        atomic_write_text(out / "results.json", json.dumps(_clean(doc), indent=1, allow_nan=False))
+        load = write_results(out, job, opts.scenario, plant, records,
+                             friction_profile=[list(p) for p in prof])
         (out / "report.md").write_text(_report(job, opts, records, plant, figs, load))
     return records
 

@@ -208,7 +208,6 @@ def run_control_job(job: JobSpec, out_dir: Path | None, progress: Any = None,
             progress(i + 1, len(opts.entries), rec)
     comparison = _compare(records)
     if out_dir is not None:
-        from .runner import _clean, atomic_write_text
 
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
@@ -223,13 +222,7 @@ def run_control_job(job: JobSpec, out_dir: Path | None, progress: Any = None,
                     "torque": {"T": tr["T"]}, "compute": {"step_s": tr["step_s"]}}}
                 for label, tr in traces.items()},
                 references={"speed/v": next(iter(traces.values()))["v_ref"]})
-        load = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
-        doc = {"job": job.job, "title": job.title, "kind": job.kind,
-               "reproduces": job.reproduces, "spec": job.model_dump(mode="json"),
-               "scenario": opts.scenario, "sample_time_s": plant.Ts,
-               "load_average": list(load), "cpu_count": os.cpu_count(),
-               "runs": records, "comparison": comparison}
-        atomic_write_text(out / "results.json", json.dumps(_clean(doc), indent=1, allow_nan=False))
+        load = write_results(out, job, opts.scenario, plant, records, comparison=comparison)
         (out / "report.md").write_text(_report(job, opts, records, comparison, plant, figs,
                                                load))
     return records
@@ -311,6 +304,21 @@ def _run_quarter_car(job: JobSpec, opts: ControlOptions, entry: ControllerEntry,
           "v_ref": reference(res.t)[:, 0], "step_s": res.step_s,
           "omega_ref": res.signals.get("omega_ref")}
     return rec, tr
+
+
+def write_results(out: Path, job: JobSpec, scenario: str, plant: Any,
+                  records: list[dict[str, Any]], **extra: Any) -> tuple[float, ...]:
+    """``results.json`` of a control job: the fields every scenario has, then ``extra``.
+    Returns the load average it recorded (the report quotes it beside the compute times)."""
+    from .runner import _clean, atomic_write_text
+
+    load = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
+    doc = {"job": job.job, "title": job.title, "kind": job.kind,
+           "reproduces": job.reproduces, "spec": job.model_dump(mode="json"),
+           "scenario": scenario, "sample_time_s": plant.Ts, **extra,
+           "load_average": list(load), "cpu_count": os.cpu_count(), "runs": records}
+    atomic_write_text(out / "results.json", json.dumps(_clean(doc), indent=1, allow_nan=False))
+    return tuple(load)
 
 
 def write_trajectory(out: Path, job: JobSpec, plant: Any, label: str,
