@@ -80,6 +80,7 @@ class JobManager:
         self.publish = publish or (lambda _job, _event: None)
         self._executor_factory = executor_factory or self._default_executor
         self._executor: Executor | None = None
+        self._executor_lock = threading.Lock()  # the job thread and API handlers both ask
         self._units: dict[str, _Unit] = {}
         self._plans: dict[str, _JobPlan] = {}
         self._fanouts: dict[str, FanOut] = {}  # job id -> parts of a fanned-out job
@@ -106,9 +107,10 @@ class JobManager:
 
     @property
     def executor(self) -> Executor:
-        if self._executor is None:
-            self._executor = self._executor_factory()
-        return self._executor
+        with self._executor_lock:  # created once, even when two threads ask first
+            if self._executor is None:
+                self._executor = self._executor_factory()
+            return self._executor
 
     def start(self) -> None:
         self.recover()
