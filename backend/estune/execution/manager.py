@@ -497,18 +497,22 @@ class JobManager:
         self._stop_job(job_id, "failed", why, "failed")
 
     def _finish_jobs(self) -> None:
+        # ONE statement decides which jobs are done, from each job's own runs: two queries
+        # (jobs with open runs, then active jobs) saw a job committed between them as one
+        # with no open runs, and failed it unrun (issue 15). A job and its runs are
+        # committed together, so one snapshot sees both or neither.
+        open_run = select(Run.id).where(Run.job_id == Job.id, Run.status.not_in(RUN_FINAL))
+        any_run = select(Run.id).where(Run.job_id == Job.id)
         with self.db.session() as s:
-            rows = s.execute(select(Job.id, func.count(Run.id)).join(Run, Run.job_id == Job.id)
-                             .where(Job.status.in_(JOB_ACTIVE), Run.status.not_in(RUN_FINAL))
-                             .group_by(Job.id)).all()
-            open_jobs = {r[0] for r in rows}
-            done = [j for j in s.scalars(select(Job.id).where(Job.status.in_(JOB_ACTIVE)))
-                    if j not in open_jobs]
+            done = list(s.scalars(select(Job.id).where(Job.status.in_(JOB_ACTIVE),
+                                                       any_run.exists(), ~open_run.exists())))
         busy = {u.job_id for u in self._units.values()}
         for job_id in done:
             if job_id in busy:
                 continue
             counts = self.progress(job_id)
+            if counts["pending"] or counts["running"] or not counts["total"]:
+                continue  # never final while a run is open
             ok = counts["succeeded"] > 0
             # results.json, report and figures exist before the job reads as final
             self._summarise(job_id, "succeeded" if ok else "failed")
