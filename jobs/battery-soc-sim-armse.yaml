@@ -80,15 +80,15 @@ metrics:
   variables: [SOC, U_t, U_p, R_s, R_p, C_p]
   armse_last: 100
 published:
-  - {estimator: ekf, label: EKF thesis, variable: SOC, metric: armse, value: 7.7879e-11, source: Table 9.3}
-  - {estimator: ekf, label: EKF thesis, variable: SOC, metric: armse, value: 1.8564e-10, stat: std, source: Table 9.3}
-  - {estimator: ekf, label: EKF thesis, variable: U_t, metric: armse, value: 9.5049e-4, source: Table 9.3}
-  - {estimator: ekf, label: EKF thesis, variable: U_t, metric: armse, value: 0.0093, stat: std, source: Table 9.3}
+  - {estimator: ekf, label: EKF thesis, variable: SOC, metric: armse_thesis, value: 7.7879e-11, source: Table 9.3}
+  - {estimator: ekf, label: EKF thesis, variable: SOC, metric: armse_thesis, value: 1.8564e-10, stat: std, source: Table 9.3}
+  - {estimator: ekf, label: EKF thesis, variable: U_t, metric: armse_thesis, value: 9.5049e-4, source: Table 9.3}
+  - {estimator: ekf, label: EKF thesis, variable: U_t, metric: armse_thesis, value: 0.0093, stat: std, source: Table 9.3}
   - {estimator: ekf, label: EKF thesis, metric: time_per_sample_s, value: 9.1322e-5, source: Table 9.3}
-  - {estimator: mhe, variable: SOC, metric: armse, value: 3.1294e-17, source: Table 9.3}
-  - {estimator: mhe, variable: SOC, metric: armse, value: 6.9975e-16, stat: std, source: Table 9.3}
-  - {estimator: mhe, variable: U_t, metric: armse, value: 1.1355e-10, source: Table 9.3}
-  - {estimator: mhe, variable: U_t, metric: armse, value: 6.2754e-10, stat: std, source: Table 9.3}
+  - {estimator: mhe, variable: SOC, metric: armse_thesis, value: 3.1294e-17, source: Table 9.3}
+  - {estimator: mhe, variable: SOC, metric: armse_thesis, value: 6.9975e-16, stat: std, source: Table 9.3}
+  - {estimator: mhe, variable: U_t, metric: armse_thesis, value: 1.1355e-10, source: Table 9.3}
+  - {estimator: mhe, variable: U_t, metric: armse_thesis, value: 6.2754e-10, stat: std, source: Table 9.3}
   - {estimator: mhe, metric: time_per_sample_s, value: 0.0385, source: Table 9.3}
 quick:
   realisations: 2

@@ -83,24 +83,24 @@ metrics:
   variables: [U_p, SOC, R_s, R_p, C_p, U_t]
   armse_last: 100
 published:
-  - {estimator: ekf, label: EKF thesis, variable: U_p, metric: rmse, value: 2.9412e-4, source: Table 9.2}
-  - {estimator: ekf, label: EKF thesis, variable: SOC, metric: rmse, value: 1.0555e-4, source: Table 9.2}
-  - {estimator: ekf, label: EKF thesis, variable: R_s, metric: rmse, value: 9.7159e-5, source: Table 9.2}
-  - {estimator: ekf, label: EKF thesis, variable: R_p, metric: rmse, value: 1.3664e-4, source: Table 9.2}
-  - {estimator: ekf, label: EKF thesis, variable: C_p, metric: rmse, value: 3.7130, source: Table 9.2}
-  - {estimator: ekf, label: EKF thesis, variable: U_t, metric: rmse, value: 1.5036e-4, source: Table 9.2}
+  - {estimator: ekf, label: EKF thesis, variable: U_p, metric: rmse_thesis, value: 2.9412e-4, source: Table 9.2}
+  - {estimator: ekf, label: EKF thesis, variable: SOC, metric: rmse_thesis, value: 1.0555e-4, source: Table 9.2}
+  - {estimator: ekf, label: EKF thesis, variable: R_s, metric: rmse_thesis, value: 9.7159e-5, source: Table 9.2}
+  - {estimator: ekf, label: EKF thesis, variable: R_p, metric: rmse_thesis, value: 1.3664e-4, source: Table 9.2}
+  - {estimator: ekf, label: EKF thesis, variable: C_p, metric: rmse_thesis, value: 3.7130, source: Table 9.2}
+  - {estimator: ekf, label: EKF thesis, variable: U_t, metric: rmse_thesis, value: 1.5036e-4, source: Table 9.2}
   - {estimator: ekf, label: EKF thesis, variable: U_p, metric: r2, value: 0.9015, source: Table 9.2}
   - {estimator: ekf, label: EKF thesis, variable: SOC, metric: r2, value: 0.9993, source: Table 9.2}
   - {estimator: ekf, label: EKF thesis, variable: R_s, metric: r2, value: 0.7867, source: Table 9.2}
   - {estimator: ekf, label: EKF thesis, variable: R_p, metric: r2, value: 0.3464, source: Table 9.2}
   - {estimator: ekf, label: EKF thesis, variable: C_p, metric: r2, value: 0.0, source: Table 9.2}
   - {estimator: ekf, label: EKF thesis, variable: U_t, metric: r2, value: 0.9994, source: Table 9.2}
-  - {estimator: mhe, variable: U_p, metric: rmse, value: 1.3099e-4, source: Table 9.2}
-  - {estimator: mhe, variable: SOC, metric: rmse, value: 6.8222e-6, source: Table 9.2}
-  - {estimator: mhe, variable: R_s, metric: rmse, value: 4.9125e-5, source: Table 9.2}
-  - {estimator: mhe, variable: R_p, metric: rmse, value: 5.4835e-5, source: Table 9.2}
-  - {estimator: mhe, variable: C_p, metric: rmse, value: 1.2851, source: Table 9.2}
-  - {estimator: mhe, variable: U_t, metric: rmse, value: 6.2428e-5, source: Table 9.2}
+  - {estimator: mhe, variable: U_p, metric: rmse_thesis, value: 1.3099e-4, source: Table 9.2}
+  - {estimator: mhe, variable: SOC, metric: rmse_thesis, value: 6.8222e-6, source: Table 9.2}
+  - {estimator: mhe, variable: R_s, metric: rmse_thesis, value: 4.9125e-5, source: Table 9.2}
+  - {estimator: mhe, variable: R_p, metric: rmse_thesis, value: 5.4835e-5, source: Table 9.2}
+  - {estimator: mhe, variable: C_p, metric: rmse_thesis, value: 1.2851, source: Table 9.2}
+  - {estimator: mhe, variable: U_t, metric: rmse_thesis, value: 6.2428e-5, source: Table 9.2}
   - {estimator: mhe, variable: U_p, metric: r2, value: 0.9805, source: Table 9.2}
   - {estimator: mhe, variable: SOC, metric: r2, value: 1.0, source: Table 9.2}
   - {estimator: mhe, variable: R_s, metric: r2, value: 0.9455, source: Table 9.2}

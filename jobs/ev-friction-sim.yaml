@@ -88,27 +88,27 @@ metrics:
   armse_last: 1000
 published:
   # Table 8.2, no noise (ARMSE; one run per estimator)
-  - {estimator: ekf, label: EKF thesis, variable: v, metric: armse, noise: 0.0, value: 2.9837e-17, source: Table 8.2}
-  - {estimator: ekf, label: EKF thesis, variable: omega4, metric: armse, noise: 0.0, value: 7.3171e-17, source: Table 8.2}
-  - {estimator: ukf, label: UKF thesis, variable: v, metric: armse, noise: 0.0, value: 1.4320e-4, source: Table 8.2}
-  - {estimator: ukf, label: UKF thesis, variable: omega4, metric: armse, noise: 0.0, value: 0.0021, source: Table 8.2}
+  - {estimator: ekf, label: EKF thesis, variable: v, metric: armse_thesis, noise: 0.0, value: 2.9837e-17, source: Table 8.2}
+  - {estimator: ekf, label: EKF thesis, variable: omega4, metric: armse_thesis, noise: 0.0, value: 7.3171e-17, source: Table 8.2}
+  - {estimator: ukf, label: UKF thesis, variable: v, metric: armse_thesis, noise: 0.0, value: 1.4320e-4, source: Table 8.2}
+  - {estimator: ukf, label: UKF thesis, variable: omega4, metric: armse_thesis, noise: 0.0, value: 0.0021, source: Table 8.2}
   # Table 8.3, ARMSE of μp over runs with unknown x0 and speed noise (mean and std)
-  - {estimator: ekf, label: EKF thesis, variable: mu_p, metric: armse, noise: 0.0, value: 1.3112e-15, source: Table 8.3}
-  - {estimator: ekf, label: EKF thesis, variable: mu_p, metric: armse, noise: 0.0, value: 1.6324e-15, stat: std, source: Table 8.3}
-  - {estimator: ekf, label: EKF thesis, variable: mu_p, metric: armse, noise: 0.001, value: 2.0421e-4, source: Table 8.3}
-  - {estimator: ekf, label: EKF thesis, variable: mu_p, metric: armse, noise: 0.001, value: 1.1845e-4, stat: std, source: Table 8.3}
-  - {estimator: ekf, label: EKF thesis, variable: mu_p, metric: armse, noise: 0.01, value: 0.0046, source: Table 8.3}
-  - {estimator: ekf, label: EKF thesis, variable: mu_p, metric: armse, noise: 0.01, value: 0.0020, stat: std, source: Table 8.3}
-  - {estimator: ekf, label: EKF thesis, variable: mu_p, metric: armse, noise: 0.05, value: 0.1019, source: Table 8.3}
-  - {estimator: ekf, label: EKF thesis, variable: mu_p, metric: armse, noise: 0.05, value: 0.0239, stat: std, source: Table 8.3}
-  - {estimator: ukf, label: UKF thesis, variable: mu_p, metric: armse, noise: 0.0, value: 0.0360, source: Table 8.3}
-  - {estimator: ukf, label: UKF thesis, variable: mu_p, metric: armse, noise: 0.0, value: 1.6373e-4, stat: std, source: Table 8.3}
-  - {estimator: ukf, label: UKF thesis, variable: mu_p, metric: armse, noise: 0.001, value: 0.0331, source: Table 8.3}
-  - {estimator: ukf, label: UKF thesis, variable: mu_p, metric: armse, noise: 0.001, value: 2.3971e-4, stat: std, source: Table 8.3}
-  - {estimator: ukf, label: UKF thesis, variable: mu_p, metric: armse, noise: 0.01, value: 0.0585, source: Table 8.3}
-  - {estimator: ukf, label: UKF thesis, variable: mu_p, metric: armse, noise: 0.01, value: 0.0128, stat: std, source: Table 8.3}
-  - {estimator: ukf, label: UKF thesis, variable: mu_p, metric: armse, noise: 0.05, value: 0.2331, source: Table 8.3}
-  - {estimator: ukf, label: UKF thesis, variable: mu_p, metric: armse, noise: 0.05, value: 0.0861, stat: std, source: Table 8.3}
+  - {estimator: ekf, label: EKF thesis, variable: mu_p, metric: armse_thesis, noise: 0.0, value: 1.3112e-15, source: Table 8.3}
+  - {estimator: ekf, label: EKF thesis, variable: mu_p, metric: armse_thesis, noise: 0.0, value: 1.6324e-15, stat: std, source: Table 8.3}
+  - {estimator: ekf, label: EKF thesis, variable: mu_p, metric: armse_thesis, noise: 0.001, value: 2.0421e-4, source: Table 8.3}
+  - {estimator: ekf, label: EKF thesis, variable: mu_p, metric: armse_thesis, noise: 0.001, value: 1.1845e-4, stat: std, source: Table 8.3}
+  - {estimator: ekf, label: EKF thesis, variable: mu_p, metric: armse_thesis, noise: 0.01, value: 0.0046, source: Table 8.3}
+  - {estimator: ekf, label: EKF thesis, variable: mu_p, metric: armse_thesis, noise: 0.01, value: 0.0020, stat: std, source: Table 8.3}
+  - {estimator: ekf, label: EKF thesis, variable: mu_p, metric: armse_thesis, noise: 0.05, value: 0.1019, source: Table 8.3}
+  - {estimator: ekf, label: EKF thesis, variable: mu_p, metric: armse_thesis, noise: 0.05, value: 0.0239, stat: std, source: Table 8.3}
+  - {estimator: ukf, label: UKF thesis, variable: mu_p, metric: armse_thesis, noise: 0.0, value: 0.0360, source: Table 8.3}
+  - {estimator: ukf, label: UKF thesis, variable: mu_p, metric: armse_thesis, noise: 0.0, value: 1.6373e-4, stat: std, source: Table 8.3}
+  - {estimator: ukf, label: UKF thesis, variable: mu_p, metric: armse_thesis, noise: 0.001, value: 0.0331, source: Table 8.3}
+  - {estimator: ukf, label: UKF thesis, variable: mu_p, metric: armse_thesis, noise: 0.001, value: 2.3971e-4, stat: std, source: Table 8.3}
+  - {estimator: ukf, label: UKF thesis, variable: mu_p, metric: armse_thesis, noise: 0.01, value: 0.0585, source: Table 8.3}
+  - {estimator: ukf, label: UKF thesis, variable: mu_p, metric: armse_thesis, noise: 0.01, value: 0.0128, stat: std, source: Table 8.3}
+  - {estimator: ukf, label: UKF thesis, variable: mu_p, metric: armse_thesis, noise: 0.05, value: 0.2331, source: Table 8.3}
+  - {estimator: ukf, label: UKF thesis, variable: mu_p, metric: armse_thesis, noise: 0.05, value: 0.0861, stat: std, source: Table 8.3}
   # Table 8.4, mean time per sample [s] (MATLAB, 2.6 GHz i7)
   - {estimator: ekf, label: EKF thesis, metric: time_per_sample_s, noise: 0.0, value: 3.9275e-4, source: Table 8.4}
   - {estimator: ekf, label: EKF thesis, metric: time_per_sample_s, noise: 0.001, value: 4.8989e-4, source: Table 8.4}
@@ -118,16 +118,16 @@ published:
   - {estimator: ukf, label: UKF thesis, metric: time_per_sample_s, noise: 0.001, value: 9.8426e-4, source: Table 8.4}
   - {estimator: ukf, label: UKF thesis, metric: time_per_sample_s, noise: 0.01, value: 0.0011, source: Table 8.4}
   - {estimator: ukf, label: UKF thesis, metric: time_per_sample_s, noise: 0.05, value: 8.4768e-4, source: Table 8.4}
-  - {estimator: mhe, variable: v, metric: armse, noise: 0.0, value: 1.3433e-05, source: Table 8.2}
-  - {estimator: mhe, variable: omega4, metric: armse, noise: 0.0, value: 2.8622e-04, source: Table 8.2}
-  - {estimator: mhe, variable: mu_p, metric: armse, noise: 0.0, value: 5.6082e-05, source: Table 8.3}
-  - {estimator: mhe, variable: mu_p, metric: armse, noise: 0.0, value: 9.7575e-06, stat: std, source: Table 8.3}
-  - {estimator: mhe, variable: mu_p, metric: armse, noise: 0.001, value: 6.1443e-05, source: Table 8.3}
-  - {estimator: mhe, variable: mu_p, metric: armse, noise: 0.001, value: 3.2034e-05, stat: std, source: Table 8.3}
-  - {estimator: mhe, variable: mu_p, metric: armse, noise: 0.01, value: 0.00036487, source: Table 8.3}
-  - {estimator: mhe, variable: mu_p, metric: armse, noise: 0.01, value: 0.00017865, stat: std, source: Table 8.3}
-  - {estimator: mhe, variable: mu_p, metric: armse, noise: 0.05, value: 0.0019, source: Table 8.3}
-  - {estimator: mhe, variable: mu_p, metric: armse, noise: 0.05, value: 0.001, stat: std, source: Table 8.3}
+  - {estimator: mhe, variable: v, metric: armse_thesis, noise: 0.0, value: 1.3433e-05, source: Table 8.2}
+  - {estimator: mhe, variable: omega4, metric: armse_thesis, noise: 0.0, value: 2.8622e-04, source: Table 8.2}
+  - {estimator: mhe, variable: mu_p, metric: armse_thesis, noise: 0.0, value: 5.6082e-05, source: Table 8.3}
+  - {estimator: mhe, variable: mu_p, metric: armse_thesis, noise: 0.0, value: 9.7575e-06, stat: std, source: Table 8.3}
+  - {estimator: mhe, variable: mu_p, metric: armse_thesis, noise: 0.001, value: 6.1443e-05, source: Table 8.3}
+  - {estimator: mhe, variable: mu_p, metric: armse_thesis, noise: 0.001, value: 3.2034e-05, stat: std, source: Table 8.3}
+  - {estimator: mhe, variable: mu_p, metric: armse_thesis, noise: 0.01, value: 0.00036487, source: Table 8.3}
+  - {estimator: mhe, variable: mu_p, metric: armse_thesis, noise: 0.01, value: 0.00017865, stat: std, source: Table 8.3}
+  - {estimator: mhe, variable: mu_p, metric: armse_thesis, noise: 0.05, value: 0.0019, source: Table 8.3}
+  - {estimator: mhe, variable: mu_p, metric: armse_thesis, noise: 0.05, value: 0.001, stat: std, source: Table 8.3}
   - {estimator: mhe, metric: time_per_sample_s, noise: 0.0, value: 0.0127, source: Table 8.4}
   - {estimator: mhe, metric: time_per_sample_s, noise: 0.001, value: 0.0126, source: Table 8.4}
   - {estimator: mhe, metric: time_per_sample_s, noise: 0.01, value: 0.0131, source: Table 8.4}

@@ -50,26 +50,26 @@ metrics:
   variables: [slip, v]
   armse_last: 200
 published:
-  - {estimator: ekf, variable: slip, metric: armse, noise: 0.0, value: 0.0137, source: Table 7.2}
-  - {estimator: ekf, variable: slip, metric: armse, noise: 0.0, value: 1.3726e-4, stat: std, source: Table 7.2}
-  - {estimator: ekf, variable: slip, metric: armse, noise: 0.001, value: 0.0075, source: Table 7.2}
-  - {estimator: ekf, variable: slip, metric: armse, noise: 0.001, value: 2.2511e-4, stat: std, source: Table 7.2}
-  - {estimator: ekf, variable: slip, metric: armse, noise: 0.01, value: 1.7319, source: Table 7.2}
-  - {estimator: ekf, variable: slip, metric: armse, noise: 0.01, value: 0.8505, stat: std, source: Table 7.2}
-  - {estimator: ekf, variable: slip, metric: armse, noise: 0.05, value: 0.0143, source: Table 7.2}
-  - {estimator: ekf, variable: slip, metric: armse, noise: 0.05, value: 0.0024, stat: std, source: Table 7.2}
-  - {estimator: ekf, variable: slip, metric: armse, noise: 0.1, value: 0.9619, source: Table 7.2}
-  - {estimator: ekf, variable: slip, metric: armse, noise: 0.1, value: 0.0773, stat: std, source: Table 7.2}
-  - {estimator: ukf, variable: slip, metric: armse, noise: 0.0, value: 4.8384e-7, source: Table 7.2}
-  - {estimator: ukf, variable: slip, metric: armse, noise: 0.0, value: 3.3247e-9, stat: std, source: Table 7.2}
-  - {estimator: ukf, variable: slip, metric: armse, noise: 0.001, value: 6.0831e-5, source: Table 7.2}
-  - {estimator: ukf, variable: slip, metric: armse, noise: 0.001, value: 3.4296e-5, stat: std, source: Table 7.2}
-  - {estimator: ukf, variable: slip, metric: armse, noise: 0.01, value: 6.0332e-4, source: Table 7.2}
-  - {estimator: ukf, variable: slip, metric: armse, noise: 0.01, value: 3.3201e-4, stat: std, source: Table 7.2}
-  - {estimator: ukf, variable: slip, metric: armse, noise: 0.05, value: 0.0033, source: Table 7.2}
-  - {estimator: ukf, variable: slip, metric: armse, noise: 0.05, value: 0.0018, stat: std, source: Table 7.2}
-  - {estimator: ukf, variable: slip, metric: armse, noise: 0.1, value: 0.0082, source: Table 7.2}
-  - {estimator: ukf, variable: slip, metric: armse, noise: 0.1, value: 0.0051, stat: std, source: Table 7.2}
+  - {estimator: ekf, variable: slip, metric: armse_thesis, noise: 0.0, value: 0.0137, source: Table 7.2}
+  - {estimator: ekf, variable: slip, metric: armse_thesis, noise: 0.0, value: 1.3726e-4, stat: std, source: Table 7.2}
+  - {estimator: ekf, variable: slip, metric: armse_thesis, noise: 0.001, value: 0.0075, source: Table 7.2}
+  - {estimator: ekf, variable: slip, metric: armse_thesis, noise: 0.001, value: 2.2511e-4, stat: std, source: Table 7.2}
+  - {estimator: ekf, variable: slip, metric: armse_thesis, noise: 0.01, value: 1.7319, source: Table 7.2}
+  - {estimator: ekf, variable: slip, metric: armse_thesis, noise: 0.01, value: 0.8505, stat: std, source: Table 7.2}
+  - {estimator: ekf, variable: slip, metric: armse_thesis, noise: 0.05, value: 0.0143, source: Table 7.2}
+  - {estimator: ekf, variable: slip, metric: armse_thesis, noise: 0.05, value: 0.0024, stat: std, source: Table 7.2}
+  - {estimator: ekf, variable: slip, metric: armse_thesis, noise: 0.1, value: 0.9619, source: Table 7.2}
+  - {estimator: ekf, variable: slip, metric: armse_thesis, noise: 0.1, value: 0.0773, stat: std, source: Table 7.2}
+  - {estimator: ukf, variable: slip, metric: armse_thesis, noise: 0.0, value: 4.8384e-7, source: Table 7.2}
+  - {estimator: ukf, variable: slip, metric: armse_thesis, noise: 0.0, value: 3.3247e-9, stat: std, source: Table 7.2}
+  - {estimator: ukf, variable: slip, metric: armse_thesis, noise: 0.001, value: 6.0831e-5, source: Table 7.2}
+  - {estimator: ukf, variable: slip, metric: armse_thesis, noise: 0.001, value: 3.4296e-5, stat: std, source: Table 7.2}
+  - {estimator: ukf, variable: slip, metric: armse_thesis, noise: 0.01, value: 6.0332e-4, source: Table 7.2}
+  - {estimator: ukf, variable: slip, metric: armse_thesis, noise: 0.01, value: 3.3201e-4, stat: std, source: Table 7.2}
+  - {estimator: ukf, variable: slip, metric: armse_thesis, noise: 0.05, value: 0.0033, source: Table 7.2}
+  - {estimator: ukf, variable: slip, metric: armse_thesis, noise: 0.05, value: 0.0018, stat: std, source: Table 7.2}
+  - {estimator: ukf, variable: slip, metric: armse_thesis, noise: 0.1, value: 0.0082, source: Table 7.2}
+  - {estimator: ukf, variable: slip, metric: armse_thesis, noise: 0.1, value: 0.0051, stat: std, source: Table 7.2}
   - {estimator: ekf, metric: run_s, noise: 0.0, value: 0.1892, source: Table 7.3}
   - {estimator: ekf, metric: run_s, noise: 0.001, value: 0.1828, source: Table 7.3}
   - {estimator: ekf, metric: run_s, noise: 0.01, value: 0.1825, source: Table 7.3}
@@ -80,16 +80,16 @@ published:
   - {estimator: ukf, metric: run_s, noise: 0.01, value: 0.5875, source: Table 7.3}
   - {estimator: ukf, metric: run_s, noise: 0.05, value: 0.5874, source: Table 7.3}
   - {estimator: ukf, metric: run_s, noise: 0.1, value: 0.5910, source: Table 7.3}
-  - {estimator: mhe, variable: slip, metric: armse, noise: 0.0, value: 6.9993e-16, source: Table 7.2}
-  - {estimator: mhe, variable: slip, metric: armse, noise: 0.0, value: 2.8315e-18, stat: std, source: Table 7.2}
-  - {estimator: mhe, variable: slip, metric: armse, noise: 0.001, value: 3.3039e-05, source: Table 7.2}
-  - {estimator: mhe, variable: slip, metric: armse, noise: 0.001, value: 1.8912e-05, stat: std, source: Table 7.2}
-  - {estimator: mhe, variable: slip, metric: armse, noise: 0.01, value: 0.00032287, source: Table 7.2}
-  - {estimator: mhe, variable: slip, metric: armse, noise: 0.01, value: 0.0001926, stat: std, source: Table 7.2}
-  - {estimator: mhe, variable: slip, metric: armse, noise: 0.05, value: 0.0016, source: Table 7.2}
-  - {estimator: mhe, variable: slip, metric: armse, noise: 0.05, value: 0.00091652, stat: std, source: Table 7.2}
-  - {estimator: mhe, variable: slip, metric: armse, noise: 0.1, value: 0.0041, source: Table 7.2}
-  - {estimator: mhe, variable: slip, metric: armse, noise: 0.1, value: 0.0027, stat: std, source: Table 7.2}
+  - {estimator: mhe, variable: slip, metric: armse_thesis, noise: 0.0, value: 6.9993e-16, source: Table 7.2}
+  - {estimator: mhe, variable: slip, metric: armse_thesis, noise: 0.0, value: 2.8315e-18, stat: std, source: Table 7.2}
+  - {estimator: mhe, variable: slip, metric: armse_thesis, noise: 0.001, value: 3.3039e-05, source: Table 7.2}
+  - {estimator: mhe, variable: slip, metric: armse_thesis, noise: 0.001, value: 1.8912e-05, stat: std, source: Table 7.2}
+  - {estimator: mhe, variable: slip, metric: armse_thesis, noise: 0.01, value: 0.00032287, source: Table 7.2}
+  - {estimator: mhe, variable: slip, metric: armse_thesis, noise: 0.01, value: 0.0001926, stat: std, source: Table 7.2}
+  - {estimator: mhe, variable: slip, metric: armse_thesis, noise: 0.05, value: 0.0016, source: Table 7.2}
+  - {estimator: mhe, variable: slip, metric: armse_thesis, noise: 0.05, value: 0.00091652, stat: std, source: Table 7.2}
+  - {estimator: mhe, variable: slip, metric: armse_thesis, noise: 0.1, value: 0.0041, source: Table 7.2}
+  - {estimator: mhe, variable: slip, metric: armse_thesis, noise: 0.1, value: 0.0027, stat: std, source: Table 7.2}
   - {estimator: mhe, metric: run_s, noise: 0.0, value: 12.2751, source: Table 7.3}
   - {estimator: mhe, metric: run_s, noise: 0.001, value: 24.2039, source: Table 7.3}
   - {estimator: mhe, metric: run_s, noise: 0.01, value: 25.9196, source: Table 7.3}

@@ -53,12 +53,12 @@ metrics:
   variables: [slip, v, omega]
   armse_last: 200
 published:
-  - {estimator: ekf, variable: slip, metric: rmse, noise: 0.01, value: 1.1005, source: Table 7.1}
-  - {estimator: ukf, variable: slip, metric: rmse, noise: 0.01, value: 0.8487, source: Table 7.1}
-  - {estimator: ekf, variable: v, metric: rmse, noise: 0.01, value: 0.0233, source: Table 7.1}
-  - {estimator: ukf, variable: v, metric: rmse, noise: 0.01, value: 0.0012, source: Table 7.1}
-  - {estimator: mhe, variable: slip, metric: rmse, noise: 0.01, value: 1.9675e-4, source: Table 7.1}
-  - {estimator: mhe, variable: v, metric: rmse, noise: 0.01, value: 0.0022, source: Table 7.1}
+  - {estimator: ekf, variable: slip, metric: rmse_thesis, noise: 0.01, value: 1.1005, source: Table 7.1}
+  - {estimator: ukf, variable: slip, metric: rmse_thesis, noise: 0.01, value: 0.8487, source: Table 7.1}
+  - {estimator: ekf, variable: v, metric: rmse_thesis, noise: 0.01, value: 0.0233, source: Table 7.1}
+  - {estimator: ukf, variable: v, metric: rmse_thesis, noise: 0.01, value: 0.0012, source: Table 7.1}
+  - {estimator: mhe, variable: slip, metric: rmse_thesis, noise: 0.01, value: 1.9675e-4, source: Table 7.1}
+  - {estimator: mhe, variable: v, metric: rmse_thesis, noise: 0.01, value: 0.0022, source: Table 7.1}
   - {estimator: ekf, metric: run_s, noise: 0.01, value: 0.1825, source: Table 7.3}
   - {estimator: ukf, metric: run_s, noise: 0.01, value: 0.5875, source: Table 7.3}
   - {estimator: mhe, metric: run_s, noise: 0.01, value: 25.9196, source: Table 7.3}

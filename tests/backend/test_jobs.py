@@ -104,16 +104,24 @@ def test_execute_run_metrics_against_hand_computation(fake: None) -> None:
     tr = fakes.run(fakes.Decay(), ds, cfg, x0=x0)
     e = tr.x_hat[:, 0] - ds.X[:, 0]
     m = res.metrics
-    assert m["rmse"]["x"] == pytest.approx(np.mean(np.abs(e)))
-    assert m["rmse_total"]["x"] == pytest.approx(np.sqrt(np.mean(e**2)))
-    assert m["armse"]["x"] == pytest.approx(np.mean(np.abs(e[-21:])))
+    # conventional (armse_last = 20: the last 21 samples) and the thesis's definitions
+    # relative tolerances only: the errors of this run are tiny (zero noise)
+    assert m["rmse"]["x"] == pytest.approx(np.sqrt(np.mean(e**2)), rel=1e-9, abs=0)
+    assert m["armse"]["x"] == pytest.approx(np.sqrt(np.mean(e[-21:] ** 2)), rel=1e-9, abs=0)
+    assert m["rmse_thesis"]["x"] == pytest.approx(np.mean(np.abs(e)), rel=1e-9, abs=0)
+    assert m["armse_thesis"]["x"] == pytest.approx(np.mean(np.abs(e[-21:])), rel=1e-9, abs=0)
+    # the trace tells the definitions apart
+    assert m["rmse"]["x"] != pytest.approx(m["rmse_thesis"]["x"], rel=1e-3, abs=0)
+    assert "rmse_total" not in m
     e_sq = tr.x_hat[:, 0] ** 2 - ds.X[:, 0] ** 2
-    assert m["rmse"]["x_sq"] == pytest.approx(np.mean(np.abs(e_sq)))
+    assert m["rmse_thesis"]["x_sq"] == pytest.approx(np.mean(np.abs(e_sq)))
     assert 0 <= m["r2"]["x"] <= 1
-    assert set(m) >= {"rmse", "armse", "r2", "r2_raw", "time_per_sample_s", "setup_s",
-                      "residual_rmse", "nis_mean", "nis_in_band", "whiteness"}
+    assert set(m) >= {"rmse", "armse", "rmse_thesis", "armse_thesis", "r2", "r2_raw",
+                      "time_per_sample_s", "setup_s", "residual_rmse", "nis_mean",
+                      "nis_in_band", "whiteness"}
     rec = res.record()
     json.dumps(rec, allow_nan=False)
+    assert rec["schema_version"] == 2
     assert rec["run_id"] == run.run_id and rec["status"] == "ok"
     assert rec["failed_samples"] == 0
 
@@ -157,9 +165,14 @@ def test_summarise_rows_and_published(fake: None) -> None:
     job = runner.load_job(fakes.job_dict())
     results = runner.run_estimation_job(job, None)
     rows = runner.summarise(job, results)
+    # the job file's published "armse" is the thesis's ARMSE (the v1 name keeps its meaning)
+    assert runner.load_job(fakes.job_dict()).published[0].metric == "armse_thesis"
     row = next(r for r in rows if r["label"] == "KF tuned" and r["variable"] == "x"
-               and r["metric"] == "armse" and r["noise"] == 0.05)
-    vals = [r.metrics["armse"]["x"] for r in results
+               and r["metric"] == "armse_thesis" and r["noise"] == 0.05)
+    conventional = next(r for r in rows if r["label"] == "KF tuned" and r["variable"] == "x"
+                        and r["metric"] == "armse" and r["noise"] == 0.05)
+    assert conventional.get("published") is None
+    vals = [r.metrics["armse_thesis"]["x"] for r in results
             if r.run.estimator.label == "KF tuned" and r.run.noise == 0.05]
     assert row["n"] == 3
     assert row["mean"] == pytest.approx(np.mean(vals))

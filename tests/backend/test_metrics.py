@@ -17,7 +17,8 @@ def test_rmse_t_by_hand() -> None:
     np.testing.assert_allclose(m.rmse_t(e), [math.sqrt(12.5), 1.0])
     assert m.rmse_time_mean(m.rmse_t(e)) == pytest.approx((math.sqrt(12.5) + 1) / 2)
     # conventional RMSE: sqrt((25 + 1 + 0 + 1) / 4)
-    assert m.rmse_total(e) == pytest.approx(math.sqrt(27 / 4))
+    assert m.rmse(e) == pytest.approx(math.sqrt(27 / 4))
+    assert m.rmse_total is m.rmse  # the version-1 name
 
 
 def test_rmse_t_scalar_shapes() -> None:
@@ -30,13 +31,27 @@ def test_rmse_t_scalar_shapes() -> None:
         m.rmse_t(np.zeros((1, 1, 1, 1)))
 
 
-def test_armse_last_s_plus_one() -> None:
+def test_armse_thesis_last_s_plus_one() -> None:
     r = np.array([10.0, 5.0, 1.0, 2.0, 3.0])
-    assert m.armse(r, 2) == pytest.approx(2.0)  # mean(1, 2, 3)
-    assert m.armse(r, 0) == pytest.approx(3.0)
-    assert m.armse(r, 100) == pytest.approx(4.2)  # all samples
+    assert m.armse_thesis(r, 2) == pytest.approx(2.0)  # mean(1, 2, 3)
+    assert m.armse_thesis(r, 0) == pytest.approx(3.0)
+    assert m.armse_thesis(r, 100) == pytest.approx(4.2)  # all samples
     with pytest.raises(ValueError, match="S"):
-        m.armse(r, -1)
+        m.armse_thesis(r, -1)
+
+
+def test_conventional_armse_last_s_plus_one() -> None:
+    e = np.array([10.0, -5.0, 1.0, -2.0, 3.0])
+    assert m.armse(e, 2) == pytest.approx(math.sqrt((1 + 4 + 9) / 3))
+    assert m.armse(e, 0) == pytest.approx(3.0)
+    assert m.armse(e, 100) == pytest.approx(m.rmse(e))  # all samples
+    # over realisations: sqrt of the mean over realisations and the last S+1 samples
+    E = np.array([[9.0, 1.0, -3.0], [9.0, 2.0, 2.0]])
+    assert m.armse(E, 1) == pytest.approx(math.sqrt((1 + 9 + 4 + 4) / 4))
+    # an RMSE(t) curve in place of the errors gives the same number
+    assert m.armse(m.rmse_t(E), 1) == pytest.approx(m.armse(E, 1))
+    with pytest.raises(ValueError, match="S"):
+        m.armse(e, -1)
 
 
 def test_armse_per_realisation_and_mean_std() -> None:

@@ -5,11 +5,13 @@ Conventions used throughout:
 * ``errors`` of a Monte Carlo study have shape ``(R, T, n)``: R realisations, T samples and n
   error components (a single variable may be given as ``(R, T)``; one realisation as ``(T,)``
   or ``(T, n)`` is accepted where noted).
-* ``RMSE_k = sqrt(mean_j ||e_{k,j}||^2)`` is a curve over time (eq. 4-46); the thesis's
-  "RMSE of the whole period" is the time mean of that curve, so for one realisation it is the
-  mean of ``||e_k||`` (see :func:`rmse_time_mean`). The conventional
-  ``sqrt(mean_k ||e_k||^2)`` is :func:`rmse_total`.
-* ``ARMSE`` is the mean of ``RMSE_k`` over the last ``S + 1`` samples (eq. 4-47).
+* Conventional (results key ``rmse``/``armse``): :func:`rmse` = ``sqrt(mean_{k,j}
+  ||e_{k,j}||^2)`` over the record, :func:`armse` the same over the last ``S + 1`` samples.
+* The thesis's (keys ``rmse_thesis``/``armse_thesis``, and ``*_mc`` over realisations):
+  ``RMSE_k = sqrt(mean_j ||e_{k,j}||^2)`` is a curve over time (eq. 4-46, :func:`rmse_t`);
+  its "RMSE of the whole period" is the time mean of that curve (:func:`rmse_time_mean`), so
+  for one realisation the mean of ``||e_k||``; its ARMSE is the mean of ``RMSE_k`` over the
+  last ``S + 1`` samples (eq. 4-47, :func:`armse_thesis`).
 
 NaN propagates: a sample an estimator could not produce makes the metric NaN rather than
 silently better.
@@ -48,14 +50,31 @@ def rmse_time_mean(rmse_curve: np.ndarray) -> float:
     return float(np.mean(np.asarray(rmse_curve, dtype=float)))
 
 
-def rmse_total(errors: np.ndarray) -> float:
+def rmse(errors: np.ndarray) -> float:
     """Conventional RMSE ``sqrt(mean over realisations and time of ||e||^2)``."""
     e = _as_rtn(errors)
     return float(np.sqrt(np.mean(np.sum(e**2, axis=2))))
 
 
-def armse(rmse_curve: np.ndarray, S: int) -> float:
-    """Asymptotic RMSE: mean of RMSE(t) over the last ``S + 1`` samples (all if fewer)."""
+#: the version-1 name of :func:`rmse`
+rmse_total = rmse
+
+
+def armse(errors: np.ndarray, S: int) -> float:
+    """Conventional asymptotic RMSE: :func:`rmse` over the last ``S + 1`` samples (all if
+    fewer). Given an RMSE(t) curve instead of errors it gives the same number (the curve's
+    squares are the mean squared errors at each time)."""
+    if S < 0:
+        raise ValueError("S: must be >= 0")
+    e = _as_rtn(errors)
+    if e.shape[1] == 0:
+        raise ValueError("errors: empty")
+    return rmse(e[:, -(S + 1):, :])
+
+
+def armse_thesis(rmse_curve: np.ndarray, S: int) -> float:
+    """The thesis's ARMSE (eq. 4-47): mean of RMSE(t) over the last ``S + 1`` samples (all if
+    fewer)."""
     r = np.asarray(rmse_curve, dtype=float).reshape(-1)
     if S < 0:
         raise ValueError("S: must be >= 0")
@@ -77,12 +96,11 @@ def mean_std(values: np.ndarray | list[float]) -> tuple[float, float, int]:
 
 
 def armse_per_realisation(errors: np.ndarray, S: int) -> np.ndarray:
-    """ARMSE of each realisation on its own (its RMSE(t) is ``||e_k||``), shape (R,).
-
-    The thesis's tables give the mean and standard deviation of these across runs."""
+    """The thesis's ARMSE of each realisation on its own (its RMSE(t) is ``||e_k||``), shape
+    (R,). The thesis's tables give the mean and standard deviation of these across runs."""
     e = _as_rtn(errors)
     norms = np.sqrt(np.sum(e**2, axis=2))  # (R, T)
-    return np.array([armse(row, S) for row in norms])
+    return np.array([armse_thesis(row, S) for row in norms])
 
 
 def r2(x: np.ndarray, x_hat: np.ndarray) -> tuple[float, float]:

@@ -84,12 +84,14 @@ def _print_table(job: Any, results: list[Any]) -> None:
     from rich.table import Table
 
     from .report import fmt
+    from .results import DEFINITIONS
     from .runner import summarise
 
+    # the conventional ARMSE always; any metric with a published value beside it
     rows = [r for r in summarise(job, results)
             if r["metric"] in ("armse", "error_pct", "time_per_sample_s")
-            or (r["metric"] in ("rmse", "r2") and r.get("published") is not None)]
-    table = Table(title=job.title or job.job)
+            or r.get("published") is not None]
+    table = Table(title=job.title or job.job, caption=DEFINITIONS.replace("`", ""))
     for col in ("label", "noise", "variable", "metric", "mean", "std", "n", "published",
                 "ratio"):
         table.add_column(col, no_wrap=col in ("label", "metric"))

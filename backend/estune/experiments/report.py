@@ -8,12 +8,15 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
+from .results import DEFINITIONS
+
 #: metrics shown in the main tables, in this order (others go to the appendix table)
-MAIN_METRICS = ("rmse", "armse", "r2", "rmse_mc", "armse_mc")
+MAIN_METRICS = ("rmse", "armse", "rmse_thesis", "armse_thesis", "r2", "rmse_mc", "armse_mc")
 METRIC_TITLES = {
-    "rmse": "RMSE (time mean of RMSE(t), per run)",
-    "rmse_total": "RMSE sqrt(mean e²), per run",
-    "armse": "ARMSE (last S+1 samples, per run)",
+    "rmse": "RMSE sqrt(mean e²), per run",
+    "armse": "ARMSE (sqrt(mean e²) over the last S+1 samples, per run)",
+    "rmse_thesis": "thesis mean RMSE(t), per run (mean |e|)",
+    "armse_thesis": "thesis ARMSE (mean RMSE(t) over the last S+1 samples, per run)",
     "rmse_mc": "RMSE over realisations (time mean of RMSE(t), eq. 4-46)",
     "armse_mc": "ARMSE over realisations (eq. 4-47)",
     "r2": "R² (floored at 0)",
@@ -75,10 +78,8 @@ def render_report(job: Any, doc: dict[str, Any], figures: list[str] | None = Non
     if command:
         out += [f"- produced by: `{command}`"]
     out += ["", "Cells: ours mean ± std over realisations [published; ratio ours/published].",
-            "Per run, RMSE is the thesis's time mean of RMSE(t) (eq. 4-46 with one realisation, "
-            "i.e. the mean of |e|) and ARMSE its mean over the last S+1 samples (eq. 4-47); "
-            "`rmse_total` = sqrt(mean e²). `rmse_mc`/`armse_mc` use RMSE(t) over all "
-            "realisations. Outputs (e.g. U_t) are scored noise-free.",
+            DEFINITIONS + " Published values are the thesis's definitions and sit beside "
+            "`rmse_thesis`/`armse_thesis`. Outputs (e.g. U_t) are scored noise-free.",
             "Thesis timings are MATLAB on a 2.6 GHz i7 (the speed to beat, not to match).", ""]
     index: dict[tuple[str, str, str, float], dict[str, Any]] = {
         (r["label"], r["variable"], r["metric"], float(r["noise"])): r for r in summary}
@@ -101,7 +102,7 @@ def render_report(job: Any, doc: dict[str, Any], figures: list[str] | None = Non
             out += _table(["noise", *labels], rows) + [""]
     # consistency metrics in one compact table
     cons = [r for r in summary if r["metric"] in ("nis_mean", "nis_in_band", "whiteness",
-                                                   "residual_rmse", "r2_raw", "rmse_total")]
+                                                   "residual_rmse", "r2_raw")]
     if cons:
         out += ["## Other metrics", ""]
         out += _table(["label", "noise", "metric", "variable", "mean", "std", "n"],

@@ -27,6 +27,7 @@ from pydantic import BaseModel, ConfigDict, ValidationError
 from estune.analysis import metrics as M  # noqa: N812
 from estune.files import atomic_write_text
 
+from .results import SCHEMA_VERSION, read_record
 from .spec import (
     DatasetSpec,
     EstimatorEntry,
@@ -116,8 +117,12 @@ def validate_job(job: JobSpec) -> None:
     except ValueError as exc:
         raise JobError(f"model: {exc}") from None
     if job.dataset.simulate is not None:
-        from estune.data.simulate import expected_samples
+        from estune.data.simulate import check_options, expected_samples
 
+        try:
+            check_options(job.dataset.simulate, job.dataset.options)
+        except ValueError as exc:
+            raise JobError(f"dataset.{exc}") from None
         n = expected_samples(job.dataset.simulate, job.dataset.options)
         if n is not None and job.dataset.slice is not None:
             n = len(range(n)[job.dataset.slice.start:job.dataset.slice.stop])
@@ -271,6 +276,8 @@ class RunResult:
             "match_noise": e.match_noise, "seed": self.run.seed, "noise": self.run.noise,
             "samples": self.samples, "failed_samples": self.failed_samples,
             "metrics": self.metrics,
+            # the store keeps runs one by one: each says which metric names it uses
+            "schema_version": SCHEMA_VERSION,
         })
 
 
@@ -447,8 +454,8 @@ def _finish(run: RunSpec, model: Any, dataset: Any, trace: Any, wall_s: float) -
     truth_cols, est_cols, std_cols, covered = [], [], [], []
     if X is not None and variables:
         S = run.metrics.armse_last
-        per: dict[str, dict[str, float]] = {k: {} for k in
-                                            ("rmse", "rmse_total", "armse", "r2", "r2_raw")}
+        per: dict[str, dict[str, float]] = {
+            k: {} for k in ("rmse", "armse", "rmse_thesis", "armse_thesis", "r2", "r2_raw")}
         for var in variables:
             xt = _series(model, var, X, U)
             if not np.all(np.isfinite(xt)):
@@ -456,10 +463,11 @@ def _finish(run: RunSpec, model: Any, dataset: Any, trace: Any, wall_s: float) -
             covered.append(var)
             xe = _series(model, var, X_hat, U)
             e = xe - xt
-            curve = np.abs(e)
-            per["rmse"][var] = M.rmse_time_mean(curve)
-            per["rmse_total"][var] = M.rmse_total(e)
-            per["armse"][var] = M.armse(curve, S)
+            curve = np.abs(e)  # RMSE(t) of one realisation (ARCHITECTURE "Metrics names")
+            per["rmse"][var] = M.rmse(e)
+            per["armse"][var] = M.armse(e, S)
+            per["rmse_thesis"][var] = M.rmse_time_mean(curve)
+            per["armse_thesis"][var] = M.armse_thesis(curve, S)
             raw, floored = M.r2(xt, xe)
             per["r2"][var], per["r2_raw"][var] = floored, raw
             truth_cols.append(xt)
@@ -559,7 +567,8 @@ def summarise(job: JobSpec,
 
     With RunResult objects (arrays kept) the Monte Carlo curves give two more metrics:
     ``rmse_mc`` (time mean of RMSE(t) over realisations) and ``armse_mc`` (eq. 4-47)."""
-    records = [r.record() if isinstance(r, RunResult) else r for r in results]
+    records = [r.record() if isinstance(r, RunResult) else read_record(r) or {}
+               for r in results]
     cells: dict[tuple[str, str, str, str, float], list[float]] = {}
     order: list[tuple[str, str, str, str, float]] = []
     for rec in records:
@@ -598,7 +607,8 @@ def _monte_carlo_rows(job: JobSpec, results: list[RunResult]) -> list[dict[str, 
             rows.append(_row(job, (est, label, var, "rmse_mc", noise),
                              M.rmse_time_mean(curve), math.nan, len(rs)))
             rows.append(_row(job, (est, label, var, "armse_mc", noise),
-                             M.armse(curve, job.metrics.armse_last), math.nan, len(rs)))
+                             M.armse_thesis(curve, job.metrics.armse_last), math.nan,
+                             len(rs)))
     return rows
 
 
@@ -674,6 +684,7 @@ def results_document(job: JobSpec, results: list[RunResult],
     import estune
 
     return {
+        "schema_version": SCHEMA_VERSION,
         "job": job.job, "title": job.title, "kind": job.kind, "reproduces": job.reproduces,
         "estune_version": estune.__version__, "spec": job.model_dump(mode="json"),
         "runs": [r.record() for r in results],

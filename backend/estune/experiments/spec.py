@@ -127,6 +127,12 @@ class PublishedValue(_Strict):
     source: str = ""
     stat: Literal["mean", "std"] = "mean"
 
+    @field_validator("metric")
+    @classmethod
+    def _thesis_names(cls, v: str) -> str:
+        # published RMSE/ARMSE are the thesis's definitions: the v1 names keep that meaning
+        return {"rmse": "rmse_thesis", "armse": "armse_thesis"}.get(v, v)
+
 
 class LimitsSpec(_Strict):
     max_runs: int = Field(default=DEFAULT_MAX_RUNS, ge=1)
@@ -193,7 +199,22 @@ class JobSpec(_Strict):
         dup = sorted({x for x in labels if labels.count(x) > 1})
         if dup:
             raise ValueError(f"estimators: labels must be unique, repeated: {dup}")
+        if self.dataset.simulate == "model":
+            self._simulate_own_model()
         return self
+
+    def _simulate_own_model(self) -> None:
+        """``simulate: model`` simulates the job's model unless ``options.model`` names another;
+        then its ``params``, ``Ts`` and ``substeps`` also default to the job's, so the truth
+        comes from the model the estimators use (give ``options.params`` for a mismatch)."""
+        opts = self.dataset.options
+        opts.setdefault("model", self.model.name)
+        if opts["model"] == self.model.name:
+            if "params" not in opts and self.model.params:
+                opts["params"] = dict(self.model.params)
+            for key in ("Ts", "substeps"):
+                if opts.get(key) is None and getattr(self.model, key) is not None:
+                    opts[key] = getattr(self.model, key)
 
     @property
     def seed_list(self) -> list[int]:
