@@ -28,7 +28,7 @@ def model_for(svc: Service, name: str, dataset: Any, params: dict[str, Any] | No
               Ts: float | None, substeps: int | None) -> tuple[Any, Any]:
     """(model, cache key). Parameters: the dataset's fitted ``meta.model_params[name]``
     overridden by ``params``; Ts defaults to the dataset's time step."""
-    from estune.models import get_model, model_names
+    from estune.models import get_model, model_class, model_names
 
     if name not in model_names():
         raise ApiError(404, f"model: no model named {name!r}; known: {model_names()}",
@@ -36,7 +36,9 @@ def model_for(svc: Service, name: str, dataset: Any, params: dict[str, Any] | No
     fitted = dict((dataset.meta.get("model_params") or {}).get(name) or {})
     merged = {**fitted, **(params or {})}
     Ts = Ts if Ts is not None else dataset.dt
-    key = (name, json.dumps(merged, sort_keys=True, default=str), float(Ts), substeps)
+    # the identity tells an edited user model of the same name apart: never a stale model
+    ident = json.dumps(model_class(name).cache_identity(), sort_keys=True)
+    key = (name, json.dumps(merged, sort_keys=True, default=str), float(Ts), substeps, ident)
 
     def build() -> Any:
         try:

@@ -1,11 +1,13 @@
 """Estimator registry. Each estimator module defines ``Config`` (a pydantic EstimatorConfig
 whose ``estimator`` field is the registry name), ``run(model, dataset, config, x0=None) ->
 Trace`` and optionally ``run_batch(model, datasets, config, x0s) -> list[Trace]`` for Monte
-Carlo. Adding one is a module and a line in ``_REGISTRY``."""
+Carlo. Adding a built-in is a module and a line in ``_BUILTIN``; others call
+``register_estimator``."""
 
 from __future__ import annotations
 
 import importlib
+import re
 from types import ModuleType
 from typing import Any
 
@@ -13,7 +15,7 @@ import numpy as np
 
 from .base import EstimatorConfig, KalmanConfig, Status, Trace
 
-_REGISTRY: dict[str, str] = {
+_BUILTIN: dict[str, str] = {
     "ekf": "estune.estimators.ekf",
     "ukf": "estune.estimators.ukf",
     "mhe": "estune.estimators.mhe",
@@ -21,15 +23,59 @@ _REGISTRY: dict[str, str] = {
     "ls": "estune.estimators.least_squares",
     "rls": "estune.estimators.least_squares",
 }
+# registry name -> dotted module path (imported on first use) or the module itself
+_REGISTRY: dict[str, str | ModuleType] = dict(_BUILTIN)
+_NAME_RE = re.compile(r"^[a-z][a-z0-9_]*$")
 
 #: estimators fast enough to answer synchronously (quick runs behind the sliders)
 QUICK = {"ekf", "ukf", "ls", "rls"}
 
 
+def _import(name: str, target: str | ModuleType) -> ModuleType:
+    if isinstance(target, ModuleType):
+        return target
+    try:
+        return importlib.import_module(target)
+    except ImportError as exc:
+        # a broken entry must be loud: a typo never makes an estimator disappear
+        raise ImportError(f"estimator {name!r}: cannot import {target!r}: {exc}") from exc
+
+
 def _module(name: str) -> ModuleType:
     if name not in _REGISTRY:
         raise KeyError(f"unknown estimator {name!r}; known: {sorted(_REGISTRY)}")
-    return importlib.import_module(_REGISTRY[name])
+    return _import(name, _REGISTRY[name])
+
+
+def register_estimator(name: str, module: str | ModuleType, *, replace: bool = False) -> str:
+    """Register an estimator module (dotted path, imported now, or the module): it has
+    ``Config`` (or ``CONFIGS[name]``) whose ``estimator`` field is ``name``, ``run`` and
+    optionally ``run_batch``. A built-in name is refused, a taken one unless ``replace``."""
+    if not _NAME_RE.match(name):
+        raise ValueError(f"name: estimator name {name!r} must match {_NAME_RE.pattern}")
+    if name in _BUILTIN:
+        raise ValueError(f"name: {name!r} is a built-in estimator; choose another name")
+    if name in _REGISTRY and not replace:
+        raise ValueError(f"name: an estimator {name!r} is already registered")
+    mod = _import(name, module)
+    configs = getattr(mod, "CONFIGS", None)
+    cls = configs.get(name) if isinstance(configs, dict) else getattr(mod, "Config", None)
+    if not (isinstance(cls, type) and issubclass(cls, EstimatorConfig)):
+        raise TypeError(f"estimator {name!r}: module {mod.__name__} has no Config (or "
+                        f"CONFIGS[{name!r}]) subclass of EstimatorConfig")
+    if not callable(getattr(mod, "run", None)):
+        raise TypeError(f"estimator {name!r}: module {mod.__name__} has no run()")
+    _REGISTRY[name] = mod
+    return name
+
+
+def unregister_estimator(name: str) -> None:
+    """Remove a registered (non built-in) estimator."""
+    if name in _BUILTIN:
+        raise ValueError(f"name: {name!r} is a built-in estimator and cannot be removed")
+    if name not in _REGISTRY:
+        raise KeyError(f"unknown estimator {name!r}")
+    del _REGISTRY[name]
 
 
 def config_class(name: str) -> type[EstimatorConfig]:
@@ -61,14 +107,8 @@ def run_batch(model: Any, datasets: list[Any], config: EstimatorConfig,
 
 
 def estimator_names() -> list[str]:
-    names = []
-    for name in _REGISTRY:
-        try:
-            config_class(name)
-        except (ImportError, AttributeError, KeyError):
-            continue
-        names.append(name)
-    return names
+    """Every registered name (a broken entry is listed and raises where it is used)."""
+    return list(_REGISTRY)
 
 
 def describe(name: str) -> dict[str, Any]:
@@ -78,4 +118,5 @@ def describe(name: str) -> dict[str, Any]:
 
 
 __all__ = ["EstimatorConfig", "KalmanConfig", "Status", "Trace", "config_class", "describe",
-           "estimator_names", "parse_config", "run", "run_batch"]
+           "estimator_names", "parse_config", "register_estimator", "run", "run_batch",
+           "unregister_estimator"]

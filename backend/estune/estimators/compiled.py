@@ -78,6 +78,13 @@ def describe_key(parts: dict[str, Any]) -> str:
     return hashlib.sha256(blob).hexdigest()[:24]
 
 
+def model_identity(model: Any) -> dict[str, Any]:
+    """The model's ``cache_identity()`` for a cache key (empty for built-ins, so their keys
+    and the libraries already on disk stay as they were)."""
+    ident = model.cache_identity() if hasattr(model, "cache_identity") else {}
+    return {"identity": ident} if ident else {}
+
+
 def sources_digest(paths: list[Path]) -> str | None:
     """Hash of the contents of the source files a compiled function was generated from;
     None when one cannot be read (then the disk cache keys on the symbolic function)."""

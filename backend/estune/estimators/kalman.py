@@ -33,7 +33,7 @@ from pydantic import Field
 
 from . import compiled
 from .base import KalmanConfig, Status, Trace, as_matrix, initial_state
-from .compiled import BufferedCall, get_compiled
+from .compiled import BufferedCall, get_compiled, model_identity
 
 #: samples per compiled loop call; records are processed in chunks of this length
 CHUNK = 1024
@@ -327,7 +327,7 @@ def run_filter(name: str, model: Any, datasets: Sequence[Any], config: FilterCon
 
     key = {"filter": name, "model": model.name, "class": type(model).__qualname__,
            "params": model.p.model_dump(mode="json"), "Ts": model.Ts,
-           "substeps": model.substeps, "chunk": CHUNK, **options}
+           "substeps": model.substeps, "chunk": CHUNK, **options, **model_identity(model)}
 
     def build(fname: str) -> ca.Function:
         return chunk_loop(build_step(), fname, nx)

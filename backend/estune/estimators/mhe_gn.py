@@ -28,7 +28,7 @@ import numpy as np
 from ..models.base import Model
 from .arrival import window_prior
 from .base import Status, Trace
-from .compiled import BufferedCall
+from .compiled import BufferedCall, model_identity
 from .mhe_problem import ModelFunctions, WindowSymbols, transition, window_rows
 from .mhe_uncertainty import gate_function, gated_row
 
@@ -247,7 +247,8 @@ def _cache_key(model: Model, cfg: Config) -> dict[str, Any]:
             "Ts": model.Ts, "substeps": model.substeps, "N": cfg.N,
             "formulation": cfg.formulation, "arrival": cfg.arrival,
             "iterations": cfg.iterations_limit, "tol": cfg.tol,
-            "accept": cfg.gn_accept_tol, "damping": cfg.gn_damping, "bounds": cfg.bounds}
+            "accept": cfg.gn_accept_tol, "damping": cfg.gn_damping, "bounds": cfg.bounds,
+            **model_identity(model)}
 
 
 def _weights_in(model: Model, w: Weights) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

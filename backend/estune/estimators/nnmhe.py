@@ -462,7 +462,7 @@ def _block_step(model: Model, block: int) -> Any:
     called through CasADi's buffer interface (numpy↔DM conversion costs ~6× the step)."""
     import casadi as ca
 
-    from .compiled import BufferedCall, get_compiled
+    from .compiled import BufferedCall, get_compiled, model_identity
 
     def build(name: str) -> Any:
         x = ca.MX.sym("x", model.nx, block)
@@ -470,7 +470,8 @@ def _block_step(model: Model, block: int) -> Any:
         return ca.Function(name, [x, u], [model.F.map(block)(x, u)])
 
     key = {"kind": "nnmhe_prior_step", "model": model.name, "params": model.p.model_dump(),
-           "Ts": model.Ts, "substeps": model.substeps, "block": block}
+           "Ts": model.Ts, "substeps": model.substeps, "block": block,
+           **model_identity(model)}
     return BufferedCall(get_compiled(key, build).fn)
 
 

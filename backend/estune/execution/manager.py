@@ -27,6 +27,7 @@ from typing import Any
 from sqlalchemy import func, select, update
 
 import estune
+from estune.experiments.results import SCHEMA_VERSION, read_record, read_stored_summary
 from estune.settings import Settings
 from estune.store import ArtifactStore, Database
 from estune.store.tables import JOB_ACTIVE, RUN_FINAL, Job, JobLog, Run, utcnow
@@ -701,11 +702,13 @@ class JobManager:
             runs = list(s.scalars(select(Run).where(Run.job_id == job_id)
                                   .order_by(Run.created_at, Run.id)))
         # a handler-run job's results sit in its "job" run; its trajectory runs repeat them
-        records = [r.record for r in runs if r.record is not None
+        # (rows written before results schema 2 are read under the new metric names)
+        records = [read_record(r.record) for r in runs if r.record is not None
                    and (job.kind == "estimation" or r.run_id == WHOLE_JOB)]
-        return {"job": job.name, "kind": job.kind, "id": job.id, "status": job.status,
+        return {"schema_version": SCHEMA_VERSION, "job": job.name, "kind": job.kind,
+                "id": job.id, "status": job.status,
                 "estune_version": job.software_version, "spec": job.spec,
-                "runs": records, "summary": job.summary or []}
+                "runs": records, "summary": read_stored_summary(job.summary or [])}
 
     def _progress(self, job_id: str) -> None:
         self.publish(job_id, {"type": "progress", "progress": self.progress(job_id)})

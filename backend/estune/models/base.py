@@ -95,6 +95,14 @@ class Model:
         if self.substeps < 1:
             raise ValueError("substeps must be >= 1")
 
+    @classmethod
+    def cache_identity(cls) -> dict[str, Any]:
+        """What, besides name, params, Ts and substeps, tells this model's compiled code apart
+        (added to every compiled-code cache key). Built-ins: nothing (their source files are
+        hashed); a declared model: the hash of its declaration, so an edit never reuses stale
+        code."""
+        return {}
+
     # ---- declaration, implemented by subclasses -------------------------------------------
     def rhs(self, x: ca.SX, u: ca.SX) -> ca.SX:
         """Continuous dynamics dx/dt = f(x, u) (continuous models)."""
@@ -237,3 +245,12 @@ class Model:
             "params": self.p.model_dump(),
             "params_schema": self.Params.model_json_schema(),
         }
+            "source": self._registry_source(),
+
+    def _registry_source(self) -> str:
+        from estune.models import model_source
+
+        try:
+            return model_source(self.name)
+        except KeyError:
+            return "plugin"  # a class used without registering it

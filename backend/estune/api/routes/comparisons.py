@@ -1,6 +1,8 @@
 """/api/comparisons: RMSE/ARMSE (or any stored metric) across stored runs, grouped by
 dataset, model, estimator, tuning (label + config) and noise level, with the best tuning per
-dataset, estimator and variable."""
+dataset, estimator and variable. Metric names are those of results schema 2 (``rmse``,
+``armse`` conventional; ``rmse_thesis``, ``armse_thesis`` the thesis's); runs stored before
+it are read through ``read_record`` (they have no conventional ARMSE)."""
 
 from __future__ import annotations
 
@@ -17,6 +19,8 @@ from ..schemas import Comparison, errors
 router = APIRouter(prefix="/comparisons", tags=["comparisons"])
 
 MAX_RUNS = 50_000
+#: shown when the caller names no metrics
+DEFAULT_METRICS = ("rmse", "armse", "rmse_thesis", "armse_thesis")
 
 
 def _key_config(cfg: Any) -> str:
@@ -38,9 +42,10 @@ def compare(svc: Service = Depends(service),
     noise, variable) over the successful stored runs, and the best tuning (lowest mean of
     ``best_by``) per dataset, estimator and variable."""
     from estune.analysis.metrics import mean_std
+    from estune.experiments.results import read_record
     from estune.store.tables import Run
 
-    wanted = set(metrics or ["rmse", "armse"]) | {best_by}
+    wanted = set(metrics or DEFAULT_METRICS) | {best_by}
     q = select(Run.dataset, Run.model, Run.estimator, Run.label, Run.noise, Run.config,
                Run.record, Run.job_id).where(Run.status == "succeeded")
     for col, val in ((Run.dataset, dataset), (Run.model, model), (Run.estimator, estimator),
@@ -53,7 +58,8 @@ def compare(svc: Service = Depends(service),
     meta: dict[tuple[Any, ...], dict[str, Any]] = {}
     with svc.db.session() as s:
         rows = s.execute(q.limit(MAX_RUNS)).all()
-    for ds, mdl, est, label, nz, cfg, record, jid in rows:
+    for ds, mdl, est, label, nz, cfg, stored, jid in rows:
+        record = read_record(stored)
         for metric, per_var in ((record or {}).get("metrics") or {}).items():
             if metric not in wanted or not isinstance(per_var, dict):
                 continue

@@ -39,6 +39,9 @@ class ModelInfo(ApiModel):
     derived: list[str]
     params: Json = Field(description="current physical constants (model-specific)")
     params_schema: Json = Field(description="JSON schema of params")
+    source: Literal["builtin", "plugin", "user"] = Field(
+        description="built into estune, a Python plugin, or a user model file")
+    text: str | None = Field(default=None, description="the declaration (user models only)")
 
 
 class EstimatorInfo(ApiModel):
