@@ -1,4 +1,5 @@
-"""OCV(SOC) fits: a power series in the scaled variable s = 2·SOC − 1.
+"""OCV(SOC) fits: a power series in the scaled variable s = 2·SOC − 1, and its exact
+conversion to and from a power series in SOC (``ocv_basis: soc`` of the battery model).
 
 The coefficients are ascending ``numpy.polynomial`` coefficients in ``s`` — the convention of
 ``BatteryThevenin.Params.ocv_coeffs``. Fitting in ``s`` (on [−1, 1]) keeps the least-squares
@@ -8,15 +9,41 @@ problem well conditioned up to order 12 or so. Points are split into fit and hel
 
 from __future__ import annotations
 
+from math import comb
 from typing import Any
 
 import numpy as np
 from numpy.polynomial import polynomial as npoly
 
 
-def ocv_eval(coeffs: list[float] | np.ndarray, soc: np.ndarray | float) -> np.ndarray:
-    """OCV [V] at ``soc`` for ascending coefficients in ``s = 2 SOC − 1``."""
-    return npoly.polyval(2.0 * np.asarray(soc, dtype=float) - 1.0, np.asarray(coeffs, dtype=float))
+def ocv_eval(coeffs: list[float] | np.ndarray, soc: np.ndarray | float,
+             basis: str = "centered") -> np.ndarray:
+    """OCV [V] at ``soc`` for ascending coefficients in ``s = 2 SOC − 1`` (``basis="soc"``:
+    in SOC)."""
+    soc = np.asarray(soc, dtype=float)
+    x = soc if basis == "soc" else 2.0 * soc - 1.0
+    return npoly.polyval(x, np.asarray(coeffs, dtype=float))
+
+
+def soc_to_centered(coeffs: list[float] | np.ndarray) -> np.ndarray:
+    """Coefficients in s = 2 SOC − 1 of the polynomial Σ a_k SOC^k (ascending, exact up to
+    rounding): SOC^k = ((s + 1)/2)^k = 2^−k Σ_j C(k, j) s^j."""
+    a = np.asarray(coeffs, dtype=float)
+    c = np.zeros_like(a)
+    for k, ak in enumerate(a):
+        for j in range(k + 1):
+            c[j] += ak * comb(k, j) / 2.0 ** k
+    return c
+
+
+def centered_to_soc(coeffs: list[float] | np.ndarray) -> np.ndarray:
+    """The inverse of :func:`soc_to_centered`: s^k = (2 SOC − 1)^k expanded in SOC."""
+    c = np.asarray(coeffs, dtype=float)
+    a = np.zeros_like(c)
+    for k, ck in enumerate(c):
+        for j in range(k + 1):
+            a[j] += ck * comb(k, j) * 2.0 ** j * (-1.0) ** (k - j)
+    return a
 
 
 def fit_polynomial(soc: np.ndarray, ocv: np.ndarray, order: int) -> np.ndarray:

@@ -121,6 +121,11 @@ class Model:
         metrics and plots treat like states. Default: none."""
         return {}
 
+    def warnings(self) -> list[str]:
+        """One line per doubtful parameter setting that still runs (a battery OCV that is not
+        monotonic), shown on run records, reports and quick runs. Default: none."""
+        return []
+
     # ---- sizes and names ------------------------------------------------------------------
     @property
     def nx(self) -> int:
@@ -244,8 +249,8 @@ class Model:
             "derived": self.derived_names,
             "params": self.p.model_dump(),
             "params_schema": self.Params.model_json_schema(),
-        }
             "source": self._registry_source(),
+        }
 
     def _registry_source(self) -> str:
         from estune.models import model_source

@@ -6,22 +6,25 @@
     R_s, R_p, C_p constant (augmented states)
     U_t      = OCV(SOC) − U_p − i R_s
 
-OCV(SOC) is a power series in the scaled variable s = 2 SOC − 1 (ascending coefficients, the
-``numpy.polynomial.polynomial`` convention), which keeps the fit well conditioned. The thesis's
-Table 9.1 coefficients are broken (SPEC erratum); the default curve is fitted to the NASA RW26
-cell's rest-end voltages after pulsed loads by ``fit_default_ocv.py``. A dataset can carry its
-own fit in ``meta["model_params"]["battery"]["ocv_coeffs"]``.
+OCV(SOC) is by default a power series in the scaled variable s = 2 SOC − 1 (ascending
+coefficients, the ``numpy.polynomial.polynomial`` convention), which keeps the fit well
+conditioned; ``ocv_basis: soc`` reads the coefficients as powers of SOC instead, and
+``ocv_table`` gives (SOC, V) pairs (``ocv_curve.py``). The thesis's Table 9.1 coefficients are
+broken (SPEC erratum); the default curve is fitted to the NASA RW26 cell's rest-end voltages
+after pulsed loads by ``fit_default_ocv.py``. A dataset can carry its own curve in
+``meta["model_params"]["battery"]``.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, Literal
 
 import casadi as ca
 import numpy as np
 from pydantic import Field, field_validator
 
+from . import ocv_curve
 from .base import Model, ModelParams, Var
 
 # Fitted by backend/estune/models/fit_default_ocv.py on the NASA RW26 cell (14 pulsed-load
@@ -102,7 +105,18 @@ class BatteryParams(ModelParams):
     eta: float = Field(default=1.0, gt=0, le=1.0, description="coulombic efficiency [-]")
     ocv_coeffs: list[float] = Field(
         default_factory=lambda: list(DEFAULT_OCV_COEFFS),
-        description="OCV(SOC) [V]: ascending power-series coefficients in s = 2 SOC - 1")
+        description="OCV(SOC) [V]: ascending power-series coefficients in the variable that "
+                    "ocv_basis names")
+    ocv_basis: Literal["centered", "soc"] = Field(
+        default="centered",
+        description="variable of ocv_coeffs: 'centered' = powers of s = 2 SOC - 1, "
+                    "'soc' = powers of SOC")
+    ocv_table: list[tuple[float, float]] | None = Field(
+        default=None,
+        description="(SOC, V) pairs with increasing SOC; when given, replaces ocv_coeffs")
+    ocv_interpolation: Literal["pchip", "linear"] = Field(
+        default="pchip",
+        description="interpolation of ocv_table: monotone piecewise cubic (C1) or linear")
 
     @field_validator("ocv_coeffs")
     @classmethod
@@ -111,6 +125,24 @@ class BatteryParams(ModelParams):
             raise ValueError("ocv_coeffs must have at least one coefficient")
         if not all(np.isfinite(v)):
             raise ValueError("ocv_coeffs must be finite")
+        return v
+
+    @field_validator("ocv_table")
+    @classmethod
+    def _check_table(cls, v: list[tuple[float, float]] | None) -> list[tuple[float, float]] | None:
+        if v is None:
+            return v
+        # a bound on the size of the symbolic curve the compiled filters carry
+        if not 2 <= len(v) <= 500:
+            raise ValueError(f"ocv_table needs 2 to 500 (SOC, V) pairs, got {len(v)}")
+        a = np.asarray(v, dtype=float)
+        if not np.all(np.isfinite(a)):
+            raise ValueError("ocv_table must be finite")
+        bad = np.flatnonzero(np.diff(a[:, 0]) <= 0)
+        if bad.size:
+            k = int(bad[0])
+            raise ValueError(f"ocv_table SOC must increase: pair {k + 1} has SOC {a[k + 1, 0]:g} "
+                             f"after {a[k, 0]:g}")
         return v
 
 
@@ -138,7 +170,11 @@ class BatteryThevenin(Model):
 
     def ocv(self, soc: Any) -> Any:
         """Open-circuit voltage [V] at ``soc`` (numpy or CasADi)."""
-        return ocv_poly(soc, self.p.ocv_coeffs)
+        return ocv_curve.ocv(soc, self.p)
+
+    def warnings(self) -> list[str]:
+        problem = ocv_curve.monotonicity_problem(self.p)
+        return [problem] if problem else []
 
     def step(self, x: ca.SX, u: ca.SX, Ts: float) -> ca.SX:
         U_p, soc, R_s, R_p, C_p = (x[k] for k in range(5))

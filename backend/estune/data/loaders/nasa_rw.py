@@ -499,7 +499,9 @@ def extract(rec: RwRecord, selection: dict[str, Any] | Selection | None = None,
         "capacity_ah": [r["capacity_ah"] for r in caps],
         "capacity_table": caps,
         "ocv": ocv,
-        "model_params": {"battery": {"ocv_coeffs": ocv["coeffs"], "C_n": c_now}},
+        # the fit is in s = 2 SOC - 1 (data/ocv.py); say so, whatever the model's default
+        "model_params": {"battery": {"ocv_coeffs": ocv["coeffs"], "ocv_basis": "centered",
+                                     "C_n": c_now}},
         "truth": {"SOC": "Coulomb counting on the raw 1 s record, SOC = 1 at the end of every "
                          "full charge, normalised by the reference-discharge capacity "
                          "interpolated in time (C_n in model_params is its value at the start)"},
