@@ -6,7 +6,6 @@ from __future__ import annotations
 import importlib
 import json
 import sys
-from typing import Any
 
 import typer
 
@@ -17,27 +16,12 @@ app = typer.Typer(help="estune: tune state estimators and controllers on vehicle
 _GROUPS: list[tuple[str, str, str]] = [
     # (module, typer app attribute, group name or "" to merge its commands at top level)
     ("estune.data.cli", "app", "datasets"),
+    ("estune.models.cli", "app", "models"),
     ("estune.experiments.cli", "app", ""),
     ("estune.api.cli", "app", ""),
     ("estune.tuning.cli", "app", ""),
     ("estune.export.cli", "app", ""),
 ]
-
-
-@app.command("models")
-def models_cmd(as_json: bool = typer.Option(False, "--json", help="print JSON")) -> None:
-    """List the registered models with their states, inputs and outputs."""
-    from estune.models import get_model, model_names
-
-    infos = [get_model(n).describe() for n in model_names()]
-    if as_json:
-        typer.echo(json.dumps(infos, indent=2))
-        return
-    for m in infos:
-        typer.echo(f"{m['name']:16s} {m['title']}")
-        typer.echo("    states:  " + ", ".join(_fmt(v) for v in m["states"]))
-        typer.echo("    inputs:  " + ", ".join(_fmt(v) for v in m["inputs"]))
-        typer.echo("    outputs: " + ", ".join(_fmt(v) for v in m["outputs"]))
 
 
 @app.command("estimators")
@@ -56,11 +40,13 @@ def estimators_cmd(as_json: bool = typer.Option(False, "--json", help="print JSO
         typer.echo(f"       fields: {fields}")
 
 
-def _fmt(v: dict[str, Any]) -> str:
-    return f"{v['name']} [{v['unit']}]" if v["unit"] else v["name"]
+_registered: list[bool] = []
 
 
 def _register() -> None:
+    if _registered:  # once per process (tests call it too)
+        return
+    _registered.append(True)
     for module, attr, group in _GROUPS:
         try:
             sub = getattr(importlib.import_module(module), attr)
@@ -77,8 +63,17 @@ def _register() -> None:
                 app.registered_groups.append(grp)
 
 
+def _report_plugin_errors() -> None:
+    """A plugin or user model file that failed is one line at start-up, never hidden."""
+    from estune.models import plugin_errors
+
+    for line in plugin_errors():
+        typer.echo(f"warning: {line}", err=True)
+
+
 def main() -> None:
     _register()
+    _report_plugin_errors()
     try:
         app()
     except KeyboardInterrupt:

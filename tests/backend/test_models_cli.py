@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import json
 
-from estune.cli import app
+from estune.cli import _register, app
 from typer.testing import CliRunner
+
+_register()  # `models` is a command group of its own module
 
 
 def test_models_cli_lists_the_models_as_json() -> None:

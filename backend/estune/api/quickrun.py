@@ -42,11 +42,13 @@ class QuickRunRequest(BaseModel):
 
 
 def score(model: Any, ds: Any, trace: Any, S: int) -> dict[str, Any]:
-    """RMSE (time mean of RMSE(t)), ARMSE and R² of every state that has truth, and the
-    residual RMSE of every output."""
+    """RMSE and ARMSE (last S+1 samples) as sqrt(mean e²), the thesis's time mean of RMSE(t)
+    and its ARMSE (``rmse_thesis``, ``armse_thesis``) and R² of every state that has truth,
+    and the residual RMSE of every output (ARCHITECTURE "Metrics names")."""
     from estune.analysis import metrics as m
 
-    out: dict[str, Any] = {"rmse": {}, "armse": {}, "r2": {}, "residual_rmse": {},
+    out: dict[str, Any] = {"rmse": {}, "armse": {}, "rmse_thesis": {}, "armse_thesis": {},
+                           "r2": {}, "residual_rmse": {},
                            "time_per_sample_s": trace.time_per_sample_s,
                            "setup_s": trace.setup_s, "failed_samples": trace.failed_samples}
     if ds.X is not None:
@@ -56,8 +58,10 @@ def score(model: Any, ds: Any, trace: Any, S: int) -> dict[str, Any]:
                 continue
             e = trace.x_hat[:, i] - truth[n]
             curve = m.rmse_t(e)
-            out["rmse"][n] = m.rmse_time_mean(curve)
-            out["armse"][n] = m.armse(curve, S)
+            out["rmse"][n] = m.rmse(e)
+            out["armse"][n] = m.armse(e, S)
+            out["rmse_thesis"][n] = m.rmse_time_mean(curve)
+            out["armse_thesis"][n] = m.armse_thesis(curve, S)
             out["r2"][n] = m.r2(truth[n], trace.x_hat[:, i])[0]
     if trace.residuals is not None:
         rr = m.residual_rmse(trace.residuals)

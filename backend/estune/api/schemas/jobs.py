@@ -62,6 +62,9 @@ class SummaryRow(ApiModel):
 class JobResults(ApiModel):
     """The results.json document of a job: the records so far, the summary once done."""
 
+    schema_version: int = Field(default=2, description="metric names of results schema 2 "
+                                "(rmse/armse conventional, rmse_thesis/armse_thesis the "
+                                "thesis's); older stored runs are read under them")
     job: str
     kind: str
     id: str

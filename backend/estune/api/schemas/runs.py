@@ -35,8 +35,14 @@ class Traces(ApiModel):
 
 
 class QuickRunMetrics(ApiModel):
-    rmse: dict[str, float | None] = Field(description="per state with truth")
-    armse: dict[str, float | None]
+    rmse: dict[str, float | None] = Field(description="per state with truth: sqrt(mean e²)")
+    armse: dict[str, float | None] = Field(
+        description="sqrt(mean e²) over the last armse_last + 1 samples")
+    rmse_thesis: dict[str, float | None] = Field(
+        default_factory=dict, description="the thesis's time mean of RMSE(t) (mean |e|)")
+    armse_thesis: dict[str, float | None] = Field(
+        default_factory=dict, description="the thesis's ARMSE: mean RMSE(t) over the last "
+        "armse_last + 1 samples")
     r2: dict[str, float | None]
     residual_rmse: dict[str, float | None] = Field(description="per output")
     time_per_sample_s: float | None
