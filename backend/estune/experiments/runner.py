@@ -261,6 +261,8 @@ class RunResult:
     std: np.ndarray | None = None  # (T, n_vars) where the estimator gives covariances
     innovations: np.ndarray | None = None
     output_names: list[str] = field(default_factory=list)
+    #: doubtful model settings that still ran (Model.warnings(): a non-monotonic OCV)
+    warnings: list[str] = field(default_factory=list)
 
     @property
     def run_id(self) -> str:
@@ -276,6 +278,7 @@ class RunResult:
             "match_noise": e.match_noise, "seed": self.run.seed, "noise": self.run.noise,
             "samples": self.samples, "failed_samples": self.failed_samples,
             "metrics": self.metrics,
+            **({"warnings": self.warnings} if self.warnings else {}),
             # the store keeps runs one by one: each says which metric names it uses
             "schema_version": SCHEMA_VERSION,
         })
@@ -392,7 +395,8 @@ def _run_prepared(run: RunSpec, prep: _Prepared) -> RunResult:
         trace = estimators.run(prep.model, prep.dataset, prep.config, x0=prep.x0)
         wall = time.perf_counter() - t0
     except Exception as exc:
-        return RunResult(run=run, status="failed", reason=f"estimator: {_why(exc)}")
+        return RunResult(run=run, status="failed", reason=f"estimator: {_why(exc)}",
+                         warnings=prep.model.warnings())
     return finish_run(run, prep.model, prep.dataset, trace, wall)
 
 
@@ -404,10 +408,12 @@ def _why(exc: BaseException) -> str:
 def finish_run(run: RunSpec, model: Any, dataset: Any, trace: Any, wall_s: float) -> RunResult:
     """Metrics of one estimator trace against the dataset's truth."""
     try:
-        return _finish(run, model, dataset, trace, wall_s)
+        res = _finish(run, model, dataset, trace, wall_s)
     except Exception as exc:
-        return RunResult(run=run, status="failed", reason=f"metrics: {_why(exc)}",
-                         samples=int(trace.T), failed_samples=int(trace.failed_samples))
+        res = RunResult(run=run, status="failed", reason=f"metrics: {_why(exc)}",
+                        samples=int(trace.T), failed_samples=int(trace.failed_samples))
+    res.warnings = model.warnings()
+    return res
 
 
 def _series(model: Any, name: str, X: np.ndarray, U: np.ndarray) -> np.ndarray:
