@@ -84,3 +84,51 @@ def test_tunings_save_list_conflict_delete(client: Any) -> None:
     assert client.post("/api/tunings", json=dict(body, name="../etc")).status_code == 422
     assert client.delete(f"/api/tunings/{t2['id']}").status_code == 204
     assert client.get(f"/api/tunings/{t2['id']}").status_code == 404
+
+
+def _as_v1(record: dict[str, Any]) -> dict[str, Any]:
+    """A run record as estune wrote it before results schema 2."""
+    m = dict(record["metrics"])
+    v1 = {"rmse": m.pop("rmse_thesis"), "armse": m.pop("armse_thesis"),
+          "rmse_total": m.pop("rmse")}
+    m.pop("armse")
+    out = {k: v for k, v in record.items() if k != "schema_version"}
+    return {**out, "metrics": {**m, **v1}}
+
+
+def test_runs_stored_before_schema_2_still_compare(finished_job: tuple[Any, str]) -> None:
+    from estune.api.app import create_app
+    from estune.store import Database
+    from estune.store.tables import Job, Run
+    from fastapi.testclient import TestClient
+    from sqlalchemy import select
+
+    settings, job_id = finished_job
+    db = Database(settings.db_url)
+    with db.session() as s:
+        new = {r.id: dict(r.record) for r in s.scalars(select(Run).where(Run.job_id == job_id))}
+        for r in s.scalars(select(Run).where(Run.job_id == job_id)):
+            r.record = _as_v1(new[r.id])
+        job = s.get(Job, job_id)
+        assert job is not None and job.summary
+        names = {"rmse_thesis": "rmse", "armse_thesis": "armse", "rmse": "rmse_total"}
+        job.summary = [{**row, "metric": names[row["metric"]]} for row in job.summary
+                       if row["metric"] in names]
+    with TestClient(create_app(settings, start_jobs=False)) as c:
+        out = c.get("/api/comparisons", params={"variable": "SOC"}).json()
+        res = c.get(f"/api/jobs/{job_id}/results").json()
+    assert out["runs"] == 4
+    for label in ("tight", "loose"):
+        recs = [r for r in new.values() if r["label"] == label]
+        rows = {r["metric"]: r for r in out["rows"] if r["label"] == label}
+        # the old numbers under their schema-2 names; the conventional ARMSE was never stored
+        assert set(rows) == {"rmse", "rmse_thesis", "armse_thesis"}
+        for metric in rows:
+            want = np.mean([r["metrics"][metric]["SOC"] for r in recs])
+            assert rows[metric]["mean"] == pytest.approx(want, rel=1e-12)
+    assert res["schema_version"] == 2
+    for run in res["runs"]:
+        assert set(run["metrics"]) >= {"rmse", "rmse_thesis", "armse_thesis"}
+        assert "armse" not in run["metrics"] and "rmse_total" not in run["metrics"]
+        assert run["metrics"]["rmse"] == new[f"{job_id}:{run['run_id']}"]["metrics"]["rmse"]
+    assert {r["metric"] for r in res["summary"]} == {"rmse", "rmse_thesis", "armse_thesis"}

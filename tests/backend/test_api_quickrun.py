@@ -38,9 +38,13 @@ def test_quick_run_matches_the_library_and_downsamples(client: Any, ds: Any) -> 
     j = ds.state_names.index("SOC")
     i = tr.state_names.index("SOC")
     e = tr.x_hat[:, i] - ds.X[:, j]
-    # the thesis's RMSE of one run is the time mean of |e|; ARMSE the mean of the last 101
-    assert out["metrics"]["rmse"]["SOC"] == pytest.approx(np.mean(np.abs(e)), rel=1e-9)
-    assert out["metrics"]["armse"]["SOC"] == pytest.approx(np.mean(np.abs(e[-101:])), rel=1e-9)
+    # RMSE/ARMSE are sqrt(mean e²) over the run / its last 101 samples; the thesis's RMSE of
+    # one run is the time mean of |e| and its ARMSE the mean of the last 101
+    m = out["metrics"]
+    assert m["rmse"]["SOC"] == pytest.approx(np.sqrt(np.mean(e**2)), rel=1e-9)
+    assert m["armse"]["SOC"] == pytest.approx(np.sqrt(np.mean(e[-101:] ** 2)), rel=1e-9)
+    assert m["rmse_thesis"]["SOC"] == pytest.approx(np.mean(np.abs(e)), rel=1e-9)
+    assert m["armse_thesis"]["SOC"] == pytest.approx(np.mean(np.abs(e[-101:])), rel=1e-9)
     traces = out["traces"]
     assert len(traces["t"]) == 100 and traces["samples"] == 800
     est = next(c for c in traces["channels"] if c["name"] == "estimate:SOC")

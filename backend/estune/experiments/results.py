@@ -64,6 +64,14 @@ def read_summary(rows: list[dict[str, Any]], v1: bool) -> list[dict[str, Any]]:
             if isinstance(r, dict) else r for r in rows]
 
 
+def read_stored_summary(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """A summary the service stored without a version of its own: version 1 when it has
+    RMSE/ARMSE rows but none under a thesis name (schema 2 always writes both together)."""
+    metrics = {r.get("metric") for r in rows if isinstance(r, dict)}
+    v1 = bool(metrics & set(V1_RENAMES)) and not metrics & {"rmse_thesis", "armse_thesis"}
+    return read_summary(rows, v1)
+
+
 def read_results(doc: dict[str, Any]) -> dict[str, Any]:
     """A results document under schema 2. A v1 document (no ``schema_version``) is upgraded
     in a copy: its ``rmse``/``armse`` become ``rmse_thesis``/``armse_thesis``, ``rmse_total``
