@@ -77,6 +77,11 @@ def render_report(job: Any, doc: dict[str, Any], figures: list[str] | None = Non
     ]
     if command:
         out += [f"- produced by: `{command}`"]
+    # before the tables: a warning read after the numbers comes too late
+    warned = list(dict.fromkeys(w for r in runs for w in r.get("warnings") or []))
+    if warned:
+        out += ["", "**Warnings** (`warnings` of the runs in results.json):", ""]
+        out += [f"- {w}" for w in warned]
     out += ["", "Cells: ours mean ± std over realisations [published; ratio ours/published].",
             DEFINITIONS + " Published values are the thesis's definitions and sit beside "
             "`rmse_thesis`/`armse_thesis`. Outputs (e.g. U_t) are scored noise-free.",

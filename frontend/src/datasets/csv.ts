@@ -2,7 +2,9 @@
 // preview plot, and a first guess of each column's role. The server does the real validation;
 // its messages name the column ("column 'U_t': ..."), which the page shows beside that column.
 
-export type Role = "time" | "input" | "output" | "truth" | "ignore";
+/** "output+truth": one column that is both a measured output and the truth of a state of the
+ * same name (truth has its own namespace, e.g. a vehicle's measured and true speed `v`). */
+export type Role = "time" | "input" | "output" | "truth" | "output+truth" | "ignore";
 
 export interface CsvPreview {
   columns: string[];
@@ -70,7 +72,8 @@ export interface ColumnSetting {
 export function buildMapping(cols: ColumnSetting[], extra: { nonfinite?: "reject" | "interpolate"; timeScale?: number } = {}) {
   const time = cols.find((c) => c.role === "time");
   if (!time) throw new Error("mapping.time: mark one column as time");
-  const pick = (role: Role) => Object.fromEntries(cols.filter((c) => c.role === role).map((c) => [c.channel || c.column, c.column]));
+  const pick = (role: Role) =>
+    Object.fromEntries(cols.filter((c) => c.role === role || (c.role === "output+truth" && (role === "output" || role === "truth"))).map((c) => [c.channel || c.column, c.column]));
   const units = Object.fromEntries(cols.filter((c) => c.role !== "ignore" && c.role !== "time" && c.unit).map((c) => [c.channel || c.column, c.unit]));
   return {
     time: time.column,
