@@ -115,3 +115,35 @@ def test_bad_basis_is_named() -> None:
     with pytest.raises(ValidationError) as e:
         get_model("battery", {"ocv_basis": "percent"})
     assert e.value.errors()[0]["loc"][0] == "ocv_basis"
+
+
+def _job(params: dict[str, object]) -> dict[str, object]:
+    return {"job": "ocv-warning", "model": {"name": "battery", "params": params},
+            "dataset": {"simulate": "battery-soc",
+                        "options": {"duration": 3000.0, "params": params}},
+            "noise": [0.0003], "realisations": 1, "metrics": {"variables": ["SOC"]},
+            "estimators": [{"estimator": "ekf", "label": "EKF",
+                            "config": {"P0": [1e-4, 0.01, 1e-4, 1e-4, 1e4],
+                                       "Q": [1e-10, 1e-12, 1e-10, 1e-10, 1e-2],
+                                       "R": [1e-6]}}]}
+
+
+def test_run_record_and_report_carry_the_warning(tmp_path: object) -> None:
+    import json
+    from pathlib import Path
+
+    from estune.experiments.runner import run_job
+
+    out = Path(str(tmp_path))
+    # monotonic as given: no warning anywhere
+    run_job(_job({"ocv_coeffs": [3.4, 0.2, 1.2, -0.6], "ocv_basis": "soc"}), out / "ok")
+    doc = json.loads((out / "ok" / "results.json").read_text())
+    assert "warnings" not in doc["runs"][0]
+    assert "Warnings" not in (out / "ok" / "report.md").read_text()
+    # the same coefficients read as powers of s fold back: the run still runs, and says so
+    run_job(_job({"ocv_coeffs": [3.4, 0.2, 1.2, -0.6]}), out / "bad")
+    run = json.loads((out / "bad" / "results.json").read_text())["runs"][0]
+    assert run["status"] == "ok"
+    assert len(run["warnings"]) == 1 and "not monotonic" in run["warnings"][0]
+    report = (out / "bad" / "report.md").read_text()
+    assert "**Warnings**" in report and run["warnings"][0] in report
