@@ -187,6 +187,8 @@ def quick_run(svc: Service, req: QuickRunRequest, keep_trace: bool = False) -> d
               "dataset_checksum": ds.checksum(), "metrics": metrics,
               "status_counts": trace.to_dict()["status_counts"],
               "traces": downsampled(ds, trace, width, req.downsample, req.variables)}
+    # settings that run but deserve a look (a non-monotonic OCV): the UI shows them
+    result["warnings"] = model.warnings()
     result["elapsed_s"] = time.perf_counter() - t0
     if keep_trace:
         result["_trace"] = (ds, trace)

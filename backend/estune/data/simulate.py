@@ -35,6 +35,7 @@ SIMULATORS: dict[str, str] = {
     "battery-soc": "estune.data.simulate:battery_soc",
     "landing-gear-drop": "estune.data.simulate_landing_gear:drop_test",
     "tyre-sweep": "estune.data.tyre_sweep:tyre_sweep",
+    "model": "estune.data.simulate_model:simulate_model",
 }
 
 
@@ -47,9 +48,16 @@ def simulator(name: str) -> Callable[..., Dataset]:
 
 def simulate(name: str, seed: int = 0, noise: float = 0.0, **options: Any) -> Dataset:
     """Run simulator ``name``; unknown options are an error naming the option."""
+    fn = simulator(name)
+    _check_known(name, fn, options)
+    if not (isinstance(noise, int | float) and noise >= 0 and math.isfinite(noise)):
+        raise ValueError("noise: must be a finite number >= 0")
+    return fn(seed=int(seed), noise=float(noise), **options)
+
+
+def _check_known(name: str, fn: Callable[..., Dataset], options: dict[str, Any]) -> None:
     import inspect
 
-    fn = simulator(name)
     params = inspect.signature(fn).parameters
     if not any(p.kind is p.VAR_KEYWORD for p in params.values()):
         unknown = sorted(set(options) - set(params) - {"seed", "noise"})
@@ -57,9 +65,16 @@ def simulate(name: str, seed: int = 0, noise: float = 0.0, **options: Any) -> Da
             known = sorted(k for k in params if k not in ("seed", "noise"))
             raise ValueError(f"options.{unknown[0]}: unknown option of simulator {name!r}; "
                              f"known: {known}")
-    if not (isinstance(noise, int | float) and noise >= 0 and math.isfinite(noise)):
-        raise ValueError("noise: must be a finite number >= 0")
-    return fn(seed=int(seed), noise=float(noise), **options)
+
+
+def check_options(name: str, options: dict[str, Any]) -> None:
+    """Raise ``ValueError`` naming the option when ``options`` cannot work, without simulating:
+    unknown options, plus the simulator's own ``check_options`` hook where it has one."""
+    fn = simulator(name)
+    _check_known(name, fn, options)
+    hook = getattr(fn, "check_options", None)
+    if hook is not None:
+        hook(options)
 
 
 def expected_samples(name: str, options: dict[str, Any]) -> int | None:
@@ -67,7 +82,11 @@ def expected_samples(name: str, options: dict[str, Any]) -> int | None:
     defaults of its signature); None when it has no such parameters. Cheap: no simulation."""
     import inspect
 
-    params = inspect.signature(simulator(name)).parameters
+    fn = simulator(name)
+    hook = getattr(fn, "expected_samples", None)  # a simulator whose defaults depend on options
+    if hook is not None:
+        return hook(options)  # type: ignore[no-any-return]
+    params = inspect.signature(fn).parameters
 
     def value(key: str) -> Any:
         if key in options:
@@ -94,18 +113,26 @@ def add_noise(Z: np.ndarray, names: Sequence[str], noise: float, rng: np.random.
     unknown = [c for c in chosen if c not in names]
     if unknown:
         raise ValueError(f"noise_channels: unknown output(s) {unknown}; outputs: {list(names)}")
+    Z = np.asarray(Z, dtype=float)
+    stds = {n: noise * float(np.sqrt(np.mean(Z[:, j] ** 2))) if n in chosen else 0.0
+            for j, n in enumerate(names)}
+    return add_noise_std(Z, names, stds, rng)
+
+
+def add_noise_std(Z: np.ndarray, names: Sequence[str], stds: dict[str, float],
+                  rng: np.random.Generator) -> tuple[np.ndarray, dict[str, float]]:
+    """Add white noise of std ``stds[channel]`` (absent = 0) to a copy of ``Z``; returns it and
+    the std used per channel."""
     Zn = np.array(Z, dtype=float, copy=True)
-    stds: dict[str, float] = {}
+    used: dict[str, float] = {}
     # draw for every channel in a fixed order so the stream does not depend on the choice
     draws = rng.standard_normal(Zn.shape)
     for j, n in enumerate(names):
-        if n in chosen and noise > 0:
-            s = noise * float(np.sqrt(np.mean(Zn[:, j] ** 2)))
+        s = float(stds.get(n, 0.0))
+        if s > 0:
             Zn[:, j] += s * draws[:, j]
-            stds[n] = s
-        else:
-            stds[n] = 0.0
-    return Zn, stds
+        used[n] = s if s > 0 else 0.0
+    return Zn, used
 
 
 def _provenance(generator: str, seed: int, noise: float, options: dict[str, Any],

@@ -60,6 +60,10 @@ class QuickRunResult(ApiModel):
     metrics: QuickRunMetrics
     status_counts: dict[str, int] = Field(description="flagged samples per Status flag")
     traces: Traces
+    warnings: list[str] = Field(
+        default_factory=list,
+        description="doubtful model settings that still ran, one line each (a battery OCV "
+                    "that is not monotonic on [0, 1])")
     elapsed_s: float
     #: the stored run's id (only with ``save: true``)
     id: str | None = None
