@@ -13,6 +13,7 @@ import sys
 import time
 from pathlib import Path
 
+from .results import read_results
 from .runner import load_job, run_job
 from .spec import JobError
 
@@ -24,8 +25,12 @@ every job file in `jobs/` that names the tables it reproduces, writing `results.
 machine). One job: `.venv/bin/estune run
 jobs/<job>.yaml --out docs/results/<job>`.
 
-| job | reproduces | runs | failed | wall time [s] | report |
-|---|---|---|---|---|---|
+Metric names: a `results.json` without `schema_version` is version 1 (its `rmse`/`armse` are the
+thesis's `rmse_thesis`/`armse_thesis`, its `rmse_total` is `rmse`); estune reads it through
+`estune.experiments.results.read_results`, which upgrades it (column "schema").
+
+| job | reproduces | runs | failed | wall time [s] | schema | report |
+|---|---|---|---|---|---|---|
 """
 
 
@@ -51,12 +56,13 @@ def _index_row(job_dir: Path) -> str | None:
     f = job_dir / "results.json"
     if not f.is_file():
         return None
-    doc = json.loads(f.read_text())
+    doc = read_results(json.loads(f.read_text()))
     runs = doc.get("runs", [])
     failed = sum(1 for r in runs if r.get("status") != "ok")
     wall = doc.get("wall_s")
+    schema = doc.get("upgraded_from", doc["schema_version"])
     return (f"| {doc['job']} | {', '.join(doc.get('reproduces', []))} | {len(runs)} | {failed} "
-            f"| {'' if wall is None else f'{wall:.1f}'} | [{doc['job']}/report.md]"
+            f"| {'' if wall is None else f'{wall:.1f}'} | {schema} | [{doc['job']}/report.md]"
             f"({doc['job']}/report.md) |")
 
 
