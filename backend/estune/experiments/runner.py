@@ -77,10 +77,14 @@ def load_job(source: str | Path | dict[str, Any] | JobSpec) -> JobSpec:
 
 
 def _read_source(source: str | Path | dict[str, Any]) -> dict[str, Any]:
-    if isinstance(source, dict):
-        return source
-    import yaml
+    from estune import yamlio
 
+    if isinstance(source, dict):
+        try:
+            yamlio.check_depth(source, "job file")
+        except yamlio.YamlError as exc:
+            raise JobError(str(exc)) from None
+        return source
     text: str
     p = Path(source) if isinstance(source, Path) or "\n" not in str(source) else None
     if p is not None and (isinstance(source, Path) or p.suffix in (".yaml", ".yml", ".json")):
@@ -90,13 +94,10 @@ def _read_source(source: str | Path | dict[str, Any]) -> dict[str, Any]:
         text = p.read_text()
     else:
         text = str(source)
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise JobError(f"job file: invalid YAML{where}: "
-                       f"{getattr(exc, 'problem', None) or exc}") from None
+    try:  # bounded: depth, aliases, size; 1e-05 is a number (estune/yamlio.py)
+        data = yamlio.load(text, "job file")
+    except yamlio.YamlError as exc:
+        raise JobError(str(exc)) from None
     if not isinstance(data, dict):
         raise JobError("job file: the top level must be a mapping (job:, model:, dataset:, ...)")
     return data
