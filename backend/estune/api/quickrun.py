@@ -46,26 +46,27 @@ def score(model: Any, ds: Any, trace: Any, S: int) -> dict[str, Any]:
     and its ARMSE (``rmse_thesis``, ``armse_thesis``) and R² of every state that has truth,
     and the residual RMSE of every output (ARCHITECTURE "Metrics names")."""
     from estune.analysis import metrics as m
+    from estune.data.binding import bind
 
     out: dict[str, Any] = {"rmse": {}, "armse": {}, "rmse_thesis": {}, "armse_thesis": {},
                            "r2": {}, "residual_rmse": {},
                            "time_per_sample_s": trace.time_per_sample_s,
                            "setup_s": trace.setup_s, "failed_samples": trace.failed_samples}
-    if ds.X is not None:
-        truth = {n: ds.X[:, j] for j, n in enumerate(ds.state_names)}
-        for i, n in enumerate(trace.state_names):
-            if n not in truth:
-                continue
-            e = trace.x_hat[:, i] - truth[n]
-            curve = m.rmse_t(e)
-            out["rmse"][n] = m.rmse(e)
-            out["armse"][n] = m.armse(e, S)
-            out["rmse_thesis"][n] = m.rmse_time_mean(curve)
-            out["armse_thesis"][n] = m.armse_thesis(curve, S)
-            out["r2"][n] = m.r2(truth[n], trace.x_hat[:, i])[0]
+    b = bind(model, ds)
+    for n in b.truth_states:
+        i = model.state_index(n)
+        truth = b.X[:, i]  # type: ignore[index]
+        e = trace.x_hat[:, i] - truth
+        curve = m.rmse_t(e)
+        out["rmse"][n] = m.rmse(e)
+        out["armse"][n] = m.armse(e, S)
+        out["rmse_thesis"][n] = m.rmse_time_mean(curve)
+        out["armse_thesis"][n] = m.armse_thesis(curve, S)
+        out["r2"][n] = m.r2(truth, trace.x_hat[:, i])[0]
     if trace.residuals is not None:
         rr = m.residual_rmse(trace.residuals)
-        for j, n in enumerate(ds.output_names[: len(np.atleast_1d(rr))]):
+        # residual columns are in the model's output order
+        for j, n in enumerate(model.output_names()[: len(np.atleast_1d(rr))]):
             out["residual_rmse"][n] = float(np.atleast_1d(rr)[j])
     return out
 
@@ -153,6 +154,7 @@ def quick_run(svc: Service, req: QuickRunRequest, keep_trace: bool = False) -> d
     """Run, score and downsample; errors name the request field."""
     from estune import estimators
     from estune.api.routes.datasets import cached_dataset
+    from estune.data.binding import in_model_order
 
     t0 = time.perf_counter()
     cfg_data = dict(req.config)
@@ -182,14 +184,16 @@ def quick_run(svc: Service, req: QuickRunRequest, keep_trace: bool = False) -> d
     with model_lock((key, name)):
         trace = estimators.run(model, ds, cfg)
     metrics = score(model, ds, trace, req.armse_last)
+    # the model's channels first, so residual/innovation j is labelled with its output
+    view = in_model_order(model, ds)
     result = {"model": req.model, "dataset": req.dataset, "estimator": name,
               "config": cfg.model_dump(mode="json"), "samples": ds.T,
               "dataset_checksum": ds.checksum(), "metrics": metrics,
               "status_counts": trace.to_dict()["status_counts"],
-              "traces": downsampled(ds, trace, width, req.downsample, req.variables)}
+              "traces": downsampled(view, trace, width, req.downsample, req.variables)}
     # settings that run but deserve a look (a non-monotonic OCV): the UI shows them
     result["warnings"] = model.warnings()
     result["elapsed_s"] = time.perf_counter() - t0
     if keep_trace:
-        result["_trace"] = (ds, trace)
+        result["_trace"] = (view, trace)
     return result

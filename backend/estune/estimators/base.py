@@ -164,10 +164,24 @@ def initial_state(model: Any, dataset: Any, config: EstimatorConfig,
         out = np.asarray(x0, dtype=float)
     elif config.x0 is not None:
         out = np.asarray(config.x0, dtype=float)
-    elif getattr(dataset, "X", None) is not None:
-        out = np.asarray(dataset.X[0], dtype=float)
     else:
-        out = model.x_nominal
+        truth = _truth_x0(model, dataset) if getattr(dataset, "X", None) is not None else None
+        out = model.x_nominal if truth is None else truth
     if out.shape != (model.nx,):
         raise ValueError(f"x0: expected {model.nx} values, got {out.size}")
     return out
+
+
+def _truth_x0(model: Any, dataset: Any) -> np.ndarray | None:
+    """The truth at t0 in state order (by name); None when the dataset has truth for no
+    model state. Partial truth cannot start a filter: the caller must give x0."""
+    from estune.data.binding import bind
+
+    b = bind(model, dataset)
+    if b.X is None:
+        return None
+    if len(b.truth_states) < model.nx:
+        lacking = [n for n in model.state_names() if n not in b.truth_states]
+        raise ValueError(f"x0: dataset {dataset.name!r} has no truth for states {lacking} "
+                         "to start from; give x0")
+    return np.array(b.X[0], dtype=float)

@@ -31,6 +31,8 @@ import casadi as ca
 import numpy as np
 from pydantic import Field
 
+from estune.data.binding import bind
+
 from . import compiled
 from .base import KalmanConfig, Status, Trace, as_matrix, initial_state
 from .compiled import BufferedCall, get_compiled, model_identity
@@ -254,21 +256,6 @@ def source_files(model: Any, filter_module: str) -> list[Path] | None:
     return paths
 
 
-def model_columns(model: Any, dataset: Any) -> tuple[np.ndarray, np.ndarray]:
-    """U and Z of the dataset in the model's input/output order (selected by name)."""
-    out = []
-    for field, names, have, data in (("input_names", model.input_names(), dataset.input_names,
-                                      dataset.U),
-                                     ("output_names", model.output_names(),
-                                      dataset.output_names, dataset.Z)):
-        missing = [n for n in names if n not in have]
-        if missing:
-            raise ValueError(f"dataset.{field}: model {model.name!r} needs {names}, dataset "
-                             f"{dataset.name!r} has {list(have)} (missing {missing})")
-        out.append(np.asarray(data, float)[:, [list(have).index(n) for n in names]])
-    return out[0], out[1]
-
-
 def check_sampling(model: Any, dataset: Any) -> None:
     if abs(dataset.dt - model.Ts) > 1e-6 * max(1.0, model.Ts):
         raise ValueError(f"dataset.t: sample time {dataset.dt:g} s differs from the model's "
@@ -313,7 +300,8 @@ def run_filter(name: str, model: Any, datasets: Sequence[Any], config: FilterCon
     cols = []
     for ds in datasets:
         check_sampling(model, ds)
-        cols.append(model_columns(model, ds))
+        b = bind(model, ds)
+        cols.append((b.U, b.Z))
     T = cols[0][0].shape[0]
     if any(U.shape[0] != T for U, _ in cols):
         # records of different lengths cannot share one map: run them one by one

@@ -165,7 +165,7 @@ class _Regression:
         signals = tuple(getattr(model, "regressor_step_signals", ()))
         dt = float(getattr(dataset, "dt", 1.0) or 1.0)
         self.half_width = opts.half_width(dt)
-        self.used = self.finite & ~_near_steps(dataset, self.index, signals, opts,
+        self.used = self.finite & ~_near_steps(model, dataset, self.index, signals, opts,
                                                self.half_width)
 
     def status(self) -> np.ndarray:
@@ -174,7 +174,7 @@ class _Regression:
         return st
 
 
-def _near_steps(dataset: Any, index: np.ndarray, signals: tuple[str, ...],
+def _near_steps(model: Any, dataset: Any, index: np.ndarray, signals: tuple[str, ...],
                 opts: RegressorOptions, half_width: int = 1) -> np.ndarray:
     """Samples of ``index`` within ``exclude_force_steps_s`` of a step in one of the measured
     ``signals`` (the model's ``regressor_step_signals``, e.g. the ground forces), the
@@ -185,13 +185,13 @@ def _near_steps(dataset: Any, index: np.ndarray, signals: tuple[str, ...],
     if not signals:
         raise ValueError("regressor.exclude_force_steps_s: the model names no signals to look "
                          "for steps in (regressor_step_signals)")
-    names = list(dataset.output_names)
+    from estune.data.binding import select
+
     t = np.asarray(dataset.t, dtype=float)
     steps = np.zeros(t.size - 1, dtype=bool)
-    for name in signals:
-        if name not in names:
-            raise ValueError(f"dataset: has no output {name!r} to look for steps in")
-        f = np.asarray(dataset.Z[:, names.index(name)], dtype=float)
+    forces = select(model, dataset, "outputs", signals)  # by name, e.g. Fz and Fb
+    for j in range(len(signals)):
+        f = forces[:, j]
         peak = np.nanmax(np.abs(f)) if np.any(np.isfinite(f)) else 0.0
         if peak > 0:
             steps |= np.abs(np.diff(f)) > opts.step_fraction * peak

@@ -40,6 +40,7 @@ from typing import Any, ClassVar, Literal
 import numpy as np
 from pydantic import Field, field_validator, model_validator
 
+from ..data.binding import bind
 from ..models.base import Model
 from .base import (
     EstimatorConfig,
@@ -210,15 +211,9 @@ class Weights:
 
 
 def _check_dataset(model: Model, dataset: Any) -> tuple[np.ndarray, np.ndarray]:
-    U = np.asarray(dataset.U, dtype=float)
-    Z = np.asarray(dataset.Z, dtype=float)
-    if U.shape[1] != model.nu:
-        raise ValueError(f"dataset.U: {U.shape[1]} input columns, model {model.name!r} "
-                         f"has {model.nu}")
-    if Z.shape[1] != model.nz:
-        raise ValueError(f"dataset.Z: {Z.shape[1]} output columns, model {model.name!r} "
-                         f"has {model.nz}")
-    return U, Z
+    """U and Z in the model's order, selected by channel name (never by position)."""
+    b = bind(model, dataset)
+    return b.U, b.Z
 
 
 def finish_trace(model: Model, cfg: Config, U: np.ndarray, Z: np.ndarray, X: np.ndarray,

@@ -50,6 +50,7 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import Field
 
+from ..data.binding import bind
 from ..models.base import Model
 from .base import EstimatorConfig, Status, Trace, initial_state
 
@@ -483,8 +484,8 @@ def run(model: Model, dataset: Any, config: Config, x0: np.ndarray | None = None
         raise ValueError(f"model_dir: the network was trained for model {nn.model_name!r} "
                          f"with states {nn.state_names}, not {model.name!r}")
     x_init = initial_state(model, dataset, config, x0)
-    U = np.asarray(dataset.U, dtype=float)
-    Z = np.asarray(dataset.Z, dtype=float)
+    b = bind(model, dataset)
+    U, Z = b.U, b.Z
     setup = time.perf_counter() - t_setup
     t0 = time.perf_counter()
     X = infer(nn, model, U, Z, x_init, clip=config.clip_to_bounds)

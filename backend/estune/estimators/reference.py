@@ -25,8 +25,8 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from ..data.binding import bind
 from .base import KalmanConfig, Trace, as_matrix, initial_state
-from .kalman import model_columns
 
 
 def _functions(model: Any) -> tuple[ca.Function, ca.Function]:
@@ -37,7 +37,8 @@ def _functions(model: Any) -> tuple[ca.Function, ca.Function]:
 
 
 def _setup(model: Any, dataset: Any, config: KalmanConfig, x0: np.ndarray | None) -> dict:
-    U, Z = model_columns(model, dataset)
+    b = bind(model, dataset)
+    U, Z = b.U, b.Z
     lb, ub = ((model.x_lower, model.x_upper) if config.clip_to_bounds
               else (np.full(model.nx, -np.inf), np.full(model.nx, np.inf)))
     return {"U": U, "Z": Z, "lb": lb, "ub": ub, "x0": initial_state(model, dataset, config, x0),

@@ -123,7 +123,9 @@ def run_nnmhe_job(job: JobSpec, out_dir: Path | None, progress: Any = None,
                   executor: Any = None) -> list[dict[str, Any]]:
     import torch
 
+    from estune.data.binding import bind
     from estune.estimators import mhe, nnmhe
+    from estune.estimators.base import initial_state
 
     from .runner import _clean, atomic_write_text, build_dataset, build_model, draw_x0
 
@@ -145,14 +147,16 @@ def run_nnmhe_job(job: JobSpec, out_dir: Path | None, progress: Any = None,
     j = model.state_index(opts.target)
     x0 = draw_x0(job.x0, model, ds, job.base_seed)
     teacher = mhe.run(model, ds, mcfg, x0=x0)
-    x_init = np.asarray(x0 if x0 is not None else ds.X[0], dtype=float)
+    # the teacher's own start (x0, else the MHE config's, else the truth by name)
+    x_init = initial_state(model, ds, mcfg, x0)
+    b = bind(model, ds)  # U, Z in model order for training and inference
     records: list[dict[str, Any]] = [{
         "run_id": f"{job.job}-mhe", "status": "ok", "estimator": "mhe", "label": "MHSE",
         "noise": noise, "seed": job.base_seed,
         "metrics": {"time_per_sample_s": teacher.time_per_sample_s,
                     "failed_samples": teacher.failed_samples}}]
-    priors = nnmhe.priors_from_estimates(model, teacher.x_hat, ds.U, opts.N)
-    Iv = nnmhe.information_vectors(model, ds.U, ds.Z, priors, opts.N, x_init)
+    priors = nnmhe.priors_from_estimates(model, teacher.x_hat, b.U, opts.N)
+    Iv = nnmhe.information_vectors(model, b.U, b.Z, priors, opts.N, x_init)
     plan = [(f"n{h}", f"NNMHE {h} neurons", h, train_opts) for h in opts.neurons]
     plan += [(f"variant{i}", v.label, v.neurons, {**train_opts, **v.train})
              for i, v in enumerate(opts.variants)]
@@ -160,15 +164,15 @@ def run_nnmhe_job(job: JobSpec, out_dir: Path | None, progress: Any = None,
     for key, label, h, topts in plan:
         tcfg = nnmhe.TrainConfig(N=opts.N, hidden=h, train_fraction=opts.train_fraction,
                                  **topts)
-        net, rep = nnmhe.train(model, ds.U, ds.Z, teacher.x_hat, x_init, tcfg)
+        net, rep = nnmhe.train(model, b.U, b.Z, teacher.x_hat, x_init, tcfg)
         row = {"key": key, "label": label, "neurons": h, "variant": key.startswith("variant"),
                "train_config": {k: topts.get(k) for k in ("target", "skip", "optimizer")},
-               **_timings(net, model, ds, Iv, x_init, opts.timing_repeats),
+               **_timings(net, model, b, Iv, x_init, opts.timing_repeats),
                "rmse_val": rep["val"]["rmse"][opts.target],
                "r2_val": rep["val"]["r2"][opts.target],
                "r2_train": rep["train"]["r2"][opts.target],
                "epochs": rep["epochs"], "train_s": rep["train_s"]}
-        closed = nnmhe.infer(net, model, ds.U, ds.Z, x_init, clip=True)
+        closed = nnmhe.infer(net, model, b.U, b.Z, x_init, clip=True)
         n_tr = rep["n_train"]
         ref = teacher.x_hat[n_tr:, j]
         cl_err = closed[n_tr:, j] - ref
@@ -204,8 +208,8 @@ def run_nnmhe_job(job: JobSpec, out_dir: Path | None, progress: Any = None,
                "table": rows, "runs": records}
         doc["mhe"].update(solver=teacher.extra.get("solver"),
                           arrival=teacher.extra.get("arrival", mcfg.arrival))
-        if ds.X is not None and opts.target in ds.state_names:
-            truth = ds.X[:, ds.state_names.index(opts.target)]
+        if opts.target in b.truth_states:
+            truth = b.X[:, j]  # type: ignore[index]
             ok = np.isfinite(truth)
             doc["mhe"]["rmse_vs_reference"] = float(np.sqrt(np.mean((ref - truth)[ok] ** 2)))
         atomic_write_text(out / "results.json", json.dumps(_clean(doc), indent=1,
@@ -214,7 +218,7 @@ def run_nnmhe_job(job: JobSpec, out_dir: Path | None, progress: Any = None,
     return records
 
 
-def _timings(net: Any, model: Any, ds: Any, Iv: np.ndarray, x_init: np.ndarray,
+def _timings(net: Any, model: Any, b: Any, Iv: np.ndarray, x_init: np.ndarray,
              repeats: int = 5) -> dict[str, float]:
     """Seconds per sample, best of ``repeats``: one batched forward pass over every
     information vector, the closed loop (blocks of N+1) and one vector at a time."""
@@ -232,7 +236,7 @@ def _timings(net: Any, model: Any, ds: Any, Iv: np.ndarray, x_init: np.ndarray,
 
     single = Iv[:200]
     return {"time_batched_s": best(lambda: net.forward(Iv), len(Iv)),
-            "time_closed_loop_s": best(lambda: nnmhe.infer(net, model, ds.U, ds.Z, x_init,
+            "time_closed_loop_s": best(lambda: nnmhe.infer(net, model, b.U, b.Z, x_init,
                                                            clip=True), len(Iv)),
             "time_single_s": best(lambda: [net.forward(single[i:i + 1])
                                            for i in range(len(single))], len(single))}

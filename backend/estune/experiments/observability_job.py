@@ -46,6 +46,7 @@ def _options(job: JobSpec) -> ObservabilityOptions:
 def run_observability_job(job: JobSpec, out_dir: Path | None, progress: Any = None,
                           executor: Any = None) -> list[dict[str, Any]]:
     from estune.analysis.observability import plot_observability, window_observability
+    from estune.data.binding import bind
 
     from .runner import _clean, atomic_write_text, build_dataset, build_model
 
@@ -53,11 +54,12 @@ def run_observability_job(job: JobSpec, out_dir: Path | None, progress: Any = No
     noise = job.noise[0] if job.noise else 0.0
     ds = build_dataset(job.dataset, noise, job.base_seed, job.limits.max_samples)
     model = build_model(job.model, ds)
-    if ds.X is None:
-        raise JobError("dataset: the observability job needs a dataset with ground truth")
-    X = ds.X[:, [ds.state_names.index(n) for n in model.state_names()]]
+    b = bind(model, ds)
+    if b.X is None or len(b.truth_states) < model.nx:
+        raise JobError("dataset: the observability job needs ground truth for every state "
+                       f"(dataset {ds.name!r} has {list(b.truth_states)})")
     windows = opts.windows or list(range(1, opts.L_max + 1))
-    res = window_observability(model, X, ds.U, windows, stride=opts.stride, rtol=opts.rtol,
+    res = window_observability(model, b.X, b.U, windows, stride=opts.stride, rtol=opts.rtol,
                                t=ds.t)
     seg_L = opts.segments_window or max(windows)
     if seg_L not in res.windows:
@@ -75,7 +77,7 @@ def run_observability_job(job: JobSpec, out_dir: Path | None, progress: Any = No
     if out_dir is not None:
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
-        figs = [plot_observability(res, ds.U, str(out / "observability.png"),
+        figs = [plot_observability(res, b.U, str(out / "observability.png"),
                                    opts.show_windows, input_name=model.input_names()[0])]
         doc = {"job": job.job, "title": job.title, "kind": job.kind,
                "reproduces": job.reproduces, "spec": job.model_dump(mode="json"),
@@ -85,12 +87,13 @@ def run_observability_job(job: JobSpec, out_dir: Path | None, progress: Any = No
                "runs": records}
         atomic_write_text(out / "results.json", json.dumps(_clean(doc), indent=1,
                                                        allow_nan=False))
-        (out / "report.md").write_text(_report(job, res, segments, seg_L, ds, figs))
+        (out / "report.md").write_text(_report(job, res, segments, seg_L, ds, figs, b.U[:, 0]))
     return records
 
 
 def _report(job: JobSpec, res: Any, segments: list[tuple[int, int, int]], seg_L: int,
-            ds: Any, figs: list[str]) -> str:
+            ds: Any, figs: list[str], u0: Any) -> str:
+    """``u0``: the model's first input (the column the segment table ranges)."""
     nx = res.nx
     lines = [f"# {job.title or job.job}", "", job.description.strip(), "",
              f"Model `{res.model}` ({nx} states: {', '.join(res.state_names)}), dataset "
@@ -111,7 +114,7 @@ def _report(job: JobSpec, res: Any, segments: list[tuple[int, int, int]], seg_L:
         lines += ["| from [s] | to [s] | windows | lowest rank | input over those windows |",
                   "|---|---|---|---|---|"]
         for k0, k1, rmin in segments[:40]:
-            u = ds.U[k0:k1 + seg_L, 0]
+            u = u0[k0:k1 + seg_L]
             lines.append(f"| {ds.t[k0]:g} | {ds.t[k1]:g} | {k1 - k0 + 1} | {rmin} | "
                          f"{u.min():.3g} … {u.max():.3g} |")
         if len(segments) > 40:

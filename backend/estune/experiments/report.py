@@ -134,6 +134,12 @@ def render_report(job: Any, doc: dict[str, Any], figures: list[str] | None = Non
         out += _table(["label", "noise", "seed", "reason"],
                       ([r["label"], fmt(r["noise"]), str(r["seed"]), r["reason"]]
                        for r in failed[:50])) + [""]
+    lacking = {v: why for r in runs for v, why in (r.get("metrics_missing") or {}).items()}
+    if lacking:
+        out += ["## Variables without truth", "",
+                "Asked for in `metrics.variables` but not scored (see `metrics_missing` of "
+                "the runs in results.json):", ""]
+        out += [f"- `{v}`: {why}" for v, why in lacking.items()] + [""]
     degraded = [r for r in runs if r["status"] == "ok" and r.get("failed_samples")]
     if degraded:
         out += [f"{len(degraded)} run(s) had flagged samples (repaired covariance, skipped "

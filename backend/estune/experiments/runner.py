@@ -264,6 +264,8 @@ class RunResult:
     output_names: list[str] = field(default_factory=list)
     #: doubtful model settings that still ran (Model.warnings(): a non-monotonic OCV)
     warnings: list[str] = field(default_factory=list)
+    #: metrics.variables the dataset has no truth for: {variable: why}
+    metrics_missing: dict[str, str] = field(default_factory=dict)
 
     @property
     def run_id(self) -> str:
@@ -280,6 +282,7 @@ class RunResult:
             "samples": self.samples, "failed_samples": self.failed_samples,
             "metrics": self.metrics,
             **({"warnings": self.warnings} if self.warnings else {}),
+            **({"metrics_missing": self.metrics_missing} if self.metrics_missing else {}),
             # the store keeps runs one by one: each says which metric names it uses
             "schema_version": SCHEMA_VERSION,
         })
@@ -417,33 +420,12 @@ def finish_run(run: RunSpec, model: Any, dataset: Any, trace: Any, wall_s: float
     return res
 
 
-def _series(model: Any, name: str, X: np.ndarray, U: np.ndarray) -> np.ndarray:
-    if name in model.output_names():
-        Z = np.asarray(model.H.map(X.shape[0])(X.T, U.T)).T
-        return Z[:, model.output_names().index(name)]  # type: ignore[no-any-return]
-    return np.asarray(model.variable(name, X, U), dtype=float).reshape(-1)
-
-
-def _truth_states(model: Any, dataset: Any) -> np.ndarray | None:
-    """The truth in the model's state order; states the dataset lacks are NaN columns (a NASA
-    extract has only the Coulomb-counting SOC), so metrics cover the variables it has."""
-    if dataset.X is None:
-        return None
-    names = list(dataset.state_names)
-    if names == model.state_names():
-        return np.asarray(dataset.X, dtype=float)
-    if not any(n in names for n in model.state_names()):
-        return None
-    X = np.full((dataset.T, model.nx), np.nan)
-    for i, n in enumerate(model.state_names()):
-        if n in names:
-            X[:, i] = dataset.X[:, names.index(n)]
-    return X
-
-
 def _finish(run: RunSpec, model: Any, dataset: Any, trace: Any, wall_s: float) -> RunResult:
+    from estune.data.binding import MissingTruthError, bind, series, truth_series
+
     X_hat = np.asarray(trace.x_hat, dtype=float)
-    U = np.asarray(dataset.U, dtype=float)
+    bound = bind(model, dataset)  # truth and inputs by channel name, in model order
+    U = bound.U
     T = X_hat.shape[0]
     metrics: dict[str, Any] = {
         "time_per_sample_s": float(trace.time_per_sample_s),
@@ -456,19 +438,21 @@ def _finish(run: RunSpec, model: Any, dataset: Any, trace: Any, wall_s: float) -
     if not np.any(np.isfinite(X_hat)):
         return RunResult(run=run, status="failed", reason="estimator: no finite estimate",
                          metrics=metrics, samples=T, failed_samples=int(trace.failed_samples))
-    X = _truth_states(model, dataset)
     variables = list(run.metrics.variables)
     truth_cols, est_cols, std_cols, covered = [], [], [], []
-    if X is not None and variables:
+    missing: dict[str, str] = {}  # asked-for variables without truth, and why
+    if variables:
         S = run.metrics.armse_last
         per: dict[str, dict[str, float]] = {
             k: {} for k in ("rmse", "armse", "rmse_thesis", "armse_thesis", "r2", "r2_raw")}
         for var in variables:
-            xt = _series(model, var, X, U)
-            if not np.all(np.isfinite(xt)):
-                continue  # the truth does not cover this variable
+            try:
+                xt = truth_series(model, dataset, var, bound)
+            except MissingTruthError as exc:
+                missing[var] = str(exc)  # reported, never silently dropped
+                continue
             covered.append(var)
-            xe = _series(model, var, X_hat, U)
+            xe = series(model, var, X_hat, U)
             e = xe - xt
             curve = np.abs(e)  # RMSE(t) of one realisation (ARCHITECTURE "Metrics names")
             per["rmse"][var] = M.rmse(e)
@@ -497,7 +481,7 @@ def _finish(run: RunSpec, model: Any, dataset: Any, trace: Any, wall_s: float) -
             metrics["whiteness"] = dict(zip(outs, M.whiteness(trace.innovations), strict=False))
     return RunResult(
         run=run, status="ok", metrics=metrics, failed_samples=int(trace.failed_samples),
-        samples=T, t=np.asarray(dataset.t), variables=covered,
+        samples=T, t=np.asarray(dataset.t), variables=covered, metrics_missing=missing,
         truth=np.column_stack(truth_cols) if truth_cols else None,
         estimate=np.column_stack(est_cols) if est_cols else None,
         std=np.column_stack(std_cols) if std_cols else None,

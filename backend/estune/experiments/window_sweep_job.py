@@ -46,6 +46,7 @@ def _scaled(cfg: dict[str, Any], factor: float) -> dict[str, Any]:
 def run_window_sweep_job(job: JobSpec, out_dir: Path | None, progress: Any = None,
                          executor: Any = None) -> list[dict[str, Any]]:
     from estune.analysis import metrics as M  # noqa: N812
+    from estune.data.binding import bind, series, truth_series
     from estune.estimators import mhe
 
     from .runner import _clean, atomic_write_text, build_dataset, build_model, draw_x0
@@ -66,17 +67,17 @@ def run_window_sweep_job(job: JobSpec, out_dir: Path | None, progress: Any = Non
         data = [build_dataset(job.dataset, noise, s, job.limits.max_samples)
                 for s in job.seed_list]
         model = build_model(job.model, data[0])
-        truth = [np.column_stack([model.variable(v, d.X[:, [d.state_names.index(n) for n in
-                                                           model.state_names()]], d.U)
-                                  for v in variables]) for d in data]
+        bound = [bind(model, d) for d in data]
+        truth = [np.column_stack([truth_series(model, d, v, b) for v in variables])
+                 for d, b in zip(data, bound, strict=True)]
         x0s = [draw_x0(job.x0, model, d, s) for d, s in zip(data, job.seed_list, strict=True)]
         for scale in opts.arrival_scales:
             for N in opts.windows:
                 cfg = mhe.Config.model_validate({**_scaled(opts.mhe, scale), "N": N})
                 traces = mhe.run_batch(model, data, cfg, x0s)
-                E = np.stack([np.column_stack([model.variable(v, tr.x_hat, d.U)
+                E = np.stack([np.column_stack([series(model, v, tr.x_hat, b.U)
                                                for v in variables]) - t
-                              for tr, d, t in zip(traces, data, truth, strict=True)])
+                              for tr, b, t in zip(traces, bound, truth, strict=True)])
                 armse = {v: M.armse(M.rmse_t(E[:, :, j]), job.metrics.armse_last)
                          for j, v in enumerate(variables)}
                 tps = float(np.mean([tr.time_per_sample_s for tr in traces]))

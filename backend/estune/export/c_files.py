@@ -67,14 +67,15 @@ def header_fields(prefix: str, model: Any, fn: Any, min_arg: int,
 def write_example(out: Path, model: Any, ds: Any, common: dict[str, Any]) -> None:
     """example.c, the Makefile (the EKF export's, shared by all) and data.csv (the dataset's
     inputs and measurements in the example's column order)."""
-    from estune.estimators.kalman import model_columns
+    from estune.data.binding import bind
 
     columns = [f"u:{n}" for n in model.input_names()] + [f"z:{n}" for n in model.output_names()]
     (out / "example.c").write_text(ctpl.EXAMPLE.format(
         **common, columns=", ".join(columns),
         state_names=", ".join(json.dumps(n) for n in model.state_names())))
     (out / "Makefile").write_text(ctpl.MAKEFILE.format(**common))
-    U, Z = model_columns(model, ds)
+    b = bind(model, ds)
+    U, Z = b.U, b.Z
     rows = [",".join(columns)] + [",".join(repr(float(v)) for v in row)
                                   for row in np.hstack([U, Z])]
     (out / "data.csv").write_text("\n".join(rows) + "\n")

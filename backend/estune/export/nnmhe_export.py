@@ -292,10 +292,11 @@ def export_nnmhe_onnx(req: ExportRequest, out_dir: str | Path) -> dict[str, Any]
 def closed_loop_vectors(p: PreparedNN) -> tuple[np.ndarray, np.ndarray]:
     """The information vectors the Python estimator builds over the dataset (priors from its
     own estimates) and the network's outputs for them (``NNMHE.forward``, unclipped)."""
+    from estune.data.binding import bind
     from estune.estimators import nnmhe
-    from estune.estimators.kalman import model_columns
 
-    U, Z = model_columns(p.model, p.dataset)
+    b = bind(p.model, p.dataset)
+    U, Z = b.U, b.Z
     if prior_is_clipped(p.config.clip_to_bounds):
         X = nnmhe.infer(p.nn, p.model, U, Z, p.x0, clip=True)  # type: ignore[call-arg]
     else:

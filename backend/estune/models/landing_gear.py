@@ -287,16 +287,14 @@ class LandingGear(Model):
         if acceleration not in ("central_difference", "accelerometer"):
             raise ValueError("acceleration: must be 'central_difference' or 'accelerometer', "
                              f"got {acceleration!r}")
-        names = list(dataset.output_names)
+        from estune.data.binding import select
+
         need = ["theta", "zdot", "thetadot", "Fz", "Fb"]
         if acceleration == "accelerometer":
             need.append("zddot")
-        missing = [n for n in need if n not in names]
-        if missing:
-            raise ValueError(f"dataset: landing-gear regressor needs outputs {need}; "
-                             f"missing {missing}")
-        Z = np.asarray(dataset.Z, dtype=float)
-        col = {n: Z[:, names.index(n)] for n in need}
+        # only the channels the regression uses: a rig without a wheel encoder still fits
+        Z = select(self, dataset, "outputs", need)
+        col = {n: Z[:, j] for j, n in enumerate(need)}
         T = Z.shape[0]
         if T < 3:
             raise ValueError("dataset: the regressor needs at least 3 samples")

@@ -1,7 +1,10 @@
 """Objectives of a tuning study: how good is one estimator config on a set of realisations.
 
-With truth (simulated data) the score is the Monte Carlo ARMSE (thesis eq. 4-47: RMSE(t)
-over the realisations, mean over the last S + 1 samples) of the chosen variables. Several
+With truth (simulated data) the score is the ARMSE of the chosen variables: by default
+the conventional one (sqrt of the mean e² over the realisations and the last S + 1 samples),
+or with ``armse_definition: thesis`` the thesis's Monte Carlo ARMSE (eq. 4-47: RMSE(t) over
+the realisations, its mean over the last S + 1 samples). A study keeps the definition it was
+created with (study.py), so a resumed study never mixes the two scales. Several
 variables with different units are combined as the geometric mean of their ARMSE relative to
 a reference config's (1.0 = as good as the reference, 0.5 = half the error), so no unit wins
 by size. Without truth: the output-residual RMSE (relative in the same way), NIS consistency
@@ -43,6 +46,9 @@ class ObjectiveSpec(BaseModel):
     variables: list[str] = Field(default_factory=list)
     #: ARMSE over the last S + 1 samples
     armse_last: int = Field(default=100, ge=0)
+    #: ``conventional``: sqrt(mean e²) over the realisations and the last S + 1 samples;
+    #: ``thesis``: eq. 4-47, the mean of RMSE(t) over them (the scale of studies made before)
+    armse_definition: Literal["conventional", "thesis"] = "conventional"
     #: add time per sample [s] as a second objective (a Pareto front)
     time_per_sample: bool = False
     #: smoothness: the estimated variables whose jitter is scored (default: ``variables``,
@@ -94,20 +100,21 @@ def run_traces(problem: Problem, config: dict[str, Any], idx: list[int]) -> tupl
     return traces, (float(np.mean(tps)) if tps else wall / max(samples, 1))
 
 
-def _truth(problem: Problem, ds: Any) -> np.ndarray:
-    from estune.experiments.runner import _truth_states
+def _truth(problem: Problem, ds: Any, var: str) -> np.ndarray:
+    from estune.data.binding import MissingTruthError, truth_series
 
-    X = _truth_states(problem.model, ds)
-    if X is None:
-        raise ValueError("objective.kind: 'armse' needs datasets with ground truth; use "
-                         "residual_rmse, nis or whiteness on real data")
-    return X
+    try:
+        return truth_series(problem.model, ds, var)
+    except MissingTruthError as exc:
+        raise ValueError(f"objective.kind: 'armse' needs ground truth ({exc}); use "
+                         "residual_rmse, nis or whiteness on real data") from None
 
 
-def _series(problem: Problem, name: str, X: np.ndarray, U: np.ndarray) -> np.ndarray:
-    from estune.experiments.runner import _series as series
+def _series(problem: Problem, name: str, X: np.ndarray, ds: Any) -> np.ndarray:
+    """``name`` along the estimate ``X``, with the dataset's inputs bound by name."""
+    from estune.data.binding import bind, series
 
-    return series(problem.model, name, X, U)
+    return series(problem.model, name, X, bind(problem.model, ds).U)
 
 
 def raw_scores(problem: Problem, spec: ObjectiveSpec, traces: list[Any],
@@ -131,12 +138,11 @@ def _raw_scores(problem: Problem, spec: ObjectiveSpec, traces: list[Any],
             errs = []
             for tr, i in zip(traces, idx, strict=True):
                 ds = problem.datasets[i]
-                xt = _series(problem, var, _truth(problem, ds), ds.U)
-                xe = _series(problem, var, np.asarray(tr.x_hat, dtype=float), ds.U)
+                xt = _truth(problem, ds, var)
+                xe = _series(problem, var, np.asarray(tr.x_hat, dtype=float), ds)
                 errs.append(xe - xt)
             E = np.stack(errs)
-            out[var] = M.armse(M.rmse_t(E), spec.armse_last) if np.all(np.isfinite(E)) \
-                else math.nan
+            out[var] = _armse(E, spec) if np.all(np.isfinite(E)) else math.nan
         return out
     if spec.kind == "residual_rmse":
         R = np.concatenate([np.asarray(tr.residuals) for tr in traces])
@@ -153,6 +159,13 @@ def _raw_scores(problem: Problem, spec: ObjectiveSpec, traces: list[Any],
         return {"SOC": coulomb_soc_rmse(problem, spec, traces, idx)}
     w = [float(np.nanmean(M.whiteness(np.asarray(tr.innovations)))) for tr in traces]
     return {"score": 1.0 - float(np.mean(w)), "whiteness": float(np.mean(w))}
+
+
+def _armse(E: np.ndarray, spec: ObjectiveSpec) -> float:
+    """ARMSE over the realisations ``E`` (R, T) in the study's definition."""
+    if spec.armse_definition == "thesis":
+        return M.armse_thesis(M.rmse_t(E), spec.armse_last)
+    return M.armse(E, spec.armse_last)
 
 
 def _smooth_names(problem: Problem, spec: ObjectiveSpec) -> list[str]:
@@ -188,7 +201,7 @@ def smoothness(problem: Problem, names: list[str], traces: list[Any],
         vals = []
         for tr, i in zip(traces, idx, strict=True):
             ds = problem.datasets[i]
-            x = _series(problem, var, np.asarray(tr.x_hat, dtype=float), ds.U)
+            x = _series(problem, var, np.asarray(tr.x_hat, dtype=float), ds)
             d = np.diff(x)
             ref = scale if scale > 0 else float(np.sqrt(np.nanmean(x ** 2))) or 1.0
             vals.append(float(np.mean((d / ref) ** 2)) if np.all(np.isfinite(d)) else math.nan)
@@ -204,7 +217,9 @@ def coulomb_reference(model: Any, dataset: Any, soc0: float) -> np.ndarray:
     if "SOC" not in model.state_names() or "i" not in model.input_names():
         raise ValueError("objective.kind: 'coulomb_soc' needs a battery model (state SOC, "
                          f"input i); model {model.name!r} has neither")
-    i = np.asarray(dataset.U, dtype=float)[:, model.input_names().index("i")]
+    from estune.data.binding import bind
+
+    i = bind(model, dataset).U[:, model.input_names().index("i")]  # by name, model order
     dt = float(dataset.t[1] - dataset.t[0]) if dataset.T > 1 else 0.0
     p = model.p
     charge = np.concatenate([[0.0], np.cumsum(i[:-1])]) * dt / 3600.0
@@ -221,10 +236,13 @@ def coulomb_soc_rmse(problem: Problem, spec: ObjectiveSpec, traces: list[Any],
         ds = problem.datasets[i]
         soc0 = spec.soc0
         if soc0 is None:
-            if ds.X is None or "SOC" not in ds.state_names:
+            from estune.data.binding import bind
+
+            b = bind(model, ds)
+            if "SOC" not in b.truth_states:
                 raise ValueError("objective.soc0: the dataset has no SOC truth to start the "
                                  "Coulomb count from; give the initial SOC")
-            soc0 = float(np.asarray(ds.X)[0, list(ds.state_names).index("SOC")])
+            soc0 = float(b.X[0, model.state_index("SOC")])  # type: ignore[index]
         ref = coulomb_reference(model, ds, soc0)
         est = np.asarray(tr.x_hat, dtype=float)[:, model.state_names().index("SOC")]
         errs.append(est - ref)

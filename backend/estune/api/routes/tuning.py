@@ -172,24 +172,24 @@ def _check_dataset(body: TuningStart, ds_spec: DatasetSpec, model: ModelSpec) ->
     ``armse`` variables: real data may have truth for some states only)."""
     if ds_spec.name is None:
         return []
+    from estune.data.binding import bind
     from estune.data.registry import load_dataset
     from estune.models import get_model
 
     ds = load_dataset(ds_spec.name)  # DatasetNotFoundError -> 404 naming the dataset
     m = get_model(model.name)
-    missing = [n for n in m.input_names() if n not in ds.input_names] + \
-        [n for n in m.output_names() if n not in ds.output_names]
-    if missing:
-        raise ApiError(422, f"dataset: {ds_spec.name!r} has no channel(s) {missing} of model "
-                       f"{model.name!r}", field="dataset")
-    if body.objective.kind == "armse" and ds.X is None:
+    try:
+        b = bind(m, ds)  # channels by name, units where both declare them
+    except ValueError as exc:
+        raise ApiError(422, f"dataset: {exc}", field="dataset") from None
+    if body.objective.kind == "armse" and b.X is None:
         raise ApiError(422, f"objective.kind: 'armse' needs ground truth and {ds_spec.name!r} "
                        "has none; use residual_rmse, nis or whiteness", field="objective.kind")
     if body.realisations > 1 or body.noise > 0 or body.eval_realisations > 0:
         raise ApiError(422, "realisations: a registered dataset is one recording; Monte Carlo "
                        "realisations, noise and held-out sets need a simulated dataset",
                        field="realisations")
-    return [n for n in ds.state_names if n in m.state_names()]
+    return list(b.truth_states)
 
 
 def build_job(body: TuningStart, svc: Service) -> dict[str, Any]:
