@@ -8,6 +8,7 @@ import { TunePage } from "./pages/TunePage";
 const JobsPage = lazy(() => import("./pages/JobsPage"));
 const ComparePage = lazy(() => import("./pages/ComparePage"));
 const DatasetsPage = lazy(() => import("./pages/DatasetsPage"));
+const ModelsPage = lazy(() => import("./pages/ModelsPage"));
 const RecordingPage = lazy(() => import("./pages/RecordingPage"));
 const ScenePage = lazy(() => import("./pages/ScenePage"));
 
@@ -16,6 +17,7 @@ const PAGES: { id: string; title: string }[] = [
   { id: "jobs", title: "Jobs" },
   { id: "compare", title: "Compare" },
   { id: "datasets", title: "Datasets" },
+  { id: "models", title: "Models" },
   { id: "recording", title: "Recording" },
   { id: "scene", title: "3-D" },
 ];
@@ -70,6 +72,7 @@ export function App() {
           {page === "jobs" && <JobsPage />}
           {page === "compare" && <ComparePage />}
           {page === "datasets" && <DatasetsPage />}
+          {page === "models" && <ModelsPage />}
           {page === "recording" && <RecordingPage />}
           {page === "scene" && <ScenePage />}
         </Suspense>
