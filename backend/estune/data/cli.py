@@ -74,9 +74,23 @@ def info_cmd(name: str, as_json: bool = typer.Option(False, "--json", help="prin
     if "ocv" in info:
         typer.echo(f"  OCV fit  order {info['ocv'].get('order')}, held-out RMS "
                    f"{1e3 * info['ocv'].get('rms_holdout_v', float('nan')):.2f} mV")
+    # parameters the dataset carries, merged under a job's model.params at run time
+    for model, params in (info.get("model_params") or {}).items():
+        typer.echo(f"  params   {model}: " + ", ".join(f"{k} = {_short(v)}"
+                                                       for k, v in params.items()))
     for k, v in info["provenance"].items():
         typer.echo(f"  {k}: {v}")
     typer.echo(f"  checksum {info['checksum']}")
+
+
+def _short(v: Any, items: int = 12) -> str:
+    """A parameter value on one line (--json prints it in full)."""
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    if isinstance(v, list | tuple):
+        more = f", ... ({len(v)} values)" if len(v) > items else ""
+        return "[" + ", ".join(_short(x) for x in v[:items]) + more + "]"
+    return str(v)
 
 
 @app.command("import")

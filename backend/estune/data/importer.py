@@ -37,7 +37,11 @@ class ColumnMapping(BaseModel):
     """Which file column is time and which are inputs, outputs and truth.
 
     ``inputs``/``outputs``/``truth`` are either a list of column names (the channel keeps the
-    column's name) or ``{channel: column}``.
+    column's name) or ``{channel: column}``. They are separate namespaces: truth for a state
+    may share an output's name (the EV's measured and true ``v``). ``model`` names a
+    registered model the mapping is checked against (and whose channel names fill roles left
+    empty); ``model_params`` are parameters that travel with the dataset
+    (``data/mapping_model.py``).
     """
 
     model_config = ConfigDict(extra="forbid")
@@ -55,13 +59,18 @@ class ColumnMapping(BaseModel):
     nonfinite: Literal["reject", "interpolate"] = Field(
         default="reject",
         description="NaN/Inf in a channel: reject the file or interpolate in time")
+    model: str | None = Field(default=None, description="registered model the mapping is "
+                              "checked against; its channel names fill empty roles")
+    model_params: dict[str, dict[str, Any]] = Field(
+        default_factory=dict, description="parameters carried by the dataset, per model name")
 
     @field_validator("inputs", "outputs", "truth")
     @classmethod
     def _names_ok(cls, v: list[str] | dict[str, str]) -> list[str] | dict[str, str]:
         names = list(v) if isinstance(v, dict) else v
-        if len(set(names)) != len(names):
-            raise ValueError("channel names must be unique")
+        dup = next((n for i, n in enumerate(names) if n in names[:i]), None)
+        if dup is not None:
+            raise ValueError(f"channel {dup!r} is named twice")
         return v
 
     def pairs(self, role: str) -> list[tuple[str, str]]:
@@ -173,6 +182,13 @@ def build_dataset(columns: MappingABC[str, Any], mapping: ColumnMapping | dict[s
     """Turn named columns into a validated ``Dataset`` on a uniform grid."""
     m = parse_mapping(mapping)
     policy = nonfinite or m.nonfinite
+    carried: dict[str, dict[str, Any]] = {}
+    if m.model_params or m.model:
+        from estune.data.mapping_model import apply_model, validate_model_params
+
+        carried = validate_model_params(m.model_params)
+        if m.model:
+            m = apply_model(m, columns, carried.get(m.model))
     if not m.inputs and not m.outputs:
         raise DatasetImportError("mapping.outputs: name at least one input or output column")
     t = _numeric(columns, m.time, "time") * m.time_scale
@@ -193,9 +209,6 @@ def build_dataset(columns: MappingABC[str, Any], mapping: ColumnMapping | dict[s
                         "(use nonfinite='interpolate' to fill them from their neighbours)")
                 y = _fill_nonfinite(t, y, col)
             chans[role].append((chan, y))
-    all_names = [c for r in chans.values() for c, _ in r]
-    if len(set(all_names)) != len(all_names):
-        raise DatasetImportError("mapping: a channel name is used twice (inputs/outputs/truth)")
 
     resampled_from = None
     if not is_uniform(t):
@@ -225,6 +238,8 @@ def build_dataset(columns: MappingABC[str, Any], mapping: ColumnMapping | dict[s
     units = {"t": "s", **m.units}
     md = dict(meta or {})
     md["mapping"] = m.model_dump()
+    if carried:
+        md["model_params"] = {**md.get("model_params", {}), **carried}
     if resampled_from:
         md["resampled_from"] = resampled_from
     try:
