@@ -3,6 +3,8 @@ seeds, validation, any model (built-in, a Model subclass, a declared model) and 
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -355,3 +357,33 @@ def test_job_file_defaults_to_the_jobs_model_and_runs_an_ekf() -> None:
             "limits": {"max_samples": 1000}}
     with pytest.raises(JobError, match=r"^limits\.max_samples: .*100001 samples"):
         load_job(long)
+
+
+def test_cli_datasets_simulate(tmp_path: Path) -> None:
+    from estune.cli import _register, app
+    from estune.data.registry import load_dataset
+    from typer.testing import CliRunner
+
+    _register()
+    spec = tmp_path / "sim.yaml"
+    spec.write_text("model: battery\nduration: 3600\nx0: {SOC: 0.8, U_p: 0}\n"
+                    "inputs:\n  i: {kind: steps, times: [600], values: [1.0]}\n"
+                    "measurement_noise: {mode: absolute, std: {U_t: 1e-3}}\n")
+    r = CliRunner()
+    res = r.invoke(app, ["datasets", "simulate", str(spec), "--name", "cli-sim", "--seed", "3"])
+    assert res.exit_code == 0, res.output
+    ds = load_dataset("cli-sim")
+    assert ds.T == 361 and ds.provenance["seed"] == 3
+    assert ds.provenance["noise_std"] == {"U_t": 1e-3}
+    np.testing.assert_array_equal(ds.U[:, 0], np.where(ds.t >= 600, 1.0, 0.0))
+    res = r.invoke(app, ["datasets", "simulate", str(spec), "--name", "cli-sim"])
+    assert res.exit_code == 1 and "exists" in res.output
+    res = r.invoke(app, ["datasets", "simulate", str(spec), "--name", "cli-sim", "--overwrite",
+                         "--seed", "4"])
+    assert res.exit_code == 0 and load_dataset("cli-sim").provenance["seed"] == 4
+    spec.write_text("model: battery\ninputs: {i: {kind: nope}}\n")
+    res = r.invoke(app, ["datasets", "simulate", str(spec), "--name", "cli-bad"])
+    assert res.exit_code == 2 and "options.inputs.i.kind: unknown profile 'nope'" in res.output
+    assert "Traceback" not in res.output
+    res = r.invoke(app, ["datasets", "simulate", str(tmp_path / "none.yaml"), "--name", "x"])
+    assert res.exit_code == 2 and "spec: cannot read" in res.output

@@ -130,6 +130,34 @@ def delete_cmd(name: str) -> None:
     typer.echo(f"deleted {name}")
 
 
+@app.command("simulate")
+def simulate_cmd(
+    spec: Path = typer.Argument(..., help="YAML/JSON simulation spec: model: NAME plus the "
+                                "options of docs/simulate.md"),
+    name: str = typer.Option(..., "--name", help="dataset name to store it under"),
+    seed: int = typer.Option(0, "--seed", min=0, help="measurement/process noise seed"),
+    noise: float = typer.Option(0.0, "--noise", min=0.0,
+                                help="measurement noise, fraction of each channel's rms"),
+    overwrite: bool = typer.Option(False, "--overwrite", help="replace a dataset of that name"),
+) -> None:
+    """Simulate any model from a spec (generic simulator) and store it as a dataset."""
+    from estune.data.registry import save_dataset, validate_name
+    from estune.data.simulate_model import simulate_spec_file
+
+    try:
+        validate_name(name)
+        ds = simulate_spec_file(spec, seed=seed, noise=noise)
+    except ValueError as exc:  # bad spec or name: a usage error
+        _fail(str(exc), code=2)
+    ds.name = name
+    try:
+        save_dataset(ds, overwrite=overwrite)
+    except DatasetError as exc:
+        _fail(str(exc))
+    typer.echo(f"simulated {name}: {ds.provenance['model']}, {ds.T} samples x {ds.dt:g} s, "
+               f"noise std {ds.provenance['noise_std']}")
+
+
 @app.command("generate")
 def generate_cmd(out: Path = typer.Option(Path("datasets"), "--out", help="output folder")) -> None:
     """Regenerate the bundled samples and their manifest."""

@@ -422,8 +422,9 @@ def run_plan(pl: Plan, seed: int = 0, noise: float = 0.0) -> Dataset:
     prov["command"] = (f"estune.data.simulate.simulate('model', seed={seed}, noise={noise}, "
                        "**options)")
     prov["noise_definition"] = (
-        "additive Gaussian; std = measurement_noise.std[channel] (absolute) where given, else "
-        "(measurement_noise.std[channel] if given, else noise) * rms(noise-free channel)")
+        "additive Gaussian; per channel std = measurement_noise.std[channel] in absolute "
+        "mode, else factor * rms(noise-free channel) with factor = measurement_noise.std"
+        "[channel] in relative mode, or noise for channels not listed")
     prov["process_noise_std"] = dict(pl.process_noise)
     return _dataset(f"model-{m.name}-s{seed}-n{noise:g}", m, t, U, X, Z, prov, {})
 
@@ -480,6 +481,41 @@ def simulate_model(seed: int = 0, noise: float = 0.0, *, model: Any,
               inputs=inputs, parameters=parameters, process_noise=process_noise,
               measurement_noise=measurement_noise, input_seed=input_seed, clip=clip)
     return run_plan(pl, seed, noise)
+
+
+def spec_options(spec: Any) -> dict[str, Any]:
+    """The options of a simulation spec: ``{model: NAME, ...options}``, or the job-file form
+    ``{simulate: model, options: {...}}``."""
+    if not isinstance(spec, dict):
+        raise ValueError("spec: must be a mapping (model: NAME plus options)")
+    if "simulate" in spec:
+        if spec["simulate"] != "model" or set(spec) - {"simulate", "options"}:
+            raise ValueError("spec: give the options (model: NAME, ...) or "
+                             "{simulate: model, options: {...}}")
+        return dict(_mapping(spec.get("options"), "options"))
+    return dict(spec)
+
+
+def simulate_spec_file(path: Any, seed: int = 0, noise: float = 0.0) -> Dataset:
+    """Simulate the spec in a YAML or JSON file (``estune datasets simulate``)."""
+    from pathlib import Path
+
+    import yaml
+
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except OSError as exc:
+        raise ValueError(f"spec: cannot read {p}: {exc.strerror}") from None
+    try:
+        data = yaml.safe_load(text)  # JSON is YAML too
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark is not None else ""
+        raise ValueError(f"spec: {p.name} is not valid YAML/JSON{where}") from None
+    from .simulate import simulate
+
+    return simulate("model", seed=seed, noise=noise, **spec_options(data))
 
 
 # hooks read by estune.data.simulate.expected_samples / check_options
