@@ -59,7 +59,9 @@ class ModelFileError(ValueError):
 
 
 # ---- the file's shape --------------------------------------------------------------------
-Expr = str | float | int
+#: an expression: text or a number (bool first so that YAML's `yes`/`on` stay booleans and are
+#: refused by ``_entries_errors`` with their key, instead of being read as 1)
+Expr = bool | str | float | int
 
 
 class _Strict(BaseModel):
@@ -120,17 +122,6 @@ class ModelDecl(_Strict):
     step: dict[str, Expr] | None = None
     output: dict[str, Expr]
     derived: dict[str, Expr] = Field(default_factory=dict, max_length=MAX_ITEMS)
-
-    @field_validator("rhs", "step", "output", "derived", mode="before")
-    @classmethod
-    def _no_bools(cls, v: Any) -> Any:
-        # YAML reads `yes`/`on` as booleans: an expression must be text or a number
-        if isinstance(v, dict):
-            for k, e in v.items():
-                if isinstance(e, bool) or not isinstance(e, (str, int, float)):
-                    raise ValueError(f"{k}: an expression must be text or a number, got "
-                                     f"{e!r}")
-        return v
 
 
 # ---- reading YAML safely, with line numbers ----------------------------------------------
@@ -201,14 +192,14 @@ def _field(path: Path_) -> str:
 # ---- checking -----------------------------------------------------------------------------
 def _shape_errors(exc: ValidationError, lines: dict[Path_, int]) -> list[ModelFileError]:
     out: list[ModelFileError] = []
-    seen: set[tuple[str, str]] = set()
+    seen: set[str] = set()
     for err in exc.errors():
         loc = tuple(err["loc"])
-        while len(loc) > 2 and loc[-1] in ("str", "float", "int"):
+        while len(loc) > 2 and loc[-1] in ("bool", "str", "float", "int"):
             loc = loc[:-1]  # pydantic's tag of the union member (an expression's text/number)
         msg = str(err["msg"]).removeprefix("Value error, ")
-        if (_field(loc), msg) not in seen:
-            seen.add((_field(loc), msg))
+        if _field(loc) not in seen:  # one line per field (a union reports each member)
+            seen.add(_field(loc))
             out.append(ModelFileError(_line(lines, loc), _field(loc), msg))
     return out
 
@@ -276,6 +267,13 @@ def _entries_errors(d: ModelDecl, lines: dict[Path_, int]) -> list[ModelFileErro
                                    "give exactly one of `rhs` (continuous) or `step` "
                                    "(discrete)"))
         return errs
+    for section, entries in (("rhs", d.rhs), ("step", d.step), ("output", d.output),
+                             ("derived", d.derived)):
+        for n, e in (entries or {}).items():
+            if isinstance(e, bool):  # YAML reads yes/no/on/off as booleans
+                errs.append(ModelFileError(_line(lines, (section, n)), f"{section}.{n}",
+                                           f"an expression must be text or a number, got "
+                                           f"{e!r} (quote it)"))
     key = "rhs" if d.rhs is not None else "step"
     dyn = d.rhs if d.rhs is not None else d.step
     assert dyn is not None

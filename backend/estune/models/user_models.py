@@ -10,6 +10,7 @@ without a restart; a file is parsed again only when its size or modification tim
 from __future__ import annotations
 
 import os
+import re
 import tempfile
 import threading
 from pathlib import Path
@@ -35,8 +36,23 @@ def models_dir() -> Path:
 
 
 def validate_model_text(text: str) -> tuple[type[DeclaredModel] | None, list[ModelFileError]]:
-    """(class, []) or (None, errors); stores nothing."""
-    return check(text)
+    """(class, []) or (None, errors), a name taken by a built-in or plugin model included (a
+    user model's is fine: adding it with ``overwrite`` replaces it); stores nothing."""
+    from . import model_names, model_source
+
+    cls, errs = check(text)
+    if cls is not None and cls.name in model_names() and model_source(cls.name) != "user":
+        kind = "built-in" if model_source(cls.name) == "builtin" else model_source(cls.name)
+        return None, [ModelFileError(_name_line(text), "name", f"{cls.name!r} is a {kind} "
+                                                               "model; choose another name")]
+    return cls, errs
+
+
+def _name_line(text: str) -> int | None:
+    for i, line in enumerate(text.splitlines(), 1):
+        if re.match(r'^\s*[{,]?\s*"?name"?\s*:', line):
+            return i
+    return None
 
 
 def _path(name: str) -> Path:

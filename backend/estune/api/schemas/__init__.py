@@ -11,7 +11,9 @@ from .catalog import (
     ExampleEstimator,
     ExampleJob,
     Health,
+    ModelFileProblem,
     ModelInfo,
+    ModelValidation,
     PreviewChannel,
     VarInfo,
 )
@@ -34,7 +36,8 @@ __all__ = [
     "ApiModel", "ChannelInfo", "Comparison", "ComparisonRow", "DatasetDetail",
     "DatasetPreview", "DatasetRow", "DatasetSummary", "ErrorBody", "EstimatorInfo",
     "ExampleEstimator", "ExampleJob", "FieldError", "FigureOut", "Health", "JobProgress",
-    "JobResults", "JobRow", "Json", "LogLine", "ModelInfo", "PreviewChannel",
+    "JobResults", "JobRow", "Json", "LogLine", "ModelFileProblem", "ModelInfo",
+    "ModelValidation", "PreviewChannel",
     "QuickRunMetrics", "QuickRunResult", "SceneOut", "Series", "StoredRun", "SummaryRow",
     "TimeAxis", "Timestamp", "TraceChannel", "Traces", "TuningOut", "VarInfo", "as_utc", "errors",
 ]

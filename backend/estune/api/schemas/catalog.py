@@ -44,6 +44,22 @@ class ModelInfo(ApiModel):
     text: str | None = Field(default=None, description="the declaration (user models only)")
 
 
+class ModelFileProblem(ApiModel):
+    """One problem of a model file."""
+
+    line: int | None = Field(description="1-based line of the file; null when unknown")
+    field: str = Field(description="dotted path such as 'rhs.v' or 'states.2.lower'")
+    message: str
+
+
+class ModelValidation(ApiModel):
+    """POST /api/models/validate: the file's problems, or the model it declares."""
+
+    ok: bool
+    errors: list[ModelFileProblem]
+    model: ModelInfo | None = Field(description="the declared model (null when not ok)")
+
+
 class EstimatorInfo(ApiModel):
     name: str
     quick: bool = Field(description="answers POST /api/runs (quick synchronous run)")
