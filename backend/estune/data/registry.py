@@ -221,11 +221,19 @@ def dataset_info(name: str) -> dict[str, Any]:
     ``capacity_ah`` (reference-discharge capacities in order) and the OCV fit summary."""
     kind, path, manifest = _locate(name)
     ds = load_dataset(name)
-    info = ds.summary()
-    info.update({"source": kind, "path": str(path), "units": ds.units})
+    info = describe_dataset(ds)
+    info.update({"source": kind, "path": str(path)})
     for key in ("licence", "description"):
         if key in manifest:
             info[key] = manifest[key]
+    return info
+
+
+def describe_dataset(ds: Dataset) -> dict[str, Any]:
+    """What :func:`dataset_info` says about the content of ``ds``, without the registry (also
+    for a dataset not stored, such as a simulation preview)."""
+    info = ds.summary()
+    info["units"] = ds.units
     meta = ds.meta
     if "capacity_ah" in meta:
         info["capacity_ah"] = meta["capacity_ah"]
