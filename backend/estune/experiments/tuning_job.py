@@ -28,6 +28,7 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+from .results import SCHEMA_VERSION
 from .spec import JobError, JobSpec, format_validation_error
 
 
@@ -191,7 +192,7 @@ def combine(job: JobSpec, out_dir: Path | None, results: list[dict[str, Any]]
     """After every part returned: the best config against the hand tunings (tuning and
     held-out realisations), results.json and report.md. Returns the comparison records."""
     from estune.tuning import evaluate
-    from estune.tuning.study import storage_url, study_result
+    from estune.tuning.study import storage_url, study_result, with_definition
 
     from .runner import _clean, atomic_write_text
 
@@ -204,6 +205,7 @@ def combine(job: JobSpec, out_dir: Path | None, results: list[dict[str, Any]]
                              wall_s=max((float(r["wall_s"]) for r in results), default=0.0))
     except RuntimeError as exc:
         raise JobError(f"options.tune: {exc}") from None
+    tune = with_definition(tune, study.armse_definition)  # the study's scale, also if resumed
     workers = sorted({str(r["worker"]) for r in results})
     problem = build_problem(job, tune.estimator, seeds)
     sets = {"tuning": problem}
@@ -234,15 +236,16 @@ def combine(job: JobSpec, out_dir: Path | None, results: list[dict[str, Any]]
                             # one label per (tuning, set): summaries must not pool the sets
                             "label": f"{label} [{set_name}]", "noise": job.noise[0],
                             "seed": seeds[0],
-                            "metrics": {tune.objective.kind: ev.details.get("raw"),
+                            "metrics": {_metric_name(tune.objective): ev.details.get("raw"),
                                         "score": ev.value,
-                                        "time_per_sample_s": ev.time_per_sample_s}})
+                                        "time_per_sample_s": ev.time_per_sample_s},
+                            "schema_version": SCHEMA_VERSION})
     if out_dir is not None:
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
-        doc = {"job": job.job, "title": job.title, "kind": job.kind,
-               "reproduces": job.reproduces, "spec": job.model_dump(mode="json"),
-               "tune": tune.model_dump(mode="json"),
+        doc = {"schema_version": SCHEMA_VERSION, "job": job.job, "title": job.title,
+               "kind": job.kind, "reproduces": job.reproduces,
+               "spec": job.model_dump(mode="json"), "tune": tune.model_dump(mode="json"),
                "study": {"name": study.study_name, "storage": _storage_label(tune),
                          "n_trials": len(study.trials), "new_trials": study.new_trials,
                          "wall_s": study.wall_s, "workers": workers, "parts": len(results),
@@ -348,6 +351,23 @@ def _fmt(x: Any) -> str:
     return f"{x:.4g}" if isinstance(x, float) else str(x)
 
 
+def _metric_name(objective: Any) -> str:
+    """Results-schema-2 name of the objective's per-variable scores."""
+    if objective.kind == "armse" and objective.armse_definition == "thesis":
+        return "armse_thesis"
+    return str(objective.kind)
+
+
+def _armse_title(objective: Any) -> str:
+    return "thesis ARMSE" if objective.armse_definition == "thesis" else "ARMSE"
+
+
+def _armse_words(objective: Any) -> str:
+    if objective.armse_definition == "thesis":
+        return "the thesis's ARMSE (eq. 4-47: mean of RMSE(t))"
+    return "ARMSE = sqrt(mean e²)"
+
+
 def _report(job: JobSpec, tune: Any, study: Any, comparison: list[dict[str, Any]],
             seeds: list[int], held: list[int], figs: list[str], parts: int = 1,
             command: str | None = None) -> str:
@@ -366,15 +386,17 @@ def _report(job: JobSpec, tune: Any, study: Any, comparison: list[dict[str, Any]
                 "depends on timing, so a rerun gives another study; one worker with the same "
                 "seed repeats it exactly." if parts > 1 else ""),
              f"Objective `{tune.objective.kind}`"
-             + (f" of {', '.join(variables)} (Monte Carlo ARMSE over the last "
-                f"{tune.objective.armse_last + 1} samples, geometric mean of the ratios to "
-                f"the base config's)" if tune.objective.kind == "armse" else "")
+             + (f" of {', '.join(variables)} ({_armse_words(tune.objective)} over the "
+                f"realisations and the last {tune.objective.armse_last + 1} samples, "
+                f"geometric mean of the ratios to the base config's)"
+                if tune.objective.kind == "armse" else "")
              + f"; tuning realisations: seeds {seeds}"
              + (f"; held-out realisations: seeds {held}." if held else "."), "",
              *([f"Command: `{command}`", ""] if command else []),
              "## Auto-tuned vs hand tunings", "",
              "| set | tuning | score (lower is better) | "
-             + " | ".join(f"ARMSE {v}" for v in variables) + " | time/sample [s] |",
+             + " | ".join(f"{_armse_title(tune.objective)} {v}" for v in variables)
+             + " | time/sample [s] |",
              "|---|---|---|" + "---|" * len(variables) + "---|"]
     for r in comparison:
         raw = r.get("raw") or {}

@@ -206,6 +206,28 @@ class StudyResult:
     new_trials: int = 0
     wall_s: float = 0.0
     space: list[dict[str, Any]] = field(default_factory=list)
+    #: the ARMSE definition of the study's scores (see :func:`study_definition`)
+    armse_definition: str = "conventional"
+
+
+def study_definition(tune: TuneConfig, study: Any) -> str:
+    """The ARMSE definition a study scores with: the one recorded when it was created; a
+    study created before definitions were recorded already holds base scores (``reference``)
+    in the thesis's, which it keeps so its trials stay comparable."""
+    stored = study.user_attrs.get("armse_definition")
+    if stored is not None:
+        return str(stored)
+    if study.user_attrs.get("reference") is not None:
+        return "thesis"
+    return tune.objective.armse_definition
+
+
+def with_definition(tune: TuneConfig, definition: str) -> TuneConfig:
+    """``tune`` whose objective uses the ARMSE ``definition``."""
+    if definition == tune.objective.armse_definition:
+        return tune
+    objective = tune.objective.model_copy(update={"armse_definition": definition})
+    return tune.model_copy(update={"objective": objective})
 
 
 def _trial_record(t: Any) -> dict[str, Any]:
@@ -259,6 +281,7 @@ def prepare_study(tune: TuneConfig, url: str, n_trials: int | None = None) -> in
     added = 0
     if have == 0:
         study.set_user_attr("space", space.describe())
+        study.set_user_attr("armse_definition", tune.objective.armse_definition)
         study.enqueue_trial(space.values_of(space.base))  # trial 0 = the base config
         have = added = 1
     for _ in range(total - have):
@@ -372,6 +395,7 @@ def run_trials(problem: Problem, tune: TuneConfig, url: str, n_trials: int | Non
     rdb = open_storage(url, tune)
     storage: Any = optuna.storages.get_storage(rdb)
     study = _load(tune, storage, part)
+    tune = with_definition(tune, study_definition(tune, study))
     study_id = storage.get_study_id_from_name(tune.study_name)
     space = tune.space()
     multi = tune.objective.time_per_sample
@@ -429,6 +453,7 @@ def study_result(tune: TuneConfig, url: str, new_trials: int = 0,
     storage = open_storage(url, tune)
     study = _load(tune, storage)
     reference = study.user_attrs.get("reference") or {}
+    definition = study_definition(tune, study)
     all_trials = study.get_trials(deepcopy=False)
     trials = [_trial_record(t) for t in all_trials]
     complete = [t for t in all_trials if t.state == optuna.trial.TrialState.COMPLETE
@@ -444,7 +469,7 @@ def study_result(tune: TuneConfig, url: str, new_trials: int = 0,
         best_details={"number": best.number, "raw": best.user_attrs.get("raw"),
                       "time_per_sample_s": best.user_attrs.get("time_per_sample_s")},
         reference=dict(reference), trials=trials, pareto=pareto, new_trials=new_trials,
-        wall_s=wall_s, space=space.describe())
+        wall_s=wall_s, space=space.describe(), armse_definition=definition)
 
 
 def run_study(problem: Problem, tune: TuneConfig, n_trials: int | None = None,
