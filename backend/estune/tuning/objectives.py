@@ -100,20 +100,21 @@ def run_traces(problem: Problem, config: dict[str, Any], idx: list[int]) -> tupl
     return traces, (float(np.mean(tps)) if tps else wall / max(samples, 1))
 
 
-def _truth(problem: Problem, ds: Any) -> np.ndarray:
-    from estune.experiments.runner import _truth_states
+def _truth(problem: Problem, ds: Any, var: str) -> np.ndarray:
+    from estune.data.binding import MissingTruthError, truth_series
 
-    X = _truth_states(problem.model, ds)
-    if X is None:
-        raise ValueError("objective.kind: 'armse' needs datasets with ground truth; use "
-                         "residual_rmse, nis or whiteness on real data")
-    return X
+    try:
+        return truth_series(problem.model, ds, var)
+    except MissingTruthError as exc:
+        raise ValueError(f"objective.kind: 'armse' needs ground truth ({exc}); use "
+                         "residual_rmse, nis or whiteness on real data") from None
 
 
-def _series(problem: Problem, name: str, X: np.ndarray, U: np.ndarray) -> np.ndarray:
-    from estune.experiments.runner import _series as series
+def _series(problem: Problem, name: str, X: np.ndarray, ds: Any) -> np.ndarray:
+    """``name`` along the estimate ``X``, with the dataset's inputs bound by name."""
+    from estune.data.binding import bind, series
 
-    return series(problem.model, name, X, U)
+    return series(problem.model, name, X, bind(problem.model, ds).U)
 
 
 def raw_scores(problem: Problem, spec: ObjectiveSpec, traces: list[Any],
@@ -137,8 +138,8 @@ def _raw_scores(problem: Problem, spec: ObjectiveSpec, traces: list[Any],
             errs = []
             for tr, i in zip(traces, idx, strict=True):
                 ds = problem.datasets[i]
-                xt = _series(problem, var, _truth(problem, ds), ds.U)
-                xe = _series(problem, var, np.asarray(tr.x_hat, dtype=float), ds.U)
+                xt = _truth(problem, ds, var)
+                xe = _series(problem, var, np.asarray(tr.x_hat, dtype=float), ds)
                 errs.append(xe - xt)
             E = np.stack(errs)
             out[var] = _armse(E, spec) if np.all(np.isfinite(E)) else math.nan
@@ -200,7 +201,7 @@ def smoothness(problem: Problem, names: list[str], traces: list[Any],
         vals = []
         for tr, i in zip(traces, idx, strict=True):
             ds = problem.datasets[i]
-            x = _series(problem, var, np.asarray(tr.x_hat, dtype=float), ds.U)
+            x = _series(problem, var, np.asarray(tr.x_hat, dtype=float), ds)
             d = np.diff(x)
             ref = scale if scale > 0 else float(np.sqrt(np.nanmean(x ** 2))) or 1.0
             vals.append(float(np.mean((d / ref) ** 2)) if np.all(np.isfinite(d)) else math.nan)
@@ -216,7 +217,9 @@ def coulomb_reference(model: Any, dataset: Any, soc0: float) -> np.ndarray:
     if "SOC" not in model.state_names() or "i" not in model.input_names():
         raise ValueError("objective.kind: 'coulomb_soc' needs a battery model (state SOC, "
                          f"input i); model {model.name!r} has neither")
-    i = np.asarray(dataset.U, dtype=float)[:, model.input_names().index("i")]
+    from estune.data.binding import bind
+
+    i = bind(model, dataset).U[:, model.input_names().index("i")]  # by name, model order
     dt = float(dataset.t[1] - dataset.t[0]) if dataset.T > 1 else 0.0
     p = model.p
     charge = np.concatenate([[0.0], np.cumsum(i[:-1])]) * dt / 3600.0
@@ -233,10 +236,13 @@ def coulomb_soc_rmse(problem: Problem, spec: ObjectiveSpec, traces: list[Any],
         ds = problem.datasets[i]
         soc0 = spec.soc0
         if soc0 is None:
-            if ds.X is None or "SOC" not in ds.state_names:
+            from estune.data.binding import bind
+
+            b = bind(model, ds)
+            if "SOC" not in b.truth_states:
                 raise ValueError("objective.soc0: the dataset has no SOC truth to start the "
                                  "Coulomb count from; give the initial SOC")
-            soc0 = float(np.asarray(ds.X)[0, list(ds.state_names).index("SOC")])
+            soc0 = float(b.X[0, model.state_index("SOC")])  # type: ignore[index]
         ref = coulomb_reference(model, ds, soc0)
         est = np.asarray(tr.x_hat, dtype=float)[:, model.state_names().index("SOC")]
         errs.append(est - ref)
