@@ -45,6 +45,12 @@ class Settings(BaseSettings):
 
     # ---- limits ------------------------------------------------------------------------------
     max_upload_bytes: int = Field(default=50 * 1024 * 1024, gt=0)
+    #: bytes an upload may expand to (compressed files, MAT variables) and the float64 size a
+    #: dataset may have; checked before the data are parsed (data/limits.py)
+    max_expanded_bytes: int = Field(default=128 * 1024 * 1024, gt=0)
+    #: samples (rows of the uniform grid) an imported dataset may have, checked from the time
+    #: span and step before the grid is allocated
+    max_dataset_samples: int = Field(default=5_000_000, gt=1)
     max_job_bytes: int = Field(default=1024 * 1024, gt=0)
     max_runs_per_job: int = Field(default=5000, gt=0)
     max_monte_carlo: int = Field(default=1000, gt=0)

@@ -5,6 +5,9 @@ name the field, so they pass through as 400/422."""
 from __future__ import annotations
 
 import logging
+import os
+import re
+import tempfile
 from typing import Any
 
 from fastapi import FastAPI, Request
@@ -57,10 +60,29 @@ def _line(item: dict[str, str]) -> str:
     return f"{field}: {msg}"
 
 
+#: an absolute path under a usual root (data dir, temp dir, home, checkout, install)
+_ABS_PATH = re.compile(r"(?<![\w.:/~-])/(?:tmp|var|home|root|Users|work|srv|opt|mnt|data|run|usr"
+                       r"|etc|proc|private|nix)(?:/[^\s'\"`:,;()\[\]{}<>]*)?")
+
+
+def scrub_paths(text: str) -> str:
+    """``text`` without server paths: the data dir (``ESTUNE_DATA_DIR``), the temp dir and any
+    absolute path under a usual root become their last component, so no error tells a client
+    where the server keeps its files."""
+    text = _ABS_PATH.sub(lambda m: m.group(0).rstrip("/").rsplit("/", 1)[-1] or "<path>", text)
+    for base in (os.environ.get("ESTUNE_DATA_DIR"), tempfile.gettempdir()):
+        if base and len(base) > 1 and base in text:  # a root the pattern does not know
+            text = text.replace(base.rstrip("/") + "/", "").replace(base, "<data>")
+    return text
+
+
 def _response(status: int, items: list[dict[str, str]], detail: str | None = None) -> Any:
     if detail is None:
         detail = "; ".join(_line(i) for i in items)
-    return SafeJSONResponse({"detail": detail, "errors": jsonable(items)}, status_code=status)
+    items = [{k: scrub_paths(v) if isinstance(v, str) else v for k, v in i.items()}
+             for i in items]
+    return SafeJSONResponse({"detail": scrub_paths(detail), "errors": jsonable(items)},
+                            status_code=status)
 
 
 def install(app: FastAPI) -> None:
@@ -85,7 +107,14 @@ def install(app: FastAPI) -> None:
             resp.headers[k] = v
         return resp
 
+    from estune.data.limits import ImportTooLargeError
     from estune.data.registry import DatasetExistsError, DatasetNotFoundError
+
+    @app.exception_handler(ImportTooLargeError)
+    async def _too_large(_r: Request, exc: ImportTooLargeError) -> Any:
+        msg = str(exc)
+        return _response(413, [{"field": msg.split(":", 1)[0], "message": msg,
+                                "limit": exc.limit}], detail=msg)
 
     @app.exception_handler(DatasetNotFoundError)
     async def _no_dataset(_r: Request, exc: DatasetNotFoundError) -> Any:

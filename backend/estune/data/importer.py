@@ -211,13 +211,14 @@ def build_dataset(columns: MappingABC[str, Any], mapping: ColumnMapping | dict[s
             chans[role].append((chan, y))
 
     resampled_from = None
+    from estune.data import limits as size_limits
+
+    size_limits.check_samples(len(t), f"column {m.time!r}")
     if not is_uniform(t):
         dt = m.dt or float(np.median(np.diff(t)))
         grid = uniform_grid(float(t[0]), float(t[-1]), dt)
         if len(grid) < 2:
             raise DatasetImportError(f"mapping.dt: {dt} s leaves fewer than 2 samples")
-        if len(grid) > 50_000_000:
-            raise DatasetImportError(f"mapping.dt: {dt} s gives {len(grid)} samples (too many)")
         resampled_from = {"samples": len(t), "median_dt": float(np.median(np.diff(t)))}
 
         def rs(pairs: list[tuple[str, np.ndarray]]) -> list[tuple[str, np.ndarray]]:
@@ -283,7 +284,25 @@ def guess_format(path: Path) -> str:
 def read_file(path: str | Path, name: str, format: str | None = None,
               mapping: dict[str, Any] | ColumnMapping | None = None, *,
               nonfinite: Literal["reject", "interpolate"] | None = None,
-              max_bytes: int = DEFAULT_MAX_BYTES, source_name: str | None = None) -> Dataset:
+              max_bytes: int = DEFAULT_MAX_BYTES, source_name: str | None = None,
+              limits: Any = None) -> Dataset:
+    """Read and validate a file into a ``Dataset`` without storing it, within ``limits``
+    (``data.limits.ImportLimits``; None: the library's defaults): a file that would expand past
+    them raises ``limits.ImportTooLargeError`` before it is parsed."""
+    from estune.data import limits as size_limits
+
+    with size_limits.applied(limits):
+        size_limits.check_file(check_file(path, max_bytes))
+        ds = _read_file(path, name, format, mapping, nonfinite=nonfinite, max_bytes=max_bytes,
+                        source_name=source_name)
+        size_limits.check_dataset(ds)
+    return ds
+
+
+def _read_file(path: str | Path, name: str, format: str | None = None,
+               mapping: dict[str, Any] | ColumnMapping | None = None, *,
+               nonfinite: Literal["reject", "interpolate"] | None = None,
+               max_bytes: int = DEFAULT_MAX_BYTES, source_name: str | None = None) -> Dataset:
     """Read and validate a file into a ``Dataset`` without storing it.
 
     ``mapping`` is a column mapping for csv/parquet/mat/bucknell, a selection spec for
@@ -330,13 +349,13 @@ def import_file(path: str | Path, name: str, format: str | None = None,
                 mapping: dict[str, Any] | ColumnMapping | None = None, *,
                 nonfinite: Literal["reject", "interpolate"] | None = None,
                 max_bytes: int = DEFAULT_MAX_BYTES, overwrite: bool = False,
-                source_name: str | None = None) -> Dataset:
+                source_name: str | None = None, limits: Any = None) -> Dataset:
     """Read, validate and store a file as dataset ``name``; nothing is stored on failure."""
     from estune.data.registry import DatasetExistsError, dataset_exists, save_dataset
 
     if not overwrite and dataset_exists(name):
         raise DatasetExistsError(f"name: a dataset called {name!r} exists (use overwrite)")
     ds = read_file(path, name, format, mapping, nonfinite=nonfinite, max_bytes=max_bytes,
-                   source_name=source_name)
+                   source_name=source_name, limits=limits)
     save_dataset(ds, overwrite=overwrite)
     return ds

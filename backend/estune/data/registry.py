@@ -216,11 +216,12 @@ def delete_dataset(name: str) -> None:
     path.unlink()
 
 
-def dataset_info(name: str) -> dict[str, Any]:
+def dataset_info(name: str, ds: Dataset | None = None) -> dict[str, Any]:
     """Channels, units, sample count, time step, provenance, checksum; for NASA cells also
-    ``capacity_ah`` (reference-discharge capacities in order) and the OCV fit summary."""
+    ``capacity_ah`` (reference-discharge capacities in order) and the OCV fit summary.
+    ``ds``: the dataset already loaded (the service's cache), else it is read."""
     kind, path, manifest = _locate(name)
-    ds = load_dataset(name)
+    ds = ds if ds is not None else load_dataset(name)
     info = describe_dataset(ds)
     info.update({"source": kind, "path": str(path)})
     for key in ("licence", "description"):

@@ -30,7 +30,13 @@ def uniform_grid(t0: float, t1: float, dt: float) -> np.ndarray:
     """``t0, t0 + dt, ...`` up to and including ``t1`` (within a tiny tolerance)."""
     if not dt > 0:
         raise ValueError("dt: must be positive")
-    n = int(np.floor((t1 - t0) / dt + 1e-9)) + 1
+    span = (t1 - t0) / dt
+    if not np.isfinite(span):
+        raise ValueError(f"dt: {dt} s over [{t0}, {t1}] gives no finite grid")
+    n = int(np.floor(span + 1e-9)) + 1
+    from estune.data import limits  # the size is checked before the grid exists
+
+    limits.check_grid(n, dt)
     return t0 + dt * np.arange(n)
 
 

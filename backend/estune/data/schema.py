@@ -149,10 +149,14 @@ class Dataset:
         try:
             table = pq.read_table(path)
         except Exception as exc:  # pyarrow raises many types for unreadable files
-            raise DatasetError(f"file: cannot read Parquet file {path}: {exc}") from exc
+            # the file's name only: messages reach API clients, server paths must not
+            why = str(exc).replace(str(path), Path(path).name)
+            raise DatasetError(f"file: cannot read Parquet file {Path(path).name}: {why}") \
+                from exc
         raw = (table.schema.metadata or {}).get(b"estune")
         if raw is None:
-            raise DatasetError(f"file: {path} is not an estune dataset (no 'estune' metadata)")
+            raise DatasetError(
+                f"file: {Path(path).name} is not an estune dataset (no 'estune' metadata)")
         meta = json.loads(raw)
         data = {c: table.column(c).to_numpy() for c in table.column_names}
 

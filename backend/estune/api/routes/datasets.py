@@ -71,10 +71,11 @@ def detail(name: Annotated[str, NAME], svc: Service = Depends(service),
     """Channels, units, provenance, checksum and a preview downsampled to ``width`` points."""
     from estune.data.registry import dataset_info
 
-    info = dataset_info(name)
+    ds = cached_dataset(svc, name)  # read once (a large dataset costs one read, cached)
+    info = dataset_info(name, ds)
     info.pop("path", None)
     width = min(width, svc.settings.max_trace_width)
-    info["preview"] = preview(cached_dataset(svc, name), width)
+    info["preview"] = preview(ds, width)
     return info
 
 
@@ -89,8 +90,11 @@ def upload(file: Annotated[UploadFile, File(description="CSV, Parquet, MAT or a 
            svc: Service = Depends(service)) -> dict[str, Any]:
     """Import an uploaded file as dataset ``name``; nothing is stored if validation fails."""
     from estune.data.importer import import_file
+    from estune.data.limits import ImportLimits
 
     limit = svc.settings.max_upload_bytes
+    sizes = ImportLimits(max_expanded_bytes=svc.settings.max_expanded_bytes,
+                         max_samples=svc.settings.max_dataset_samples)
     mapping_obj = None
     if mapping:
         try:
@@ -114,7 +118,7 @@ def upload(file: Annotated[UploadFile, File(description="CSV, Parquet, MAT or a 
                                    field="file")
                 out.write(chunk)
         ds = import_file(tmp, name, format, mapping_obj, max_bytes=limit, overwrite=overwrite,
-                         source_name=FsPath(file.filename or "upload").name)
+                         source_name=FsPath(file.filename or "upload").name, limits=sizes)
     svc.datasets.discard(lambda k: k[0] == name)
     return ds.summary()  # type: ignore[no-any-return]
 

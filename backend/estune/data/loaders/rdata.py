@@ -19,6 +19,8 @@ from typing import Any
 
 import numpy as np
 
+from estune.data.schema import DatasetError
+
 NA_INT = -(2**31)
 
 NILSXP, SYMSXP, LISTSXP, CLOSXP, ENVSXP, LANGSXP = 0, 1, 2, 3, 4, 6
@@ -143,6 +145,8 @@ class _Reader:
         attr = self.item()
         cls = info.value[0][1] if isinstance(info, RObject) and info.value else None
         attrs = dict(attr.value) if isinstance(attr, RObject) else {}
+        if cls in ("compact_intseq", "compact_realseq"):
+            _check_length(float(_vec(state)[0]))
         if cls == "compact_intseq":
             n, start, step = (float(x) for x in _vec(state)[:3])
             return RObject(INTSXP, (start + step * np.arange(int(n))).astype(np.int64), attrs)
@@ -157,6 +161,13 @@ class _Reader:
             v = _vec(inner)
             return RObject(STRSXP, [repr(x) for x in v], attrs)
         raise RDataError(f"file: R ALTREP class {cls!r} is not supported by this reader")
+
+
+def _check_length(n: float) -> None:
+    """A compact sequence's length is a number in the file: bounded before it is expanded."""
+    from estune.data import limits
+
+    limits.check_samples(int(n) if np.isfinite(n) and n < 2**62 else 2**62, "file")
 
 
 def _vec(o: Any) -> Any:
@@ -191,7 +202,7 @@ def read_rdata(path: str | Path) -> dict[str, Any]:
         if version == 3:
             r._take(r.int32())  # native encoding name
         top = r.item()
-    except RDataError:
+    except (RDataError, DatasetError):  # DatasetError: over an import size limit
         raise
     except (IndexError, TypeError, ValueError, AttributeError, KeyError, RecursionError,
             struct.error) as exc:  # structurally malformed input

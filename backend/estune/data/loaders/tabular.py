@@ -20,9 +20,13 @@ def read_csv_columns(path: Path) -> dict[str, np.ndarray]:
     are an error naming the column and row."""
     import pandas as pd
 
+    from estune.data import limits
+
     sep = "\t" if path.name.lower().endswith(".tsv") else ","
     try:
-        df = pd.read_csv(path, sep=sep, dtype=str, keep_default_na=False, skipinitialspace=True)
+        # decompressed by content, never by name (``limits.check_file`` bounded its size)
+        df = pd.read_csv(path, sep=sep, dtype=str, keep_default_na=False, skipinitialspace=True,
+                         compression=limits.compression_of(path))
     except UnicodeDecodeError:
         raise DatasetImportError(f"file: {path.name} is not UTF-8 text") from None
     except Exception as exc:  # pandas' parser errors (ParserError, EmptyDataError, ...)
@@ -57,7 +61,8 @@ def read_parquet_columns(path: Path) -> dict[str, np.ndarray]:
     try:
         table = pq.read_table(path)
     except Exception as exc:  # pyarrow raises ArrowInvalid, OSError, ...
-        raise DatasetImportError(f"file: cannot read {path.name} as Parquet: {exc}") from None
+        why = str(exc).replace(str(path), path.name)  # no server path in the message
+        raise DatasetImportError(f"file: cannot read {path.name} as Parquet: {why}") from None
     cols: dict[str, np.ndarray] = {}
     for name in table.column_names:
         try:

@@ -1,0 +1,283 @@
+"""Standing abuse suite for uploads and the HTTP layer (issue 15): decompression and size bombs
+rejected before allocation, cross-site writes, ESTUNE_AUTH modes, no server paths in errors,
+compiled variants of quick runs bounded.
+
+Every bomb is measured: wall time and the peak of Python allocations (tracemalloc sees numpy,
+pandas and pyarrow buffers) or the growth of the process's RSS; the bounds are generous (the
+target is < 1 s and < 50 MB on an idle machine; the measured numbers are printed)."""
+
+from __future__ import annotations
+
+import bz2
+import gzip
+import io
+import json
+import lzma
+import time
+import tracemalloc
+import zipfile
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from service_fixtures import *
+from service_fixtures import EKF_BATTERY, battery_dataset, make_settings
+
+#: generous bounds for one bomb (targets: 1 s, 50 MB)
+BOMB_SECONDS = 5.0
+BOMB_BYTES = 200 * 1024 * 1024
+
+
+def rss_bytes() -> int:
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) * 1024
+    return 0
+
+
+def measured(fn: Callable[[], Any]) -> tuple[Any, float, int, int]:
+    """(result, seconds, peak traced bytes, RSS growth) of ``fn()``."""
+    tracemalloc.start()
+    r0 = rss_bytes()
+    t0 = time.perf_counter()
+    try:
+        out = fn()
+    finally:
+        dt = time.perf_counter() - t0
+        _cur, peak = tracemalloc.get_traced_memory()
+        tracemalloc.stop()
+    return out, dt, peak, rss_bytes() - r0
+
+
+def zeros_csv(mb: int) -> Iterator[bytes]:
+    """``mb`` MB of a valid two-column CSV that compresses ~1000:1."""
+    yield b"t,y\n"
+    row = b"0,0\n" * (1 << 18)  # 1 MB
+    for _ in range(mb):
+        yield row
+
+
+def compress(kind: str, mb: int) -> bytes:
+    buf = io.BytesIO()
+    if kind == "zip":
+        with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as zf, zf.open("a.csv", "w") as f:
+            for c in zeros_csv(mb):
+                f.write(c)
+        return buf.getvalue()
+    opener: Any = {"gzip": gzip.GzipFile, "bz2": bz2.BZ2File, "xz": lzma.LZMAFile}[kind]
+    with opener(fileobj=buf, mode="wb") if kind == "gzip" else opener(buf, "wb") as f:
+        for c in zeros_csv(mb):
+            f.write(c)
+    return buf.getvalue()
+
+
+MAPPING = json.dumps({"time": "t", "outputs": ["y"]})
+
+
+@pytest.fixture(scope="module")
+def bombs() -> dict[str, bytes]:
+    return {k: compress(k, 300) for k in ("gzip", "bz2", "xz", "zip")}
+
+
+@pytest.fixture
+def small_limits(tmp_path: Path) -> Iterator[Any]:
+    from estune.api.app import create_app
+    from fastapi.testclient import TestClient
+
+    s = make_settings(tmp_path, max_expanded_bytes=32 * 1024 * 1024,
+                      max_dataset_samples=1_000_000)
+    with TestClient(create_app(s, start_jobs=False)) as c:
+        yield c
+
+
+def _upload(client: Any, data: bytes, filename: str, name: str = "bomb",
+            mapping: str | None = MAPPING, fmt: str | None = "csv") -> Any:
+    form: dict[str, str] = {"name": name}
+    if mapping is not None:
+        form["mapping"] = mapping
+    if fmt is not None:
+        form["format"] = fmt
+    return client.post("/api/datasets", files={"file": (filename, data)}, data=form)
+
+
+def _stored(client: Any) -> list[str]:
+    return [r["name"] for r in client.get("/api/datasets").json()]
+
+
+def _report(label: str, dt: float, peak: int, rss: int) -> None:
+    print(f"\n[bomb] {label}: {dt * 1000:.0f} ms, peak traced {peak / 2**20:.1f} MB, "
+          f"RSS +{rss / 2**20:.1f} MB")
+
+
+# ---- bombs ----------------------------------------------------------------------------------
+@pytest.mark.parametrize("kind", ["gzip", "bz2", "xz", "zip"])
+@pytest.mark.parametrize("named", ["by-suffix", "by-content"])
+def test_compressed_csv_bomb_is_413_before_parsing(small_limits: Any, bombs: dict[str, bytes],
+                                                   kind: str, named: str) -> None:
+    """300 MB of CSV in < 1 MB: refused from the counted expansion, not parsed."""
+    data = bombs[kind]
+    assert len(data) < 1_000_000
+    suffix = {"gzip": ".csv.gz", "bz2": ".csv.bz2", "xz": ".csv.xz", "zip": ".zip"}[kind]
+    filename = f"bomb{suffix}" if named == "by-suffix" else "bomb.csv"
+    r, dt, peak, rss = measured(lambda: _upload(small_limits, data, filename))
+    _report(f"{kind} {named} ({len(data)} B)", dt, peak, rss)
+    assert r.status_code == 413, r.text
+    body = r.json()
+    assert "max_expanded_bytes" in body["detail"] and body["errors"][0]["field"] == "file"
+    assert body["errors"][0]["limit"] == "max_expanded_bytes"
+    assert "bomb" not in _stored(small_limits)
+    assert dt < BOMB_SECONDS and peak < BOMB_BYTES
+
+
+def test_small_compressed_csv_still_imports_by_content(small_limits: Any) -> None:
+    t = np.arange(200) * 0.1
+    text = "t,y\n" + "".join(f"{a:.3f},{np.sin(a):.6f}\n" for a in t)
+    for filename in ("ok.csv.gz", "ok.csv"):  # gzip named .csv: decompressed by content
+        r = _upload(small_limits, gzip.compress(text.encode()), filename, name="ok",
+                    fmt="csv")
+        assert r.status_code == 201, r.text
+        assert r.json()["samples"] == 200
+        small_limits.delete("/api/datasets/ok")
+
+
+def test_parquet_row_bomb_is_413_from_the_footer(small_limits: Any, tmp_path: Path) -> None:
+    """Millions of constant rows compress to almost nothing in Parquet: the row count in the
+    footer is checked before a column is read."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    n = 20_000_000
+    p = tmp_path / "rows.parquet"
+    table = pa.table({"t": pa.array(np.zeros(1, dtype=np.float64)).take(
+        pa.array(np.zeros(n, dtype=np.int32))), "y": pa.nulls(n, pa.float64())})
+    pq.write_table(table, p, compression="zstd", row_group_size=4_000_000)
+    del table
+    data = p.read_bytes()
+    assert len(data) < 2_000_000
+    for mapping in (MAPPING, None):  # a column mapping, and an estune dataset file
+        r, dt, peak, rss = measured(lambda m=mapping: _upload(  # type: ignore[misc]
+            small_limits, data, "rows.parquet", mapping=m, fmt="parquet"))
+        _report(f"parquet {n} rows ({len(data)} B), mapping={mapping is not None}", dt, peak,
+                rss)
+        assert r.status_code == 413, r.text
+        assert "max_dataset_samples" in r.json()["detail"]
+        assert dt < BOMB_SECONDS and peak < BOMB_BYTES
+    assert "bomb" not in _stored(small_limits)
+
+
+def test_tiny_csv_with_a_tiny_dt_is_413_before_the_grid(small_limits: Any) -> None:
+    """40 bytes asking for dt = 1e-7 s over 64 s (640 M samples): refused from span/dt."""
+    csv = b"t,y\n0,1\n1,2\n3,3\n64,4\n"
+    for mapping in ({"time": "t", "outputs": ["y"], "dt": 1e-7},   # non-uniform: resampled
+                    {"time": "t", "outputs": ["y"], "dt": 1e-9}):
+        r, dt, peak, rss = measured(lambda m=mapping: _upload(  # type: ignore[misc]
+            small_limits, csv, "tiny.csv", mapping=json.dumps(m)))
+        _report(f"csv dt={mapping['dt']}", dt, peak, rss)
+        assert r.status_code == 413, r.text
+        assert r.json()["errors"][0]["field"] == "mapping.dt"
+        assert "max_dataset_samples" in r.json()["detail"]
+        assert dt < BOMB_SECONDS and peak < BOMB_BYTES
+    # uniform time, and a dt that resamples a uniform record: the same cap on that branch
+    uniform = b"t,y\n0,1\n1,2\n2,3\n64,4\n".replace(b"64", b"3")
+    r = _upload(small_limits, uniform, "u.csv",
+                mapping=json.dumps({"time": "t", "outputs": ["y"], "dt": 1e-7}))
+    assert r.status_code == 413 and r.json()["errors"][0]["field"] == "mapping.dt", r.text
+    assert "bomb" not in _stored(small_limits)
+
+
+def test_uniform_record_over_the_sample_cap_is_413(tmp_path: Path) -> None:
+    from estune.data.importer import build_dataset
+    from estune.data.limits import ImportLimits, ImportTooLargeError, applied
+
+    cols = {"t": np.arange(1001) * 0.5, "y": np.zeros(1001)}
+    with applied(ImportLimits(max_samples=1000)), pytest.raises(ImportTooLargeError) as e:
+        build_dataset(cols, {"time": "t", "outputs": ["y"]}, "u")
+    assert "max_dataset_samples" in str(e.value)
+    build_dataset(cols, {"time": "t", "outputs": ["y"]}, "u")  # the library default is larger
+
+
+def test_mat_bomb_is_413_before_loadmat(small_limits: Any, tmp_path: Path) -> None:
+    """A MAT v5 file whose compressed variable inflates to 400 MB."""
+    import scipy.io as sio
+
+    p = tmp_path / "bomb.mat"
+    # 50 M zeros as uint8 (MATLAB's compact storage): tiny compressed, 50 MB inflated,
+    # 400 MB as the float64 array the loader would build
+    sio.savemat(p, {"t": np.arange(3.0), "y": np.zeros(50_000_000, dtype=np.uint8)},
+                do_compression=True)
+    data = p.read_bytes()
+    assert len(data) < 1_000_000
+    r, dt, peak, rss = measured(lambda: _upload(small_limits, data, "bomb.mat", fmt="mat"))
+    _report(f"mat ({len(data)} B)", dt, peak, rss)
+    assert r.status_code == 413, r.text
+    assert "max_expanded_bytes" in r.json()["detail"]
+    assert dt < BOMB_SECONDS and peak < BOMB_BYTES
+
+
+def test_rdata_compact_sequence_bomb_is_refused() -> None:
+    from estune.data.limits import ImportLimits, ImportTooLargeError, applied
+    from estune.data.loaders import rdata
+
+    with applied(ImportLimits(max_samples=10_000)), pytest.raises(ImportTooLargeError):
+        rdata._check_length(1e12)
+    with applied(ImportLimits(max_samples=10_000)), pytest.raises(ImportTooLargeError):
+        rdata._check_length(float("inf"))
+    rdata._check_length(100.0)
+
+
+def test_detail_of_a_large_stored_dataset_is_quick(small_limits: Any) -> None:
+    """The preview of the biggest dataset the limits allow is read once, not per field."""
+    from estune.data.registry import save_dataset
+    from estune.data.schema import Dataset
+
+    T = 1_000_000
+    ds = Dataset(name="big", t=np.arange(T) * 0.01, U=np.zeros((T, 1)),
+                 Z=np.sin(np.arange(T) * 1e-4)[:, None], input_names=["u"],
+                 output_names=["y"])
+    save_dataset(ds)
+    del ds
+    r, dt, peak, rss = measured(lambda: small_limits.get("/api/datasets/big"))
+    _report(f"GET /api/datasets/big ({T} samples)", dt, peak, rss)
+    assert r.status_code == 200 and r.json()["samples"] == T
+    assert dt < BOMB_SECONDS
+
+
+# ---- no server paths in errors --------------------------------------------------------------
+def _no_paths(body: dict[str, Any], *paths: Path) -> None:
+    text = json.dumps(body)
+    for p in paths:
+        assert str(p) not in text, text
+    assert "/tmp/" not in text and "/home/" not in text, text
+
+
+def test_errors_never_show_server_paths(client: Any, settings: Any) -> None:
+    """The upload's temp path and a stored dataset's path stay on the server (defect 8)."""
+    mapping = json.dumps({"time": "t", "outputs": ["y"]})
+    r = client.post("/api/datasets", files={"file": ("x.parquet", b"garbage")},
+                    data={"name": "x", "format": "parquet", "mapping": mapping})
+    assert r.status_code == 400 and "upload.parquet" in r.json()["detail"], r.text
+    _no_paths(r.json(), settings.data_dir)
+    bad = settings.data_dir / "datasets"
+    bad.mkdir(parents=True, exist_ok=True)
+    (bad / "bad.parquet").write_bytes(b"PAR1xxxxPAR1")
+    r = client.get("/api/datasets/bad")
+    assert r.status_code == 400 and "bad.parquet" in r.json()["detail"], r.text
+    _no_paths(r.json(), settings.data_dir)
+    r = client.post("/api/runs", json={"model": "battery", "dataset": "bad",
+                                       "config": EKF_BATTERY})
+    assert r.status_code == 400, r.text
+    _no_paths(r.json(), settings.data_dir)
+
+
+def test_the_error_handler_scrubs_any_absolute_path() -> None:
+    from estune.api.errors import scrub_paths
+
+    assert scrub_paths("file: cannot read /tmp/a/b/upload.csv: x") == \
+        "file: cannot read upload.csv: x"
+    assert scrub_paths("source '/home/u/.local/share/estune/datasets/d.parquet'") == \
+        "source 'd.parquet'"
+    # expressions, ratios and API paths are not file paths
+    for keep in ("a/b/c and (x)/y/z", "GET /api/jobs/x", "ratio 1/2"):
+        assert scrub_paths(keep) == keep
