@@ -24,8 +24,12 @@ def test_window_sweep_job(tmp_path):
         assert r["metrics"]["armse"]["SOC"] >= 0 and r["metrics"]["time_per_sample_s"] > 0
     # a longer window sees more data: the parameter estimate improves
     assert records[1]["metrics"]["armse"]["R_s"] < records[0]["metrics"]["armse"]["R_s"]
+    for r in records:  # conventional never below the thesis's (RMS >= mean of RMS(t))
+        assert r["metrics"]["armse"]["SOC"] >= r["metrics"]["armse_thesis"]["SOC"] * (1 - 1e-12)
     doc = json.loads((tmp_path / "results.json").read_text())
     assert doc["kind"] == "window_sweep" and len(doc["runs"]) == 2
+    assert doc["schema_version"] == 2 and doc["runs"][0]["schema_version"] == 2
+    assert "thesis ARMSE SOC" in (tmp_path / "report.md").read_text()
     assert (tmp_path / "window_sweep.png").is_file()
 
 

@@ -9,8 +9,9 @@ Job options::
       mhe: {rho: [...], Q: [...], solver: gn}   # the base config (N is swept)
 
 Realisations are the job's seeds at each noise level (one dataset per seed); the variables
-and the ARMSE horizon come from ``metrics``. ARMSE is eq. 4-47: the RMSE(t) curve over the
-realisations, averaged over the last ``armse_last`` + 1 samples. Writes ``results.json``
+and the ARMSE horizon come from ``metrics``. ``armse`` is sqrt(mean e²) over the realisations
+and the last ``armse_last`` + 1 samples; ``armse_thesis`` is eq. 4-47 (the RMSE(t) curve over
+the realisations, averaged over those samples). Writes ``results.json``
 (one record per N × scale × noise, like any job), ``report.md`` and ``window_sweep.png``.
 """
 
@@ -23,6 +24,7 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
+from .results import SCHEMA_VERSION
 from .spec import JobError, JobSpec
 
 
@@ -78,8 +80,10 @@ def run_window_sweep_job(job: JobSpec, out_dir: Path | None, progress: Any = Non
                 E = np.stack([np.column_stack([series(model, v, tr.x_hat, b.U)
                                                for v in variables]) - t
                               for tr, b, t in zip(traces, bound, truth, strict=True)])
-                armse = {v: M.armse(M.rmse_t(E[:, :, j]), job.metrics.armse_last)
-                         for j, v in enumerate(variables)}
+                S = job.metrics.armse_last
+                armse = {v: M.armse(E[:, :, j], S) for j, v in enumerate(variables)}
+                thesis = {v: M.armse_thesis(M.rmse_t(E[:, :, j]), S)
+                          for j, v in enumerate(variables)}
                 tps = float(np.mean([tr.time_per_sample_s for tr in traces]))
                 failed = int(sum(tr.failed_samples for tr in traces))
                 records.append({
@@ -88,7 +92,9 @@ def run_window_sweep_job(job: JobSpec, out_dir: Path | None, progress: Any = Non
                         f", arrival × {scale:g}" if len(opts.arrival_scales) > 1 else ""),
                     "noise": noise, "seed": job.base_seed, "N": N, "arrival_scale": scale,
                     "realisations": len(data),
-                    "metrics": {"armse": armse, "time_per_sample_s": tps,
+                    "schema_version": SCHEMA_VERSION,
+                    "metrics": {"armse": armse, "armse_thesis": thesis,
+                                "time_per_sample_s": tps,
                                 "setup_s": float(traces[0].setup_s),
                                 "failed_samples": failed}})
                 done += 1
@@ -98,7 +104,8 @@ def run_window_sweep_job(job: JobSpec, out_dir: Path | None, progress: Any = Non
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         fig = _figure(records, variables, out / "window_sweep.png")
-        doc = {"job": job.job, "title": job.title, "kind": job.kind,
+        doc = {"schema_version": SCHEMA_VERSION, "job": job.job, "title": job.title,
+               "kind": job.kind,
                "reproduces": job.reproduces, "spec": job.model_dump(mode="json"),
                "runs": records}
         atomic_write_text(out / "results.json", json.dumps(_clean(doc), indent=1,
@@ -140,13 +147,18 @@ def _figure(records: list[dict[str, Any]], variables: list[str], path: Path) -> 
 def _report(job: JobSpec, records: list[dict[str, Any]], variables: list[str],
             fig: str) -> str:
     lines = [f"# {job.title or job.job}", "", job.description.strip(), "",
+             f"ARMSE = sqrt(mean e²) over the realisations and the last "
+             f"{job.metrics.armse_last + 1} samples; thesis ARMSE = eq. 4-47 (mean of RMSE(t) "
+             "over those samples).", "",
              "| noise | arrival × | N | " + " | ".join(f"ARMSE {v}" for v in variables)
+             + " | " + " | ".join(f"thesis ARMSE {v}" for v in variables)
              + " | time/sample [s] | failed samples |",
-             "|---|---|---|" + "---|" * len(variables) + "---|---|"]
+             "|---|---|---|" + "---|" * (2 * len(variables)) + "---|---|"]
     for r in records:
-        a = r["metrics"]["armse"]
+        a, th = r["metrics"]["armse"], r["metrics"]["armse_thesis"]
         lines.append(f"| {r['noise']:g} | {r['arrival_scale']:g} | {r['N']} | "
-                     + " | ".join(f"{a[v]:.3e}" for v in variables)
+                     + " | ".join(f"{a[v]:.3e}" for v in variables) + " | "
+                     + " | ".join(f"{th[v]:.3e}" for v in variables)
                      + f" | {r['metrics']['time_per_sample_s']:.3e} | "
                      f"{r['metrics']['failed_samples']} |")
     lines += ["", f"![window sweep]({fig})", ""]
