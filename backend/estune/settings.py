@@ -54,6 +54,8 @@ class Settings(BaseSettings):
     max_job_bytes: int = Field(default=1024 * 1024, gt=0)
     max_runs_per_job: int = Field(default=5000, gt=0)
     max_monte_carlo: int = Field(default=1000, gt=0)
+    #: samples one run of a job may process (a job's ``limits.max_samples`` cannot go higher)
+    max_job_samples: int = Field(default=2_000_000, gt=1)
     max_horizon: int = Field(default=500, gt=0)
     #: samples a quick (synchronous) run may process
     max_quick_samples: int = Field(default=200_000, gt=0)

@@ -105,3 +105,135 @@ def test_concurrent_submissions_all_run_and_none_is_failed_unrun(
         assert wrong == [], wrong[:3]
         for r in rows:
             assert r["progress"]["succeeded"] == 1 and r["progress"]["pending"] == 0
+
+
+# ---- limits a job file cannot raise; bad input is a 4xx at submit --------------------------
+BASE_JOB = TINY_JOB.format(i="abuse")
+
+TUNING_JOB = BASE_JOB.replace("job: burst-abuse", "job: tune-abuse\nkind: tuning") + """
+options:
+  tune: {estimator: ekf, base: EKF, n_trials: 5}
+"""
+
+
+def _post(client: Any, text: str) -> Any:
+    t0 = time.perf_counter()
+    r = client.post("/api/jobs", json={"yaml": text})
+    return r, time.perf_counter() - t0
+
+
+@pytest.mark.parametrize("text, field", [
+    # issue 15 #4: a job may not raise the server's limits
+    (BASE_JOB + "limits: {max_samples: 1e12}\n", "limits.max_samples"),
+    (BASE_JOB + "limits: {max_runs: 1000000}\n", "limits.max_runs"),
+    (BASE_JOB + "realisations: 1e9\n", "realisations"),
+    (BASE_JOB + "realisations: 1000\nnoise: [" + ", ".join(["0.001"] * 20) + "]\n",
+     "limits.max_runs"),
+    (BASE_JOB + "seeds: [" + ", ".join(str(i) for i in range(1001)) + "]\n", "realisations"),
+    (TUNING_JOB.replace("n_trials: 5", "n_trials: 100000"), "options.tune.n_trials"),
+    (TUNING_JOB + "realisations: 1001\n", "realisations"),
+    # issue 15 #3: the server chooses the study's storage
+    (TUNING_JOB.replace("n_trials: 5", "n_trials: 5, storage: 'sqlite:////tmp/x/evil.db'"),
+     "options.tune.storage"),
+    (TUNING_JOB.replace(
+        "n_trials: 5", "n_trials: 5, storage: 'postgresql+psycopg://u:hunter2@10.0.0.1:22/x'"),
+     "options.tune.storage"),
+    # issue 15 #9: values that failed later (or with a 500) fail at submit
+    (BASE_JOB.replace("duration: 190.0", "duration: .inf"), "dataset.options.duration"),
+    (BASE_JOB.replace("duration: 190.0", "duration: .nan"), "dataset.options.duration"),
+    (BASE_JOB.replace("duration: 190.0", "duration: 190.0, Ts: 0"), "dataset.options.Ts"),
+    (BASE_JOB.replace("duration: 190.0", "duration: 1.0e300, Ts: 1.0e-300"),
+     "limits.max_samples"),
+    (BASE_JOB.replace("simulate: battery-soc\n  options: {duration: 190.0}", "name: ../x"),
+     "dataset.name"),
+    (BASE_JOB.replace("simulate: battery-soc\n  options: {duration: 190.0}",
+                      "name: /etc/passwd"), "dataset.name"),
+])
+def test_job_limits_and_bad_values_are_422_at_submit(client: Any, text: str, field: str) -> None:
+    r, took = _post(client, text)
+    assert r.status_code == 422, r.text
+    body = r.json()
+    assert body["detail"].startswith(field), body["detail"]
+    assert body["errors"][0]["field"] == field
+    assert "hunter2" not in r.text and "evil.db" not in r.text
+    assert took < 2.0, f"rejected after {took:.2f} s"  # counted, not expanded
+    assert client.get("/api/jobs").json() == []  # nothing was stored
+
+
+def test_numbers_with_an_exponent_are_stored_and_echoed_as_numbers(client: Any) -> None:
+    r, _ = _post(client, BASE_JOB)  # R: [1.0e-05] written as 1e-05 below
+    assert r.status_code == 201, r.text
+    text = BASE_JOB.replace("R: [1.0e-05]", "R: [1e-05]").replace("Q: [1.0e-10,", "Q: [1E-10,")
+    r, _ = _post(client, text.replace("burst-abuse", "exponent"))
+    assert r.status_code == 201, r.text
+    spec = client.get(f"/api/jobs/{r.json()['id']}/results").json()["spec"]
+    cfg = spec["estimators"][0]["config"]
+    assert cfg["R"] == [1e-05] and cfg["Q"][0] == 1e-10
+
+
+# ---- YAML / JSON bombs and depth ----------------------------------------------------------
+LAUGHS = """
+options:
+  a: &a ["lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol"]
+  b: &b [*a, *a, *a, *a, *a, *a, *a, *a, *a, *a]
+  c: &c [*b, *b, *b, *b, *b, *b, *b, *b, *b, *b]
+  d: &d [*c, *c, *c, *c, *c, *c, *c, *c, *c, *c]
+  e: &e [*d, *d, *d, *d, *d, *d, *d, *d, *d, *d]
+  f: &f [*e, *e, *e, *e, *e, *e, *e, *e, *e, *e]
+  g: [*f, *f, *f, *f, *f, *f, *f, *f, *f, *f]
+"""
+
+
+def test_yaml_alias_bomb_is_refused_naming_the_line(client: Any) -> None:
+    r, took = _post(client, BASE_JOB + LAUGHS)
+    assert r.status_code == 422, r.text
+    assert r.json()["detail"].startswith("job file: line "), r.json()["detail"]
+    assert "aliases" in r.json()["detail"] and took < 1.0
+    assert client.get("/api/jobs").json() == []
+
+
+def test_a_few_aliases_as_in_the_repository_job_files_still_load() -> None:
+    from estune import yamlio
+
+    doc = yamlio.load("a: &x {N: 20, Q: [1e-5]}\nb: *x\n", "job file")
+    assert doc["b"] == {"N": 20, "Q": [1e-05]}
+
+
+@pytest.mark.parametrize("depth", [100, 5000])
+def test_deeply_nested_yaml_is_422_not_recursion_error(client: Any, depth: int) -> None:
+    nested = "options: {deep: " + "[" * depth + "]" * depth + "}\n"
+    r, _ = _post(client, BASE_JOB + nested)
+    assert r.status_code == 422, r.text
+    assert r.json()["detail"].startswith("job file"), r.json()["detail"]
+
+
+@pytest.mark.parametrize("depth", [100, 100_000])
+def test_deeply_nested_json_body_is_422_not_a_500(client: Any, depth: int) -> None:
+    spec = '{"job": "x", "options": {"deep": ' + "[" * depth + "]" * depth + "}}"
+    r = client.post("/api/jobs", content='{"spec": ' + spec + "}",
+                    headers={"content-type": "application/json"})
+    # FastAPI's own parser answers 400 for JSON nested past the interpreter's recursion
+    # limit; within it, the job reader refuses more than yamlio.MAX_DEPTH levels
+    assert r.status_code == (422 if depth < 1000 else 400), r.text
+    detail = r.json()["detail"]
+    assert ("nested deeper" in detail) if depth < 1000 else ("parsing the body" in detail)
+
+
+def test_yamlio_reads_exponents_as_floats_and_keeps_yaml_1_1_otherwise() -> None:
+    from estune import yamlio
+
+    doc = yamlio.load("a: [1e-05, 1E5, .5e3, -2e+3, 1.0e-6, 12, '1e5', 1e, 0x10]\n")
+    assert doc["a"] == [1e-05, 1e5, 500.0, -2000.0, 1e-6, 12, "1e5", "1e", 16]
+    with pytest.raises(yamlio.YamlError, match="over the limit"):
+        yamlio.load("a: 1\n" * 100, max_bytes=100)
+    with pytest.raises(yamlio.YamlError, match="mapping: nested deeper"):
+        yamlio.load_json('{"a":' * 100_000 + "1" + "}" * 100_000, "mapping")
+
+
+def test_upload_mapping_nested_100k_deep_is_422_naming_the_mapping(client: Any) -> None:
+    deep = '{"a":' * 100_000 + "1" + "}" * 100_000
+    r = client.post("/api/datasets", data={"name": "deep", "mapping": deep},
+                    files={"file": ("x.csv", b"t,y\n0,1\n1,2\n", "text/csv")})
+    assert r.status_code == 422, r.text
+    assert r.json()["detail"].startswith("mapping: nested deeper"), r.json()["detail"]
+    assert r.json()["errors"][0]["field"] == "mapping"

@@ -281,7 +281,7 @@ class Plan:
     options: dict[str, Any] = field(default_factory=dict)
 
 
-def plan(*, model: Any, params: dict[str, Any] | None = None, Ts: float | None = None,
+def plan(*, model: Any = None, params: dict[str, Any] | None = None, Ts: float | None = None,
          substeps: int | None = None, duration: float | None = None,
          x0: Any = None, inputs: dict[str, Any] | None = None,
          parameters: dict[str, Any] | None = None,
@@ -352,9 +352,20 @@ def plan(*, model: Any, params: dict[str, Any] | None = None, Ts: float | None =
     return Plan(m, n, xs, prof_in, prof_par, pn_std, mode, mn_std, input_seed, clip, options)
 
 
+def plan_options(options: dict[str, Any]) -> Plan:
+    """:func:`plan` of an options mapping; an unknown key is an error naming it."""
+    import inspect
+
+    known = [k for k in inspect.signature(plan).parameters]
+    for k in options:
+        if k not in known:
+            raise _err(str(k), f"unknown option of simulator 'model'; known: {sorted(known)}")
+    return plan(**options)
+
+
 def check_model_options(options: dict[str, Any]) -> None:
     """Raise ``ValueError`` naming the option if ``options`` cannot be simulated."""
-    plan(**options)
+    plan_options(options)
 
 
 # ---- simulation ----------------------------------------------------------------------------
@@ -446,7 +457,7 @@ def _check_truth(m: Any, X: np.ndarray, t: np.ndarray, clip: bool) -> None:
                    "or set clip: true to hold it at the bounds")
 
 
-def simulate_model(seed: int = 0, noise: float = 0.0, *, model: Any,
+def simulate_model(seed: int = 0, noise: float = 0.0, *, model: Any = None,
                    params: dict[str, Any] | None = None, Ts: float | None = None,
                    substeps: int | None = None, duration: float | None = None,
                    x0: Any = None, inputs: dict[str, Any] | None = None,

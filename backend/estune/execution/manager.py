@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import itertools
 import logging
+import re
 import threading
 import uuid
 from collections.abc import Callable
@@ -148,17 +149,23 @@ class JobManager:
     # ---- submission --------------------------------------------------------------------------
     def submit(self, source: dict[str, Any] | str, time_limit_s: float | None = None) -> str:
         """Validate and store a job; it runs in the background. Raises JobRejectedError."""
-        from estune.experiments.runner import expand, load_job
+        from pydantic import ValidationError
+
+        from estune.experiments.runner import _read_source, expand, load_job
+        from estune.experiments.spec import JobError, JobSpec, format_validation_error
 
         try:
-            job = load_job(source)
+            try:
+                job = JobSpec.model_validate(_read_source(source))
+            except ValidationError as exc:
+                raise JobError(format_validation_error(exc)) from None
+            # the server's limits, from counts, before any model, seed list or run is built
+            job = self._server_limits(job)
+            job = load_job(job)
         except ValueError as exc:
             raise JobRejectedError(str(exc)) from None
         self._check_limits(job)
         runs = expand(job) if job.kind == "estimation" else []
-        if len(runs) > self.settings.max_runs_per_job:
-            raise JobRejectedError(f"limits.max_runs: the job expands to {len(runs)} runs, "
-                                   f"over the server's limit of {self.settings.max_runs_per_job}")
         limit = min(time_limit_s or self.settings.job_time_limit_s,
                     self.settings.job_time_limit_s)
         job_id = uuid.uuid4().hex
@@ -186,12 +193,55 @@ class JobManager:
         self._wake.set()
         return job_id
 
-    def _check_limits(self, job: Any) -> None:
+    def _server_limits(self, job: Any) -> Any:
+        """Limits a job file cannot raise, checked from counts (nothing expanded): the
+        realisations, runs (noise x seeds x estimators), samples per run and, for tuning
+        jobs, trials (as POST /api/tuning) and a storage the server chooses. Returns the job
+        with its ``limits`` lowered to the server's (the workers enforce those)."""
         st = self.settings
-        n_mc = len(job.seed_list)
+        n_mc = job.n_seeds
         if n_mc > st.max_monte_carlo:
             raise JobRejectedError(f"realisations: {n_mc} Monte Carlo realisations, over the "
-                              f"server's limit of {st.max_monte_carlo}")
+                                   f"server's limit of {st.max_monte_carlo}")
+        fields = type(job.limits).model_fields
+        for key, cap in (("max_samples", st.max_job_samples), ("max_runs", st.max_runs_per_job)):
+            v = getattr(job.limits, key)
+            # a value the job asked for is refused; the schema's default (which a dumped spec
+            # carries) is lowered to the server's below
+            if v > cap and v != fields[key].default:
+                raise JobRejectedError(f"limits.{key}: {v} is over the server's limit of {cap}")
+        if job.kind == "estimation":
+            n_runs = len(job.noise) * n_mc * len(job.estimators)
+            if n_runs > st.max_runs_per_job:
+                raise JobRejectedError(f"limits.max_runs: the job expands to {n_runs} runs, "
+                                       f"over the server's limit of {st.max_runs_per_job}")
+        if job.kind == "tuning":
+            self._tuning_limits(job)
+        lowered = {"max_samples": min(job.limits.max_samples, st.max_job_samples),
+                   "max_runs": min(job.limits.max_runs, st.max_runs_per_job)}
+        return job.model_copy(update={"limits": job.limits.model_copy(update=lowered)})
+
+    def _tuning_limits(self, job: Any) -> None:
+        st = self.settings
+        tune = job.options.get("tune")
+        if isinstance(tune, dict) and "storage" in tune:
+            # the server opens the storage: a URL from a job would be any database or host
+            raise JobRejectedError("options.tune.storage: the server chooses where studies "
+                                   "are stored; a job may name its study "
+                                   "(options.tune.study_name), never a storage URL")
+        from estune.experiments.tuning_job import _options
+
+        opts, cfg = _options(job)  # JobError naming the field
+        if cfg.n_trials > st.max_runs_per_job:
+            raise JobRejectedError(f"options.tune.n_trials: {cfg.n_trials} trials, over the "
+                                   f"server's limit of {st.max_runs_per_job}")
+        if opts.eval_realisations > st.max_monte_carlo:
+            raise JobRejectedError(f"options.eval_realisations: {opts.eval_realisations} "
+                                   f"realisations, over the server's limit of "
+                                   f"{st.max_monte_carlo}")
+
+    def _check_limits(self, job: Any) -> None:
+        st = self.settings
         for i, e in enumerate(job.estimators):
             for key in ("N", "horizon", "window"):
                 v = e.config.get(key)
@@ -375,7 +425,7 @@ class JobManager:
         rid = f"{job_id}:{res.run_id}"
         record = res.record()
         ok = res.status == "ok"
-        error = None if ok else (res.reason or "failed")
+        error = None if ok else redact_urls(res.reason or "failed")
         trace_rel = None
         if ok and getattr(res, "t", None) is not None:
             try:
@@ -455,6 +505,7 @@ class JobManager:
                       finished_at=utcnow()))
 
     def _fail_runs(self, job_id: str, ids: list[str], why: str) -> None:
+        why = redact_urls(why)  # e.g. a storage driver's message: never a URL or password
         with self.db.session() as s:
             s.execute(update(Run).where(Run.id.in_(ids), Run.status.not_in(RUN_FINAL))
                       .values(status="failed", error=why, finished_at=utcnow()))
@@ -712,6 +763,14 @@ class JobManager:
 
     def _progress(self, job_id: str) -> None:
         self.publish(job_id, {"type": "progress", "progress": self.progress(job_id)})
+
+
+_URL = re.compile(r"\b[A-Za-z][A-Za-z0-9+.-]*://[^\s'\"<>]+")
+
+
+def redact_urls(text: str) -> str:
+    """``text`` with every URL (``scheme://...``, credentials included) replaced by <url>."""
+    return _URL.sub("<url>", text)
 
 
 def _rowcount(result: Any) -> int:

@@ -124,7 +124,13 @@ def validate_job(job: JobSpec) -> None:
             check_options(job.dataset.simulate, job.dataset.options)
         except ValueError as exc:
             raise JobError(f"dataset.{exc}") from None
-        n = expected_samples(job.dataset.simulate, job.dataset.options)
+        _check_time_options(job.dataset.options)
+        try:
+            n = expected_samples(job.dataset.simulate, job.dataset.options)
+        except OverflowError:  # duration / Ts beyond any integer
+            raise JobError(f"limits.max_samples: the simulated dataset has more samples than "
+                           f"{job.limits.max_samples}; shorten dataset.options.duration") \
+                from None
         if n is not None and job.dataset.slice is not None:
             n = len(range(n)[job.dataset.slice.start:job.dataset.slice.stop])
         if n is not None and n > job.limits.max_samples:
@@ -162,7 +168,7 @@ def validate_job(job: JobSpec) -> None:
         if var not in known:
             raise JobError(f"metrics.variables[{j}]: model {model.name!r} has no state, derived "
                            f"variable or output {var!r}; known: {sorted(known)}")
-    n_runs = len(job.noise) * len(job.seed_list) * len(job.estimators)
+    n_runs = len(job.noise) * job.n_seeds * len(job.estimators)  # counted, not expanded
     if n_runs > job.limits.max_runs:
         raise JobError(f"limits.max_runs: the job expands to {n_runs} runs, more than "
                        f"{job.limits.max_runs}; reduce noise levels, seeds or estimators")
@@ -174,6 +180,18 @@ def validate_job(job: JobSpec) -> None:
 
 
 _SIZES = {"P0": "nx", "Q": "nx", "R": "nz", "x0": "nx"}
+
+#: simulator options that set the time grid: finite and > 0, or the run fails later
+_TIME_OPTIONS = ("duration", "Ts", "dt")
+
+
+def _check_time_options(options: dict[str, Any]) -> None:
+    for key in _TIME_OPTIONS:
+        v = options.get(key)
+        if v is None or isinstance(v, bool) or not isinstance(v, int | float):
+            continue
+        if not (math.isfinite(v) and v > 0):
+            raise JobError(f"dataset.options.{key}: must be a finite number > 0, got {v}")
 
 
 def _check_sizes(cfg: dict[str, Any], nx: int, nz: int, where: str,

@@ -53,6 +53,16 @@ class DatasetSpec(_Strict):
     name: str | None = None
     slice: SliceSpec | None = None
 
+    @field_validator("name")
+    @classmethod
+    def _plain_name(cls, v: str | None) -> str | None:
+        from estune.data.registry import NAME_RE
+
+        if v is not None and not NAME_RE.match(v):
+            raise ValueError(f"name: {v!r} is not a dataset name (lower-case letters, digits, "
+                             "'.', '_' and '-', at most 64; never a path)")
+        return v
+
     @model_validator(mode="after")
     def _one_source(self) -> DatasetSpec:
         if (self.simulate is None) == (self.name is None):
@@ -217,6 +227,12 @@ class JobSpec(_Strict):
                     opts[key] = getattr(self.model, key)
 
     @property
+    def n_seeds(self) -> int:
+        """How many realisations, counted without building the seed list (limits are checked
+        on counts before anything is expanded)."""
+        return len(self.seeds) if self.seeds is not None else (self.realisations or 1)
+
+    @property
     def seed_list(self) -> list[int]:
         if self.seeds is not None:
             return list(self.seeds)
@@ -227,8 +243,8 @@ class JobSpec(_Strict):
         """The same job, reduced as its ``quick`` section says (for tests and smoke runs)."""
         data = self.model_dump()
         data["seeds"] = None
-        data["realisations"] = min(self.quick.realisations, len(self.seed_list))
-        data["base_seed"] = self.seed_list[0]
+        data["realisations"] = min(self.quick.realisations, self.n_seeds)
+        data["base_seed"] = self.seeds[0] if self.seeds is not None else self.base_seed
         if self.quick.noise is not None:
             data["noise"] = list(self.quick.noise)
         if self.quick.options and self.dataset.simulate is not None:

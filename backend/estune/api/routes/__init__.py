@@ -13,11 +13,12 @@ from . import (
     recordings,
     runs,
     scenes,
+    simulations,
     tuning,
     tunings,
 )
 
 ROUTERS = [models.router, estimators.router, datasets.router, runs.router, jobs.router,
            comparisons.router, tunings.router, recordings.router, live.router, examples.router,
-           scenes.router, tuning.router]
+           scenes.router, tuning.router, simulations.router]
 UPLOAD_ROUTERS = {id(datasets.router)}

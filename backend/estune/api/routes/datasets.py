@@ -3,7 +3,6 @@ registry's import and validation), delete."""
 
 from __future__ import annotations
 
-import json
 import re
 import tempfile
 from pathlib import Path as FsPath
@@ -97,10 +96,12 @@ def upload(file: Annotated[UploadFile, File(description="CSV, Parquet, MAT or a 
                          max_samples=svc.settings.max_dataset_samples)
     mapping_obj = None
     if mapping:
-        try:
-            mapping_obj = json.loads(mapping)
-        except json.JSONDecodeError as exc:
-            raise ApiError(422, f"mapping: not valid JSON ({exc.msg})", field="mapping") from None
+        from estune import yamlio
+
+        try:  # bounded depth: JSON nested 100k deep is a 422, not a RecursionError
+            mapping_obj = yamlio.load_json(mapping, "mapping")
+        except yamlio.YamlError as exc:
+            raise ApiError(422, str(exc), field="mapping") from None
         if not isinstance(mapping_obj, dict):
             raise ApiError(422, "mapping: must be a JSON object", field="mapping")
     ext = FsPath(file.filename or "").suffix
