@@ -1,6 +1,7 @@
 // Datasets: every bundled and imported dataset with its provenance and licence, a preview plot,
 // delete (imported ones), and an upload with a column-mapping step whose validation errors are
-// shown beside the offending column.
+// shown beside the offending column. Model first (optional): the roles are guessed from the
+// model's channel names and a parameters panel carries edited model parameters with the data.
 import { useMemo, useState } from "react";
 import { ApiError, api } from "../api/client";
 import type { DatasetDetail } from "../api/views";
@@ -15,13 +16,24 @@ import {
   type CsvPreview,
   type Role,
 } from "../datasets/csv";
+import {
+  editedParams,
+  guessRolesFromModel,
+  missingChannels,
+  modelKeys,
+  paramFields,
+  paramOfError,
+  type ParamField,
+} from "../datasets/modelMapping";
 import { fmt } from "../forms/logscale";
+import { listModels, type ModelDesc } from "../models/modelsApi";
+import "../models/models.css";
 import { TimeSeriesPlot } from "../plots/TimeSeriesPlot";
 import { useQueryState } from "../router";
 import { useAsync } from "../useAsync";
 
 const COLORS = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b"];
-const ROLES: Role[] = ["time", "input", "output", "truth", "ignore"];
+const ROLES: Role[] = ["time", "input", "output", "truth", "output+truth", "ignore"];
 
 function Preview({ detail }: { detail: DatasetDetail }) {
   const p = detail.preview;
@@ -122,13 +134,81 @@ function DatasetDetailPanel({ name, onDeleted }: { name: string; onDeleted: () =
       {ds.description ? <p>{ds.description}</p> : null}
       <h3>Provenance</h3>
       <Provenance value={ds.provenance} />
+      {ds.model_params && Object.keys(ds.model_params).length ? (
+        <>
+          <h3>Model parameters carried by this dataset</h3>
+          <dl className="provenance" data-testid="dataset-model-params">
+            {Object.entries(ds.model_params).map(([m, v]) => (
+              <div key={m}>
+                <dt>{m}</dt>
+                <dd><code>{JSON.stringify(v)}</code></dd>
+              </div>
+            ))}
+          </dl>
+        </>
+      ) : null}
       <h3>Preview</h3>
       <Preview detail={ds} />
     </section>
   );
 }
 
+/** The model's parameters as a form; changed fields are highlighted and only they are carried. */
+function ParamsPanel({ model, fields, edits, setEdits, errors }: { model: string; fields: ParamField[]; edits: Record<string, string>; setEdits: (e: Record<string, string>) => void; errors: Record<string, string> }) {
+  if (!fields.length) return <p className="muted small">{model} has no parameters.</p>;
+  return (
+    <div className="params-panel" data-testid="params-panel">
+      {fields.map((f) => {
+        const value = edits[f.name] ?? f.initial;
+        const changed = value.trim() !== f.initial.trim();
+        const id = `param-${f.name}`;
+        const set = (v: string) => setEdits({ ...edits, [f.name]: v });
+        return (
+          <div key={f.name} style={{ display: "contents" }}>
+            <label htmlFor={id} title={f.description}>
+              {f.name}
+              {f.description ? <div className="muted small" style={{ fontWeight: "normal", maxWidth: "14rem" }}>{f.description}</div> : null}
+            </label>
+            <div>
+              {f.kind === "choice" ? (
+                <select id={id} className={changed ? "changed" : undefined} value={value} onChange={(e) => set(e.target.value)}>
+                  {!f.choices?.includes(value) ? <option value={value}>{value || "—"}</option> : null}
+                  {f.choices?.map((c) => <option key={c} value={c}>{c}</option>)}
+                </select>
+              ) : f.kind === "boolean" ? (
+                <select id={id} className={changed ? "changed" : undefined} value={value} onChange={(e) => set(e.target.value)}>
+                  <option value="true">true</option>
+                  <option value="false">false</option>
+                </select>
+              ) : (
+                <input
+                  id={id}
+                  type="text"
+                  className={changed ? "changed" : undefined}
+                  value={value}
+                  placeholder={f.kind === "numbers" ? "comma list, e.g. 3.2, 0.8, -0.1" : undefined}
+                  onChange={(e) => set(e.target.value)}
+                />
+              )}
+              {errors[f.name] ? (
+                <div className="field-error" role="alert" data-testid={`param-error-${f.name}`}>
+                  {/* beside its field the message needs no "mapping.model_params.M.P:" prefix */}
+                  {errors[f.name].replace(/^mapping\.model_params\.[^:]*:\s*/, "")}
+                </div>
+              ) : null}
+            </div>
+          </div>
+        );
+      })}
+    </div>
+  );
+}
+
 function UploadPanel({ onImported }: { onImported: (name: string) => void }) {
+  const models = useAsync((signal) => listModels(signal), []);
+  const [modelName, setModelName] = useState("");
+  const [paramEdits, setParamEdits] = useState<Record<string, string>>({});
+  const [formKey, setFormKey] = useState(0);
   const [file, setFile] = useState<File | null>(null);
   const [preview, setPreview] = useState<CsvPreview | null>(null);
   const [cols, setCols] = useState<ColumnSetting[]>([]);
@@ -139,6 +219,24 @@ function UploadPanel({ onImported }: { onImported: (name: string) => void }) {
   const [parseError, setParseError] = useState<string | null>(null);
   const [busy, setBusy] = useState(false);
   const isCsv = Boolean(file && /\.(csv|tsv|txt)$/i.test(file.name));
+  const model: ModelDesc | undefined = models.data?.find((m) => m.name === modelName);
+  const fields = useMemo(() => (model ? paramFields(model) : []), [model]);
+  const params = useMemo(() => (model ? editedParams(fields, paramEdits, model.name) : { values: {}, errors: {} }), [model, fields, paramEdits]);
+
+  /** Roles and channel names of the columns: from the model's channel names when one is chosen. */
+  const settingsFor = (p: CsvPreview, m: ModelDesc | undefined): ColumnSetting[] => {
+    if (m) return guessRolesFromModel(p, m).map((g, j) => ({ column: p.columns[j], role: g.role, channel: g.channel, unit: g.unit }));
+    const roles = guessRoles(p);
+    return p.columns.map((c, j) => ({ column: c, role: roles[j], channel: c, unit: "" }));
+  };
+
+  const chooseModel = (name: string) => {
+    setModelName(name);
+    setParamEdits({});
+    setError(null);
+    const m = models.data?.find((x) => x.name === name);
+    if (preview) setCols(settingsFor(preview, m));
+  };
 
   const onFile = async (f: File | undefined) => {
     setError(null);
@@ -151,17 +249,19 @@ function UploadPanel({ onImported }: { onImported: (name: string) => void }) {
     if (!/\.(csv|tsv|txt)$/i.test(f.name)) return;
     try {
       const p = parseCsvPreview(await f.slice(0, 2 << 20).text(), 2000, f.name.toLowerCase().endsWith(".tsv") ? "\t" : ",");
-      const roles = guessRoles(p);
       setPreview(p);
-      setCols(p.columns.map((c, j) => ({ column: c, role: roles[j], channel: c, unit: "" })));
+      setCols(settingsFor(p, model));
     } catch (e) {
       setParseError(errorText(e));
     }
   };
 
   const serverError = error instanceof ApiError ? error : null;
-  const badColumn = serverError ? columnOfError(serverError.detail) : null;
-  const fileError = error && !badColumn ? errorText(error) : null;
+  const badParam = serverError && model ? paramOfError(serverError.detail, model.name) : null;
+  const badColumn = serverError && !badParam ? columnOfError(serverError.detail) : null;
+  const fileError = error && !badColumn && !badParam ? errorText(error) : null;
+  const paramErrors = badParam && serverError ? { ...params.errors, [badParam]: serverError.detail } : params.errors;
+  const missing = model && preview ? missingChannels(cols, model) : null;
 
   const plot = useMemo(() => {
     if (!preview) return null;
@@ -176,20 +276,37 @@ function UploadPanel({ onImported }: { onImported: (name: string) => void }) {
 
   const submit = async () => {
     if (!file) return;
+    const firstBad = Object.values(params.errors)[0];
+    if (firstBad) {
+      setError(new Error(firstBad));
+      return;
+    }
     setBusy(true);
     setError(null);
     try {
       const form = new FormData();
       form.append("file", file);
       form.append("name", name);
+      const keys = modelKeys(model?.name, params.values);
       if (isCsv && cols.length) {
-        form.append("mapping", JSON.stringify(buildMapping(cols, { nonfinite, timeScale: Number(timeScale) || 1 })));
+        form.append("mapping", JSON.stringify({ ...buildMapping(cols, { nonfinite, timeScale: Number(timeScale) || 1 }), ...keys }));
+      } else if (keys.model) {
+        // Parquet/MAT keep their own columns; the model checks them and its channel names are the roles
+        form.append("mapping", JSON.stringify(keys));
       }
       const out = await api.post("/api/datasets", { form });
       onImported(out.name);
+      // a fresh form for the next file
       setFile(null);
       setPreview(null);
       setCols([]);
+      setName("");
+      setModelName("");
+      setParamEdits({});
+      setNonfinite("reject");
+      setTimeScale("1");
+      setParseError(null);
+      setFormKey((k) => k + 1);
     } catch (e) {
       setError(e);
     } finally {
@@ -201,8 +318,26 @@ function UploadPanel({ onImported }: { onImported: (name: string) => void }) {
     <section className="panel" aria-label="Import a dataset">
       <h2>Import a dataset</h2>
       <div className="numfield">
+        <label htmlFor="ds-model">Model</label>
+        <select id="ds-model" value={modelName} onChange={(e) => chooseModel(e.target.value)} disabled={models.loading && !models.data}>
+          <option value="">none (roles guessed from the column names)</option>
+          {(models.data ?? []).map((m) => (
+            <option key={m.name} value={m.name}>
+              {m.name} — {m.title}
+            </option>
+          ))}
+        </select>
+      </div>
+      {models.error ? <div className="field-error" role="alert">Cannot list the models: {errorText(models.error)}</div> : null}
+      {model ? (
+        <p className="muted small">
+          Columns named like {model.name}'s channels get their roles: inputs {model.inputs.map((v) => v.name).join(", ") || "—"}; outputs{" "}
+          {model.outputs.map((v) => v.name).join(", ") || "—"}; truth of states {model.states.map((v) => v.name).join(", ")}. The import is checked against the model.
+        </p>
+      ) : null}
+      <div className="numfield">
         <label htmlFor="ds-file">File</label>
-        <input id="ds-file" type="file" accept=".csv,.tsv,.txt,.parquet,.mat" onChange={(e) => void onFile(e.target.files?.[0])} />
+        <input key={formKey} id="ds-file" type="file" accept=".csv,.tsv,.txt,.parquet,.mat" onChange={(e) => void onFile(e.target.files?.[0])} />
       </div>
       <div className="numfield">
         <label htmlFor="ds-name">Name</label>
@@ -262,9 +397,21 @@ function UploadPanel({ onImported }: { onImported: (name: string) => void }) {
               time column × <input type="text" className="num short" value={timeScale} onChange={(e) => setTimeScale(e.target.value)} aria-label="time scale to seconds" /> = seconds
             </label>
           </div>
+          {missing && (missing.inputs.length || missing.outputs.length) ? (
+            <div className="field-error" data-testid="missing-channels">
+              {model?.name} also needs {[...missing.inputs.map((n) => `input ${n}`), ...missing.outputs.map((n) => `output ${n}`)].join(", ")}: give a column that role and that channel name.
+            </div>
+          ) : null}
           {plot && plot.series.length ? (
             <TimeSeriesPlot title={`Preview of the first ${preview.rows.length} rows`} xLabel="time column (as in the file)" yLabel="value [file units]" series={plot.series} data={plot.data} height={180} testId="upload-preview" />
           ) : null}
+        </>
+      ) : null}
+      {model ? (
+        <>
+          <h3>Parameters of {model.name}</h3>
+          <p className="muted small">Values you change are stored with the dataset (<code>model_params</code>) and used whenever it is run with {model.name}.</p>
+          <ParamsPanel model={model.name} fields={fields} edits={paramEdits} setEdits={setParamEdits} errors={paramErrors} />
         </>
       ) : null}
       {fileError ? <div className="field-error" role="alert" data-testid="upload-error">{fileError}</div> : null}
