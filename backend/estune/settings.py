@@ -8,7 +8,7 @@ from __future__ import annotations
 import os
 from functools import cached_property
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from pydantic import Field, SecretStr, field_validator
 from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
@@ -36,6 +36,10 @@ class Settings(BaseSettings):
     dask_address: str | None = None
     #: bearer token required by write endpoints when set (and to bind a non-loopback host)
     api_token: SecretStr | None = None
+    #: what the token protects: ``writes`` (default on a loopback bind) or ``all`` (reads and
+    #: the job WebSocket too; ``estune serve`` defaults to it on any other bind). None = writes
+    #: here, chosen by the bind address in ``estune serve`` (docs/security.md)
+    auth: Literal["writes", "all"] | None = None
     #: comma-separated origins allowed by CORS; empty = closed
     cors_origins: Annotated[list[str], NoDecode] = Field(default_factory=list)
     frontend_dist: Path = Field(default_factory=_repo_frontend_dist)

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 import pytest
 from service_fixtures import *
-from service_fixtures import EKF_BATTERY, battery_dataset, make_settings
+from service_fixtures import EKF_BATTERY, make_settings
 
 #: generous bounds for one bomb (targets: 1 s, 50 MB)
 BOMB_SECONDS = 5.0
@@ -281,3 +281,121 @@ def test_the_error_handler_scrubs_any_absolute_path() -> None:
     # expressions, ratios and API paths are not file paths
     for keep in ("a/b/c and (x)/y/z", "GET /api/jobs/x", "ratio 1/2"):
         assert scrub_paths(keep) == keep
+
+
+# ---- cross-site writes ----------------------------------------------------------------------
+CSV = b"t,y\n0,1\n1,2\n2,3\n"
+
+
+def _csv_upload(client: Any, name: str, headers: dict[str, str] | None = None) -> Any:
+    return client.post("/api/datasets", files={"file": ("a.csv", CSV)}, headers=headers or {},
+                       data={"name": name, "mapping": MAPPING, "overwrite": "true"})
+
+
+def test_cross_site_writes_are_refused_on_the_tokenless_server(client: Any) -> None:
+    """A multipart POST from a foreign page got 201 (defect 6): refused before the body is
+    read, nothing stored; same-origin pages and clients without Origin keep working."""
+    foreign = [{"Origin": "http://evil.example"}, {"Origin": "null"},
+               {"Origin": "http://127.0.0.1:9999"},  # another port is another origin
+               {"Sec-Fetch-Site": "cross-site"}]
+    for h in foreign:
+        r = _csv_upload(client, "csrf", h)
+        assert r.status_code == 403, (h, r.text)
+        assert r.json()["errors"][0]["field"] == "origin"
+        r = client.delete("/api/datasets/battery-soc-sim", headers=h)
+        assert r.status_code == 403, (h, r.text)
+        r = client.post("/api/jobs", json={"yaml": "job: x"}, headers=h)
+        assert r.status_code == 403, (h, r.text)
+    assert "csrf" not in _stored(client)
+    host = "testserver"
+    for h in [{}, {"Origin": f"http://{host}", "Sec-Fetch-Site": "same-origin"},
+              {"Sec-Fetch-Site": "none"}]:
+        assert _csv_upload(client, "ok", h).status_code == 201, h
+    # reads from anywhere are untouched (CORS decides what a page may read)
+    assert client.get("/api/datasets", headers={"Origin": "http://evil.example"}) \
+        .status_code == 200
+
+
+def test_configured_cors_origins_may_write(tmp_path: Path) -> None:
+    from estune.api.app import create_app
+    from fastapi.testclient import TestClient
+
+    s = make_settings(tmp_path, cors_origins=["http://localhost:5173"])
+    with TestClient(create_app(s, start_jobs=False)) as c:
+        assert _csv_upload(c, "ok", {"Origin": "http://localhost:5173",
+                                     "Sec-Fetch-Site": "same-site"}).status_code == 201
+        assert _csv_upload(c, "no", {"Origin": "http://localhost:5174"}).status_code == 403
+
+
+# ---- ESTUNE_AUTH ----------------------------------------------------------------------------
+def _app(tmp_path: Path, **over: Any) -> Any:
+    from estune.api.app import create_app
+    from fastapi.testclient import TestClient
+
+    return TestClient(create_app(make_settings(tmp_path, **over), start_jobs=False))
+
+
+def test_auth_writes_keeps_reads_open(tmp_path: Path) -> None:
+    with _app(tmp_path, api_token="s3cret", auth="writes") as c:
+        assert c.get("/api/datasets").status_code == 200
+        assert _csv_upload(c, "w").status_code == 401
+        assert _csv_upload(c, "w", {"Authorization": "Bearer s3cret"}).status_code == 201
+
+
+def test_auth_all_protects_reads_and_the_websocket(tmp_path: Path) -> None:
+    from starlette.websockets import WebSocketDisconnect
+
+    with _app(tmp_path, api_token="s3cret", auth="all") as c:
+        for path in ("/api/datasets", "/api/models", "/api/jobs", "/api/datasets/battery-soc-sim"):
+            r = c.get(path)
+            assert r.status_code == 401, (path, r.text)
+            assert r.json()["errors"][0]["field"] == "authorization"
+            assert c.get(path, headers={"Authorization": "Bearer wrong"}).status_code == 401
+            assert c.get(path, headers={"Authorization": "Bearer s3cret"}).status_code == 200
+        # the dashboard's cookie works for reads (images, downloads, the WebSocket) ...
+        c.cookies.set("estune_token", "s3cret")
+        assert c.get("/api/datasets").status_code == 200
+        # ... never for writes, which need the header
+        assert _csv_upload(c, "w").status_code == 401
+        c.cookies.clear()
+        assert c.get("/api/health").status_code == 200  # probes stay open
+        with pytest.raises(WebSocketDisconnect) as e, \
+                c.websocket_connect("/api/jobs/nope/events") as ws:
+            ws.receive_text()
+        assert e.value.code == 4401
+        with c.websocket_connect("/api/jobs/nope/events",
+                                 headers={"Authorization": "Bearer s3cret"}) as ws:
+            msg = json.loads(ws.receive_text())
+            assert msg["type"] == "error"  # through the guard: the job does not exist
+        c.cookies.set("estune_token", "s3cret")
+        with c.websocket_connect("/api/jobs/nope/events") as ws:
+            assert json.loads(ws.receive_text())["type"] == "error"
+
+
+def test_auth_all_without_a_token_is_refused(tmp_path: Path) -> None:
+    from estune.api.app import create_app
+
+    with pytest.raises(ValueError, match="ESTUNE_API_TOKEN"):
+        create_app(make_settings(tmp_path, auth="all"))
+
+
+def test_serve_defaults_to_auth_all_off_loopback(monkeypatch: pytest.MonkeyPatch,
+                                                 tmp_path: Path) -> None:
+    import uvicorn
+    from estune.api import cli
+    from typer.testing import CliRunner
+
+    seen: dict[str, Any] = {}
+    monkeypatch.setattr(uvicorn, "run", lambda app, **kw: seen.update(app=app, **kw))
+    monkeypatch.setenv("ESTUNE_DATA_DIR", str(tmp_path / "d"))
+    monkeypatch.setenv("ESTUNE_API_TOKEN", "s3cret")
+    monkeypatch.delenv("ESTUNE_AUTH", raising=False)
+    out = CliRunner().invoke(cli.app, ["serve", "--host", "0.0.0.0"])
+    assert out.exit_code == 0, out.output
+    assert "token protects: all" in out.output
+    out = CliRunner().invoke(cli.app, ["serve", "--host", "127.0.0.1"])
+    assert "token protects: writes" in out.output
+    monkeypatch.setenv("ESTUNE_AUTH", "all")
+    monkeypatch.delenv("ESTUNE_API_TOKEN")
+    out = CliRunner().invoke(cli.app, ["serve", "--host", "127.0.0.1"])
+    assert out.exit_code == 2 and "ESTUNE_AUTH=all needs ESTUNE_API_TOKEN" in out.output

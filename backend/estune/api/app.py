@@ -104,6 +104,9 @@ def create_app(settings: Settings | None = None, *, start_jobs: bool = True) -> 
                   default_response_class=SafeJSONResponse,
                   max_body_size=settings.max_job_bytes)
     errors.install(app)
+    from . import security
+
+    security.install(app, settings)  # cross-site writes; reads too with ESTUNE_AUTH=all
     if settings.allowed_hosts:
         app.add_middleware(_AllowedHosts, hosts=settings.allowed_hosts)
     if settings.cors_origins:

@@ -43,6 +43,11 @@ def serve(host: str = typer.Option("127.0.0.1", help="interface to bind (loopbac
         typer.echo(f"error: --host {host} is not a loopback address; set ESTUNE_API_TOKEN "
                    "so that write endpoints need a bearer token", err=True)
         raise typer.Exit(2)
+    if settings.auth is None:  # a server on a network protects its reads too
+        settings.auth = "writes" if is_loopback(host) else "all"
+    if settings.auth == "all" and settings.token() is None:
+        typer.echo("error: ESTUNE_AUTH=all needs ESTUNE_API_TOKEN", err=True)
+        raise typer.Exit(2)
     if is_loopback(host) and not settings.allowed_hosts:
         # a page on another site must not reach us through a rebound DNS name
         settings.allowed_hosts = ["127.0.0.1", "localhost", "::1", "[::1]"]
@@ -51,7 +56,8 @@ def serve(host: str = typer.Option("127.0.0.1", help="interface to bind (loopbac
     from .app import create_app
 
     executor = f"dask {settings.dask_address}" if settings.dask_address else "local"
-    typer.echo(f"estune: http://{host}:{port}  (data: {settings.data_dir}, executor: {executor})")
+    typer.echo(f"estune: http://{host}:{port}  (data: {settings.data_dir}, executor: {executor}, "
+               f"token protects: {settings.auth if settings.token() else 'nothing'})")
     uvicorn.run(create_app(settings), host=host, port=port, log_level=log_level,
                 ws="websockets-sansio")
 

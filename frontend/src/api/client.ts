@@ -101,7 +101,20 @@ export function getToken(): string | null {
 export function setToken(token: string | null): void {
   if (token) globalThis.localStorage?.setItem(TOKEN_KEY, token);
   else globalThis.localStorage?.removeItem(TOKEN_KEY);
+  tokenCookie(token);
 }
+
+/** With ESTUNE_AUTH=all reads need the token too; images, downloads and the job WebSocket
+ * cannot send a header, so the token also travels as a same-site-only cookie (the server
+ * accepts it for reads only; writes need the Authorization header). */
+function tokenCookie(token: string | null): void {
+  if (typeof document === "undefined") return;
+  const secure = globalThis.location?.protocol === "https:" ? "; Secure" : "";
+  document.cookie = token
+    ? `estune_token=${encodeURIComponent(token)}; path=/; SameSite=Strict${secure}`
+    : "estune_token=; path=/; max-age=0; SameSite=Strict";
+}
+tokenCookie(getToken());
 
 /** Fill `{param}` placeholders (encoded) and append the query string. */
 export function buildUrl(path: string, params?: Record<string, unknown>, query?: Record<string, unknown>): string {
@@ -154,7 +167,7 @@ export async function call<M extends Method, P extends PathsWith<M>>(
   );
   const headers: Record<string, string> = { Accept: "application/json" };
   const token = getToken();
-  if (token && method !== "get") headers.Authorization = `Bearer ${token}`;
+  if (token) headers.Authorization = `Bearer ${token}`; // reads too (ESTUNE_AUTH=all)
   let body: BodyInit | undefined;
   if (opts.form) body = opts.form;
   else if (opts.text) {
