@@ -1,5 +1,6 @@
 // A job's summary rows (results.json "summary") with the published value beside ours.
 import { useState } from "react";
+import { METRIC_DEFINITIONS, metricLabel } from "../compare/metricNames";
 import { fmt } from "../forms/logscale";
 
 export interface SummaryRow {
@@ -44,7 +45,7 @@ export function ReportTable({ rows: all }: { rows: SummaryRow[] }) {
           metric{" "}
           <select value={metric} onChange={(e) => setMetric(e.target.value)}>
             <option value="">all</option>
-            {metrics.map((m) => <option key={m} value={m}>{m}</option>)}
+            {metrics.map((m) => <option key={m} value={m}>{metricLabel(m)}</option>)}
           </select>
         </label>
         <label className="check">
@@ -52,6 +53,7 @@ export function ReportTable({ rows: all }: { rows: SummaryRow[] }) {
         </label>
         <span className="muted small">{rows.length} of {all.length} rows</span>
       </div>
+      <p className="muted small">{METRIC_DEFINITIONS} Published values are the thesis's definitions.</p>
       <table className="data" data-testid="job-report">
         <thead>
           <tr>
@@ -73,7 +75,7 @@ export function ReportTable({ rows: all }: { rows: SummaryRow[] }) {
               <tr key={i}>
                 <td>{r.label || r.estimator}</td>
                 <td>{r.variable}</td>
-                <td>{r.metric}</td>
+                <td title={r.metric}>{metricLabel(r.metric)}</td>
                 <td>{fmt(r.noise)}</td>
                 <td>
                   {fmt(r.mean, 4)}

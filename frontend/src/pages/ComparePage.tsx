@@ -10,6 +10,7 @@ import { DataTable } from "../components/DataTable";
 import { Empty, ErrorBox, Loading } from "../components/status";
 import { SORTABLE, applyView, joinRows, toCsv, type ComparisonRow, type StoredRunLite, type View } from "../compare/table";
 import { Scatter, download, svgToPng, type Point } from "../compare/Scatter";
+import { METRIC_DEFINITIONS, metricLabel as labelOf } from "../compare/metricNames";
 import { fmt } from "../forms/logscale";
 import { toDb } from "../plots/downsample";
 import { TimeSeriesPlot } from "../plots/TimeSeriesPlot";
@@ -92,7 +93,7 @@ export default function ComparePage() {
 
   const comparisons = useAsync(
     (signal) =>
-      api.get("/api/comparisons", { query: { metrics: ["rmse", "armse", "r2"], best_by: view.metric === "r2" ? "armse" : view.metric }, signal }) as unknown as Promise<{ rows: ComparisonRow[]; best: ComparisonRow[]; runs: number }>,
+      api.get("/api/comparisons", { query: { metrics: ["rmse", "armse", "rmse_thesis", "armse_thesis", "r2"], best_by: view.metric === "r2" ? "armse" : view.metric }, signal }) as unknown as Promise<{ rows: ComparisonRow[]; best: ComparisonRow[]; runs: number }>,
     [view.metric],
   );
   const runs = useAsync((signal) => api.get("/api/runs", { query: { limit: 1000, status: "succeeded" }, signal }) as unknown as Promise<StoredRunLite[]>, []);
@@ -170,7 +171,7 @@ export default function ComparePage() {
       </div>
     );
   }
-  const metricLabel = view.metric ? view.metric.toUpperCase() : "value";
+  const metricLabel = view.metric ? labelOf(view.metric) : "value";
   return (
     <div className="compare">
       <section className="panel" aria-label="Filters">
@@ -180,7 +181,7 @@ export default function ComparePage() {
               {k}{" "}
               <select value={view[k]} onChange={(e) => setQ({ [k]: e.target.value || null, sel: null })}>
                 {k !== "metric" ? <option value="">all</option> : null}
-                {options(k).map((o) => <option key={o} value={o}>{o}</option>)}
+                {options(k).map((o) => <option key={o} value={o}>{k === "metric" ? labelOf(o) : o}</option>)}
               </select>
             </label>
           ))}
@@ -188,6 +189,7 @@ export default function ComparePage() {
             tuning contains <input type="text" value={view.text} onChange={(e) => setQ({ q: e.target.value || null })} />
           </label>
           <span className="muted small">{shown.length} of {all.length} rows · {comparisons.data?.runs ?? 0} runs</span>
+          <span className="muted small">{METRIC_DEFINITIONS} Runs stored before these names have no ARMSE (last S+1).</span>
           <button type="button" className="secondary" onClick={() => download("estune-comparison.csv", URL.createObjectURL(new Blob([toCsv(shown)], { type: "text/csv" })))}>
             Export CSV
           </button>

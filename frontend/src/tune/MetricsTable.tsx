@@ -1,4 +1,5 @@
 // Metrics of every estimator side by side, each with its change against the previous setting.
+import { METRIC_DEFINITIONS } from "../compare/metricNames";
 import { fmt } from "../forms/logscale";
 import type { Column, RunState } from "./EstimatorCard";
 import { change, fmtChange, metricRows } from "./metrics";
@@ -52,6 +53,7 @@ export function MetricsTable({ columns, runs, views, units }: {
           ))}
         </tbody>
       </table>
+      <p className="muted small">{METRIC_DEFINITIONS}</p>
     </section>
   );
 }

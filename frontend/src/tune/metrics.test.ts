@@ -20,13 +20,25 @@ describe("metric changes", () => {
     expect(fmtChange({ relative: null, better: null })).toBe("");
   });
 
-  it("lists RMSE, ARMSE, R² and residual rows with units", () => {
-    const rows = metricRows(
-      { rmse: { SOC: 1e-3 }, armse: { SOC: 1e-4 }, r2: { SOC: 0.9 }, residual_rmse: { U_t: 1e-3 }, time_per_sample_s: 1e-6, setup_s: 0, failed_samples: 0 },
-      { SOC: "", U_t: "V" },
-    );
-    expect(rows.map((r) => r.label)).toEqual(["RMSE SOC", "ARMSE SOC", "R² SOC", "residual RMSE U_t", "time per sample", "flagged samples"]);
+  it("lists RMSE, ARMSE, the thesis's metrics, R² and residual rows with units", () => {
+    const m = {
+      rmse: { SOC: 1e-3 }, armse: { SOC: 1e-4 }, rmse_thesis: { SOC: 8e-4 }, armse_thesis: { SOC: 9e-5 },
+      r2: { SOC: 0.9 }, residual_rmse: { U_t: 1e-3 }, time_per_sample_s: 1e-6, setup_s: 0, failed_samples: 0,
+    };
+    const rows = metricRows(m, { SOC: "", U_t: "V" });
+    expect(rows.map((r) => r.label)).toEqual([
+      "RMSE SOC", "ARMSE (last S+1) SOC", "thesis mean RMSE(t) SOC", "thesis ARMSE SOC",
+      "R² SOC", "residual RMSE U_t", "time per sample", "flagged samples",
+    ]);
+    // each row reads its own key
+    expect(rows.find((r) => r.key === "rmse_thesis:SOC")?.get(m)).toBe(8e-4);
+    expect(rows.find((r) => r.key === "armse:SOC")?.get(m)).toBe(1e-4);
     expect(rows.find((r) => r.key === "res:U_t")?.unit).toBe("V");
     expect(rows.find((r) => r.key === "r2:SOC")?.lowerIsBetter).toBe(false);
+  });
+
+  it("shows a result from before schema 2 without the thesis rows", () => {
+    const rows = metricRows({ rmse: { SOC: 1e-3 }, armse: { SOC: 1e-4 }, r2: {}, residual_rmse: {}, time_per_sample_s: null, setup_s: null, failed_samples: 0 }, {});
+    expect(rows.map((r) => r.key)).toEqual(["rmse:SOC", "armse:SOC", "tps", "failed"]);
   });
 });

@@ -1,6 +1,16 @@
 // The metrics table: one column per estimator, one row per metric and variable, each cell with
 // its change against that estimator's previous setting.
 import type { RunMetrics } from "../api/views";
+import { metricLabel } from "../compare/metricNames";
+
+/** Quick-run metrics with the thesis's definitions beside the conventional ones (schema 2). */
+export type Metrics = RunMetrics & {
+  rmse_thesis?: Record<string, number | null>;
+  armse_thesis?: Record<string, number | null>;
+};
+
+/** Per-variable error metrics in table order: conventional first, then the thesis's. */
+const ERROR_KEYS = ["rmse", "armse", "rmse_thesis", "armse_thesis"] as const;
 
 export interface MetricRow {
   key: string;
@@ -8,17 +18,16 @@ export interface MetricRow {
   unit: string;
   /** true when a smaller value is better */
   lowerIsBetter: boolean;
-  get: (m: RunMetrics) => number | null | undefined;
+  get: (m: Metrics) => number | null | undefined;
 }
 
-export function metricRows(m: RunMetrics | undefined, units: Record<string, string>): MetricRow[] {
+export function metricRows(m: Metrics | undefined, units: Record<string, string>): MetricRow[] {
   if (!m) return [];
   const rows: MetricRow[] = [];
-  for (const v of Object.keys(m.rmse ?? {})) {
-    rows.push({ key: `rmse:${v}`, label: `RMSE ${v}`, unit: units[v] ?? "", lowerIsBetter: true, get: (x) => x.rmse?.[v] });
-  }
-  for (const v of Object.keys(m.armse ?? {})) {
-    rows.push({ key: `armse:${v}`, label: `ARMSE ${v}`, unit: units[v] ?? "", lowerIsBetter: true, get: (x) => x.armse?.[v] });
+  for (const k of ERROR_KEYS) {
+    for (const v of Object.keys(m[k] ?? {})) {
+      rows.push({ key: `${k}:${v}`, label: `${metricLabel(k)} ${v}`, unit: units[v] ?? "", lowerIsBetter: true, get: (x) => x[k]?.[v] });
+    }
   }
   for (const v of Object.keys(m.r2 ?? {})) {
     rows.push({ key: `r2:${v}`, label: `R² ${v}`, unit: "", lowerIsBetter: false, get: (x) => x.r2?.[v] });
