@@ -12,7 +12,13 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from service_fixtures import EKF_BATTERY, battery_dataset, make_settings, wait_final
+from service_fixtures import (
+    EKF_BATTERY,
+    REPO_ROOT,
+    battery_dataset,
+    make_settings,
+    wait_final,
+)
 
 jsonschema = pytest.importorskip("jsonschema")
 
@@ -188,6 +194,13 @@ def test_real_answers_validate_against_their_declared_schemas(tmp_path: Path,
         check(c.get("/api/tuning"))
         for cfg in (EKF_BATTERY, {"estimator": "mhe", "solver": "ipopt"}):
             check(c.post("/api/exports/check", json={"config": cfg}))
+        spring = (REPO_ROOT / "docs" / "examples" / "models" / "mass_spring.yaml").read_text()
+        check(c.post("/api/models/validate", json={"text": spring}))
+        check(c.post("/api/models/validate", json={"text": spring.replace("c*v", "c*w")}))
+        check(c.post("/api/models", json={"text": spring}))
+        check(c.get("/api/models/mass_spring"))
+        assert check(c.post("/api/models", json={"text": spring.replace("c*v", "c.v")})
+                     ).status_code == 422
 
         job = wait_final(c, job_id)
         assert job["status"] == "succeeded", job
