@@ -3,7 +3,8 @@
 Predict ``x⁻ = F(x̂, u_prev)``, ``P⁻ = A P Aᵀ + Q`` with ``A = ∂F/∂x``; clip x⁻ to the state
 bounds; update with
 ``H = ∂h/∂x`` at x⁻: ``S = H P⁻ Hᵀ + R``, ``K = P⁻ Hᵀ S⁻¹`` (through the Cholesky factor of S),
-``x̂ = x⁻ + K ν`` clipped again, and the Joseph form ``(I − KH) P⁻ (I − KH)ᵀ + K R Kᵀ`` (default)
+``x̂ = x⁻ + K ν`` clipped again (bounds clip estimates only, never inside h: see ``ukf``),
+and the Joseph form ``(I − KH) P⁻ (I − KH)ᵀ + K R Kᵀ`` (default)
 or the simple form ``P⁻ − K S Kᵀ``, symmetrised. The thesis (eq. 4-11) writes H at the previous
 estimate; like every standard EKF (and filterpy) we linearise h at the prediction.
 

@@ -13,6 +13,12 @@ through **h** (the thesis's step 6 writes f: erratum), ``S = P_z + R``, ``K = P_
 ``x̂ = x̄ + K ν`` clipped, ``P = P̄ − K S Kᵀ`` symmetrised. The Joseph form needs a measurement
 Jacobian the UKF does not have, so ``covariance_update`` only accepts "symmetrised" here.
 A covariance whose Cholesky factorisation fails is repaired to its floored diagonal (NOT_PD).
+State bounds act as in the EKF: they clip the estimate after predict and after update, never
+the points fed to h. The EKF linearises h at the clipped prediction, i.e. uses h's extension
+beyond the bounds; the UKF likewise passes sigma points that lie outside the bounds through h
+unclipped (clipping them would bias z̄ and P_xz: on a linear model the UKF would no longer be
+the Kalman filter, ``tests/backend/test_bounds_in_h.py``). Models must therefore define h a
+little outside their bounds (the battery OCV extends smoothly beyond SOC [0, 1]).
 α, β, κ are inputs of the compiled step: changing them does not recompile (except switching
 Julier's κ between 0 and non-zero, which adds or removes the centre point).
 """
