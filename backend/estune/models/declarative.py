@@ -135,7 +135,7 @@ def _load(text: str) -> tuple[Any, dict[Path_, int]]:
     try:
         depth = 0
         for ev in yaml.parse(text, Loader=yaml.SafeLoader):
-            line = ev.start_mark.line + 1
+            line = ev.start_mark.line + 1 if ev.start_mark else None
             if isinstance(ev, yaml.AliasEvent):
                 raise ModelFileError(line, "", "YAML aliases (*name) are not allowed")
             if getattr(ev, "anchor", None):

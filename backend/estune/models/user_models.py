@@ -137,7 +137,8 @@ def _parse(path: str, stamp: tuple[int, int]) -> tuple[type[DeclaredModel] | Non
         if cls is None:
             err = str(errs[0])
         elif f"{cls.name}.yaml" != Path(path).name:
-            cls, err = None, f"declares name {cls.name!r}, the file must be {cls.name}.yaml"
+            err = f"declares name {cls.name!r}, the file must be {cls.name}.yaml"
+            cls = None
     except (OSError, UnicodeDecodeError) as exc:
         err = f"cannot read it: {exc}"
     _PARSED[path] = (stamp, cls, err)
