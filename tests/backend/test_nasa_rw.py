@@ -74,6 +74,8 @@ def test_thesis_extracts_are_reproducible(rw26):
     nn = nasa_rw.extract(rw26, {"preset": "nnmhe-32667"}, name="rw26-nn")
     assert nn.T == 32667
     assert nn.meta["model_params"]["battery"]["ocv_coeffs"] == a.meta["ocv"]["coeffs"]
+    # the fit is in s = 2 SOC - 1, and the extract says so
+    assert nn.meta["model_params"]["battery"]["ocv_basis"] == "centered"
 
 
 def test_extract_conserves_charge(rw26):
