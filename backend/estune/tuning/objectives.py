@@ -106,7 +106,7 @@ def _truth(problem: Problem, ds: Any, var: str) -> np.ndarray:
     try:
         return truth_series(problem.model, ds, var)
     except MissingTruthError as exc:
-        raise ValueError(f"objective.kind: 'armse' needs ground truth ({exc}); use "
+        raise ValueError(f"objective.kind: 'armse' needs datasets with ground truth ({exc}); use "
                          "residual_rmse, nis or whiteness on real data") from None
 
 
