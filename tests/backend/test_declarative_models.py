@@ -222,3 +222,11 @@ def test_declared_models_pickle_by_their_text() -> None:
     assert (m2.name, m2.p.c, m2.Ts) == ("mass_spring", 0.7, 0.02)
     np.testing.assert_array_equal(np.asarray(m2.F([0.1, 0.0, 90.0], [1.0])),
                                   np.asarray(m.F([0.1, 0.0, 90.0], [1.0])))
+
+
+def test_the_branch_not_taken_does_not_leak_into_value_or_derivative() -> None:
+    x = ca.SX.sym("x")
+    e = parse("if_else(x > 0, sqrt(x), 0)", {"x": x})
+    f = ca.Function("f", [x], [e, ca.jacobian(e, x)])
+    assert [float(v) for v in f(-1.0)] == [0.0, 0.0]
+    assert [float(v) for v in f(4.0)] == [2.0, 0.25]
