@@ -405,11 +405,36 @@ export interface paths {
         };
         /**
          * List Models
-         * @description Every registered model (those whose module imports).
+         * @description Every registered model: built-in, plugin and user.
          */
         get: operations["list_models_api_models_get"];
         put?: never;
-        post?: never;
+        /**
+         * Add Model
+         * @description Store a model file as a user model (409: the name is a built-in or plugin model's, or a
+         *     user model's without ``overwrite``).
+         */
+        post: operations["add_model_api_models_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/models/validate": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Validate Model
+         * @description Check a model file; nothing is stored.
+         */
+        post: operations["validate_model_api_models_validate_post"];
         delete?: never;
         options?: never;
         head?: never;
@@ -427,7 +452,11 @@ export interface paths {
         get: operations["get_model_info_api_models__name__get"];
         put?: never;
         post?: never;
-        delete?: never;
+        /**
+         * Delete Model
+         * @description Remove a user model (409 for a built-in or plugin model).
+         */
+        delete: operations["delete_model_api_models__name__delete"];
         options?: never;
         head?: never;
         patch?: never;
@@ -573,6 +602,26 @@ export interface paths {
          * @description Stop a scene server and free its port.
          */
         delete: operations["stop_api_scenes__scene_id__delete"];
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/simulations": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Simulate
+         * @description Simulate ``spec`` with ``seed`` and ``noise``; the dataset detail with a preview.
+         */
+        post: operations["simulate_api_simulations_post"];
+        delete?: never;
         options?: never;
         head?: never;
         patch?: never;
@@ -1201,6 +1250,12 @@ export interface components {
                 [key: string]: unknown;
             }[];
             /**
+             * Schema Version
+             * @description metric names of results schema 2 (rmse/armse conventional, rmse_thesis/armse_thesis the thesis's); older stored runs are read under them
+             * @default 2
+             */
+            schema_version?: number;
+            /**
              * Spec
              * @description the validated job file
              */
@@ -1275,6 +1330,37 @@ export interface components {
              */
             ts: string;
         };
+        /** ModelFileIn */
+        ModelFileIn: {
+            /**
+             * Overwrite
+             * @default false
+             */
+            overwrite?: boolean;
+            /**
+             * Text
+             * @description the model file (YAML or JSON)
+             */
+            text: string;
+        };
+        /**
+         * ModelFileProblem
+         * @description One problem of a model file.
+         */
+        ModelFileProblem: {
+            /**
+             * Field
+             * @description dotted path such as 'rhs.v' or 'states.2.lower'
+             */
+            field: string;
+            /**
+             * Line
+             * @description 1-based line of the file; null when unknown
+             */
+            line: number | null;
+            /** Message */
+            message: string;
+        };
         /** ModelInfo */
         ModelInfo: {
             /** Ts */
@@ -1305,10 +1391,21 @@ export interface components {
             params_schema: {
                 [key: string]: unknown;
             };
+            /**
+             * Source
+             * @description built into estune, a Python plugin, or a user model file
+             * @enum {string}
+             */
+            source: "builtin" | "plugin" | "user";
             /** States */
             states: components["schemas"]["VarInfo"][];
             /** Substeps */
             substeps: number;
+            /**
+             * Text
+             * @description the declaration (user models only)
+             */
+            text?: string | null;
             /** Title */
             title: string;
         };
@@ -1325,8 +1422,34 @@ export interface components {
             /** Substeps */
             substeps?: number | null;
         };
+        /** ModelTextIn */
+        ModelTextIn: {
+            /**
+             * Text
+             * @description the model file (YAML or JSON)
+             */
+            text: string;
+        };
+        /**
+         * ModelValidation
+         * @description POST /api/models/validate: the file's problems, or the model it declares.
+         */
+        ModelValidation: {
+            /** Errors */
+            errors: components["schemas"]["ModelFileProblem"][];
+            /** @description the declared model (null when not ok) */
+            model: components["schemas"]["ModelInfo"] | null;
+            /** Ok */
+            ok: boolean;
+        };
         /** ObjectiveSpec */
         ObjectiveSpec: {
+            /**
+             * Armse Definition
+             * @default conventional
+             * @enum {string}
+             */
+            armse_definition?: "conventional" | "thesis";
             /**
              * Armse Last
              * @default 100
@@ -1393,8 +1516,18 @@ export interface components {
         };
         /** QuickRunMetrics */
         QuickRunMetrics: {
-            /** Armse */
+            /**
+             * Armse
+             * @description sqrt(mean e²) over the last armse_last + 1 samples
+             */
             armse: {
+                [key: string]: number | null;
+            };
+            /**
+             * Armse Thesis
+             * @description the thesis's ARMSE: mean RMSE(t) over the last armse_last + 1 samples
+             */
+            armse_thesis?: {
                 [key: string]: number | null;
             };
             /** Failed Samples */
@@ -1412,9 +1545,16 @@ export interface components {
             };
             /**
              * Rmse
-             * @description per state with truth
+             * @description per state with truth: sqrt(mean e²)
              */
             rmse: {
+                [key: string]: number | null;
+            };
+            /**
+             * Rmse Thesis
+             * @description the thesis's time mean of RMSE(t) (mean |e|)
+             */
+            rmse_thesis?: {
                 [key: string]: number | null;
             };
             /** Setup S */
@@ -1534,6 +1674,11 @@ export interface components {
                 [key: string]: number;
             };
             traces: components["schemas"]["Traces"];
+            /**
+             * Warnings
+             * @description doubtful model settings that still ran, one line each (a battery OCV that is not monotonic on [0, 1])
+             */
+            warnings?: string[];
         };
         /** SceneOut */
         SceneOut: {
@@ -1555,6 +1700,125 @@ export interface components {
             dataset?: string | null;
             /** Run Id */
             run_id?: string | null;
+        };
+        /** SimulationIn */
+        SimulationIn: {
+            /**
+             * Model Text
+             * @description a model declaration to simulate unsaved
+             */
+            model_text?: string | null;
+            /**
+             * Noise
+             * @description measurement noise as a fraction of each channel's rms
+             * @default 0
+             */
+            noise?: number;
+            /**
+             * Overwrite
+             * @default false
+             */
+            overwrite?: boolean;
+            /**
+             * Save As
+             * @description store the result as this dataset
+             */
+            save_as?: string | null;
+            /**
+             * Seed
+             * @description measurement and process noise seed
+             * @default 0
+             */
+            seed?: number;
+            /**
+             * Spec
+             * @description model: NAME plus the generic simulator's options (duration, Ts, x0, inputs, parameters, ...)
+             */
+            spec: {
+                [key: string]: unknown;
+            };
+            /**
+             * Width
+             * @description preview points
+             * @default 1000
+             */
+            width?: number;
+        };
+        /**
+         * SimulationOut
+         * @description A simulated dataset with its preview; ``source`` is ``imported`` once stored
+         *     (``save_as``), ``simulated`` for a preview that was not stored.
+         */
+        SimulationOut: {
+            /** Capacity Ah */
+            capacity_ah?: number[] | null;
+            /** Checksum */
+            checksum: string;
+            /** Description */
+            description?: string | null;
+            /** Dt */
+            dt: number;
+            /** Duration S */
+            duration_s: number;
+            /** Has Truth */
+            has_truth: boolean;
+            /** Inputs */
+            inputs: components["schemas"]["ChannelInfo"][];
+            /** Licence */
+            licence?: string | null;
+            /**
+             * Model Params
+             * @description model parameters fitted to this dataset, per model name
+             */
+            model_params?: {
+                [key: string]: {
+                    [key: string]: unknown;
+                };
+            } | null;
+            /** Name */
+            name: string;
+            /** Notes */
+            notes?: unknown;
+            /** Ocv */
+            ocv?: {
+                [key: string]: unknown;
+            } | null;
+            /** Outputs */
+            outputs: components["schemas"]["ChannelInfo"][];
+            preview: components["schemas"]["DatasetPreview"];
+            /** Provenance */
+            provenance: {
+                [key: string]: unknown;
+            };
+            /** Samples */
+            samples: number;
+            /**
+             * Saved As
+             * @description the dataset name it is stored as
+             */
+            saved_as?: string | null;
+            /** Selection */
+            selection?: {
+                [key: string]: unknown;
+            } | null;
+            /**
+             * Source
+             * @enum {string}
+             */
+            source: "bundled" | "imported" | "simulated";
+            /** States */
+            states: components["schemas"]["ChannelInfo"][];
+            /**
+             * Truth
+             * @description how each truth channel was obtained
+             */
+            truth?: {
+                [key: string]: string;
+            } | null;
+            /** Units */
+            units: {
+                [key: string]: string;
+            };
         };
         /** SliceSpec */
         SliceSpec: {
@@ -2976,6 +3240,99 @@ export interface operations {
             };
         };
     };
+    add_model_api_models_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["ModelFileIn"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            201: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ModelInfo"];
+                };
+            };
+            /** @description a valid bearer token is required (ESTUNE_API_TOKEN) */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description already exists */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description validation error (message names the field) */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+        };
+    };
+    validate_model_api_models_validate_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["ModelTextIn"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ModelValidation"];
+                };
+            };
+            /** @description a valid bearer token is required (ESTUNE_API_TOKEN) */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description validation error (message names the field) */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+        };
+    };
     get_model_info_api_models__name__get: {
         parameters: {
             query?: never;
@@ -2998,6 +3355,62 @@ export interface operations {
             };
             /** @description not found */
             404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description validation error (message names the field) */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+        };
+    };
+    delete_model_api_models__name__delete: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                name: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            204: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description a valid bearer token is required (ESTUNE_API_TOKEN) */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description already exists */
+            409: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -3368,6 +3781,57 @@ export interface operations {
             };
             /** @description not found */
             404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description validation error (message names the field) */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+        };
+    };
+    simulate_api_simulations_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["SimulationIn"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["SimulationOut"];
+                };
+            };
+            /** @description a valid bearer token is required (ESTUNE_API_TOKEN) */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description already exists */
+            409: {
                 headers: {
                     [name: string]: unknown;
                 };

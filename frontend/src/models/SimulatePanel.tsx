@@ -4,12 +4,11 @@
 // Tune page to it.
 import { useEffect, useMemo, useRef, useState } from "react";
 import { ApiError } from "../api/client";
-import type { DatasetDetail } from "../api/views";
 import { errorText } from "../components/status";
 import { fmt } from "../forms/logscale";
 import { TimeSeriesPlot } from "../plots/TimeSeriesPlot";
 import { formatHash } from "../router";
-import { simulate, type ModelDesc } from "./modelsApi";
+import { simulate, type ModelDesc, type Simulation } from "./modelsApi";
 import {
   PROFILE_KINDS,
   defaultProfile,
@@ -62,7 +61,7 @@ function reconcile(form: SimulationForm, model: ModelDesc): SimulationForm {
   return { ...form, inputs };
 }
 
-function SimulationPlots({ detail }: { detail: DatasetDetail }) {
+function SimulationPlots({ detail }: { detail: Simulation }) {
   const p = detail.preview;
   const groups: { role: string; title: string }[] = [
     { role: "truth", title: "State" },
@@ -109,9 +108,10 @@ export function SimulatePanel({ model, modelText, registered }: SimulatePanelPro
   const [formError, setFormError] = useState<string | null>(null);
   const [serverError, setServerError] = useState<unknown>(null);
   const [busy, setBusy] = useState<"run" | "save" | null>(null);
-  const [result, setResult] = useState<DatasetDetail | null>(null);
+  const [result, setResult] = useState<Simulation | null>(null);
   const [saveName, setSaveName] = useState(`${model.name.replace(/_/g, "-")}-sim`);
   const [saved, setSaved] = useState<{ name: string; model: string; registered: boolean } | null>(null);
+  const [overwrite, setOverwrite] = useState(false);
   const ctl = useRef<AbortController | null>(null);
 
   const inputKey = model.inputs.map((u) => u.name).join(",");
@@ -134,6 +134,7 @@ export function SimulatePanel({ model, modelText, registered }: SimulatePanelPro
     let body;
     try {
       body = simulationBody(model.name, model.inputs.map((u) => u.name), form, { modelText, saveAs, width: 800 });
+      if (saveAs && overwrite) body.overwrite = true;
     } catch (e) {
       setFormError((e as Error).message);
       return;
@@ -146,7 +147,7 @@ export function SimulatePanel({ model, modelText, registered }: SimulatePanelPro
       const out = await simulate(body, c.signal);
       if (c.signal.aborted) return;
       setResult(out);
-      if (saveAs) setSaved({ name: out.name || saveAs, model: model.name, registered });
+      if (saveAs) setSaved({ name: out.saved_as ?? out.name ?? saveAs, model: model.name, registered });
     } catch (e) {
       if (!c.signal.aborted) setServerError(e);
     } finally {
@@ -237,6 +238,9 @@ export function SimulatePanel({ model, modelText, registered }: SimulatePanelPro
               Save as dataset{" "}
               <input type="text" aria-label="dataset name" value={saveName} onChange={(e) => setSaveName(e.target.value)} placeholder="lower-case, e.g. my-sim" />
             </label>
+            <label className="check">
+              <input type="checkbox" checked={overwrite} onChange={(e) => setOverwrite(e.target.checked)} /> overwrite
+            </label>
             <button type="button" className="secondary" disabled={!saveName || busy !== null} onClick={() => void run(saveName)}>
               {busy === "save" ? "Saving…" : "Save as dataset"}
             </button>
@@ -252,7 +256,7 @@ export function SimulatePanel({ model, modelText, registered }: SimulatePanelPro
               </span>
             ) : null}
           </div>
-          {saveConflict ? <div className="field-error" role="alert" data-testid="sim-error">{serverMsg} Choose another name.</div> : null}
+          {saveConflict ? <div className="field-error" role="alert" data-testid="sim-error">{serverMsg} Choose another name, or tick “overwrite”.</div> : null}
         </>
       ) : null}
     </section>

@@ -2,7 +2,7 @@
 // /api/models, POST /api/models/validate) and the generic simulator (POST /api/simulations),
 // as agreed in ARCHITECTURE "Service endpoints for own systems".
 import { api, type Schema } from "../api/client";
-import type { DatasetDetail, ModelInfo } from "../api/views";
+import type { ModelInfo } from "../api/views";
 import type { SimulationBody } from "./profiles";
 
 /** A model as GET /api/models describes it (`source`; user models carry their `text`). */
@@ -26,7 +26,9 @@ export function deleteModel(name: string): Promise<unknown> {
   return api.del("/api/models/{name}", { path: { name } });
 }
 
-export function simulate(body: SimulationBody, signal?: AbortSignal): Promise<DatasetDetail> {
-  // POST /api/simulations is not in the OpenAPI snapshot yet: typed by the agreed contract
-  return api.post("/api/simulations" as "/api/runs", { body: body as never, signal }) as unknown as Promise<DatasetDetail>;
+/** The simulated dataset's detail (as GET /api/datasets/{name}, preview included). */
+export type Simulation = Schema<"SimulationOut">;
+
+export function simulate(body: SimulationBody, signal?: AbortSignal): Promise<Simulation> {
+  return api.post("/api/simulations", { body, signal });
 }

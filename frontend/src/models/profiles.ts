@@ -147,6 +147,8 @@ export interface SimulationBody {
   noise: number;
   model_text?: string;
   save_as?: string;
+  /** replace a dataset of the `save_as` name */
+  overwrite?: boolean;
   width: number;
 }
 

@@ -291,7 +291,8 @@ export default function ModelsPage() {
     if (!selected && origin) setOrigin(null);
   }, [model?.name, isUser, selected]); // eslint-disable-line react-hooks/exhaustive-deps
   const originModel = origin ? models.data?.find((m) => m.name === origin && m.source === "user") ?? null : null;
-  const editing = !selected || isUser;
+  // (a model just saved is edited on while the list reloads with it)
+  const editing = !selected || isUser || (selected === origin && !model);
   const validation = useValidation(editing ? text : "");
 
   // what the Simulate panel runs: the registered model shown, or the editor's valid text
