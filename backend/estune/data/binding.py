@@ -8,9 +8,9 @@ nothing else indexes ``dataset.U/Z/X`` by position.
 
 from __future__ import annotations
 
-import re
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -38,16 +38,19 @@ class Binding:
     truth_states: tuple[str, ...]  # states with a truth column, in model order
 
 
+@lru_cache(maxsize=1024)
 def normalise_unit(unit: str | None) -> str:
     """Whitespace collapsed; the dimensionless spellings ``1`` and ``-`` become ``1``;
-    "" means undeclared."""
-    u = re.sub(r"\s+", " ", (unit or "").strip())
+    "" means undeclared. (Cached: the quick run binds on every slider move.)"""
+    u = " ".join((unit or "").split())
     return "1" if u in _DIMENSIONLESS else u
 
 
 def _check_units(model: Any, dataset: Any, kind: str, names: Sequence[str]) -> None:
+    units = getattr(dataset, "units", None)
+    if not units:
+        return
     declared = {v.name: v.unit for v in getattr(model, kind, ())}
-    units = getattr(dataset, "units", None) or {}
     for n in names:
         mu, du = normalise_unit(declared.get(n)), normalise_unit(units.get(n))
         if mu and du and mu != du:
