@@ -399,3 +399,93 @@ def test_serve_defaults_to_auth_all_off_loopback(monkeypatch: pytest.MonkeyPatch
     monkeypatch.delenv("ESTUNE_API_TOKEN")
     out = CliRunner().invoke(cli.app, ["serve", "--host", "127.0.0.1"])
     assert out.exit_code == 2 and "ESTUNE_AUTH=all needs ESTUNE_API_TOKEN" in out.output
+
+
+# ---- compiled variants of quick runs --------------------------------------------------------
+def test_quick_runs_bound_compiled_variants_and_never_compile_in_the_request(
+        client: Any, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Every new model parameter used to run gcc in the request thread and add a library
+    (defect 7): now gcc runs on the background worker, the VM answers meanwhile, and at most
+    ESTUNE_JIT_CACHE_VARIANTS libraries per filter and model stay on disk."""
+    import threading
+
+    from estune.estimators import compiled
+    from service_fixtures import battery_dataset
+
+    if compiled.compiler() is None:
+        pytest.skip("no C compiler")
+    cap = 3
+    monkeypatch.setenv("ESTUNE_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.setenv("ESTUNE_JIT_CACHE_VARIANTS", str(cap))
+    compiled.clear_memory_cache()
+    gcc_threads: list[str] = []
+    real_gcc = compiled._gcc
+
+    def spy(*a: Any) -> None:
+        gcc_threads.append(threading.current_thread().name)
+        real_gcc(*a)
+
+    monkeypatch.setattr(compiled, "_gcc", spy)
+    battery_dataset()
+    cfg = {k: v for k, v in EKF_BATTERY.items() if k != "jit"}  # jit on (the default)
+
+    def run(c_n: float, jit: bool = True) -> dict[str, Any]:
+        r = client.post("/api/runs", json={"model": "battery", "dataset": "battery-test",
+                                           "config": {**cfg, "jit": jit},
+                                           "model_params": {"C_n": c_n}, "width": 50})
+        assert r.status_code == 200, r.text
+        return r.json()["metrics"]  # type: ignore[no-any-return]
+
+    libs = lambda: sorted((tmp_path / "cache" / "casadi").glob("*.so"))  # noqa: E731
+    first = run(2.0)  # the VM's answer while gcc runs
+    compiled.wait_for_background(120)
+    again = run(2.0)  # the compiled library's
+    reference = run(2.0, jit=False)
+    for m in (again, reference):
+        assert m["rmse"]["SOC"] == pytest.approx(first["rmse"]["SOC"], rel=1e-9)
+    for i in range(1, 6):  # each compiled in turn: the oldest are pruned
+        run(2.0 + 0.01 * i)
+        compiled.wait_for_background(120)
+        assert len(libs()) <= cap, libs()
+    answers = {}
+    for i in range(40):  # a slider dragged through 40 values: nothing waits for gcc
+        answers[i] = run(2.5 + 0.001 * i)
+    compiled.wait_for_background(120)
+    assert len(libs()) <= cap, libs()
+    assert gcc_threads and set(gcc_threads) == {"estune-gcc"}, gcc_threads
+    for i in (0, 39):  # answers are right whichever backend gave them
+        ref = run(2.5 + 0.001 * i, jit=False)
+        assert answers[i]["rmse"]["SOC"] == pytest.approx(ref["rmse"]["SOC"], rel=1e-9)
+    assert len(compiled._MEMORY) <= 3 * cap  # in memory too, per family (ekf, battery)
+    print(f"\n[compile] {len(gcc_threads)} background gcc runs for 46 variants, "
+          f"{len(libs())} libraries kept")
+
+
+def test_pruning_tolerates_files_vanishing(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) \
+        -> None:
+    from estune.estimators import compiled
+
+    monkeypatch.setenv("ESTUNE_CACHE_DIR", str(tmp_path))
+    monkeypatch.setenv("ESTUNE_JIT_CACHE_VARIANTS", "2")
+    d = compiled.cache_dir()
+    d.mkdir(parents=True)
+    files = [d / f"estune_ekf_battery_{i:024x}.so" for i in range(5)]
+    other = d / f"estune_ekf_battery_x_{0:024x}.so"  # another model's family: never counted
+    for k, p in enumerate([*files, other]):
+        p.write_bytes(b"")
+        import os
+
+        os.utime(p, (1000 + k, 1000 + k))
+    real_stat = Path.stat
+
+    def flaky(self: Path, *a: Any, **kw: Any) -> Any:
+        if self == files[0]:
+            raise FileNotFoundError(self)  # pruned by another process meanwhile
+        return real_stat(self, *a, **kw)
+
+    monkeypatch.setattr(Path, "stat", flaky)
+    compiled.prune_disk("ekf_battery", keep=files[1])
+    left = sorted(p.name for p in d.glob("*.so"))
+    assert files[1].name in left and files[4].name in left and other.name in left
+    assert files[2].name not in left and files[3].name not in left
+    assert compiled._load("estune_ekf_battery_gone", d / "gone.so") is None

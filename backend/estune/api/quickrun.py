@@ -181,7 +181,11 @@ def quick_run(svc: Service, req: QuickRunRequest, keep_trace: bool = False) -> d
                        field="stop")
     width = min(req.width, svc.settings.max_trace_width)
     model, key = model_for(svc, req.model, ds, req.model_params, req.Ts, req.substeps)
-    with model_lock((key, name)):
+    from estune.estimators import compiled
+
+    # a new model variant (parameter, Ts, substeps) is answered by the CasADi VM while gcc runs
+    # on the one background worker: no request waits for a compiler (compiled.py)
+    with model_lock((key, name)), compiled.background(True):
         trace = estimators.run(model, ds, cfg)
     metrics = score(model, ds, trace, req.armse_last)
     # the model's channels first, so residual/innovation j is labelled with its output

@@ -12,19 +12,34 @@ Two cache levels, so that a slider re-run never recompiles:
   plus a hash of the source files the function is generated from (model and filter modules),
   or, when those are unknown, a hash of the serialised symbolic function itself; either way a
   change in a model or a filter never picks up a stale library.
+
+Both are bounded per family (filter kind and model): a slider that tries a new model parameter
+or ``substeps`` on every move adds one variant each time, and only the ``variant_cap()`` most
+recently used variants stay (``ESTUNE_JIT_CACHE_VARIANTS``, default 16; LRU by file mtime on
+disk, touched on use). Several processes share the cache directory: libraries are written to a
+temporary name and renamed, and a library that another process pruned is built again.
+Background compilation (``background(True)``, or ``ESTUNE_JIT_BACKGROUND=1``) runs gcc on one
+worker thread with a short queue: a miss is answered by the VM at once, and when the queue is
+full the VM keeps answering without compiling, so a burst of new variants never queues gcc
+runs without bound.
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
+import queue
+import re
 import shutil
 import subprocess
 import tempfile
 import threading
 import time
-from collections.abc import Callable
+from collections import OrderedDict
+from collections.abc import Callable, Iterator
+from contextvars import ContextVar
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -36,10 +51,15 @@ import numpy as np
 #: lets gcc inline sqrt (no errno bookkeeping; results unchanged). -O3 and -march=native
 #: measured no faster on the filters.
 CFLAGS = ("-O2", "-fno-math-errno", "-shared", "-fPIC")
-#: memory key -> (function, backend)
-_MEMORY: dict[str, tuple[ca.Function, str]] = {}
-#: memory key -> (gcc thread, library path, function name) of background compilations
-_PENDING: dict[str, tuple[threading.Thread, Path, str]] = {}
+#: memory key -> (function, backend, family), least recently used first
+_MEMORY: OrderedDict[str, tuple[ca.Function, str, str]] = OrderedDict()
+#: memory key -> (done event, library path, function name) of background compilations
+_PENDING: dict[str, tuple[threading.Event, Path, str]] = {}
+#: background gcc jobs waiting for the worker (beyond this, misses are served by the VM only)
+_QUEUE_SIZE = 2
+_JOBS: queue.Queue[tuple[str, Path, Path, threading.Event]] = queue.Queue(_QUEUE_SIZE)
+_WORKER: list[threading.Thread] = []
+_BACKGROUND: ContextVar[bool | None] = ContextVar("estune_jit_background", default=None)
 _CASADI_VERSION = str(ca.CasadiMeta.version())
 _LOCK = threading.Lock()
 
@@ -98,10 +118,84 @@ def sources_digest(paths: list[Path]) -> str | None:
 
 
 def background_compilation() -> bool:
-    """``ESTUNE_JIT_BACKGROUND=1``: on a cache miss, answer with the virtual machine at once and
-    compile in a background thread (for interactive use: the first slider run of a big model
-    need not wait for gcc); later calls pick up the library when it is ready."""
+    """``ESTUNE_JIT_BACKGROUND=1`` (or inside ``background(True)``): on a cache miss, answer with
+    the virtual machine at once and compile in a background thread (for interactive use: the
+    first slider run of a big model need not wait for gcc); later calls pick up the library
+    when it is ready."""
+    chosen = _BACKGROUND.get()
+    if chosen is not None:
+        return chosen
     return os.environ.get("ESTUNE_JIT_BACKGROUND", "").strip().lower() in ("1", "true", "yes")
+
+
+@contextlib.contextmanager
+def background(on: bool = True) -> Iterator[None]:
+    """Compile in the background (or not) inside the block, whatever the environment says;
+    the service's quick runs use it so that no request thread waits for gcc."""
+    token = _BACKGROUND.set(on)
+    try:
+        yield
+    finally:
+        _BACKGROUND.reset(token)
+
+
+def variant_cap() -> int:
+    """Compiled variants kept per family, on disk and in memory (``ESTUNE_JIT_CACHE_VARIANTS``,
+    default 16, at least 1)."""
+    try:
+        return max(1, int(os.environ.get("ESTUNE_JIT_CACHE_VARIANTS", "16")))
+    except ValueError:
+        return 16
+
+
+def family(memory_key: dict[str, Any]) -> str:
+    """The group a variant is counted in: the filter (or function kind) and the model."""
+    kind = memory_key.get("filter") or memory_key.get("kind") or "fn"
+    name = re.sub(r"[^a-z0-9]+", "_", f"{kind}_{memory_key.get('model', '')}".lower())
+    return name.strip("_")[:48]
+
+
+def _remember(mkey: str, fam: str, fn: ca.Function, backend: str) -> None:
+    """Keep ``fn`` in memory, dropping the least recently used variants of its family past the
+    cap (callers hold ``_LOCK``)."""
+    _MEMORY[mkey] = (fn, backend, fam)
+    _MEMORY.move_to_end(mkey)
+    same = [k for k, v in _MEMORY.items() if v[2] == fam]
+    for k in same[: max(0, len(same) - variant_cap())]:
+        del _MEMORY[k]
+
+
+def prune_disk(fam: str, keep: Path | None = None) -> None:
+    """Delete the least recently used libraries of ``fam`` past the cap. Safe while other
+    processes write and prune: a file that vanishes meanwhile is skipped (a process that has a
+    library loaded keeps its mapping; the next one to want it builds it again)."""
+    found = []
+    for p in cache_dir().glob(f"estune_{fam}_*.so"):
+        if not _LIBRARY.fullmatch(p.name) or family_of_library(p) != fam:
+            continue  # another family whose name starts like this one
+        with contextlib.suppress(OSError):
+            found.append((p.stat().st_mtime, p))
+    found.sort(reverse=True)
+    cap = variant_cap()
+    kept = 1 if keep is not None else 0
+    for _mtime, p in found:
+        if p == keep:
+            continue
+        if kept < cap:
+            kept += 1
+            continue
+        with contextlib.suppress(OSError):
+            p.unlink()
+
+
+def _load(name: str, lib: Path) -> ca.Function | None:
+    """The library's function, marked as recently used; None when it vanished (pruned by
+    another process) or cannot be loaded."""
+    try:
+        os.utime(lib)
+        return ca.external(name, str(lib))
+    except (OSError, RuntimeError):
+        return None
 
 
 def get_compiled(memory_key: dict[str, Any], build: Callable[[str], ca.Function],
@@ -118,37 +212,48 @@ def get_compiled(memory_key: dict[str, Any], build: Callable[[str], ca.Function]
     t0 = time.perf_counter()
     cc = compiler() if jit else None
     mkey = describe_key({**memory_key, "jit": cc is not None, "casadi": _CASADI_VERSION})
+    fam = family(memory_key)
     with _LOCK:
         pending = _PENDING.get(mkey)
-        if pending is not None and not pending[0].is_alive():
+        if pending is not None and pending[0].is_set():
             del _PENDING[mkey]
-            if pending[1].exists():  # the background compilation finished
-                _MEMORY[mkey] = (ca.external(pending[2], str(pending[1])), "gcc")
+            done = _load(pending[2], pending[1])  # the background compilation finished
+            if done is not None:
+                _remember(mkey, fam, done, "gcc")
         hit = _MEMORY.get(mkey)
+        if hit is not None:
+            _MEMORY.move_to_end(mkey)
     if hit is not None:
         return Compiled(hit[0], time.perf_counter() - t0, hit[1], "memory")
     files = sources() if (sources is not None and cc) else None
     src = sources_digest(files) if files else None
     backend, cache = ("gcc" if cc else "vm"), "new"
     if cc is not None and src is not None:
-        name = f"estune_{describe_key({'key': mkey, 'sources': src, 'cc': cc, 'flags': CFLAGS})}"
+        digest = describe_key({'key': mkey, 'sources': src, 'cc': cc, 'flags': CFLAGS})
+        name = f"estune_{fam}_{digest}"
         lib = cache_dir() / f"{name}.so"
-        if lib.exists():
-            fn, cache = ca.external(name, str(lib)), "disk"
+        loaded = _load(name, lib) if lib.exists() else None
+        if loaded is not None:
+            fn, cache = loaded, "disk"
         elif background_compilation():
             fn = build(name)
-            thread = _compile_in_background(fn, cc, lib)
-            with _LOCK:
-                _PENDING[mkey] = (thread, lib, name)
-            backend, cache = "vm", "compiling"
+            event = _compile_in_background(fn, cc, lib, fam)
+            if event is not None:
+                with _LOCK:
+                    _PENDING[mkey] = (event, lib, name)
+                backend, cache = "vm", "compiling"
+            else:  # gcc is busy: the VM answers, the next miss tries again
+                return Compiled(fn, time.perf_counter() - t0, "vm", "new")
         else:
             fn, cache = _compile(build(name), cc, lib)
+            prune_disk(fam, keep=lib)
     elif cc is not None:
-        fn, cache = _compile(build(f"estune_{mkey}"), cc)
+        fn, cache = _compile(build(f"estune_{fam}_{mkey}"), cc)
+        prune_disk(fam)
     else:
-        fn = build(f"estune_{mkey}")
+        fn = build(f"estune_{fam}_{mkey}")
     with _LOCK:
-        _MEMORY[mkey] = (fn, backend)
+        _remember(mkey, fam, fn, backend)
     return Compiled(fn, time.perf_counter() - t0, backend, cache)
 
 
@@ -181,39 +286,67 @@ def _compile(fn: ca.Function, cc: str, lib: Path | None = None) -> tuple[ca.Func
         digest = hashlib.sha256((fn.serialize() + _CASADI_VERSION + " ".join(CFLAGS) + cc)
                                 .encode()).hexdigest()[:32]
         lib = out_dir / f"{name}_{digest}.so"
-        if lib.exists():
-            return ca.external(name, str(lib)), "disk"
+        loaded = _load(name, lib) if lib.exists() else None
+        if loaded is not None:
+            return loaded, "disk"
     out_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=out_dir, prefix=".build-") as tmp:
         _gcc(cc, _generate(fn, Path(tmp)), lib)
     return ca.external(name, str(lib)), "new"
 
 
-def _compile_in_background(fn: ca.Function, cc: str, lib: Path) -> threading.Thread:
-    """Generate the C code now (CasADi work stays in the calling thread), run gcc in a thread."""
+def _compile_in_background(fn: ca.Function, cc: str, lib: Path,
+                           fam: str) -> threading.Event | None:
+    """Generate the C code now (CasADi work stays in the calling thread) and queue gcc for the
+    one background worker; None (nothing queued) when the queue is full."""
+    if _JOBS.full():
+        return None
     lib.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(dir=lib.parent, prefix=".build-"))
     src = _generate(fn, tmp)
+    event = threading.Event()
+    try:
+        _JOBS.put_nowait((cc, src, lib, event))
+    except queue.Full:
+        shutil.rmtree(tmp, ignore_errors=True)
+        return None
+    with _LOCK:
+        if not _WORKER or not _WORKER[0].is_alive():
+            _WORKER[:] = [threading.Thread(target=_background_worker, name="estune-gcc",
+                                           daemon=True)]
+            _WORKER[0].start()
+    return event
 
-    def work() -> None:
+
+def _background_worker() -> None:
+    while True:
+        cc, src, lib, event = _JOBS.get()
         try:
             _gcc(cc, src, lib)
+            prune_disk(family_of_library(lib), keep=lib)
         except (RuntimeError, OSError):
             pass  # the VM keeps serving; the next foreground miss reports the error
         finally:
-            shutil.rmtree(tmp, ignore_errors=True)
+            shutil.rmtree(src.parent, ignore_errors=True)
+            event.set()
+            _JOBS.task_done()
 
-    thread = threading.Thread(target=work, name=f"gcc-{fn.name()}", daemon=True)
-    thread.start()
-    return thread
+
+def family_of_library(lib: Path) -> str:
+    """``estune_<family>_<24 hex>[_<32 hex>].so`` -> family."""
+    m = _LIBRARY.fullmatch(lib.name)
+    return m.group(1) if m else ""
+
+
+_LIBRARY = re.compile(r"estune_([a-z0-9_]+?)_[0-9a-f]{24}(?:_[0-9a-f]{32})?\.so")
 
 
 def wait_for_background(timeout: float | None = None) -> None:
     """Wait for pending background compilations (tests, orderly shutdown)."""
     with _LOCK:
-        threads = [p[0] for p in _PENDING.values()]
-    for t in threads:
-        t.join(timeout)
+        events = [p[0] for p in _PENDING.values()]
+    for e in events:
+        e.wait(timeout)
 
 
 class BufferedCall:
