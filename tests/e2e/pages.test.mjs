@@ -10,6 +10,8 @@ const PAGES = [
   { hash: "#/compare", ready: '.state-empty, [data-testid="compare-table"]' },
   { hash: "#/datasets", ready: '[data-testid="dataset-list"], .state-empty' },
   { hash: "#/datasets?name=battery-soc-sim", ready: '[data-testid="dataset-detail"], .state-error' },
+  { hash: "#/models", ready: '[data-testid="model-list"]' },
+  { hash: "#/models?name=battery", ready: '[data-testid="model-summary"]' },
   { hash: "#/recording", ready: ".state-empty" },
   { hash: "#/scene", ready: ".state-empty" },
 ];

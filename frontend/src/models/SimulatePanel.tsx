@@ -50,14 +50,15 @@ function initialForm(model: ModelDesc): SimulationForm {
     Ts: "",
     seed: "0",
     noise: "0.01",
-    inputs: Object.fromEntries(model.inputs.map((u) => [u.name, defaultProfile(typeof u.nominal === "number" ? u.nominal : 1)])),
+    inputs: Object.fromEntries(model.inputs.map((u) => [u.name, defaultProfile(u.nominal, { duration, Ts })])),
   };
 }
 
 /** Keep what was typed for inputs that still exist; new inputs get a default profile. */
 function reconcile(form: SimulationForm, model: ModelDesc): SimulationForm {
   const inputs: Record<string, ProfileForm> = {};
-  for (const u of model.inputs) inputs[u.name] = form.inputs[u.name] ?? defaultProfile(typeof u.nominal === "number" ? u.nominal : 1);
+  const timing = { duration: Number(form.duration) || 10, Ts: Number(form.Ts) || model.Ts };
+  for (const u of model.inputs) inputs[u.name] = form.inputs[u.name] ?? defaultProfile(u.nominal, timing);
   return { ...form, inputs };
 }
 

@@ -34,6 +34,17 @@ describe("profileSpec", () => {
   });
 });
 
+describe("defaultProfile", () => {
+  it("follows the record's timing: chirp from 2 periods per record to a fifth of Nyquist", () => {
+    const p = defaultProfile(-3, { duration: 10000, Ts: 10 });
+    expect(p.kind).toBe("chirp");
+    expect([p.amplitude, p.f0, p.f1]).toEqual(["3", "0.0002", "0.01"]);
+    expect(p.times).toBe("0, 2000, 5000");
+    expect(p.values).toBe("0, 3, -3");
+    expect(profileSpec(p, "inputs.i")).toEqual({ kind: "chirp", amplitude: 3, f0: 0.0002, f1: 0.01, offset: 0 });
+  });
+});
+
 describe("simulationBody", () => {
   const form: SimulationForm = {
     duration: "10",

@@ -32,22 +32,31 @@ export interface ProfileForm {
   offset: string;
 }
 
-/** A sensible first profile for an input of the given nominal size. */
-export function defaultProfile(nominal = 1): ProfileForm {
+const round2 = (x: number) => Number(x.toPrecision(2));
+
+/**
+ * A sensible first profile for an input of the given nominal size; with the record's timing the
+ * chirp sweeps from two periods per record to a fifth of the Nyquist frequency and the steps
+ * and the random walk's hold follow the duration.
+ */
+export function defaultProfile(nominal = 1, timing?: { duration: number; Ts: number }): ProfileForm {
   const a = Number.isFinite(nominal) && nominal !== 0 ? Math.abs(nominal) : 1;
+  const d = timing && timing.duration > 0 ? timing.duration : 10;
+  const f0 = timing ? round2(2 / d) : 0.1;
+  const f1 = timing && timing.Ts > 0 ? round2(0.1 / timing.Ts) : 2;
   return {
     kind: "chirp",
     value: String(a),
-    times: "0, 2, 5",
+    times: `0, ${round2(d / 5)}, ${round2(d / 2)}`,
     values: `0, ${a}, ${-a}`,
     std: String(a / 2),
-    hold: "0.5",
+    hold: String(round2(d / 20)),
     start: "0",
     lower: "",
     upper: "",
     amplitude: String(a),
-    f0: "0.1",
-    f1: "2",
+    f0: String(f0),
+    f1: String(Math.max(f1, f0)),
     offset: "0",
   };
 }
