@@ -28,7 +28,7 @@ estimators:
              1.0e-10, 1.0e-10], R: [1.0e-6], jit: false}}
 metrics: {{variables: [SOC, U_p], armse_last: 20}}
 published:
-  - {{estimator: ekf, variable: SOC, metric: rmse, value: {PUBLISHED_RMSE_SOC}, source: Test table}}
+  - {{estimator: ekf, variable: SOC, metric: rmse_thesis, value: {PUBLISHED_RMSE_SOC}, source: Test table}}
 """
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -50,7 +50,7 @@ def test_estimation_job_report_and_figures_over_http(client: Any) -> None:
     assert "published (mean ± std)" in header
     # the published row carries our mean from the stored summary and the ratio to the value
     summary = client.get(f"/api/jobs/{job_id}/results").json()["summary"]
-    row = next(x for x in summary if x["metric"] == "rmse" and x["variable"] == "SOC")
+    row = next(x for x in summary if x["metric"] == "rmse_thesis" and x["variable"] == "SOC")
     assert row["published"] == pytest.approx(PUBLISHED_RMSE_SOC)
     assert row["ratio"] == pytest.approx(row["mean"] / PUBLISHED_RMSE_SOC)
     from estune.experiments.report import fmt
