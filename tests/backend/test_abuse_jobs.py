@@ -6,6 +6,7 @@ Uploads (bombs, CSRF) are in test_abuse_uploads.py."""
 
 from __future__ import annotations
 
+import errno
 import os
 import threading
 import time
@@ -237,3 +238,101 @@ def test_upload_mapping_nested_100k_deep_is_422_naming_the_mapping(client: Any) 
     assert r.status_code == 422, r.text
     assert r.json()["detail"].startswith("mapping: nested deeper"), r.json()["detail"]
     assert r.json()["errors"][0]["field"] == "mapping"
+
+
+# ---- a full disk (simulated ENOSPC: a small tmpfs needs privileges) -----------------------
+def _enospc_writer(n_failures: int) -> tuple[Any, list[int]]:
+    """A trace writer that fails with ENOSPC ``n_failures`` times (after writing part of the
+    file, as a filling disk does), then writes for real."""
+    from estune.execution.manager import write_result_trace
+
+    calls = [0]
+
+    def write(store: Any, rel: str, res: Any) -> str:
+        calls[0] += 1
+        if calls[0] <= n_failures:
+            def partial(tmp: Path) -> None:
+                tmp.write_bytes(b"PAR1 partial")
+                raise OSError(errno.ENOSPC, "No space left on device")
+
+            return str(store.write_with(rel, partial))
+        return write_result_trace(store, rel, res)
+
+    return write, calls
+
+
+def test_full_disk_keeps_the_unit_and_stores_it_when_space_returns(
+        tmp_path: Path, store_url: Any, caplog: Any) -> None:
+    """Issue 15 #5: _collect dropped the unit before store_result succeeded; its runs stayed
+    running until a restart, and the manager logged a traceback per poll."""
+    import logging
+
+    from test_jobs_service import (
+        JOB_YAML,
+        N_RUNS,
+        Inline,
+        done_lines,
+        manager,
+        run_rows,
+    )
+
+    m = manager(tmp_path, Inline(), database_url=store_url)
+    m.DISK_RETRY_S = 0.0
+    m.write_trace, calls = _enospc_writer(n_failures=6)
+    caplog.set_level(logging.INFO, logger="estune.jobs")
+    job_id = m.submit(JOB_YAML)
+    for _ in range(3):  # the disk is full: every attempt to store fails
+        m.tick()
+        assert m._units, ("the finished unit was dropped before its results were stored",
+                          calls, [(r.status, r.error) for r in run_rows(m, job_id)])
+        rows = run_rows(m, job_id)
+        assert not [r for r in rows if r.status == "failed"], [r.error for r in rows]
+    assert calls[0] >= 3
+    for _ in range(60):  # space is back (the writer works after 6 failures)
+        m.tick()
+        from estune.store.tables import JOB_FINAL, Job
+
+        with m.db.session() as s:
+            status = s.get(Job, job_id).status
+        if status in JOB_FINAL:
+            break
+    assert status == "succeeded"
+    rows = run_rows(m, job_id)
+    assert len(rows) == N_RUNS and all(r.status == "succeeded" and r.trace_path for r in rows)
+    assert len(done_lines(m, job_id)) == N_RUNS  # each run stored once
+    full = [r for r in caplog.records if "disk full" in r.getMessage()]
+    back = [r for r in caplog.records if "disk space is back" in r.getMessage()]
+    assert len(full) == 1 and len(back) == 1, [r.getMessage() for r in full]
+    assert not [r for r in caplog.records if r.exc_info]  # no traceback per poll
+    # no partial trace is left behind
+    assert not [p for p in m.artifacts.root.rglob("*") if p.name.endswith(".tmp")]
+
+
+def test_upload_and_saved_quick_run_on_a_full_disk_answer_507_json(
+        client: Any, monkeypatch: Any) -> None:
+    from estune.data.schema import Dataset
+    from service_fixtures import EKF_BATTERY, battery_dataset
+
+    battery_dataset(samples=200)
+
+    def no_space(*_a: Any, **_k: Any) -> None:
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(Dataset, "to_parquet", no_space)
+    csv = "t,I,V\n0,1,3.7\n1,1,3.6\n2,1,3.5\n"
+    mapping = '{"time": "t", "inputs": {"I": "I"}, "outputs": {"V": "V"}}'
+    r = client.post("/api/datasets", files={"file": ("x.csv", csv)},
+                    data={"name": "tiny", "mapping": mapping})
+    assert r.status_code == 507, r.text
+    assert r.headers["content-type"].startswith("application/json")
+    assert r.json()["errors"][0]["field"] == "storage"
+    assert client.get("/api/datasets/tiny").status_code == 404  # nothing stored
+
+    from estune.store import traces
+
+    monkeypatch.setattr(traces, "write_trace", no_space)
+    body = {"model": "battery", "dataset": "battery-test", "config": EKF_BATTERY,
+            "width": 60, "save": True}
+    r = client.post("/api/runs", json=body)
+    assert r.status_code == 507, r.text
+    assert r.json()["detail"].startswith("storage: the server's disk is full")

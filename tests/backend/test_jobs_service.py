@@ -271,14 +271,15 @@ def test_artifact_writer_raising_fails_the_run_and_keeps_the_store_consistent(
         tmp_path: Path, store_url: Any) -> None:
     m = manager(tmp_path, Inline(), database_url=store_url)
 
-    def disk_full(store: Any, rel: str, res: Any) -> str:
+    def broken(store: Any, rel: str, res: Any) -> str:
+        # any failure but a full disk (that one is kept and retried: test_abuse_jobs.py)
         def writer(tmp: Path) -> None:
             tmp.write_bytes(b"partial")
-            raise OSError(28, "No space left on device")
+            raise OSError(5, "Input/output error")
 
         return str(store.write_with(rel, writer))
 
-    m.write_trace = disk_full
+    m.write_trace = broken
     job_id = m.submit(JOB_YAML)
     assert run_until_done(m, job_id) == "failed"
     for r in run_rows(m, job_id):

@@ -15,6 +15,8 @@ from fastapi.exceptions import RequestValidationError
 from pydantic import ValidationError
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
+from estune.files import is_disk_full
+
 from .jsonsafe import SafeJSONResponse, jsonable
 
 log = logging.getLogger("estune.api")
@@ -125,17 +127,36 @@ def install(app: FastAPI) -> None:
     async def _dataset_exists(_r: Request, exc: DatasetExistsError) -> Any:
         return _response(409, [{"field": "name", "message": str(exc)}], detail=str(exc))
 
+    @app.exception_handler(OSError)
+    async def _os_error(request: Request, exc: OSError) -> Any:
+        if is_disk_full(exc):
+            return _disk_full(request, exc)
+        return await _internal(request, exc)
+
     @app.exception_handler(ValueError)
-    async def _value(_r: Request, exc: ValueError) -> Any:
+    async def _value(request: Request, exc: ValueError) -> Any:
+        if is_disk_full(exc):  # e.g. an import error raised from an ENOSPC
+            return _disk_full(request, exc)
         msg = str(exc) or type(exc).__name__
         field = msg.split(":", 1)[0] if ":" in msg else ""
         return _response(400, [{"field": field, "message": msg}], detail=msg)
 
     @app.exception_handler(Exception)
     async def _internal(request: Request, exc: Exception) -> Any:
+        if is_disk_full(exc):  # e.g. SQLite's "database or disk is full"
+            return _disk_full(request, exc)
         log.exception("unhandled error on %s %s", request.method, request.url.path)
         return _response(500, [{"field": "", "message": type(exc).__name__}],
                          detail=f"internal error ({type(exc).__name__}); see the server log")
+
+
+def _disk_full(request: Request, exc: BaseException) -> Any:
+    """507 Insufficient Storage: nothing was stored; one log line, no traceback."""
+    log.warning("disk full on %s %s: %s", request.method, request.url.path,
+                scrub_paths(str(exc)))
+    msg = ("storage: the server's disk is full (or its quota is used up); nothing was "
+           "stored, retry when space is freed")
+    return _response(507, [{"field": "storage", "message": msg}], detail=msg)
 
 
 def invalid(exc: ValidationError, prefix: str) -> ApiError:

@@ -18,6 +18,7 @@ import itertools
 import logging
 import re
 import threading
+import time
 import uuid
 from collections.abc import Callable
 from concurrent.futures import Future
@@ -29,6 +30,7 @@ from sqlalchemy import func, select, update
 
 import estune
 from estune.experiments.results import SCHEMA_VERSION, read_record, read_stored_summary
+from estune.files import is_disk_full
 from estune.settings import Settings
 from estune.store import ArtifactStore, Database
 from estune.store.tables import JOB_ACTIVE, RUN_FINAL, Job, JobLog, Run, utcnow
@@ -57,6 +59,12 @@ class _Unit:
     #: fanned-out jobs (execution/fanout.py): "part" (with its index) or "combine"
     stage: str = ""
     part: int = -1
+    #: results of this unit already stored (a full disk stops storing part-way)
+    stored: int = 0
+    #: its live files were drained (done once, even when storing is retried)
+    drained: bool = False
+    #: monotonic time before which storing is not retried (disk full)
+    retry_at: float = 0.0
 
 
 @dataclass
@@ -90,6 +98,9 @@ class JobManager:
         self._wake = threading.Event()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
+        #: the disk was full at the last attempt to store (logged once per condition)
+        self._disk_full: str | None = None
+        self._tick_error: str | None = None
         #: writes a run's trace artifact; replaceable (fault tests)
         self.write_trace: Callable[[ArtifactStore, str, Any], str] = write_result_trace
         from .live_tail import LiveTail
@@ -278,8 +289,15 @@ class JobManager:
             self._wake.clear()
             try:
                 self.tick()
-            except Exception:  # the loop must survive anything (e.g. a database hiccup)
-                log.exception("job manager tick failed")
+            except Exception as exc:  # the loop must survive anything (a database hiccup)
+                msg = f"{type(exc).__name__}: {exc}"
+                if msg != self._tick_error:  # one traceback per condition, not per tick
+                    log.exception("job manager tick failed")
+                self._tick_error = msg
+            else:
+                if self._tick_error is not None:
+                    log.warning("job manager tick works again (was: %s)", self._tick_error)
+                self._tick_error = None
 
     def tick(self) -> None:
         """One pass: collect finished units, enforce cancel/time limits, dispatch, finish."""
@@ -375,28 +393,64 @@ class JobManager:
         fut.add_done_callback(lambda _f: self._wake.set())
         self._progress(job_id)
 
+    #: seconds between attempts to store a finished unit while the disk is full
+    DISK_RETRY_S = 2.0
+
     def _collect(self) -> None:
+        """Store what finished units returned. A unit stays in ``_units`` until everything
+        it returned is stored: on a full disk it is kept and retried every DISK_RETRY_S
+        (its runs stay ``running``, never dropped), and it goes on once space returns."""
+        now = time.monotonic()
         for key, unit in list(self._units.items()):
-            if not unit.future.done():
+            if not unit.future.done() or unit.retry_at > now:
+                continue
+            if not unit.drained:
+                # the runs' last live chunks go out before their "run" events
+                self.live.finish(unit.job_id, [i.split(":", 1)[1] for i in unit.run_ids])
+                unit.drained = True
+            if unit.cancelled:
+                del self._units[key]
+                continue
+            try:
+                self._unit_done(unit)
+            except Exception as exc:
+                if is_disk_full(exc):
+                    unit.retry_at = now + self.DISK_RETRY_S
+                    self._note_disk_full(exc)
+                    continue
+                del self._units[key]  # anything else: its runs fail with the reason
+                log.exception("cannot store the results of unit %s", key)
+                self._fail_runs(unit.job_id, unit.run_ids, f"store: {type(exc).__name__}: "
+                                f"{exc}")
                 continue
             del self._units[key]
-            # the runs' last live chunks go out before their "run" events
-            self.live.finish(unit.job_id, [i.split(":", 1)[1] for i in unit.run_ids])
-            if unit.cancelled:
-                continue
-            if unit.stage:
-                self._fan_out_done(unit)
-                self._progress(unit.job_id)
-                continue
-            exc = unit.future.exception() if not unit.future.cancelled() else WorkerLostError(
-                "task cancelled by the executor")
-            if isinstance(exc, WorkerLostError):
-                self._worker_lost(unit, str(exc))
-            elif exc is not None:
-                self._fail_runs(unit.job_id, unit.run_ids, f"worker: {exc}")
-            else:
-                self._store_results(unit, unit.future.result())
+            self._note_disk_ok()
             self._progress(unit.job_id)
+
+    def _unit_done(self, unit: _Unit) -> None:
+        if unit.stage:
+            self._fan_out_done(unit)
+            return
+        exc = unit.future.exception() if not unit.future.cancelled() else WorkerLostError(
+            "task cancelled by the executor")
+        if isinstance(exc, WorkerLostError):
+            self._worker_lost(unit, str(exc))
+        elif exc is not None:
+            self._fail_runs(unit.job_id, unit.run_ids, f"worker: {exc}")
+        else:
+            self._store_results(unit, unit.future.result())
+
+    def _note_disk_full(self, exc: BaseException) -> None:
+        """One log line when the disk fills, not one per retry."""
+        if self._disk_full is None:
+            log.warning("disk full: finished results are kept and stored again every %g s "
+                        "until space is freed (%s)", self.DISK_RETRY_S, exc)
+        self._disk_full = str(exc)
+
+    def _note_disk_ok(self) -> None:
+        if self._disk_full is not None:
+            log.warning("disk space is back: the kept results are stored")
+        self._disk_full = None
 
     def _worker_lost(self, unit: _Unit, why: str) -> None:
         limit = self.settings.run_attempts
@@ -417,8 +471,9 @@ class JobManager:
         if unit.run_ids and unit.run_ids[0].endswith(f":{WHOLE_JOB}"):
             self._store_whole_job(unit, results)
             return
-        for res, checksum in results:
-            self.store_result(unit.job_id, res, checksum)
+        for res, checksum in list(results)[unit.stored:]:
+            self.store_result(unit.job_id, res, checksum)  # raises on a full disk
+            unit.stored += 1
 
     def store_result(self, job_id: str, res: Any, checksum: str | None) -> bool:
         """Write one run's result exactly once (trace artifact first, then the row)."""
@@ -431,7 +486,10 @@ class JobManager:
             try:
                 trace_rel = self.write_trace(self.artifacts,
                                              f"jobs/{job_id}/runs/{res.run_id}.parquet", res)
-            except Exception as exc:  # e.g. disk full: the run fails, the store stays whole
+            except Exception as exc:
+                if is_disk_full(exc):  # kept by _collect and stored again once space returns
+                    raise
+                # any other failure: the run fails, the store stays whole
                 ok, error = False, f"artifact: cannot write the trace: {exc}"
                 record = {**record, "status": "failed", "reason": error}
         record["software_version"] = estune.__version__
@@ -467,8 +525,10 @@ class JobManager:
         files = result.get("files", {}) if isinstance(result, dict) else {}
         try:
             stored = store_files(self.artifacts, unit.job_id, files)
-        except OSError as exc:  # e.g. disk full: the results still count, the files do not
-            stored = []
+        except OSError as exc:
+            if is_disk_full(exc):  # kept by _collect and stored again once space returns
+                raise
+            stored = []  # anything else: the results still count, the files do not
             with self.db.session() as s:
                 self._log(s, JobLog(job_id=unit.job_id, level="warning",
                                     message=f"artifact: cannot store the job's outputs: {exc}"))
@@ -567,7 +627,13 @@ class JobManager:
                 continue  # never final while a run is open
             ok = counts["succeeded"] > 0
             # results.json, report and figures exist before the job reads as final
-            self._summarise(job_id, "succeeded" if ok else "failed")
+            try:
+                self._summarise(job_id, "succeeded" if ok else "failed")
+            except Exception as exc:
+                if not is_disk_full(exc):
+                    raise
+                self._note_disk_full(exc)  # finished on a later tick, once space returns
+                continue
             with self.db.session() as s:
                 job = s.get(Job, job_id)
                 if job is None:
@@ -609,6 +675,8 @@ class JobManager:
 
             self.artifacts.write_bytes(f"jobs/{job_id}/results.json", dumps(doc))
         except OSError as exc:
+            if is_disk_full(exc):  # the job is finished on a later tick, with its file
+                raise
             log.warning("cannot write results.json of %s: %s", job_id, exc)
         if doc.get("kind") == "estimation":
             self._write_estimation_outputs(job_id, doc)
@@ -723,8 +791,8 @@ class JobManager:
             self._fail_runs(unit.job_id, [fo.run_id], f"worker: {exc}")
             return
         if unit.stage == "combine":
+            self._store_whole_job(unit, fut.result())  # a full disk raises: retried as is
             self._fanouts.pop(unit.job_id, None)
-            self._store_whole_job(unit, fut.result())
             return
         fo.results[unit.part] = fut.result()
         with self.db.session() as s:
