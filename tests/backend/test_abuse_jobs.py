@@ -336,3 +336,87 @@ def test_upload_and_saved_quick_run_on_a_full_disk_answer_507_json(
     r = client.post("/api/runs", json=body)
     assert r.status_code == 507, r.text
     assert r.json()["detail"].startswith("storage: the server's disk is full")
+
+
+@pytest.fixture
+def small_tmpfs(tmp_path: Path) -> Any:
+    """A 2 MiB tmpfs (root with mount rights only; else skipped): a disk that really fills."""
+    import subprocess
+
+    mnt = tmp_path / "small-disk"
+    mnt.mkdir()
+    r = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=2m", "tmpfs", str(mnt)],
+                       capture_output=True, text=True, check=False)
+    if r.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here ({r.stderr.strip() or r.returncode})")
+    try:
+        yield mnt
+    finally:
+        subprocess.run(["umount", "-l", str(mnt)], check=False)
+
+
+def _fill(disk: Path) -> Path:
+    """Fill ``disk`` to the last few KiB; returns the filler to delete when space is 'freed'."""
+    filler = disk / "filler"
+    fd = os.open(filler, os.O_WRONLY | os.O_CREAT)
+    try:
+        while True:
+            os.write(fd, b"\0" * 4096)
+    except OSError as exc:
+        assert exc.errno == errno.ENOSPC
+    finally:
+        os.close(fd)
+    return filler
+
+
+def test_job_on_a_really_full_tmpfs_is_stored_once_space_is_freed(
+        tmp_path: Path, small_tmpfs: Path) -> None:
+    from test_jobs_service import JOB_YAML, N_RUNS, Inline, manager, run_rows
+
+    m = manager(tmp_path, Inline())
+    m.DISK_RETRY_S = 0.0
+    # the artifacts (traces, results.json, report) live on the small disk; the database not
+    art = m.artifacts.root
+    if art.exists():
+        art.rmdir()
+    art.symlink_to(small_tmpfs, target_is_directory=True)
+    filler = _fill(small_tmpfs)
+    job_id = m.submit(JOB_YAML)
+    for _ in range(3):
+        m.tick()
+    rows = run_rows(m, job_id)
+    assert m._units and not [r for r in rows if r.status in ("failed", "succeeded")]
+    filler.unlink()  # space is freed
+    from estune.store.tables import Job
+
+    for _ in range(40):
+        m.tick()
+        with m.db.session() as s:
+            if s.get(Job, job_id).status == "succeeded":
+                break
+    rows = run_rows(m, job_id)
+    assert len(rows) == N_RUNS and all(r.status == "succeeded" and r.trace_path for r in rows)
+    assert m.artifacts.exists(f"jobs/{job_id}/results.json")
+
+
+def test_upload_to_a_really_full_tmpfs_answers_507_json(tmp_path: Path,
+                                                       small_tmpfs: Path) -> None:
+    from estune.api.app import create_app
+    from fastapi.testclient import TestClient
+
+    settings = make_settings(tmp_path)
+    settings.data_dir.mkdir(parents=True, exist_ok=True)
+    (settings.data_dir / "uploads").symlink_to(small_tmpfs, target_is_directory=True)
+    filler = _fill(small_tmpfs)
+    rows = "".join(f"{i},1.0,{3.7 - i * 1e-6:.6f}\n" for i in range(20_000))
+    csv = "t,I,V\n" + rows
+    mapping = '{"time": "t", "inputs": {"I": "I"}, "outputs": {"V": "V"}}'
+    with TestClient(create_app(settings)) as c:
+        r = c.post("/api/datasets", files={"file": ("x.csv", csv)},
+                   data={"name": "full", "mapping": mapping})
+        assert r.status_code == 507, r.text
+        assert r.json()["errors"][0]["field"] == "storage"
+        filler.unlink()
+        r = c.post("/api/datasets", files={"file": ("x.csv", csv)},
+                   data={"name": "full", "mapping": mapping})
+        assert r.status_code == 201, r.text
