@@ -210,6 +210,9 @@ test("Datasets: model-first import guesses roles from the model and carries a pa
     assert.deepEqual(ds.inputs.map((c) => c.name), ["i"]);
     assert.deepEqual(ds.outputs.map((c) => c.name), ["U_t"]);
     assert.deepEqual(ds.states.map((c) => c.name), ["SOC"]);
+    // the detail lists the carried parameters and its Tune link names the model
+    assert.match((await detail.locator('[data-testid="dataset-model-params"]').textContent()) ?? "", /battery\{"C_n":2\.3\}/);
+    assert.match((await detail.getByRole("link", { name: "tune on it" }).getAttribute("href")) ?? "", /dataset=cell-b&model=battery/);
     // the form is reset for the next file
     assert.equal(await page.locator("#ds-model").inputValue(), "");
     assert.equal(await page.locator("#ds-name").inputValue(), "");

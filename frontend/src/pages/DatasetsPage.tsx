@@ -29,7 +29,7 @@ import { fmt } from "../forms/logscale";
 import { listModels, type ModelDesc } from "../models/modelsApi";
 import "../models/models.css";
 import { TimeSeriesPlot } from "../plots/TimeSeriesPlot";
-import { useQueryState } from "../router";
+import { formatHash, useQueryState } from "../router";
 import { useAsync } from "../useAsync";
 
 const COLORS = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b"];
@@ -84,6 +84,14 @@ function Provenance({ value }: { value: Record<string, unknown> | undefined }) {
   );
 }
 
+/** The model a dataset names: its provenance, else the one model whose parameters it carries. */
+function carriedModel(ds: DatasetDetail): string | undefined {
+  const named = ds.provenance?.model;
+  if (typeof named === "string") return named;
+  const carried = Object.keys(ds.model_params ?? {});
+  return carried.length === 1 ? carried[0] : undefined;
+}
+
 function DatasetDetailPanel({ name, onDeleted }: { name: string; onDeleted: () => void }) {
   const d = useAsync((signal) => api.get("/api/datasets/{name}", { path: { name }, query: { width: 800 }, signal }), [name]);
   const [confirm, setConfirm] = useState(false);
@@ -97,7 +105,7 @@ function DatasetDetailPanel({ name, onDeleted }: { name: string; onDeleted: () =
       <div className="toolbar">
         <h2>{ds.name}</h2>
         <span className="badge">{ds.source}</span>
-        <a href={`#/tune?dataset=${encodeURIComponent(ds.name)}`}>tune on it</a>
+        <a href={formatHash("tune", { dataset: ds.name, model: carriedModel(ds) })}>tune on it</a>
         {ds.source === "imported" ? (
           confirm ? (
             <>

@@ -16,6 +16,24 @@ import { useQueryState } from "../router";
 import { useAsync } from "../useAsync";
 
 const VALIDATE_DELAY_MS = 300;
+const DRAFT_KEY = "estune.modelDraft";
+
+function readDraft(): string {
+  try {
+    return globalThis.sessionStorage?.getItem(DRAFT_KEY) ?? "";
+  } catch {
+    return "";
+  }
+}
+
+function writeDraft(text: string): void {
+  try {
+    if (text) globalThis.sessionStorage?.setItem(DRAFT_KEY, text);
+    else globalThis.sessionStorage?.removeItem(DRAFT_KEY);
+  } catch {
+    /* storage unavailable: the draft lives as long as the page */
+  }
+}
 
 function bound(v: number | null | undefined): string {
   return v === null || v === undefined ? "—" : fmt(v);
@@ -281,11 +299,19 @@ export default function ModelsPage() {
   const model = models.data?.find((m) => m.name === selected);
   const isUser = model?.source === "user";
   // the editor's text; it is replaced when a user model is opened
-  const [text, setText] = useState("");
+  const [text, setTextState] = useState(() => (selected ? "" : readDraft()));
   const [origin, setOrigin] = useState<string | null>(null);
+  const setText = (t: string) => {
+    setTextState(t);
+    if (!origin) writeDraft(t); // a new model's text survives leaving the page (this tab)
+  };
+  const newDraft = (t: string) => {
+    setTextState(t);
+    writeDraft(t);
+  };
   useEffect(() => {
     if (model && isUser && origin !== model.name) {
-      setText(model.text ?? "");
+      setTextState(model.text ?? "");
       setOrigin(model.name);
     }
     if (!selected && origin) setOrigin(null);
@@ -305,7 +331,7 @@ export default function ModelsPage() {
         <section className="panel" aria-label="Models">
           <div className="toolbar">
             <h2 style={{ margin: 0, flex: 1 }}>Models</h2>
-            <button type="button" className="secondary small" onClick={() => { setQ({ name: null }); setOrigin(null); setText(""); }}>
+            <button type="button" className="secondary small" onClick={() => { setQ({ name: null }); setOrigin(null); newDraft(""); }}>
               New model
             </button>
           </div>
@@ -370,7 +396,7 @@ export default function ModelsPage() {
           <section className="panel">
             <p className="muted small">
               {model.name} is a {model.source === "plugin" ? "plugin" : "built-in"} model written in Python; it cannot be edited here.{" "}
-              <button type="button" className="link" onClick={() => { setQ({ name: null }); setOrigin(null); setText(MASS_SPRING); }}>
+              <button type="button" className="link" onClick={() => { setQ({ name: null }); setOrigin(null); newDraft(MASS_SPRING); }}>
                 Write your own model file
               </button>
             </p>
