@@ -100,7 +100,9 @@ def unregister_model(name: str) -> None:
 def _ensure() -> None:
     """Plugins once per process; user model files on every call (cheap: one directory scan)."""
     if not _state["plugins"]:
-        load_plugins()
+        with _LOCK:  # another thread may be loading them: wait for it, never see half
+            if not _state["plugins"]:
+                load_plugins()
     from . import user_models
 
     user_models.sync()
@@ -234,9 +236,9 @@ def load_plugins() -> list[str]:
     """Load entry-point and ``ESTUNE_MODEL_PATH`` plugins not loaded yet (idempotent); returns
     ``plugin_errors()`` of the plugins."""
     with _LOCK:
-        _state["plugins"] = True
         _load_entry_points()
         _load_path()
+        _state["plugins"] = True
         return list(_PLUGIN_ERRORS)
 
 
