@@ -129,3 +129,38 @@ def test_model_text_simulates_an_unsaved_declaration(client: Any) -> None:
     r = client.post("/api/simulations", json={"spec": {**spec, "model": "battery"},
                                               "model_text": MASS_SPRING})
     assert r.status_code == 422 and r.json()["errors"][0]["field"] == "spec.model"
+
+
+JOB = """\
+job: sim-model-service
+model: {name: battery}
+dataset:
+  simulate: model
+  options:
+    duration: 3600
+    x0: {SOC: 0.8, U_p: 0.0}
+    inputs: {i: {kind: random_walk, std: 0.5, hold: 60, start: 1.0, lower: -2, upper: 2}}
+noise: [0.001]
+x0: {fixed: [0.0, 0.75, 0.05, 0.05, 500.0]}
+estimators:
+  - {estimator: ekf, match_noise: true,
+     config: {P0: [1.0e-4, 1.0e-2, 1.0e-8, 1.0e-8, 1.0], Q: [1.0e-8, 1.0e-10, 1.0e-14, 1.0e-14,
+              1.0e-8], R: [1.0e-4]}}
+metrics: {variables: [SOC]}
+"""
+
+
+def test_a_job_simulating_the_model_runs_in_the_service(client: Any) -> None:
+    from service_fixtures import wait_final
+
+    r = client.post("/api/jobs", json={"yaml": JOB})
+    assert r.status_code == 201, r.text
+    job = wait_final(client, r.json()["id"])
+    assert job["status"] == "succeeded", client.get(f"/api/jobs/{job['id']}/logs").json()
+    runs = client.get(f"/api/jobs/{job['id']}/runs").json()
+    assert [x["status"] for x in runs] == ["succeeded"], runs
+    assert runs[0]["metrics"]["rmse"]["SOC"] < 5e-3  # started 0.05 off
+    bad = JOB.replace("kind: random_walk", "kind: wobble")
+    r = client.post("/api/jobs", json={"yaml": bad})
+    assert r.status_code == 422
+    assert r.json()["detail"].startswith("dataset.options.inputs.i.kind: unknown profile")
