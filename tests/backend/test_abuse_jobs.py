@@ -420,3 +420,22 @@ def test_upload_to_a_really_full_tmpfs_answers_507_json(tmp_path: Path,
         r = c.post("/api/datasets", files={"file": ("x.csv", csv)},
                    data={"name": "full", "mapping": mapping})
         assert r.status_code == 201, r.text
+
+
+def test_bodies_over_the_caps_answer_413_as_json_naming_the_limit(tmp_path: Path) -> None:
+    """Issue 15 #9: the body limiters answered 413 text/plain from below every handler."""
+    from estune.api.app import create_app
+    from fastapi.testclient import TestClient
+
+    settings = make_settings(tmp_path, max_job_bytes=4096, max_upload_bytes=8192)
+    with TestClient(create_app(settings)) as c:
+        for url, kw in (("/api/jobs", {"json": {"yaml": "x" * 10_000}}),
+                        ("/api/datasets", {"files": {"file": ("x.csv", b"t\n" * 2_000_000)},
+                                           "data": {"name": "big"}}),
+                        ("/api/nowhere", {"content": b"x" * 10_000})):
+            r = c.post(url, **kw)
+            assert r.status_code == 413, (url, r.text)
+            assert r.headers["content-type"].startswith("application/json"), url
+            err = r.json()["errors"][0]
+            assert err["field"] == "body" and err["limit"] in (4096, 8192 + 1024 * 1024)
+            assert r.json()["detail"].startswith("body: the request body is over")

@@ -71,6 +71,40 @@ class _AllowedHosts:
         await self.app(scope, receive, send)
 
 
+class _JsonTooLarge:
+    """Outermost: the body-size limiters (app-wide MAX_JOB_BYTES, upload routes
+    MAX_UPLOAD_BYTES) answer 413 as text/plain from below every exception handler; this
+    makes it the usual JSON error naming the limit."""
+
+    def __init__(self, app: Any) -> None:
+        self.app = app
+
+    async def __call__(self, scope: Any, receive: Any, send: Any) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        replaced = False
+
+        async def send_json(message: Any) -> None:
+            nonlocal replaced
+            if message["type"] == "http.response.start" and message["status"] == 413:
+                ctype = dict(message.get("headers") or []).get(b"content-type", b"")
+                if ctype.startswith(b"text/plain"):
+                    replaced = True
+                    limit = scope.get("starlette.max_body_size")
+                    msg = ("body: the request body is over the server's limit"
+                           + (f" of {limit} bytes" if limit is not None else ""))
+                    resp = SafeJSONResponse({"detail": msg, "errors": [
+                        {"field": "body", "message": msg, "limit": limit}]}, status_code=413)
+                    await resp(scope, receive, send)
+                    return
+            if replaced:  # the plain-text body of the replaced answer
+                return
+            await send(message)
+
+        await self.app(scope, receive, send_json)
+
+
 def create_app(settings: Settings | None = None, *, start_jobs: bool = True) -> FastAPI:
     """Build the app. ``start_jobs=False`` keeps the job manager from executing anything
     (read-only tools, tests of the HTTP layer)."""
@@ -104,6 +138,8 @@ def create_app(settings: Settings | None = None, *, start_jobs: bool = True) -> 
                   default_response_class=SafeJSONResponse,
                   max_body_size=settings.max_job_bytes)
     errors.install(app)
+    build_stack = app.build_middleware_stack  # 413s of the body limiters as JSON
+    app.build_middleware_stack = lambda: _JsonTooLarge(build_stack())  # type: ignore[method-assign]
     from . import security
 
     security.install(app, settings)  # cross-site writes; reads too with ESTUNE_AUTH=all
