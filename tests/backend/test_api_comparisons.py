@@ -117,7 +117,11 @@ def test_runs_stored_before_schema_2_still_compare(finished_job: tuple[Any, str]
     with TestClient(create_app(settings, start_jobs=False)) as c:
         out = c.get("/api/comparisons", params={"variable": "SOC"}).json()
         res = c.get(f"/api/jobs/{job_id}/results").json()
+        stored = c.get(f"/api/jobs/{job_id}/runs").json()
     assert out["runs"] == 4
+    # the stored-run rows (the Tune page's slow run reads them) also speak schema 2
+    assert all(set(r["metrics"]) >= {"rmse", "rmse_thesis"} and "rmse_total" not in r["metrics"]
+               for r in stored)
     for label in ("tight", "loose"):
         recs = [r for r in new.values() if r["label"] == label]
         rows = {r["metric"]: r for r in out["rows"] if r["label"] == label}

@@ -113,3 +113,11 @@ def test_stored_summary_version_is_told_by_its_names() -> None:
 def test_a_newer_schema_is_refused() -> None:
     with pytest.raises(ValueError, match="schema_version"):
         read_results({"schema_version": SCHEMA_VERSION + 1, "runs": []})
+
+
+def test_a_record_with_thesis_names_is_not_renamed() -> None:
+    # e.g. a quick run saved with schema-2 names but without its version
+    rec = {"metrics": {"rmse": {"x": 2.0}, "armse": {"x": 1.5}, "rmse_thesis": {"x": 1.0}}}
+    assert read_record(rec) is rec
+    old = {"metrics": {"rmse": {"x": 1.0}, "rmse_total": {"x": 2.0}}}
+    assert read_record(old)["metrics"] == {"rmse_thesis": {"x": 1.0}, "rmse": {"x": 2.0}}

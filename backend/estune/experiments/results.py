@@ -33,8 +33,12 @@ def _rename_metrics(metrics: dict[str, Any]) -> dict[str, Any]:
 
 
 def is_v1_record(record: dict[str, Any]) -> bool:
-    """A stored run record written before schema 2 (no ``schema_version`` of its own)."""
-    return isinstance(record, dict) and record.get("schema_version") is None
+    """A stored run record written before schema 2: no ``schema_version`` of its own and no
+    metric under a thesis name (schema 2 writes those beside ``rmse``/``armse``)."""
+    if not isinstance(record, dict) or record.get("schema_version") is not None:
+        return False
+    metrics = record.get("metrics")
+    return not (isinstance(metrics, dict) and metrics.keys() & {"rmse_thesis", "armse_thesis"})
 
 
 def read_record(record: dict[str, Any] | None) -> dict[str, Any] | None:

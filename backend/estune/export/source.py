@@ -249,7 +249,9 @@ def _lookup(key: str, db: Any, label: str | None, artifacts: Path) -> ExportRequ
             if isinstance(spec_data, dict) and spec_data.get("simulate"):
                 simulated = {"spec": spec_data, "noise": float(r.noise or 0),
                              "seed": int(r.seed or 0)}
-        metrics = (r.record or {}).get("metrics")
+        from estune.experiments.results import read_record
+
+        metrics = (read_record(r.record) or {}).get("metrics")  # schema-2 names
         req = from_dict({"model": model, "dataset": None if simulated else r.dataset,
                          "config": r.config, "metrics": metrics}, f"run:{r.id}")
         req.simulated = simulated

@@ -62,7 +62,8 @@ export function SlowRun({ model, dataset, estimator, config, width, variables, o
       onResult({
         model, dataset, estimator, config: run.config, samples: traces.samples, dataset_checksum: "",
         metrics: {
-          rmse: m.rmse ?? {}, armse: m.armse ?? {}, r2: m.r2 ?? {}, residual_rmse: m.residual_rmse ?? {},
+          rmse: m.rmse ?? {}, armse: m.armse ?? {}, rmse_thesis: m.rmse_thesis ?? {}, armse_thesis: m.armse_thesis ?? {},
+          r2: m.r2 ?? {}, residual_rmse: m.residual_rmse ?? {},
           time_per_sample_s: m.time_per_sample_s ?? null, setup_s: m.setup_s ?? null, failed_samples: m.failed_samples ?? 0,
         },
         status_counts: {}, traces, elapsed_s: 0, id: run.id,

@@ -21,12 +21,16 @@ RUN_ID = Path(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.:-]{0,79}$", description="stored
 
 
 def run_row(r: Any) -> dict[str, Any]:
-    """The public form of a stored run."""
+    """The public form of a stored run (its record under the metric names of results
+    schema 2, also when it was stored before)."""
+    from estune.experiments.results import read_record
+
+    record = read_record(r.record)
     return {"id": r.id, "job_id": r.job_id, "run_id": r.run_id, "status": r.status,
             "attempts": r.attempts, "estimator": r.estimator, "label": r.label,
             "model": r.model, "dataset": r.dataset, "dataset_checksum": r.dataset_checksum,
             "seed": r.seed, "noise": r.noise, "config": r.config,
-            "metrics": (r.record or {}).get("metrics"), "record": r.record,
+            "metrics": (record or {}).get("metrics"), "record": record,
             "software_version": r.software_version, "error": r.error,
             "has_trace": bool(r.trace_path),
             "created_at": r.created_at, "started_at": r.started_at,
@@ -57,9 +61,11 @@ def save_quick_run(svc: Service, req: QuickRunRequest, result: dict[str, Any],
     rid = "q-" + uuid.uuid4().hex[:16]
     ds, trace = objs
     rel = write_trace(svc.artifacts, f"runs/{rid}/trace.parquet", ds, trace)
+    from estune.experiments.results import SCHEMA_VERSION
+
     record = {"run_id": rid, "estimator": result["estimator"], "label": "quick",
               "config": result["config"], "seed": None, "noise": None,
-              "metrics": result["metrics"]}
+              "metrics": result["metrics"], "schema_version": SCHEMA_VERSION}
     with svc.db.session() as s:
         s.add(Run(id=rid, job_id=None, run_id=rid, status="succeeded", attempts=1,
                   estimator=result["estimator"], label="quick", model=req.model,
