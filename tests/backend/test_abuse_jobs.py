@@ -439,3 +439,10 @@ def test_bodies_over_the_caps_answer_413_as_json_naming_the_limit(tmp_path: Path
             err = r.json()["errors"][0]
             assert err["field"] == "body" and err["limit"] in (4096, 8192 + 1024 * 1024)
             assert r.json()["detail"].startswith("body: the request body is over")
+
+
+def test_model_files_read_exponents_as_numbers() -> None:
+    from estune.models.declarative import _load
+
+    data, _lines = _load("params: {C_p: 1e3, R_s: 5e-2}\n")
+    assert data["params"] == {"C_p": 1000.0, "R_s": 0.05}

@@ -147,7 +147,9 @@ def _load(text: str) -> tuple[Any, dict[Path_, int]]:
             elif isinstance(ev, (yaml.MappingEndEvent, yaml.SequenceEndEvent)):
                 depth -= 1
         node = yaml.compose(text, Loader=yaml.SafeLoader)
-        data = yaml.safe_load(text)
+        from estune.yamlio import SafeLoader  # safe_load, with 1e-05 read as a number
+
+        data = yaml.load(text, Loader=SafeLoader)  # noqa: S506
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         raise ModelFileError(mark.line + 1 if mark else None, "",
