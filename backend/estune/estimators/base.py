@@ -14,6 +14,8 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel, ConfigDict, field_validator
 
+from .fields import setting
+
 #: a covariance/weight given as a diagonal (list) or a full matrix (list of lists)
 MatrixSpec = list[float] | list[list[float]]
 
@@ -36,8 +38,10 @@ class EstimatorConfig(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
     estimator: str
-    #: initial estimate; None = the dataset's first true state, else the model's nominal state
-    x0: list[float] | None = None
+    x0: list[float] | None = setting(
+        None, kind="vector", dim="states",
+        description="initial estimate; None = the dataset's first true state, else the "
+                    "model's nominal state")
 
 
 def as_matrix(spec: MatrixSpec | float | None, n: int, field_name: str) -> np.ndarray:
@@ -84,14 +88,20 @@ def check_psd_spec(v: Any, field_name: str, strict: bool = True) -> Any:
 class KalmanConfig(EstimatorConfig):
     """Shared settings of the Kalman-type filters."""
 
-    P0: MatrixSpec
-    Q: MatrixSpec
-    R: MatrixSpec
-    clip_to_bounds: bool = True
-    #: "joseph" (default, robust) or "symmetrised" simple form
-    covariance_update: str = "joseph"
-    #: compile the looped filter with the system C compiler (falls back to the VM without one)
-    jit: bool = True
+    P0: MatrixSpec = setting(kind="covariance", dim="states", scale="log",
+                             description="initial state covariance (diagonal or full matrix)")
+    Q: MatrixSpec = setting(kind="covariance", dim="states", scale="log",
+                            description="process-noise covariance per step (diagonal or full)")
+    R: MatrixSpec = setting(kind="covariance", dim="outputs", scale="log",
+                            description="measurement-noise covariance (diagonal or full)")
+    clip_to_bounds: bool = setting(True, kind="flag",
+                                   description="clip the estimates to the model's state bounds")
+    covariance_update: str = setting(
+        "joseph", kind="choice",
+        description="covariance update: 'joseph' (default, robust) or 'symmetrised' simple form")
+    jit: bool = setting(True, kind="flag", description=(
+        "compile the looped filter with the system C compiler (falls back to the VM without "
+        "one)"))
 
     @field_validator("P0", "R")
     @classmethod

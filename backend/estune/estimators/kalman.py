@@ -29,13 +29,13 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
-from pydantic import Field
 
 from estune.data.binding import bind
 
 from . import compiled
 from .base import KalmanConfig, Status, Trace, as_matrix, initial_state
 from .compiled import BufferedCall, get_compiled, model_identity
+from .fields import setting
 
 #: samples per compiled loop call; records are processed in chunks of this length
 CHUNK = 1024
@@ -46,7 +46,7 @@ MC_THREADS = 2
 class FilterConfig(KalmanConfig):
     """Settings shared by the compiled EKF and UKF."""
 
-    jitter: float = Field(1e-12, gt=0, description=(
+    jitter: float = setting(1e-12, gt=0, kind="scalar", scale="log", description=(
         "variance floor, times the state's nominal value squared, used when a covariance "
         "that lost positive definiteness is repaired to its (floored) diagonal"))
 

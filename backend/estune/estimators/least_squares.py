@@ -21,33 +21,44 @@ final Θ, and the percentage errors against ``dataset.meta["true_params"]`` when
 from __future__ import annotations
 
 import time
-from typing import Any, ClassVar, Literal
+from typing import Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, field_validator
 
 from ..data.differentiate import stencil_half_width
 from .base import EstimatorConfig, MatrixSpec, Status, Trace, as_matrix, check_psd_spec
+from .fields import setting
 
 
 class RegressorOptions(BaseModel):
     """How the model builds its regressor (forwarded to the model)."""
 
     model_config = ConfigDict(extra="forbid")
-    #: "central_difference" (SPEC) or "accelerometer" (the rig's measured z̈, thesis §6.2)
-    acceleration: Literal["central_difference", "accelerometer"] = "central_difference"
-    #: leave out samples within this many seconds of a step in a measured ground force
-    #: (central differences are wrong across such steps, e.g. the end of the wheel spin-down);
-    #: 0 = use every sample, as the thesis does
-    exclude_force_steps_s: float = Field(default=0.0, ge=0)
-    #: a sample-to-sample change larger than this fraction of a force's peak is a step
-    step_fraction: float = Field(default=0.05, gt=0, le=1)
-    #: how velocities are differentiated: "central_difference" (SPEC §1.6) or
-    #: "savitzky_golay" (slope of a local cubic over savgol_window_s: a smoothing
-    #: differentiator, a departure from SPEC for noisy data; estune.data.differentiate)
-    differentiator: Literal["central_difference", "savitzky_golay"] = "central_difference"
-    savgol_window_s: float = Field(default=0.01, gt=0)
-    savgol_order: int = Field(default=3, ge=1, le=6)
+    acceleration: Literal["central_difference", "accelerometer"] = setting(
+        "central_difference", kind="choice",
+        description="central_difference (SPEC) or accelerometer (the rig's measured z̈, thesis "
+                    "§6.2)")
+    exclude_force_steps_s: float = setting(
+        0.0, ge=0, kind="scalar", range=(0.0, 0.1), scale="linear",
+        description="leave out samples within this many seconds of a step in a measured "
+                    "ground force (central differences are wrong across such steps, e.g. the "
+                    "end of the wheel spin-down); 0 = use every sample, as the thesis does")
+    step_fraction: float = setting(
+        0.05, gt=0, le=1, kind="scalar", range=(0.01, 0.5), scale="log",
+        description="a sample-to-sample change larger than this fraction of a force's peak "
+                    "is a step")
+    differentiator: Literal["central_difference", "savitzky_golay"] = setting(
+        "central_difference", kind="choice",
+        description="how velocities are differentiated: central_difference (SPEC §1.6) or "
+                    "savitzky_golay (slope of a local cubic over savgol_window_s: a smoothing "
+                    "differentiator, a departure from SPEC for noisy data; "
+                    "estune.data.differentiate)")
+    savgol_window_s: float = setting(
+        0.01, gt=0, kind="scalar", range=(1e-3, 0.1), scale="log",
+        description="savitzky_golay: window length in seconds")
+    savgol_order: int = setting(3, ge=1, le=6, kind="count", range=(1, 6), scale="linear",
+                                description="savitzky_golay: polynomial order")
 
     def model_kwargs(self) -> dict[str, Any]:
         """The options the model's regressor takes (only those off their defaults, so models
@@ -67,40 +78,49 @@ class RegressorOptions(BaseModel):
 
 
 class _LSBase(EstimatorConfig):
-    #: for the job validator: P0/R1 are sized by the model's parameters, not its states, so
-    #: only x0 is checked against the states (P0/R1 sizes are checked when the run starts)
-    matrix_sizes: ClassVar[dict[str, str]] = {"x0": "nx"}
-    regressor: RegressorOptions = Field(default_factory=RegressorOptions)
+    regressor: RegressorOptions = setting(
+        kind="options", default_factory=RegressorOptions,
+        description="how the model builds its regressor (forwarded to the model)")
 
 
 class LSConfig(_LSBase):
     """Batch least squares: Θ = lstsq(Φ, F) on column-scaled Φ (final estimate repeated)."""
 
     estimator: Literal["ls"] = "ls"
-    #: divide each column of Φ by its norm before solving (conditioning: M1 ≈ 1e4, M2 ≈ 1e2)
-    scale_columns: bool = True
-    #: relative cut-off of small singular values passed to lstsq (None = machine default)
-    rcond: float | None = Field(None, gt=0)
-    #: "none": ordinary least squares. "lagged_regressor": instrumental variables, Θ solves
-    #: Wᵀ(ΦΘ − F) = 0 with W_k = (Φ_{k−m} + Φ_{k+m})/2, rows built from samples that share no
-    #: noise with row k. Consistent when the noise is white and in Φ (errors in variables,
-    #: e.g. differentiated noisy velocities), where least squares is biased.
-    instrument: Literal["none", "lagged_regressor"] = "none"
-    #: m in samples; None = 2h + 1 with h the regressor's stencil half-width (the least that
-    #: keeps the instrument's samples apart from the row's)
-    instrument_lag: int | None = Field(None, ge=1)
+    scale_columns: bool = setting(True, kind="flag", description=(
+        "divide each column of Φ by its norm before solving (conditioning: M1 ≈ 1e4, M2 ≈ "
+        "1e2)"))
+    rcond: float | None = setting(
+        None, gt=0, kind="scalar", range=(1e-16, 1e-2), scale="log",
+        description="relative cut-off of small singular values passed to lstsq (None = "
+                    "machine default)")
+    instrument: Literal["none", "lagged_regressor"] = setting(
+        "none", kind="choice",
+        description="none: ordinary least squares. lagged_regressor: instrumental variables, "
+                    "Θ solves Wᵀ(ΦΘ − F) = 0 with W_k = (Φ_{k−m} + Φ_{k+m})/2, rows built from "
+                    "samples that share no noise with row k. Consistent when the noise is "
+                    "white and in Φ (errors in variables, e.g. differentiated noisy "
+                    "velocities), where least squares is biased.")
+    instrument_lag: int | None = setting(
+        None, ge=1, kind="count", range=(1, 50), scale="linear",
+        description="m in samples; None = 2h + 1 with h the regressor's stencil half-width "
+                    "(the least that keeps the instrument's samples apart from the row's)")
 
 
 class RLSConfig(_LSBase):
     """Recursive least squares / Kalman parameter estimator (SPEC §2), one update per sample."""
 
     estimator: Literal["rls"] = "rls"
-    #: initial parameter covariance: a scalar (times I), a diagonal or a full matrix
-    P0: float | MatrixSpec = 1e3
-    #: parameter random-walk covariance added per update (0 = constant parameters)
-    R1: float | MatrixSpec = 0.0
-    #: initial estimate Θ0 (None = zeros)
-    theta0: list[float] | None = None
+    P0: float | MatrixSpec = setting(
+        1e3, kind="covariance", dim="parameters", scale="log",
+        description="initial parameter covariance: a scalar (times I), a diagonal or a full "
+                    "matrix")
+    R1: float | MatrixSpec = setting(
+        0.0, kind="covariance", dim="parameters", scale="log",
+        description="parameter random-walk covariance added per update (0 = constant "
+                    "parameters)")
+    theta0: list[float] | None = setting(None, kind="vector", dim="parameters",
+                                         description="initial estimate Θ0 (None = zeros)")
 
     @field_validator("P0")
     @classmethod

@@ -35,10 +35,10 @@ deviation of the current estimate from the window's Gauss–Newton Hessian
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, ClassVar, Literal
+from typing import Any, Literal
 
 import numpy as np
-from pydantic import Field, field_validator, model_validator
+from pydantic import field_validator, model_validator
 
 from ..data.binding import bind
 from ..models.base import Model
@@ -51,6 +51,7 @@ from .base import (
     check_psd_spec,
     initial_state,
 )
+from .fields import setting
 
 Solver = Literal["ipopt", "sqp", "fatrop", "gn"]
 
@@ -61,52 +62,71 @@ class Config(EstimatorConfig):
     ``gn``."""
 
     estimator: Literal["mhe"] = "mhe"
-    #: sizes of the matrix fields, for job validation (Q weights the measurements here)
-    matrix_sizes: ClassVar[dict[str, str]] = {
-        "rho": "nx", "P": "nx", "Q": "nz", "process_weight": "nx", "arrival_Q": "nx",
-        "arrival_R": "nz", "x0": "nx"}
-    #: window length: the window holds the last N+1 samples
-    N: int = Field(10, ge=1, le=1000)
-    formulation: Literal["multiple_shooting", "single_shooting"] = "multiple_shooting"
-    #: arrival weight ρ: a scalar or one value per state (then Q defaults to identity)
-    rho: float | list[float] | None = None
-    #: arrival weight matrix (diagonal list or full matrix); exclusive with ``rho``
-    P: MatrixSpec | None = None
-    #: measurement weight (scalar, diagonal or full matrix); default identity
-    Q: float | MatrixSpec | None = None
-    #: weight W of process-noise terms ‖w_i‖²_W (x_{i+1} = f + w_i); None = exact dynamics
-    process_weight: MatrixSpec | None = None
-    #: arrival cost: fixed (P or ρ, prior from the previous window's smoothed estimate),
-    #: ekf (weight from an EKF covariance recursion, smoothed prior mean) or ekf_filtered
-    #: (prior mean and weight carried by that EKF: the Kalman filter for a linear model);
-    #: see ``estimators/arrival.py``
-    arrival: Literal["fixed", "ekf", "ekf_filtered"] = "fixed"
-    #: EKF arrival: process-noise covariance (required with ``arrival: ekf``/``ekf_filtered``)
-    arrival_Q: MatrixSpec | None = None
-    #: EKF arrival: measurement-noise covariance; default the inverse of Q
-    arrival_R: MatrixSpec | None = None
-    solver: Solver = "ipopt"
-    #: QP solver of ``solver: sqp``: qrqp (dense active set) or hpipm (OCP-structured;
-    #: multiple shooting only)
-    qpsol: Literal["qrqp", "hpipm"] = "qrqp"
-    #: iteration limit; default 100 (ipopt, fatrop), 50 (sqp), 6 (gn: fewer only once a step
-    #: < tol)
-    max_iter: int | None = Field(None, ge=1, le=10000)
-    #: convergence tolerance (ipopt/sqp: solver tolerance; gn: scaled step size)
-    tol: float = Field(1e-8, gt=0)
-    #: gn: a sample whose last scaled step is above this is counted as failed
-    gn_accept_tol: float = Field(1e-3, gt=0)
-    #: gn: Levenberg–Marquardt damping relative to the largest scaled curvature
-    gn_damping: float = Field(1e-10, ge=0)
-    #: outlier gate: a measurement channel whose squared innovation, normalised by its
-    #: predicted variance, exceeds this (a χ²(1) quantile, e.g. 10.8 ≈ 0.1 %) is treated as
-    #: missing and the sample flagged OUTLIER; None = no gate. Reads Q as R⁻¹.
-    outlier_gate: float | None = Field(None, gt=0)
-    #: enforce the model's state bounds
-    bounds: bool = True
-    #: gn: compile the per-sample step with the system C compiler (cached on disk; falls back
-    #: to the CasADi VM without a compiler)
-    jit: bool = True
+    N: int = setting(10, ge=1, le=1000, kind="count", range=(1, 100), scale="linear",
+                     description="window length: the window holds the last N+1 samples")
+    formulation: Literal["multiple_shooting", "single_shooting"] = setting(
+        "multiple_shooting", kind="choice",
+        description="NLP layout: states of every slot as variables (multiple shooting) or "
+                    "only the first slot's (single shooting)")
+    rho: float | list[float] | None = setting(
+        None, kind="weight", dim="states", scale="log",
+        description="arrival weight ρ: a scalar or one value per state (then Q defaults to "
+                    "identity)")
+    P: MatrixSpec | None = setting(
+        None, kind="weight", dim="states", scale="log",
+        description="arrival weight matrix (diagonal list or full matrix); exclusive with rho")
+    Q: float | MatrixSpec | None = setting(
+        None, kind="weight", dim="outputs", scale="log",
+        description="measurement weight (scalar, diagonal or full matrix; read as R⁻¹); "
+                    "default identity")
+    process_weight: MatrixSpec | None = setting(
+        None, kind="weight", dim="states", scale="log",
+        description="weight W of process-noise terms ‖w_i‖²_W (x_{i+1} = f + w_i); None = "
+                    "exact dynamics")
+    arrival: Literal["fixed", "ekf", "ekf_filtered"] = setting(
+        "fixed", kind="choice",
+        description="arrival cost: fixed (P or ρ, prior from the previous window's smoothed "
+                    "estimate), ekf (weight from an EKF covariance recursion, smoothed prior "
+                    "mean) or ekf_filtered (prior mean and weight carried by that EKF: the "
+                    "Kalman filter for a linear model); see estimators/arrival.py")
+    arrival_Q: MatrixSpec | None = setting(
+        None, kind="covariance", dim="states", scale="log",
+        description="EKF arrival: process-noise covariance (required with arrival "
+                    "ekf/ekf_filtered)")
+    arrival_R: MatrixSpec | None = setting(
+        None, kind="covariance", dim="outputs", scale="log",
+        description="EKF arrival: measurement-noise covariance; default the inverse of Q")
+    solver: Solver = setting(
+        "ipopt", kind="choice",
+        description="ipopt, sqp (sqpmethod), fatrop, or gn (compiled Gauss–Newton, the fast "
+                    "path)")
+    qpsol: Literal["qrqp", "hpipm"] = setting(
+        "qrqp", kind="choice",
+        description="QP solver of solver sqp: qrqp (dense active set) or hpipm "
+                    "(OCP-structured; multiple shooting only)")
+    max_iter: int | None = setting(
+        None, ge=1, le=10000, kind="count", range=(1, 200), scale="log",
+        description="iteration limit; default 100 (ipopt, fatrop), 50 (sqp), 6 (gn: fewer "
+                    "only once a step < tol)")
+    tol: float = setting(1e-8, gt=0, kind="scalar", range=(1e-12, 1e-2), scale="log",
+                         description="convergence tolerance (ipopt/sqp: solver tolerance; gn: "
+                                     "scaled step size)")
+    gn_accept_tol: float = setting(
+        1e-3, gt=0, kind="scalar", range=(1e-8, 1.0), scale="log",
+        description="gn: a sample whose last scaled step is above this is counted as failed")
+    gn_damping: float = setting(
+        1e-10, ge=0, kind="scalar", range=(1e-14, 1e-2), scale="log",
+        description="gn: Levenberg–Marquardt damping relative to the largest scaled curvature")
+    outlier_gate: float | None = setting(
+        None, gt=0, kind="scalar", range=(1.0, 100.0), scale="log",
+        description="outlier gate: a measurement channel whose squared innovation, normalised "
+                    "by its predicted variance, exceeds this (a χ²(1) quantile, e.g. 10.8 ≈ "
+                    "0.1 %) is treated as missing and the sample flagged OUTLIER; None = no "
+                    "gate. Reads Q as R⁻¹.")
+    bounds: bool = setting(True, kind="flag", description="enforce the model's state bounds")
+    jit: bool = setting(True, kind="flag", description=(
+        "gn: compile the per-sample step with the system C compiler (cached on disk; falls "
+        "back to the CasADi VM without a compiler)"))
 
     @field_validator("P", "process_weight", "arrival_R")
     @classmethod

@@ -48,51 +48,68 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import Field
 
 from ..data.binding import bind
 from ..models.base import Model
 from .base import EstimatorConfig, Status, Trace, initial_state
+from .fields import setting
 
 
 class Config(EstimatorConfig):
     """NNMHE inference with a trained network saved in ``model_dir``."""
 
     estimator: Literal["nnmhe"] = "nnmhe"
-    #: folder with model.pt, normalisation.json and config.json (written by ``save``)
-    model_dir: str
-    #: clip the estimates to the model's state bounds
-    clip_to_bounds: bool = True
+    model_dir: str = setting(kind="path", description=(
+        "folder with model.pt, normalisation.json and config.json (written by save)"))
+    clip_to_bounds: bool = setting(True, kind="flag",
+                                   description="clip the estimates to the model's state bounds")
 
 
 class TrainConfig(EstimatorConfig):
     """How a network is trained on MHE estimates."""
 
     estimator: Literal["nnmhe"] = "nnmhe"
-    N: int = Field(20, ge=1, le=500)
-    hidden: int = Field(10, ge=1, le=4096)
-    activation: Literal["tanh", "relu"] = "tanh"
-    #: fraction of the record (from its start) used for training; the rest validates
-    train_fraction: float = Field(0.6157, gt=0.05, lt=0.98)
-    max_epochs: int = Field(3000, ge=1)
-    patience: int = Field(200, ge=1)
-    lr: float = Field(3e-3, gt=0)
-    #: what the network predicts: the estimate itself or its increment from the window prior
-    target: Literal["state", "increment"] = "state"
-    #: add a linear input-to-output path beside the two hidden layers
-    skip: bool = False
-    #: full-batch Adam (``lr``) or L-BFGS with a strong-Wolfe line search (``lr`` ignored;
-    #: one epoch = up to 20 L-BFGS iterations, so use far fewer epochs and a small patience)
-    optimizer: Literal["adam", "lbfgs"] = "adam"
-    #: after the teacher-forced fit, rounds of closed-loop training: run the network as the
-    #: estimator (priors from its own estimates), add those information vectors with the MHE
-    #: targets to the data and train on (each round up to ``max_epochs``)
-    closed_loop_rounds: int = Field(0, ge=0, le=20)
-    #: augment the training data with one copy whose priors are perturbed by Gaussian noise
-    #: of this many (training) standard deviations per state, targets unchanged: teaches the
-    #: network how little the MHE trusts the prior, which the closed loop needs
-    prior_noise: float = Field(0.0, ge=0.0, le=10.0)
-    seed: int = 0
+    N: int = setting(20, ge=1, le=500, kind="count", range=(1, 100), scale="linear",
+                     description="window of the information vector (the MHE's N)")
+    hidden: int = setting(10, ge=1, le=4096, kind="count", range=(2, 256), scale="log",
+                          description="neurons in each of the two hidden layers")
+    activation: Literal["tanh", "relu"] = setting("tanh", kind="choice",
+                                                  description="hidden-layer activation")
+    train_fraction: float = setting(
+        0.6157, gt=0.05, lt=0.98, kind="scalar", range=(0.1, 0.95), scale="linear",
+        description="fraction of the record (from its start) used for training; the rest "
+                    "validates")
+    max_epochs: int = setting(3000, ge=1, kind="count", range=(10, 10000), scale="log",
+                              description="training epochs at most (per round)")
+    patience: int = setting(200, ge=1, kind="count", range=(5, 1000), scale="log",
+                            description="stop after this many epochs without a better "
+                                        "validation loss")
+    lr: float = setting(3e-3, gt=0, kind="scalar", range=(1e-5, 1e-1), scale="log",
+                        description="Adam learning rate (ignored by lbfgs)")
+    target: Literal["state", "increment"] = setting(
+        "state", kind="choice",
+        description="what the network predicts: the estimate itself or its increment from "
+                    "the window prior")
+    skip: bool = setting(False, kind="flag", description=(
+        "add a linear input-to-output path beside the two hidden layers"))
+    optimizer: Literal["adam", "lbfgs"] = setting(
+        "adam", kind="choice",
+        description="full-batch Adam (lr) or L-BFGS with a strong-Wolfe line search (lr "
+                    "ignored; one epoch = up to 20 L-BFGS iterations, so use far fewer epochs "
+                    "and a small patience)")
+    closed_loop_rounds: int = setting(
+        0, ge=0, le=20, kind="count", range=(0, 10), scale="linear",
+        description="after the teacher-forced fit, rounds of closed-loop training: run the "
+                    "network as the estimator (priors from its own estimates), add those "
+                    "information vectors with the MHE targets to the data and train on (each "
+                    "round up to max_epochs)")
+    prior_noise: float = setting(
+        0.0, ge=0.0, le=10.0, kind="scalar", range=(0.0, 3.0), scale="linear",
+        description="augment the training data with one copy whose priors are perturbed by "
+                    "Gaussian noise of this many (training) standard deviations per state, "
+                    "targets unchanged: teaches the network how little the MHE trusts the "
+                    "prior, which the closed loop needs")
+    seed: int = setting(0, kind="count", description="seed of the weight initialisation")
 
 
 def information_vectors(model: Model, U: np.ndarray, Z: np.ndarray, X_prior: np.ndarray,

@@ -29,9 +29,9 @@ from typing import Any, Literal
 
 import casadi as ca
 import numpy as np
-from pydantic import Field
 
 from .base import Status, Trace
+from .fields import setting
 from .kalman import (
     FilterConfig,
     all_finite,
@@ -52,11 +52,18 @@ class Config(FilterConfig):
     """Unscented Kalman filter (Julier or scaled Merwe sigma points, compiled loop)."""
 
     estimator: Literal["ukf"] = "ukf"
-    covariance_update: Literal["symmetrised"] = "symmetrised"  # type: ignore[assignment]
-    sigma_points: Literal["julier", "merwe"] = "julier"
-    alpha: float = Field(0.1, gt=0, description="Merwe spread α (0 < α ≤ 1 typical)")
-    beta: float = Field(2.0, description="Merwe prior-knowledge β (2 is optimal for Gaussians)")
-    kappa: float = Field(0.0, description="secondary scaling κ (thesis: 0); n + κ must be > 0")
+    covariance_update: Literal["symmetrised"] = setting(  # type: ignore[assignment]
+        "symmetrised", kind="choice",
+        description="covariance update: the UKF's is the symmetrised form only")
+    sigma_points: Literal["julier", "merwe"] = setting(
+        "julier", kind="choice",
+        description="sigma-point set: Julier (κ only) or the scaled Merwe set (α, β, κ)")
+    alpha: float = setting(0.1, gt=0, kind="scalar", range=(1e-3, 1.0), scale="log",
+                           description="Merwe spread α (0 < α ≤ 1 typical)")
+    beta: float = setting(2.0, kind="scalar", range=(0.0, 4.0), scale="linear",
+                          description="Merwe prior-knowledge β (2 is optimal for Gaussians)")
+    kappa: float = setting(0.0, kind="scalar", range=(-2.0, 5.0), scale="linear",
+                           description="secondary scaling κ (thesis: 0); n + κ must be > 0")
 
 
 def weights(config: Config, n: int) -> tuple[float, float, float, float]:

@@ -153,8 +153,7 @@ def validate_job(job: JobSpec) -> None:
             raise JobError(format_validation_error(exc, f"{where}.config")) from None
         except ValueError as exc:
             raise JobError(f"{where}.{exc}") from None
-        _check_sizes(cfg.model_dump(), model.nx, model.nz, f"{where}.config",
-                     getattr(type(cfg), "matrix_sizes", None))
+        _check_sizes(cfg, model, f"{where}.config")
     if job.x0.fixed is not None and len(job.x0.fixed) != model.nx:
         raise JobError(f"x0.fixed: expected {model.nx} values ({model.state_names()}), "
                        f"got {len(job.x0.fixed)}")
@@ -179,8 +178,6 @@ def validate_job(job: JobSpec) -> None:
             raise JobError(f"published[{k}].label: no estimator labelled {p.label!r} in the job")
 
 
-_SIZES = {"P0": "nx", "Q": "nx", "R": "nz", "x0": "nx"}
-
 #: simulator options that set the time grid: finite and > 0, or the run fails later
 _TIME_OPTIONS = ("duration", "Ts", "dt")
 
@@ -194,25 +191,25 @@ def _check_time_options(options: dict[str, Any]) -> None:
             raise JobError(f"dataset.options.{key}: must be a finite number > 0, got {v}")
 
 
-def _check_sizes(cfg: dict[str, Any], nx: int, nz: int, where: str,
-                 sizes: dict[str, str] | None = None) -> None:
-    """Check matrix fields against the model; a config class may declare its own
-    ``matrix_sizes`` (e.g. MHE, whose Q weights the measurements)."""
+def _check_sizes(cfg: Any, model: Any, where: str) -> None:
+    """Check the config's vectors and matrices against the model: which dimension each runs
+    over is its ``x-dim`` in the config class's schema (``estimators.fields``)."""
     from estune.estimators.base import as_matrix
+    from estune.estimators.fields import dim_size, sized_fields
 
-    for name, which in (sizes or _SIZES).items():
-        v = cfg.get(name)
-        if v is None:
+    values = cfg.model_dump()
+    for name, (kind, dim) in sized_fields(type(cfg)).items():
+        v, n = values.get(name), dim_size(model, dim)
+        if v is None or n is None:  # unset, or a size the model does not declare
             continue
-        n = nx if which == "nx" else nz
-        if name == "x0":
+        if kind == "vector":
             if len(v) != n:
-                raise JobError(f"{where}.x0: expected {n} values, got {len(v)}")
+                raise JobError(f"{where}.{name}: expected {n} values ({dim}), got {len(v)}")
             continue
         try:
             as_matrix(v, n, name)
         except ValueError as exc:
-            raise JobError(f"{where}.{exc}") from None
+            raise JobError(f"{where}.{exc} ({dim})") from None
 
 
 # ---- expansion ----------------------------------------------------------------------------------
