@@ -371,3 +371,28 @@ def test_variable_without_truth_is_reported_not_dropped(two_input_model: Any,
     report = (tmp_path / "report.md").read_text()
     assert "## Variables without truth" in report
     assert "`k`: no truth for state 'k' in dataset 'two-only-a'" in report
+
+
+def test_quick_run_scores_and_labels_a_permuted_dataset_like_the_plain_one() -> None:
+    """The quick run's metrics and plotted channels (residual j is output j's) do not depend
+    on the stored column order."""
+    from estune.api.quickrun import downsampled, score
+
+    model, ds = TwoInputToy(), _dataset()
+    perm = _permuted(ds)
+    cfg = parse_config(CONFIGS["ekf"][0])
+    tr_plain, tr_perm = run(model, ds, cfg), run(model, perm, cfg)
+    timings = ("time_per_sample_s", "setup_s")
+    a, b = (({k: v for k, v in score(model, d, tr, 50).items() if k not in timings})
+            for d, tr in ((ds, tr_plain), (perm, tr_perm)))
+    assert a == b and set(a["residual_rmse"]) == {"y1", "y2"} and set(a["rmse"]) == {"a", "b",
+                                                                                       "k"}
+
+    def channels(d: Dataset, tr: Any) -> dict[str, list[Any]]:
+        out = downsampled(in_model_order(model, d), tr, 10_000, "minmax", None)
+        return {c["name"]: c["y"] for c in out["channels"]}
+
+    plain, permuted = channels(ds, tr_plain), channels(perm, tr_perm)
+    for name in ("residual:y1", "residual:y2", "innovation:y2", "measurement:y1",
+                 "truth:k", "estimate:k"):
+        assert plain[name] == permuted[name], name
