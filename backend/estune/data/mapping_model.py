@@ -97,7 +97,21 @@ def apply_model(m: ColumnMapping, columns: Mapping[str, Any],
                 f"mapping.truth.{chan}: {chan!r} is not a state or derived variable of model "
                 f"{m.model!r} (states: {model.state_names()})")
     _check_units(m, model)
-    return m
+    return m.model_copy(update={"units": _with_model_units(m, model)})
+
+
+def _with_model_units(m: ColumnMapping, model: Any) -> dict[str, str]:
+    """The mapping's units plus the model's declared unit of every mapped channel the mapping
+    leaves without one, so an imported record shows and checks its units like a built-in."""
+    declared = {"inputs": {v.name: v.unit for v in model.inputs},
+                "outputs": {v.name: v.unit for v in model.outputs},
+                "truth": {v.name: v.unit for v in model.states}}
+    units = dict(m.units)
+    for role in ("inputs", "outputs", "truth"):
+        for chan, _ in m.pairs(role):
+            if not units.get(chan) and declared[role].get(chan):
+                units[chan] = declared[role][chan]
+    return units
 
 
 def _check_units(m: ColumnMapping, model: Any) -> None:
