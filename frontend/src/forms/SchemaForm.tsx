@@ -35,9 +35,6 @@ export interface SchemaFormProps {
   errors?: Record<string, string>;
 }
 
-/** Estimators whose matrices are covariances (a unit²); MHE/NNMHE weights are unitless here. */
-const COVARIANCE_ESTIMATORS = new Set(["ekf", "ukf"]);
-
 /** "V" -> "V²", "m/s" -> "(m/s)²": the unit of a variance of that signal. */
 export function unitSquared(unit: string): string {
   if (!unit) return "";
@@ -45,7 +42,8 @@ export function unitSquared(unit: string): string {
 }
 
 function varsFor(f: FieldDescriptor, dims: ModelDims): VarInfo[] | undefined {
-  return f.dim === "unknown" ? undefined : dims[f.dim];
+  // the model's identified parameters are not part of its variables here
+  return f.dim === "unknown" || f.dim === "parameters" ? undefined : dims[f.dim];
 }
 
 function entryLabel(vars: VarInfo[] | undefined, i: number): string {
@@ -101,7 +99,7 @@ function MatrixField({ f, value, onChange, dims, estimator }: {
               key={i}
               testId={`${estimator}-${f.name}-${i}`}
               label={`${f.name} ${entryLabel(vars, i)}`}
-              unit={vars && COVARIANCE_ESTIMATORS.has(estimator) ? unitSquared(vars[i]?.unit ?? "") : undefined}
+              unit={vars && f.xKind === "covariance" ? unitSquared(vars[i]?.unit ?? "") : undefined}
               value={x}
               allowZero={allowZero}
               onChange={(v) => onChange(diag.map((d, j) => (j === i ? v : d)))}
@@ -215,7 +213,37 @@ function VectorField({ f, value, onChange, dims }: {
   );
 }
 
-function NumberInput({ label, unit, value, onChange, integer, min, max }: {
+/** A slider over the schema's x-range hint (x-scale log: equal ratios per step). */
+function RangeSlider({ label, value, onChange, range, log, integer }: {
+  label: string;
+  value: number;
+  onChange: (v: number) => void;
+  range: [number, number];
+  log: boolean;
+  integer?: boolean;
+}) {
+  const [lo, hi] = range;
+  const useLog = log && lo > 0;
+  const toPos = (v: number) => (useLog ? Math.log10(Math.max(v, lo)) : v);
+  const fromPos = (p: number) => {
+    const v = useLog ? 10 ** p : p;
+    return integer ? Math.round(v) : Number(v.toPrecision(3));
+  };
+  const [a, b] = [toPos(lo), toPos(hi)];
+  return (
+    <input
+      type="range"
+      aria-label={`${label} slider`}
+      min={a}
+      max={b}
+      step={integer && !useLog ? 1 : (b - a) / 200}
+      value={Math.min(b, Math.max(a, toPos(value)))}
+      onChange={(e) => onChange(fromPos(Number(e.target.value)))}
+    />
+  );
+}
+
+function NumberInput({ label, unit, value, onChange, integer, min, max, range, log }: {
   label: string;
   unit?: string;
   value: number;
@@ -223,6 +251,8 @@ function NumberInput({ label, unit, value, onChange, integer, min, max }: {
   integer?: boolean;
   min?: number;
   max?: number;
+  range?: [number, number];
+  log?: boolean;
 }) {
   const id = useId();
   const [text, setText] = useState<string | null>(null);
@@ -254,6 +284,13 @@ function NumberInput({ label, unit, value, onChange, integer, min, max }: {
         onBlur={(e) => commit(e.target.value)}
         onKeyDown={(e) => e.key === "Enter" && commit((e.target as HTMLInputElement).value)}
       />
+      {range ? (
+        <RangeSlider label={label} value={value} range={range} log={Boolean(log)} integer={integer} onChange={(v) => {
+          setText(null);
+          setError(null);
+          if (v !== value) onChange(v);
+        }} />
+      ) : null}
       {error ? <span className="field-error" role="alert">{error}</span> : null}
     </div>
   );
@@ -306,6 +343,8 @@ function Field({ f, value, onChange, dims, estimator }: {
           integer={f.kind === "integer"}
           min={f.minimum}
           max={f.maximum}
+          range={f.range}
+          log={f.scale === "log"}
           onChange={onChange}
         />
       );

@@ -1,5 +1,5 @@
 import { describe, expect, it } from "vitest";
-import { checkMatrix, describeForm, diagonalOf, fullFromDiagonal, guessDim, type JsonSchema } from "./schema";
+import { checkMatrix, describeForm, diagonalOf, dimOf, fullFromDiagonal, type JsonSchema } from "./schema";
 
 // The shape pydantic 2 emits for a KalmanConfig subclass (MatrixSpec = list[float] | list[list[float]]).
 const matrixSpec: JsonSchema = {
@@ -14,10 +14,10 @@ const ekfSchema: JsonSchema = {
   additionalProperties: false,
   properties: {
     estimator: { const: "ekf", default: "ekf", title: "Estimator", type: "string" },
-    x0: { anyOf: [{ items: { type: "number" }, type: "array" }, { type: "null" }], default: null, title: "X0" },
-    P0: { ...matrixSpec, title: "P0" },
-    Q: { ...matrixSpec, title: "Q" },
-    R: { ...matrixSpec, title: "R" },
+    x0: { anyOf: [{ items: { type: "number" }, type: "array" }, { type: "null" }], default: null, title: "X0", "x-dim": "states", "x-kind": "vector" },
+    P0: { ...matrixSpec, title: "P0", "x-dim": "states", "x-kind": "covariance", "x-scale": "log" },
+    Q: { ...matrixSpec, title: "Q", "x-dim": "states", "x-kind": "covariance", "x-scale": "log" },
+    R: { ...matrixSpec, title: "R", "x-dim": "outputs", "x-kind": "covariance", "x-scale": "log" },
     clip_to_bounds: { default: true, title: "Clip To Bounds", type: "boolean" },
     covariance_update: { default: "joseph", enum: ["joseph", "symmetrised"], title: "Covariance Update", type: "string" },
     jit: { default: true, title: "Jit", type: "boolean" },
@@ -27,12 +27,12 @@ const ekfSchema: JsonSchema = {
 
 describe("describeForm", () => {
   it("derives one field per setting, skipping the estimator discriminator", () => {
-    const fields = describeForm(ekfSchema, "ekf");
+    const fields = describeForm(ekfSchema);
     expect(fields.map((f) => f.name)).toEqual(["x0", "P0", "Q", "R", "clip_to_bounds", "covariance_update", "jit"]);
   });
 
   it("recognises covariance matrices, nullable vectors, enums and booleans", () => {
-    const byName = Object.fromEntries(describeForm(ekfSchema, "ekf").map((f) => [f.name, f]));
+    const byName = Object.fromEntries(describeForm(ekfSchema).map((f) => [f.name, f]));
     expect(byName.P0.kind).toBe("matrix");
     expect(byName.P0.required).toBe(true);
     expect(byName.x0.kind).toBe("vector");
@@ -44,24 +44,25 @@ describe("describeForm", () => {
     expect(byName.R.advanced).toBe(false);
   });
 
-  it("maps Kalman P0/Q to states and R to outputs", () => {
-    const byName = Object.fromEntries(describeForm(ekfSchema, "ekf").map((f) => [f.name, f]));
+  it("sizes P0/Q by states and R by outputs from their x-dim", () => {
+    const byName = Object.fromEntries(describeForm(ekfSchema).map((f) => [f.name, f]));
     expect(byName.P0.dim).toBe("states");
     expect(byName.Q.dim).toBe("states");
     expect(byName.R.dim).toBe("outputs");
+    expect(byName.R).toMatchObject({ xKind: "covariance", scale: "log" });
   });
 
   it("follows $ref into $defs and keeps integer bounds (an MHE window)", () => {
     const schema: JsonSchema = {
       $defs: { Solver: { enum: ["ipopt", "sqp"], type: "string", title: "Solver" } },
       properties: {
-        N: { type: "integer", minimum: 1, maximum: 500, default: 10, title: "N" },
+        N: { type: "integer", minimum: 1, maximum: 500, default: 10, title: "N", "x-kind": "count", "x-range": [1, 100], "x-scale": "linear" },
         solver: { $ref: "#/$defs/Solver", default: "ipopt" },
-        rho: { ...matrixSpec, title: "Rho", description: "arrival weight per state" },
+        rho: { ...matrixSpec, title: "Rho", description: "arrival weight per state", "x-dim": "states" },
       },
     };
-    const [N, solver, rho] = describeForm(schema, "mhe");
-    expect(N).toMatchObject({ kind: "integer", minimum: 1, maximum: 500, default: 10 });
+    const [N, solver, rho] = describeForm(schema);
+    expect(N).toMatchObject({ kind: "integer", minimum: 1, maximum: 500, default: 10, xKind: "count", range: [1, 100], scale: "linear" });
     expect(solver).toMatchObject({ kind: "enum", options: ["ipopt", "sqp"], default: "ipopt" });
     expect(rho).toMatchObject({ kind: "matrix", dim: "states" });
   });
@@ -73,7 +74,7 @@ describe("describeForm", () => {
         alpha: { type: "number", exclusiveMinimum: 0, maximum: 1, title: "Alpha" },
       },
     };
-    const [points, alpha] = describeForm(schema, "ukf");
+    const [points, alpha] = describeForm(schema);
     expect(points.kind).toBe("enum");
     expect(points.options).toEqual(["julier", "merwe"]);
     expect(alpha).toMatchObject({ kind: "number", minimum: 0, exclusiveMinimum: 0, maximum: 1 });
@@ -81,16 +82,20 @@ describe("describeForm", () => {
 
   it("treats 'a number or one per entry' as a weight vector on log sliders", () => {
     const schema: JsonSchema = {
-      properties: { rho: { anyOf: [{ type: "number" }, { type: "array", items: { type: "number" } }, { type: "null" }], default: null } },
+      properties: { rho: { anyOf: [{ type: "number" }, { type: "array", items: { type: "number" } }, { type: "null" }], default: null, "x-dim": "states" } },
     };
-    const [rho] = describeForm(schema, "mhe");
+    const [rho] = describeForm(schema);
     expect(rho).toMatchObject({ kind: "matrix", diagonalOnly: true, nullable: true, dim: "states" });
   });
 
-  it("honours an explicit x-dim hint over the name", () => {
-    expect(guessDim("Q", { "x-dim": "states" }, "mhe")).toBe("states");
-    expect(guessDim("Q", {}, "mhe")).toBe("outputs");
-    expect(guessDim("Q", {}, "ekf")).toBe("states");
+  it("reads the dimension from x-dim only, never from the field or estimator name", () => {
+    // MHE's Q weights the measurements: the schema says so, whatever the name suggests
+    expect(dimOf({ "x-dim": "outputs" })).toBe("outputs");
+    expect(dimOf({ "x-dim": "parameters" })).toBe("parameters");
+    expect(dimOf({ description: "process noise per state" })).toBe("unknown");
+    expect(dimOf({ "x-dim": "slots" })).toBe("unknown");
+    const [q] = describeForm({ properties: { Q: { ...matrixSpec } } });
+    expect(q.dim).toBe("unknown");
   });
 });
 

@@ -24,8 +24,10 @@ export type JsonSchema = {
   [extension: string]: unknown;
 };
 
-/** Which model dimension a vector/matrix setting runs over. */
-export type Dim = "states" | "outputs" | "inputs" | "unknown";
+/** Which model dimension a vector/matrix setting runs over: the field's `x-dim` in the schema
+ * (backend estimators/fields.py; "parameters" = the model's identified parameters). */
+export type Dim = "states" | "outputs" | "inputs" | "parameters" | "unknown";
+const DIMS: readonly Dim[] = ["states", "outputs", "inputs", "parameters"];
 
 export type FieldKind =
   | "matrix" //   covariance or weight: a diagonal list or a full matrix (MatrixSpec)
@@ -54,6 +56,11 @@ export interface FieldDescriptor {
   advanced: boolean;
   /** a weight vector (scalar or per entry, never a full matrix), e.g. MHE's arrival ρ */
   diagonalOnly?: boolean;
+  /** the schema's `x-kind` (covariance, weight, vector, count, scalar, choice, flag, ...) */
+  xKind?: string;
+  /** the schema's `x-range` slider hint and its `x-scale` */
+  range?: [number, number];
+  scale?: "log" | "linear";
 }
 
 const ADVANCED = new Set(["jit", "covariance_update", "clip_to_bounds", "solver_options"]);
@@ -98,22 +105,18 @@ function isMatrixArray(s: JsonSchema, root: JsonSchema): boolean {
   return isNumberArray(deref(s.items, root), root);
 }
 
-/** Guess which dimension a vector/matrix runs over, from an explicit hint, else the name. */
-export function guessDim(name: string, s: JsonSchema, estimator: string): Dim {
-  const hint = s["x-dim"] ?? s["x-estune-dim"];
-  if (hint === "states" || hint === "outputs" || hint === "inputs") return hint;
-  const text = `${s.description ?? ""}`.toLowerCase();
-  if (/\bper output|measurement|outputs?\b/.test(text) && !/\bstates?\b/.test(text)) return "outputs";
-  if (/\bstates?\b/.test(text) && !/\boutputs?\b/.test(text)) return "states";
-  const n = name.toLowerCase();
-  if (["x0", "p0", "x_lower", "x_upper", "lower", "upper", "rho", "p", "arrival_weight"].includes(n)) {
-    return "states";
-  }
-  // In the Kalman filters Q is process noise (states) and R measurement noise (outputs); in the
-  // thesis's MHE notation Q weighs the output residuals.
-  if (n === "r") return "outputs";
-  if (n === "q") return estimator === "ekf" || estimator === "ukf" ? "states" : "outputs";
-  return "unknown";
+/** The dimension a vector/matrix runs over: its declared `x-dim`, never guessed from a name. */
+export function dimOf(s: JsonSchema): Dim {
+  const hint = s["x-dim"];
+  return DIMS.includes(hint as Dim) ? (hint as Dim) : "unknown";
+}
+
+function rangeOf(s: JsonSchema): Pick<FieldDescriptor, "xKind" | "range" | "scale"> {
+  const r = s["x-range"];
+  const range = Array.isArray(r) && r.length === 2 && r.every((x) => typeof x === "number") ? (r as [number, number]) : undefined;
+  const scale = s["x-scale"] === "log" || s["x-scale"] === "linear" ? s["x-scale"] : undefined;
+  const xKind = typeof s["x-kind"] === "string" ? s["x-kind"] : undefined;
+  return { xKind, range, scale };
 }
 
 function nonNull(s: JsonSchema, root: JsonSchema): { inner: JsonSchema[]; nullable: boolean } {
@@ -130,7 +133,6 @@ export function describeField(
   raw: JsonSchema,
   root: JsonSchema,
   required: boolean,
-  estimator: string,
 ): FieldDescriptor {
   const s = deref(raw, root);
   const { inner, nullable } = nonNull(s, root);
@@ -142,8 +144,9 @@ export function describeField(
     nullable,
     default: s.default,
     advanced: ADVANCED.has(name),
+    ...rangeOf(s),
   };
-  const dim = guessDim(name, s, estimator);
+  const dim = dimOf(s);
   const hasMatrix = inner.some((a) => isMatrixArray(a, root));
   const hasVector = inner.some((a) => isNumberArray(a, root));
   if (hasMatrix && hasVector) return { ...base, kind: "matrix", dim };
@@ -172,17 +175,20 @@ export function describeField(
 }
 
 /** All editable fields of an estimator config schema, in declaration order. */
-export function describeForm(schema: JsonSchema, estimator: string): FieldDescriptor[] {
+export function describeForm(schema: JsonSchema): FieldDescriptor[] {
   const root = schema;
   const s = deref(schema, root);
   const req = new Set(s.required ?? []);
   return Object.entries(s.properties ?? {})
     .filter(([name]) => name !== "estimator")
-    .map(([name, p]) => describeField(name, p, root, req.has(name), estimator));
+    .map(([name, p]) => describeField(name, p, root, req.has(name)));
 }
 
 /** Length of a vector/matrix field given the model's dimensions (undefined when unknown). */
-export function dimSize(dim: Dim, sizes: { states: number; outputs: number; inputs: number }): number | undefined {
+export function dimSize(
+  dim: Dim,
+  sizes: { states: number; outputs: number; inputs: number; parameters?: number },
+): number | undefined {
   return dim === "unknown" ? undefined : sizes[dim];
 }
 

@@ -66,7 +66,7 @@ type Exportability = { exportable?: boolean | null; export_reason?: string | nul
 
 export function configFor(est: EstimatorInfo, model: ModelInfo, extra: Preset[] = []): ConfigValue {
   const preset = presetsFor(model.name, est.name, extra)[0];
-  const base = defaultConfig(est.name, describeForm(est.schema, est.name), model);
+  const base = defaultConfig(est.name, describeForm(est.schema), model);
   // a preset names only what it changes: the schema's defaults fill in the rest of the form
   return preset ? { ...base, ...preset.config } : base;
 }
@@ -74,7 +74,7 @@ export function configFor(est: EstimatorInfo, model: ModelInfo, extra: Preset[] 
 export function EstimatorCard(p: Props) {
   const { column, estimators, model, dataset, width } = p;
   const info = estimators.find((e) => e.name === column.estimator);
-  const fields = useMemo(() => (info ? describeForm(info.schema, info.name) : []), [info]);
+  const fields = useMemo(() => (info ? describeForm(info.schema) : []), [info]);
   const dims: ModelDims = useMemo(
     () => ({ states: model.states, outputs: model.outputs, inputs: model.inputs }),
     [model],

@@ -56,7 +56,7 @@ describe("neutral defaults", () => {
   } as unknown as ModelInfo;
   const spec: JsonSchema = { anyOf: [{ type: "array", items: { type: "number" } }, { type: "array", items: { type: "array", items: { type: "number" } } }] };
   it("scale P0, Q and R with the nominal values and keep schema defaults", () => {
-    const fields = describeForm({ properties: { P0: spec, Q: spec, R: spec, jit: { type: "boolean", default: true } }, required: ["P0", "Q", "R"] }, "ekf");
+    const fields = describeForm({ properties: { P0: { ...spec, "x-dim": "states" }, Q: { ...spec, "x-dim": "states" }, R: { ...spec, "x-dim": "outputs" }, jit: { type: "boolean", default: true } }, required: ["P0", "Q", "R"] });
     const cfg = defaultConfig("ekf", fields, model);
     expect(cfg).toEqual({ estimator: "ekf", P0: [2.5e-5, 0.0025], Q: [2.5e-9, 2.5e-7], R: [0.00137], jit: true });
   });
