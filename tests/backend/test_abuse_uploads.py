@@ -436,7 +436,7 @@ def test_quick_runs_bound_compiled_variants_and_never_compile_in_the_request(
         assert r.status_code == 200, r.text
         return r.json()["metrics"]  # type: ignore[no-any-return]
 
-    libs = lambda: sorted((tmp_path / "cache" / "casadi").glob("*.so"))  # noqa: E731
+    libs = lambda: sorted((tmp_path / "cache" / "casadi").glob("*.so"))
     first = run(2.0)  # the VM's answer while gcc runs
     compiled.wait_for_background(120)
     again = run(2.0)  # the compiled library's
