@@ -2,6 +2,7 @@
 import { useState } from "react";
 import { METRIC_DEFINITIONS, metricLabel } from "../compare/metricNames";
 import { fmt } from "../forms/logscale";
+import { defaultReportMetric } from "./jobStatus";
 
 export interface SummaryRow {
   estimator: string;
@@ -34,7 +35,8 @@ export function ratio(ours: number | null, published: number | null): number | n
 
 export function ReportTable({ rows: all }: { rows: SummaryRow[] }) {
   const metrics = [...new Set(all.map((r) => r.metric))];
-  const [metric, setMetric] = useState(() => (metrics.includes("armse") ? "armse" : ""));
+  // open on the metric that has published values (the thesis's definitions), else ARMSE
+  const [metric, setMetric] = useState(() => defaultReportMetric(all));
   const [onlyPublished, setOnlyPublished] = useState(false);
   if (!all.length) return <p className="muted">This job has no summary rows.</p>;
   const rows = all.filter((r) => (!metric || r.metric === metric) && (!onlyPublished || publishedValue(r.published).value !== null));
@@ -43,7 +45,7 @@ export function ReportTable({ rows: all }: { rows: SummaryRow[] }) {
       <div className="toolbar">
         <label>
           metric{" "}
-          <select value={metric} onChange={(e) => setMetric(e.target.value)}>
+          <select aria-label="Metric of the report" value={metric} onChange={(e) => setMetric(e.target.value)}>
             <option value="">all</option>
             {metrics.map((m) => <option key={m} value={m}>{metricLabel(m)}</option>)}
           </select>

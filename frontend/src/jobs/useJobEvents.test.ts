@@ -2,7 +2,11 @@ import { describe, expect, it } from "vitest";
 import type { JobRow } from "./useJobEvents";
 import { replayJobEvents } from "./fixtures/replayJobEvents";
 
-const job: JobRow = { id: "j", name: "tiny", kind: "estimation", status: "queued", progress: { pending: 2, total: 2 }, error: null };
+const job: JobRow = {
+  id: "j", name: "tiny", kind: "estimation", status: "queued", error: null, cancel_requested: false, software_version: "test",
+  created_at: "2026-01-01T00:00:00Z", started_at: null, finished_at: null, time_limit_s: 3600,
+  progress: { pending: 2, running: 0, succeeded: 0, failed: 0, cancelled: 0, total: 2 },
+};
 
 describe("job events", () => {
   it("starts from the snapshot and follows status, progress, log and run events", () => {

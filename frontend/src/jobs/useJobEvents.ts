@@ -4,27 +4,14 @@
 // hook polls the REST endpoints instead (no live traces then).
 import { useEffect, useReducer } from "react";
 import { api, wsUrl } from "../api/client";
+import type { JobProgress, JobRow as ApiJobRow, LogLine as ApiLogLine } from "../api/views";
 import { mergeChunk, mergeProgress, parseChunk, type LiveTrace, type TraceChunk } from "./liveTrace";
 
-export interface JobRow {
-  id: string;
-  name: string;
-  kind: string;
-  status: string;
-  progress: Record<string, number>;
-  error: string | null;
-  cancel_requested?: boolean;
-  created_at?: string;
-  started_at?: string | null;
-  finished_at?: string | null;
-}
+/** A job as GET /api/jobs/{id} answers it (the generated type; the snapshot sends the same row). */
+export type JobRow = ApiJobRow;
 
-export interface LogLine {
-  id?: number;
-  ts?: string;
-  level: string;
-  message: string;
-}
+/** A log line; live "log" events carry no id (their time stamp is set on arrival). */
+export type LogLine = Omit<ApiLogLine, "id"> & { id?: number };
 
 export interface PartialTrace {
   t: number[];
@@ -61,8 +48,8 @@ type Action =
   | { type: "snapshot"; job: JobRow; logs: LogLine[]; traces?: TraceChunk[] }
   | { type: "trace"; chunk: TraceChunk }
   | { type: "run_progress"; run_id: string; done: number; total: number }
-  | { type: "status"; status: string; error?: string | null; progress?: Record<string, number> }
-  | { type: "progress"; progress: Record<string, number> }
+  | { type: "status"; status: JobRow["status"]; error?: string | null; progress?: JobProgress }
+  | { type: "progress"; progress: JobProgress }
   | { type: "log"; line: LogLine }
   | { type: "run"; run: RunEvent }
   | { type: "error"; detail: string };
@@ -139,9 +126,9 @@ export function eventToAction(msg: Record<string, unknown>): Action | null {
       return { type: "run_progress", run_id, done, total };
     }
     case "status":
-      return { type: "status", status: String(msg.status), error: (msg.error as string | null) ?? null, progress: msg.progress as Record<string, number> | undefined };
+      return { type: "status", status: String(msg.status) as JobRow["status"], error: (msg.error as string | null) ?? null, progress: msg.progress as JobProgress | undefined };
     case "progress":
-      return { type: "progress", progress: msg.progress as Record<string, number> };
+      return { type: "progress", progress: msg.progress as JobProgress };
     case "log":
       // live log events carry no time stamp: stamp them on arrival
       return { type: "log", line: { ts: String(msg.ts ?? new Date().toISOString()), level: String(msg.level ?? "info"), message: String(msg.message ?? "") } };
