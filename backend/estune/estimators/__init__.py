@@ -1,8 +1,9 @@
 """Estimator registry. Each estimator module defines ``Config`` (a pydantic EstimatorConfig
 whose ``estimator`` field is the registry name), ``run(model, dataset, config, x0=None) ->
 Trace`` and optionally ``run_batch(model, datasets, config, x0s) -> list[Trace]`` for Monte
-Carlo. Adding a built-in is a module and a line in ``_BUILTIN``; others call
-``register_estimator``."""
+Carlo. A module declares what it can do as ``CAPABILITIES`` (``capabilities.Capabilities``;
+absent = ``capabilities.DEFAULT``). Adding a built-in is a module and a line in ``_BUILTIN``;
+others call ``register_estimator``."""
 
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from .base import EstimatorConfig, KalmanConfig, Status, Trace
+from .capabilities import DEFAULT, Capabilities
 
 _BUILTIN: dict[str, str] = {
     "ekf": "estune.estimators.ekf",
@@ -26,9 +28,6 @@ _BUILTIN: dict[str, str] = {
 # registry name -> dotted module path (imported on first use) or the module itself
 _REGISTRY: dict[str, str | ModuleType] = dict(_BUILTIN)
 _NAME_RE = re.compile(r"^[a-z][a-z0-9_]*$")
-
-#: estimators fast enough to answer synchronously (quick runs behind the sliders)
-QUICK = {"ekf", "ukf", "ls", "rls"}
 
 
 def _import(name: str, target: str | ModuleType) -> ModuleType:
@@ -92,15 +91,36 @@ def parse_config(data: dict[str, Any]) -> EstimatorConfig:
     return config_class(str(data["estimator"])).model_validate(data)
 
 
+def capabilities_of(name: str) -> Capabilities:
+    """What the estimator declares (its module's ``CAPABILITIES``, per name for a module with
+    ``CONFIGS``); a module that declares nothing gets ``capabilities.DEFAULT``."""
+    caps = getattr(_module(name), "CAPABILITIES", DEFAULT)
+    if isinstance(caps, dict):
+        caps = caps.get(name, DEFAULT)
+    if not isinstance(caps, Capabilities):
+        raise TypeError(f"estimator {name!r}: CAPABILITIES must be a Capabilities")
+    return caps
+
+
+def _seeded(name: str, seed: int | None) -> dict[str, Any]:
+    return {"seed": seed} if seed is not None and capabilities_of(name).uses_seed else {}
+
+
 def run(model: Any, dataset: Any, config: EstimatorConfig,
-        x0: np.ndarray | None = None) -> Trace:
-    return _module(config.estimator).run(model, dataset, config, x0=x0)  # type: ignore[no-any-return]
+        x0: np.ndarray | None = None, seed: int | None = None) -> Trace:
+    """One run; ``seed`` reaches the estimators that declare ``uses_seed``."""
+    kw = _seeded(config.estimator, seed)
+    return _module(config.estimator).run(model, dataset, config, x0=x0, **kw)  # type: ignore[no-any-return]
 
 
 def run_batch(model: Any, datasets: list[Any], config: EstimatorConfig,
-              x0s: list[np.ndarray | None]) -> list[Trace]:
-    """Monte Carlo: one trace per (dataset, x0). Uses the estimator's batched path if it has one."""
+              x0s: list[np.ndarray | None], seeds: list[int] | None = None) -> list[Trace]:
+    """Monte Carlo: one trace per (dataset, x0[, seed]). Uses the estimator's batched path if
+    it has one; ``seeds`` (one per dataset) reach the estimators that declare ``uses_seed``."""
     mod = _module(config.estimator)
+    if seeds is not None and capabilities_of(config.estimator).uses_seed:
+        return [mod.run(model, d, config, x0=x, seed=s)
+                for d, x, s in zip(datasets, x0s, seeds, strict=True)]
     if hasattr(mod, "run_batch"):
         return mod.run_batch(model, datasets, config, x0s)  # type: ignore[no-any-return]
     return [mod.run(model, d, config, x0=x) for d, x in zip(datasets, x0s, strict=True)]
@@ -111,12 +131,25 @@ def estimator_names() -> list[str]:
     return list(_REGISTRY)
 
 
+def estimators_for(model: Any) -> list[str]:
+    """The registered estimators whose ``requires`` the model (instance or class) meets."""
+    out = []
+    for n in _REGISTRY:
+        try:
+            if capabilities_of(n).supports(model):
+                out.append(n)
+        except ImportError:  # a broken entry raises where it is run, not in every model list
+            continue
+    return out
+
+
 def describe(name: str) -> dict[str, Any]:
     cls = config_class(name)
-    return {"name": name, "quick": name in QUICK, "doc": (cls.__doc__ or "").strip(),
-            "schema": cls.model_json_schema()}
+    caps = capabilities_of(name)
+    return {"name": name, "quick": caps.quick, "doc": (cls.__doc__ or "").strip(),
+            "schema": cls.model_json_schema(), "capabilities": caps.to_dict()}
 
 
-__all__ = ["EstimatorConfig", "KalmanConfig", "Status", "Trace", "config_class", "describe",
-           "estimator_names", "parse_config", "register_estimator", "run", "run_batch",
-           "unregister_estimator"]
+__all__ = ["Capabilities", "EstimatorConfig", "KalmanConfig", "Status", "Trace",
+           "capabilities_of", "config_class", "describe", "estimator_names", "estimators_for",
+           "parse_config", "register_estimator", "run", "run_batch", "unregister_estimator"]

@@ -28,6 +28,7 @@ import numpy as np
 
 from ..models.base import Model
 from .base import Status, Trace
+from .capabilities import Capabilities
 from .kalman import (
     FilterConfig,
     all_finite,
@@ -47,6 +48,10 @@ class Config(FilterConfig):
     """Extended Kalman filter (Jacobians by automatic differentiation, compiled loop)."""
 
     estimator: Literal["ekf"] = "ekf"
+
+
+# ~1.5 µs/sample on the battery (benchmarks/results.md): an order of magnitude for planning
+CAPABILITIES = Capabilities(quick=True, cost_per_sample_s=2e-6, export_targets=("c",))
 
 
 def uses_base_rk4(model: Any) -> bool:

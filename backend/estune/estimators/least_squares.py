@@ -28,6 +28,7 @@ from pydantic import BaseModel, ConfigDict, field_validator
 
 from ..data.differentiate import stencil_half_width
 from .base import EstimatorConfig, MatrixSpec, Status, Trace, as_matrix, check_psd_spec
+from .capabilities import Capabilities
 from .fields import setting
 
 
@@ -149,6 +150,8 @@ class RLSConfig(_LSBase):
 
 
 CONFIGS: dict[str, type[EstimatorConfig]] = {"ls": LSConfig, "rls": RLSConfig}
+# both identify the parameters of a model that builds a linear regression
+CAPABILITIES = {name: Capabilities(quick=True, requires=("regressor",)) for name in CONFIGS}
 
 
 # ---- shared pieces ---------------------------------------------------------------------------

@@ -70,8 +70,11 @@ def using(sink: Sink | None) -> Iterator[Sink | None]:
 # only runs slow enough to watch stream: the others (EKF/UKF, gn MHE, NNMHE inference) finish
 # in milliseconds and are batched over realisations, which running them one by one would undo
 def streams(estimator: str, config: Mapping[str, Any]) -> bool:
-    """Whether a job run of this estimator and config reports live (one solve per sample)."""
-    return estimator == "mhe" and str(config.get("solver", "ipopt")) != "gn"
+    """Whether a job run of this estimator and config reports live: its declared
+    ``Capabilities.streams_live`` (e.g. the NLP MHE, one solve per sample)."""
+    from . import capabilities_of
+
+    return capabilities_of(estimator).streams(config)
 
 
 def finite_list(a: np.ndarray) -> list[float | None]:

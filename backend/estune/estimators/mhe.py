@@ -34,6 +34,7 @@ deviation of the current estimate from the window's Gauss–Newton Hessian
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -51,6 +52,7 @@ from .base import (
     check_psd_spec,
     initial_state,
 )
+from .capabilities import Capabilities
 from .fields import setting
 
 Solver = Literal["ipopt", "sqp", "fatrop", "gn"]
@@ -186,6 +188,36 @@ class Config(EstimatorConfig):
         if self.max_iter is not None:
             return self.max_iter
         return {"ipopt": 100, "fatrop": 100, "sqp": 50, "gn": 6}[self.solver]
+
+
+def _export_check(config: Mapping[str, Any], target: str) -> None:
+    """Only the fixed-iteration Gauss–Newton step (exact dynamics) compiles to plain C."""
+    solver = config.get("solver", "ipopt")
+    if solver != "gn":
+        raise ValueError(
+            f"config.solver: MHE with solver {solver!r} cannot be exported: IPOPT and "
+            "sqpmethod/qrqp solve with iterations of varying length on the heap and need "
+            "CasADi's solver runtime; only solver 'gn' (a fixed-iteration Gauss-Newton "
+            "step) compiles to plain C")
+    if config.get("process_weight") is not None:
+        raise ValueError(
+            "config.process_weight: MHE with process-noise terms cannot be exported: the "
+            "Gauss-Newton step (solver 'gn') supports exact dynamics only")
+
+
+def _streams(config: Mapping[str, Any]) -> bool:
+    # one NLP per sample is slow enough to watch; gn is one compiled call for the whole run
+    return str(config.get("solver", "ipopt")) != "gn"
+
+
+def _cost(model: Any, config: Any) -> float:
+    # orders of magnitude from benchmarks/results.md (EV, battery): gn ~0.1 ms, NLPs ~10 ms
+    return 1e-4 if config.solver == "gn" else 1e-2
+
+
+CAPABILITIES = Capabilities(cost_per_sample_s=_cost, streams_live=_streams,
+                            export_targets=("c",), export_check=_export_check,
+                            bounded_fields={"N": "max_horizon"})
 
 
 #: how each solver path computes ``Trace.x_std`` (see ``mhe_uncertainty``)

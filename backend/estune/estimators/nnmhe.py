@@ -52,6 +52,7 @@ import numpy as np
 from ..data.binding import bind
 from ..models.base import Model
 from .base import EstimatorConfig, Status, Trace, initial_state
+from .capabilities import Capabilities
 from .fields import setting
 
 
@@ -63,6 +64,10 @@ class Config(EstimatorConfig):
         "folder with model.pt, normalisation.json and config.json (written by save)"))
     clip_to_bounds: bool = setting(True, kind="flag",
                                    description="clip the estimates to the model's state bounds")
+
+
+# inference is batched torch passes (microseconds per sample); training is the nnmhe job kind
+CAPABILITIES = Capabilities(cost_per_sample_s=1e-5, export_targets=("c", "onnx"))
 
 
 class TrainConfig(EstimatorConfig):

@@ -31,6 +31,7 @@ import casadi as ca
 import numpy as np
 
 from .base import Status, Trace
+from .capabilities import Capabilities
 from .fields import setting
 from .kalman import (
     FilterConfig,
@@ -64,6 +65,9 @@ class Config(FilterConfig):
                           description="Merwe prior-knowledge β (2 is optimal for Gaussians)")
     kappa: float = setting(0.0, kind="scalar", range=(-2.0, 5.0), scale="linear",
                            description="secondary scaling κ (thesis: 0); n + κ must be > 0")
+
+
+CAPABILITIES = Capabilities(quick=True, cost_per_sample_s=5e-6, export_targets=("c",))
 
 
 def weights(config: Config, n: int) -> tuple[float, float, float, float]:

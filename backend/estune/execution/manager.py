@@ -253,12 +253,15 @@ class JobManager:
 
     def _check_limits(self, job: Any) -> None:
         st = self.settings
+        from estune.estimators import capabilities_of
+
         for i, e in enumerate(job.estimators):
-            for key in ("N", "horizon", "window"):
-                v = e.config.get(key)
-                if isinstance(v, int | float) and v > st.max_horizon:
-                    raise JobRejectedError(f"estimators[{i}].config.{key}: horizon {v} is over "
-                                           f"the server's limit of {st.max_horizon}")
+            # each estimator declares which of its fields a server setting bounds
+            for key, name in capabilities_of(e.estimator).bounded_fields.items():
+                v, limit = e.config.get(key), getattr(st, name)
+                if isinstance(v, int | float) and v > limit:
+                    raise JobRejectedError(f"estimators[{i}].config.{key}: {v} is over the "
+                                           f"server's limit of {limit} ({name})")
 
     def cancel(self, job_id: str) -> bool:
         """Ask a job to stop; False if it had already finished."""

@@ -411,7 +411,8 @@ def _run_prepared(run: RunSpec, prep: _Prepared) -> RunResult:
 
     try:
         t0 = time.perf_counter()
-        trace = estimators.run(prep.model, prep.dataset, prep.config, x0=prep.x0)
+        trace = estimators.run(prep.model, prep.dataset, prep.config, x0=prep.x0,
+                               seed=run.seed)
         wall = time.perf_counter() - t0
     except Exception as exc:
         return RunResult(run=run, status="failed", reason=f"estimator: {_why(exc)}",
@@ -536,7 +537,8 @@ def execute_group(runs: list[RunSpec]) -> list[RunResult]:
             try:
                 t0 = time.perf_counter()
                 traces = estimators.run_batch(preps[0].model, [p.dataset for p in preps],
-                                              preps[0].config, [p.x0 for p in preps])
+                                              preps[0].config, [p.x0 for p in preps],
+                                              seeds=[r.seed for r in members])
                 wall = (time.perf_counter() - t0) / len(members)
                 for r, p, tr in zip(members, preps, traces, strict=True):
                     out[r.run_id] = finish_run(r, p.model, p.dataset, tr, wall)

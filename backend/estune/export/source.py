@@ -16,10 +16,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-#: export targets and the estimators each one has a path for
-TARGETS: dict[str, tuple[str, ...]] = {"c": ("ekf", "ukf", "mhe", "nnmhe"), "onnx": ("nnmhe",)}
-#: MHE solvers with an export path (the fixed-iteration Gauss–Newton step)
-MHE_SOLVERS = ("gn",)
+#: export targets; which estimators each has a path for is their ``Capabilities.export_targets``
+TARGETS: tuple[str, ...] = ("c", "onnx")
+
+
+def targets() -> dict[str, list[str]]:
+    """Each target and the registered estimators that declare it."""
+    from estune.estimators import capabilities_of, estimator_names
+
+    declared = {n: capabilities_of(n).export_targets for n in estimator_names()}
+    return {t: [n for n, ts in declared.items() if t in ts] for t in TARGETS}
 
 
 class ExportError(ValueError):
@@ -55,32 +61,27 @@ class ExportRequest:
 def check_exportable(estimator: str, config: dict[str, Any] | None = None,
                      target: str = "c") -> None:
     """Raise ``NotExportableError`` with a one-line reason (starting with the field) unless
-    ``estimator`` with ``config`` can be exported to ``target``.
+    ``estimator`` with ``config`` can be exported to ``target``: the estimator declares the
+    target (``Capabilities.export_targets``) and its ``export_check`` accepts the config
+    (e.g. MHE only with ``solver: gn``)."""
+    from estune.estimators import capabilities_of, estimator_names
 
-    Exportable: ``c``: ekf, ukf, nnmhe, mhe with ``solver: gn``; ``onnx``: nnmhe."""
     if target not in TARGETS:
         raise NotExportableError(f"target: {target!r} is not an export target (available: "
                                  f"{', '.join(TARGETS)})")
-    names = TARGETS[target]
-    if estimator not in names:
-        others = [t for t, est in TARGETS.items() if estimator in est]
+    caps = capabilities_of(estimator) if estimator in estimator_names() else None
+    if caps is None or target not in caps.export_targets:
+        names = targets()[target]
+        others = list(caps.export_targets) if caps else []
         hint = f"; {estimator} exports to {', '.join(others)}" if others else ""
         raise NotExportableError(f"config.estimator: {estimator or 'missing'!s} has no "
                                  f"{target} export path ({target} export exists for "
                                  f"{', '.join(names)}){hint}")
-    if estimator == "mhe":
-        cfg = config or {}
-        solver = cfg.get("solver", "ipopt")
-        if solver not in MHE_SOLVERS:
-            raise NotExportableError(
-                f"config.solver: MHE with solver {solver!r} cannot be exported: IPOPT and "
-                "sqpmethod/qrqp solve with iterations of varying length on the heap and need "
-                "CasADi's solver runtime; only solver 'gn' (a fixed-iteration Gauss-Newton "
-                "step) compiles to plain C")
-        if cfg.get("process_weight") is not None:
-            raise NotExportableError(
-                "config.process_weight: MHE with process-noise terms cannot be exported: the "
-                "Gauss-Newton step (solver 'gn') supports exact dynamics only")
+    if caps.export_check is not None:
+        try:
+            caps.export_check(config or {}, target)
+        except ValueError as exc:
+            raise NotExportableError(str(exc)) from None
 
 
 def from_dict(data: Any, origin: str) -> ExportRequest:

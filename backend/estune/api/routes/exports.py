@@ -115,9 +115,10 @@ def check_export(body: ExportCheckIn) -> ExportCheck:
     """Whether ``POST /api/exports`` would export this config to ``target`` (the rule of
     ``estune.export.check_exportable``; the dashboard's export buttons ask it), without
     building anything. Source and dataset problems are only found by the export itself."""
-    from estune.export.source import TARGETS, NotExportableError, check_exportable
+    from estune.export.source import NotExportableError, check_exportable
+    from estune.export.source import targets as declared_targets
 
-    targets = {t: list(names) for t, names in TARGETS.items()}
+    targets = declared_targets()
     try:
         check_exportable(str(body.config.get("estimator", "")), body.config, body.target)
     except NotExportableError as exc:

@@ -38,10 +38,13 @@ class ModelTextIn(BaseModel):
 
 
 def _describe(name: str) -> dict[str, Any]:
+    from estune.estimators import estimators_for
     from estune.models import get_model
 
-    info = get_model(name).describe()
-    return info  # type: ignore[no-any-return]
+    model = get_model(name)
+    info: dict[str, Any] = model.describe()
+    info["estimators"] = estimators_for(model)  # what the Tune page offers for it
+    return info
 
 
 def _file_error(exc: Any) -> ApiError:

@@ -42,6 +42,9 @@ class ModelInfo(ApiModel):
     source: Literal["builtin", "plugin", "user"] = Field(
         description="built into estune, a Python plugin, or a user model file")
     text: str | None = Field(default=None, description="the declaration (user models only)")
+    estimators: list[str] = Field(default_factory=list, description=(
+        "registered estimators this model supports (their Capabilities.requires, e.g. LS/RLS "
+        "a regressor, against the model's features)"))
 
 
 class ModelFileProblem(ApiModel):
@@ -60,6 +63,17 @@ class ModelValidation(ApiModel):
     model: ModelInfo | None = Field(description="the declared model (null when not ok)")
 
 
+class EstimatorCapabilities(ApiModel):
+    quick: bool = Field(description="answers quick runs")
+    cost_per_sample_s: float | None = Field(description="rough wall time per sample [s]; "
+                                            "null when unknown or config-dependent")
+    streams_live: bool = Field(description="a job run streams its trace (default config)")
+    export_targets: list[str] = Field(description="export targets with a path for it")
+    uses_seed: bool = Field(description="a run is passed the run's seed")
+    requires: list[str] = Field(description="model features it needs (e.g. regressor)")
+    bounded_fields: dict[str, str] = Field(description="config field -> server limit setting")
+
+
 class EstimatorInfo(ApiModel):
     name: str
     quick: bool = Field(description="answers POST /api/runs (quick synchronous run)")
@@ -69,6 +83,8 @@ class EstimatorInfo(ApiModel):
                              "some config)")
     export_reason: str | None = Field(description="why not, or why not with the default "
                                       "config")
+    capabilities: EstimatorCapabilities = Field(
+        description="what the estimator declares (estimators/capabilities.py)")
 
 
 class ChannelInfo(ApiModel):
