@@ -18,6 +18,7 @@ JIT-compiled once; ``mapaccum`` loops it over the record and ``map`` over Monte 
 
 from __future__ import annotations
 
+import threading
 import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -334,13 +335,37 @@ def _trace(model: Model, cfg: Config, U: np.ndarray, Z: np.ndarray, X: np.ndarra
                         x_std=x_std, gated=np.any(keep < 0.5, axis=0))
 
 
+#: the last few whole-run loops: building ``mapaccum`` over a record costs ≈ 0.24 s on the
+#: 3 241-sample battery record (more than the run), so a slider re-run reuses it; each entry
+#: holds its step, so the id in the key cannot be reused while the entry lives
+_LOOPS: dict[tuple[int, int], tuple[ca.Function, ca.Function]] = {}
+_LOOPS_MAX = 8
+_LOOPS_LOCK = threading.Lock()
+
+
+def _run_loop(step: ca.Function, T: int) -> ca.Function:
+    key = (id(step), T)
+    with _LOOPS_LOCK:
+        hit = _LOOPS.pop(key, None)
+        if hit is not None:
+            _LOOPS[key] = hit  # most recent last
+            return hit[1]
+    loop = step.mapaccum("mhe_gn_run", T, ACCUM_IN, ACCUM_OUT)
+    with _LOOPS_LOCK:
+        _LOOPS[key] = (step, loop)
+        while len(_LOOPS) > _LOOPS_MAX:
+            _LOOPS.pop(next(iter(_LOOPS)))
+    return loop
+
+
 def run_gn(model: Model, U: np.ndarray, Z: np.ndarray, cfg: Config, w: Weights,
            x0: np.ndarray) -> Trace:
     t_setup = time.perf_counter()
     step, _ = compiled_step(model, cfg, w)
     T = U.shape[0]
-    # numpy buffers instead of DM conversions: ≈ 15 µs per EV sample otherwise
-    loop = BufferedCall(step.mapaccum("mhe_gn_run", T, ACCUM_IN, ACCUM_OUT))
+    # numpy buffers instead of DM conversions: ≈ 15 µs per EV sample otherwise (the
+    # BufferedCall owns its work buffers, so each run gets its own around the shared loop)
+    loop = BufferedCall(_run_loop(step, T))
     rows = window_rows(U, Z, cfg.N)
     args = step_inputs(model, cfg, w, x0, initial_carry(model, cfg, w, x0), rows.T)
     setup = time.perf_counter() - t_setup
