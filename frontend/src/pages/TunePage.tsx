@@ -95,7 +95,9 @@ export function TunePage() {
   const ds = dsList.find((d) => d.name === datasetName);
   const modelName = q.get("model") ?? guessModel(ds, models.data ?? []) ?? "";
   const model = models.data?.find((m) => m.name === modelName);
-  const ests = estimators.data ?? [];
+  // only the estimators the server says this model supports (e.g. LS/RLS need a regressor)
+  const supported = (model as { estimators?: string[] } | undefined)?.estimators;
+  const ests = (estimators.data ?? []).filter((e) => !supported || supported.includes(e.name));
   const tunings = useAsync(
     (signal) => (modelName ? (api.get("/api/tunings", { query: { model: modelName }, signal }) as unknown as Promise<Tuning[]>) : Promise.resolve([])),
     [modelName],
