@@ -101,7 +101,7 @@ test("Jobs: submit an MHE job, watch it finish, open a run's recording, compare 
     await page.goto(`${server.url}/#/compare?metric=armse&variable=SOC`);
     const table = page.locator('[data-testid="compare-table"]');
     await table.waitFor({ timeout: 30_000 });
-    const labels = await table.locator("tbody tr").allTextContents();
+    const labels = await table.locator("tbody tr:not(.group-row)").allTextContents();
     assert.equal(labels.length, 2, "EKF and MHE rows for SOC");
     assert.equal(await page.locator('[data-testid="scatter"] circle').count(), 2);
     await table.locator("tbody tr input[type=checkbox]").first().check();

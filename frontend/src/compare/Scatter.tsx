@@ -1,6 +1,6 @@
 // Accuracy–speed scatter (log–log SVG): one point per tuning, x = time per sample, y = the
 // metric's mean. SVG so it exports to PNG without a plotting library's help.
-import { forwardRef } from "react";
+import { forwardRef, useState } from "react";
 import { fmt } from "../forms/logscale";
 
 export interface Point {
@@ -25,6 +25,8 @@ export const Scatter = forwardRef<SVGSVGElement, { points: Point[]; xLabel: stri
   { points, xLabel, yLabel, title },
   ref,
 ) {
+  // a point's label shows while it is hovered or focused (labels of close points would overlap)
+  const [active, setActive] = useState<number | null>(null);
   const ok = points.filter((p) => p.x > 0 && p.y > 0 && Number.isFinite(p.x) && Number.isFinite(p.y));
   if (!ok.length) return <p className="muted">No tuning has both a {yLabel} and a time per sample yet.</p>;
   const xs = ok.map((p) => Math.log10(p.x));
@@ -56,14 +58,40 @@ export const Scatter = forwardRef<SVGSVGElement, { points: Point[]; xLabel: stri
       <text x={(M.l + W - M.r) / 2} y={H - 10} textAnchor="middle" fontSize="12">{xLabel}</text>
       <text transform={`translate(16 ${(M.t + H - M.b) / 2}) rotate(-90)`} textAnchor="middle" fontSize="12">{yLabel}</text>
       {ok.map((p, i) => (
-        <g key={i}>
-          <circle cx={sx(p.x)} cy={sy(p.y)} r={p.best ? 6 : 4.5} fill={p.color} stroke={p.best ? "#111" : "#fff"} strokeWidth={p.best ? 2 : 1}>
-            <title>{`${p.label}: ${fmt(p.y, 4)} at ${fmt(p.x, 3)} s/sample`}</title>
-          </circle>
-          {/* labels near the right edge go to the left of their point */}
-          <text x={sx(p.x) > W * 0.7 ? sx(p.x) - 7 : sx(p.x) + 7} y={sy(p.y) - 6} fontSize="10" fill="#374151" textAnchor={sx(p.x) > W * 0.7 ? "end" : "start"}>{p.label}</text>
-        </g>
+        <circle
+          key={i}
+          cx={sx(p.x)}
+          cy={sy(p.y)}
+          r={p.best ? 6 : 4.5}
+          fill={p.color}
+          stroke={p.best ? "#111" : "#fff"}
+          strokeWidth={p.best ? 2 : 1}
+          tabIndex={0}
+          role="img"
+          aria-label={`${p.label}${p.best ? " (best)" : ""}: ${fmt(p.y, 4)} at ${fmt(p.x, 3)} s/sample`}
+          data-testid="scatter-point"
+          onMouseEnter={() => setActive(i)}
+          onMouseLeave={() => setActive((a) => (a === i ? null : a))}
+          onFocus={() => setActive(i)}
+          onBlur={() => setActive((a) => (a === i ? null : a))}
+        >
+          <title>{`${p.label}: ${fmt(p.y, 4)} at ${fmt(p.x, 3)} s/sample`}</title>
+        </circle>
       ))}
+      {active !== null && ok[active] ? (() => {
+        const p = ok[active];
+        const right = sx(p.x) > W * 0.6;
+        const text = `${p.label}${p.best ? " (best)" : ""}: ${fmt(p.y, 3)}`;
+        const w = Math.min(W - M.l, 6.2 * text.length + 10);
+        const x = right ? sx(p.x) - 10 - w : sx(p.x) + 10;
+        const y = Math.max(M.t, sy(p.y) - 26);
+        return (
+          <g pointerEvents="none" data-testid="scatter-label">
+            <rect x={x} y={y} width={w} height={20} rx={3} fill="#111827" opacity={0.88} />
+            <text x={x + 5} y={y + 14} fontSize="11" fill="#fff">{text}</text>
+          </g>
+        );
+      })() : null}
     </svg>
   );
 });

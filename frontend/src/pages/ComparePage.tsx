@@ -4,12 +4,13 @@
 // tuning, and the whole view in the URL (copy it to share).
 import { useMemo, useRef, useState } from "react";
 import { api } from "../api/client";
-import type { EstimatorInfo, Traces, Tuning } from "../api/views";
+import type { EstimatorInfo, ModelInfo, Traces, Tuning } from "../api/views";
 import { ExportButton } from "../export/ExportButton";
 import { DataTable } from "../components/DataTable";
 import { Empty, ErrorBox, Loading } from "../components/status";
 import { SORTABLE, applyView, joinRows, toCsv, type ComparisonRow, type StoredRunLite, type View } from "../compare/table";
 import { Scatter, download, svgToPng, type Point } from "../compare/Scatter";
+import { bestDefinition, bestKeys, datasetLabel, groupByVariable, unitOf, unitTable, withUnit } from "../compare/groups";
 import { METRIC_DEFINITIONS, metricLabel as labelOf } from "../compare/metricNames";
 import { fmt } from "../forms/logscale";
 import { toDb } from "../plots/downsample";
@@ -98,13 +99,23 @@ export default function ComparePage() {
   );
   const runs = useAsync((signal) => api.get("/api/runs", { query: { limit: 1000, status: "succeeded" }, signal }) as unknown as Promise<StoredRunLite[]>, []);
   const estimators = useAsync((signal) => api.get("/api/estimators", { signal }) as unknown as Promise<EstimatorInfo[]>, []);
+  // units of each row's variable come from its model's description
+  const models = useAsync((signal) => api.get("/api/models", { signal }) as Promise<ModelInfo[]>, []);
+  const units = useMemo(() => unitTable(models.data), [models.data]);
   const blocker = (name: string) => exportBlocker(estimators.data, name);
 
   const all = useMemo(
     () => (comparisons.data ? joinRows(comparisons.data.rows, runs.data ?? [], comparisons.data.best) : []),
     [comparisons.data, runs.data],
   );
-  const shown = useMemo(() => applyView(all, view), [all, view.metric, view.variable, view.dataset, view.estimator, view.text, view.sort, view.desc]); // eslint-disable-line react-hooks/exhaustive-deps
+  // "best" is defined on the rows shown, per variable (compare/groups.ts), not by the server
+  const shown = useMemo(() => {
+    const rows = applyView(all, view);
+    const best = bestKeys(rows);
+    return rows.map((r) => ({ ...r, best: best.has(r.key) }));
+  }, [all, view.metric, view.variable, view.dataset, view.estimator, view.text, view.sort, view.desc]); // eslint-disable-line react-hooks/exhaustive-deps
+  const groups = useMemo(() => groupByVariable(shown), [shown]);
+  const unitOfRow = (r: { model: string; variable: string }) => unitOf(units, r.model, r.variable);
   const options = (k: "metric" | "variable" | "dataset" | "estimator") => [...new Set(all.map((r) => String(r[k])))].sort();
 
   // colour per tuning, stable across plots
@@ -117,7 +128,9 @@ export default function ComparePage() {
   const scatterVar = view.variable || [...new Set(shown.map((r) => r.variable))].sort()[0] || "";
   const points: Point[] = shown
     .filter((r) => r.variable === scatterVar && r.mean !== null && r.time_per_sample_s !== null)
-    .map((r) => ({ x: r.time_per_sample_s!, y: Math.abs(r.mean!), label: `${r.label}${view.dataset ? "" : ` · ${r.dataset}`}`, color: colorOf(r), best: r.best }));
+    .map((r) => ({ x: r.time_per_sample_s!, y: Math.abs(r.mean!), label: `${r.label}${view.dataset ? "" : ` · ${datasetLabel(r.dataset, r.noise)}`}`, color: colorOf(r), best: r.best }));
+  const scatterUnit = shown.find((r) => r.variable === scatterVar);
+  const scatterVarLabel = scatterUnit ? withUnit(scatterVar, unitOfRow(scatterUnit)) : scatterVar;
 
   const selRows = shown.filter((r) => selected.has(r.id)).slice(0, 6);
   const overlay = useAsync(
@@ -181,15 +194,16 @@ export default function ComparePage() {
               {k}{" "}
               <select value={view[k]} onChange={(e) => setQ({ [k]: e.target.value || null, sel: null })}>
                 {k !== "metric" ? <option value="">all</option> : null}
-                {options(k).map((o) => <option key={o} value={o}>{k === "metric" ? labelOf(o) : o}</option>)}
+                {options(k).map((o) => <option key={o} value={o}>{k === "metric" ? labelOf(o) : k === "dataset" ? datasetLabel(o) : o}</option>)}
               </select>
             </label>
           ))}
           <label>
-            tuning contains <input type="text" value={view.text} onChange={(e) => setQ({ q: e.target.value || null })} />
+            tuning contains <input type="search" value={view.text} onChange={(e) => setQ({ q: e.target.value || null })} />
           </label>
           <span className="muted small">{shown.length} of {all.length} rows · {comparisons.data?.runs ?? 0} runs</span>
           <span className="muted small">{METRIC_DEFINITIONS} Runs stored before these names have no ARMSE (last S+1).</span>
+          <span className="muted small" data-testid="best-definition">Rows are grouped by variable; {bestDefinition(metricLabel, view.metric)}.</span>
           <button type="button" className="secondary" onClick={() => download("estune-comparison.csv", URL.createObjectURL(new Blob([toCsv(shown)], { type: "text/csv" })))}>
             Export CSV
           </button>
@@ -222,20 +236,26 @@ export default function ComparePage() {
             "C export",
           ]}
         >
-          {shown.map((r) => (
-            <tr key={r.key} className={r.best ? "best-row" : undefined}>
+          {groups.map((g) => [
+            <tr key={`group-${g.variable}`} className="group-row" data-testid="compare-group" data-variable={g.variable}>
+              <th scope="colgroup" colSpan={SORTABLE.length + 2}>
+                {withUnit(g.variable, unitOfRow(g.rows[0]))} <span className="muted small">· {g.rows.length} row{g.rows.length === 1 ? "" : "s"}</span>
+              </th>
+            </tr>,
+            ...g.rows.map((r) => (
+            <tr key={r.key} className={r.best ? "best-row" : undefined} data-variable={r.variable}>
               <td>
                 <input type="checkbox" aria-label={`overlay RMSE(t) of ${r.label} ${r.variable}`} checked={selected.has(r.id)} onChange={() => toggle(r.id)} />
               </td>
-              <td>{r.dataset}</td>
+              <td title={r.dataset}>{datasetLabel(r.dataset, r.noise)}</td>
               <td>{r.estimator}</td>
               <td>
                 <span className="swatch" style={{ background: colorOf(r) }} aria-hidden="true" /> {r.label}
-                {r.best ? <span className="badge done" title="lowest mean for this dataset, estimator, variable and noise"> best</span> : null}
+                {r.best ? <span className="badge done" data-testid="best-badge" title={bestDefinition(metricLabel, view.metric)}>best {view.metric === "r2" ? "(highest)" : "(lowest)"} {r.variable}</span> : null}
               </td>
               <td>{fmt(r.noise as number | string | null)}</td>
               <td>{r.variable}</td>
-              <td>{fmt(r.mean, 4)}</td>
+              <td data-testid="compare-mean">{fmt(r.mean, 4)}{unitOfRow(r) && unitOfRow(r) !== "1" && view.metric !== "r2" ? <span className="muted small"> {unitOfRow(r)}</span> : null}</td>
               <td>{fmt(r.std, 2)}</td>
               <td>{r.n}</td>
               <td>{fmt(r.time_per_sample_s, 3)}</td>
@@ -247,7 +267,8 @@ export default function ComparePage() {
                 />
               </td>
             </tr>
-          ))}
+          )),
+          ])}
         </DataTable>
       </section>
       <div className="grid2">
@@ -258,7 +279,7 @@ export default function ComparePage() {
               Export PNG
             </button>
           </div>
-          <Scatter ref={svgRef} points={points} title={`${metricLabel} of ${scatterVar} against time per sample`} xLabel="time per sample [s] (log)" yLabel={`${metricLabel} mean (log)`} />
+          <Scatter ref={svgRef} points={points} title={`${metricLabel} of ${scatterVarLabel} against time per sample`} xLabel="time per sample [s] (log)" yLabel={`${metricLabel} mean of ${scatterVarLabel} (log)`} />
         </section>
         <section className="panel" aria-label="RMSE(t) overlays" ref={overlayRef}>
           <div className="toolbar">
