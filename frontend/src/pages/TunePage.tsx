@@ -250,7 +250,7 @@ export function TunePage() {
             >
               Add estimator ({columns.length}/{MAX_COLUMNS})
             </button>
-            <MonteCarloButton model={model.name} columns={columns} examples={examples.data ?? []} />
+            <MonteCarloButton model={model.name} columns={columns} examples={examples.data ?? []} dataset={ds} />
             <TuningPanel columns={columns} model={model} dataset={datasetName} hasTruth={Boolean(ds?.has_truth)}
               onApply={(nc) => setColumns((cs) => cs.map((x) => (x.id === nc.id ? nc : x)))} />
           </>

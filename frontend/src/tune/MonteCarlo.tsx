@@ -2,7 +2,7 @@
 // with the estimators and settings of the Tune page, then follow it on the Jobs page.
 import { useState } from "react";
 import { api } from "../api/client";
-import type { ExampleJob } from "../api/views";
+import type { DatasetRow, ExampleJob } from "../api/views";
 import { errorText } from "../components/status";
 import type { Column } from "./EstimatorCard";
 
@@ -30,12 +30,32 @@ export function monteCarloSpec(base: ExampleJob, columns: Column[], stamp: strin
   return spec;
 }
 
-export function MonteCarloButton({ model, columns, examples }: { model: string; columns: Column[]; examples: ExampleJob[] }) {
-  const base = armseJob(examples, model);
+/** Realisations of a Monte Carlo run on a dataset made by the generic simulator. */
+export const SIMULATED_REALISATIONS = 20;
+
+/** A dataset made by the generic simulator (`simulate: model`) can be simulated again with
+ * other noise seeds: its provenance keeps the whole spec. The experiment then is that spec,
+ * its noise level, `SIMULATED_REALISATIONS` seeds and the estimators' own x0 (else the truth). */
+export function simulatedExperiment(ds: DatasetRow | undefined, model: string): ExampleJob | undefined {
+  const prov = (ds?.provenance ?? {}) as Record<string, unknown>;
+  const options = prov.options as Record<string, unknown> | undefined;
+  if (!ds || prov.generator !== "model" || !options || options.model !== model) return undefined;
+  const spec = {
+    job: `${ds.name}-mc`, title: `Monte Carlo on ${ds.name} (simulated ${model})`, model: { name: model },
+    dataset: { simulate: "model", options }, noise: [Number(prov.noise ?? 0)],
+    realisations: SIMULATED_REALISATIONS, base_seed: Number(prov.seed ?? 0), x0: { truth: true },
+  };
+  const job: ExampleJob = { name: ds.name, file: `dataset ${ds.name}`, job: spec.job, title: spec.title, model,
+                            realisations: SIMULATED_REALISATIONS, spec };
+  return job;
+}
+
+export function MonteCarloButton({ model, columns, examples, dataset }: { model: string; columns: Column[]; examples: ExampleJob[]; dataset?: DatasetRow }) {
+  const base = armseJob(examples, model) ?? simulatedExperiment(dataset, model);
   const [busy, setBusy] = useState(false);
   const [error, setError] = useState<unknown>(null);
   if (!base) {
-    return <p className="muted small">Monte Carlo: no ARMSE experiment (a job file with realisations &gt; 1) for this model in jobs/.</p>;
+    return <p className="muted small">Monte Carlo: no ARMSE experiment for this model (a job file with realisations &gt; 1 in jobs/, or a dataset made by the simulator, e.g. "Save as dataset" on the Models page).</p>;
   }
   const submit = async () => {
     setBusy(true);
