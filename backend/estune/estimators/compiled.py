@@ -62,6 +62,8 @@ _WORKER: list[threading.Thread] = []
 _BACKGROUND: ContextVar[bool | None] = ContextVar("estune_jit_background", default=None)
 _CASADI_VERSION = str(ca.CasadiMeta.version())
 _LOCK = threading.Lock()
+#: ($CC, $PATH) -> (compiler or None,)
+_COMPILER: dict[tuple[str | None, str | None], tuple[str | None]] = {}
 
 
 @dataclass
@@ -85,11 +87,20 @@ def cache_dir() -> Path:
 
 
 def compiler() -> str | None:
-    """The C compiler to use: ``$CC`` if set, else gcc or cc on PATH; None when there is none."""
-    for cand in (os.environ.get("CC"), "gcc", "cc"):
+    """The C compiler to use: ``$CC`` if set, else gcc or cc on PATH; None when there is none.
+    (Looked up once per ``$CC``/``$PATH``: ``shutil.which`` stats every PATH entry, ≈ 1 ms,
+    a third of a whole battery EKF run.)"""
+    env = (os.environ.get("CC"), os.environ.get("PATH"))
+    hit = _COMPILER.get(env)
+    if hit is not None:
+        return hit[0]
+    found = None
+    for cand in (env[0], "gcc", "cc"):
         if cand and shutil.which(cand):
-            return cand
-    return None
+            found = cand
+            break
+    _COMPILER[env] = (found,)
+    return found
 
 
 def describe_key(parts: dict[str, Any]) -> str:
@@ -395,6 +406,70 @@ class BufferedCall:
                                f"{self._buffer.ret()})")
         return [r.reshape(shape, order="F").copy()
                 for r, shape in zip(self._res, self._shapes_out, strict=True)]
+
+    # the raw interface: callers that fill inputs and read outputs in place (the filter driver)
+    def arg(self, i: int) -> np.ndarray:
+        """Input ``i``'s flat column-major buffer (write the argument into it)."""
+        return self._args[i]
+
+    def res(self, i: int) -> np.ndarray:
+        """Output ``i``'s flat column-major buffer, valid until the next evaluation."""
+        return self._res[i]
+
+    def evaluate(self) -> None:
+        """Evaluate on the current contents of the input buffers."""
+        self._evaluate()
+        if self._buffer.ret() != 0:
+            raise RuntimeError(f"evaluating {self._name} failed (return code "
+                               f"{self._buffer.ret()})")
+
+
+#: id(fn) -> (fn, idle BufferedCalls); the entry holds fn, so its id is not reused meanwhile
+_POOL: OrderedDict[int, tuple[ca.Function, list[BufferedCall]]] = OrderedDict()
+_POOL_FUNCTIONS = 32
+#: (id(fn), n, threads) -> (fn, fn.map(n, "thread", threads)), most recently used last
+_MAPPED: OrderedDict[tuple[int, int, int], tuple[ca.Function, ca.Function]] = OrderedDict()
+_POOL_LOCK = threading.Lock()
+
+
+@contextlib.contextmanager
+def pooled(fn: ca.Function) -> Iterator[BufferedCall]:
+    """A ``BufferedCall`` of ``fn`` for the block, reused across calls (creating one costs
+    ≈ 0.5 ms: buffers and CasADi's work memory); concurrent blocks get separate ones."""
+    with _POOL_LOCK:
+        entry = _POOL.get(id(fn))
+        call = entry[1].pop() if entry is not None and entry[1] else None
+    if call is None:
+        call = BufferedCall(fn)
+    try:
+        yield call
+    finally:
+        with _POOL_LOCK:
+            entry = _POOL.get(id(fn))
+            if entry is None:
+                entry = _POOL[id(fn)] = (fn, [])
+            _POOL.move_to_end(id(fn))
+            if len(entry[1]) < 4:
+                entry[1].append(call)
+            while len(_POOL) > _POOL_FUNCTIONS:
+                _POOL.popitem(last=False)
+
+
+def mapped(fn: ca.Function, n: int, threads: int) -> ca.Function:
+    """``fn.map(n, "thread", threads)``, built once per function and n (a Monte Carlo of
+    tuning trials calls the same map again and again)."""
+    key = (id(fn), n, threads)
+    with _POOL_LOCK:
+        hit = _MAPPED.get(key)
+        if hit is not None:
+            _MAPPED.move_to_end(key)
+            return hit[1]
+    out = fn.map(n, "thread", threads)
+    with _POOL_LOCK:
+        _MAPPED[key] = (fn, out)
+        while len(_MAPPED) > _POOL_FUNCTIONS:
+            _MAPPED.popitem(last=False)
+    return out
 
 
 def clear_memory_cache() -> None:

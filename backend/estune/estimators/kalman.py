@@ -34,7 +34,7 @@ from estune.data.binding import bind
 
 from . import compiled
 from .base import KalmanConfig, Status, Trace, as_matrix, initial_state
-from .compiled import BufferedCall, get_compiled, model_identity
+from .compiled import get_compiled, model_identity
 from .fields import setting
 
 #: samples per compiled loop call; records are processed in chunks of this length
@@ -262,28 +262,42 @@ def check_sampling(model: Any, dataset: Any) -> None:
                          f"Ts = {model.Ts:g} s (build the model with Ts=dataset.dt)")
 
 
-def pack_data(U: np.ndarray, Z: np.ndarray, T_pad: int) -> np.ndarray:
-    """Per-sample data columns d = [u_prev; u; z; predict], padded to T_pad (padding: repeated
-    last input, missing measurement)."""
-    T = U.shape[0]
-    u_prev = np.vstack([U[:1], U[:-1]])
-    pred = np.ones((T, 1))
-    pred[0] = 0.0
-    D = np.hstack([u_prev, U, Z, pred])
+def pack_rows(U: np.ndarray, Z: np.ndarray, T_pad: int) -> np.ndarray:
+    """Per-sample data rows d = [u_prev; u; z; predict] of R realisations (U: R×T×nu,
+    Z: R×T×nz) as one R×T_pad×nd array, padded to T_pad (padding: repeated last input,
+    missing measurement). Row-major, so a chunk of it is the column-major D the compiled loop
+    reads."""
+    R, T, nu = U.shape
+    nz = Z.shape[2]
+    D = np.empty((R, T_pad, 2 * nu + nz + 1))
+    D[:, 0, :nu] = U[:, 0]
+    D[:, 1:T, :nu] = U[:, :-1]
+    D[:, :T, nu:2 * nu] = U
+    D[:, :T, 2 * nu:2 * nu + nz] = Z
+    D[:, :, -1] = 1.0
+    D[:, 0, -1] = 0.0
     if T_pad > T:
-        pad = np.empty((T_pad - T, D.shape[1]))
-        pad[:, :U.shape[1]] = U[-1]
-        pad[:, U.shape[1]:2 * U.shape[1]] = U[-1]
-        pad[:, 2 * U.shape[1]:-1] = np.nan
-        pad[:, -1] = 1.0
-        D = np.vstack([D, pad])
-    return D.T.copy()
+        D[:, T:, :nu] = U[:, -1:]
+        D[:, T:, nu:2 * nu] = U[:, -1:]
+        D[:, T:, 2 * nu:-1] = np.nan
+    return D
+
+
+def pack_data(U: np.ndarray, Z: np.ndarray, T_pad: int) -> np.ndarray:
+    """Per-sample data columns d = [u_prev; u; z; predict] of one record, padded to T_pad
+    (nd × T_pad; see ``pack_rows``)."""
+    return pack_rows(U[None], Z[None], T_pad)[0].T.copy()
 
 
 def run_filter(name: str, model: Any, datasets: Sequence[Any], config: FilterConfig,
                x0s: Sequence[np.ndarray | None], build_step: Callable[[], ca.Function],
                options: dict[str, Any], theta: np.ndarray) -> list[Trace]:
-    """Run the compiled filter over one or more records of equal length (Monte Carlo)."""
+    """Run the compiled filter over one or more records of equal length (Monte Carlo).
+
+    The per-call work around the compiled loop is a few numpy operations on whole arrays:
+    the data rows are packed once, each chunk is one copy into the loop's input buffer and
+    one out of its outputs, and the traces are views of the output arrays (no per-sample
+    Python)."""
     nx, nz = model.nx, model.nz
     if len(datasets) == 0:
         return []
@@ -307,8 +321,8 @@ def run_filter(name: str, model: Any, datasets: Sequence[Any], config: FilterCon
         # records of different lengths cannot share one map: run them one by one
         return [run_filter(name, model, [d], config, [x], build_step, options, theta)[0]
                 for d, x in zip(datasets, x0s, strict=True)]
-    X0 = np.column_stack([initial_state(model, d, config, x) for d, x in zip(datasets, x0s,
-                                                                          strict=True)])
+    X0 = np.stack([initial_state(model, d, config, x) for d, x in zip(datasets, x0s,
+                                                                   strict=True)])
     n_real = len(datasets)
     n_chunks = math.ceil(T / CHUNK)
     T_pad = n_chunks * CHUNK
@@ -321,36 +335,51 @@ def run_filter(name: str, model: Any, datasets: Sequence[Any], config: FilterCon
         return chunk_loop(build_step(), fname, nx)
 
     comp = get_compiled(key, build, jit=config.jit, sources=lambda: source_files(model, name))
-    fn = comp.fn
-    if n_real > 1:
-        fn = fn.map(n_real, "thread", MC_THREADS)
-    call = BufferedCall(fn)
-    # realisation r occupies columns [r*T_pad, (r+1)*T_pad) of the data
-    D_all = [pack_data(U, Z, T_pad) for U, Z in cols]
-    t0, c0 = time.perf_counter(), time.process_time()
-    x, P = X0, np.tile(P0, (1, n_real))
-    X_parts, Y_parts = [], []
-    for c in range(n_chunks):
-        sl = slice(c * CHUNK, (c + 1) * CHUNK)
-        D = np.hstack([Dr[:, sl] for Dr in D_all]) if n_real > 1 else D_all[0][:, sl]
-        Xc, P, Yc = call(x, P, D, Q, R, lb, ub, floor, theta)
-        x = Xc[:, CHUNK - 1::CHUNK]
-        X_parts.append(Xc.reshape(nx, n_real, CHUNK))
-        Y_parts.append(Yc.reshape(Yc.shape[0], n_real, CHUNK))
-    elapsed, cpu = time.perf_counter() - t0, time.process_time() - c0
-    X_all = np.concatenate(X_parts, axis=2)[:, :, :T]
-    Y_all = np.concatenate(Y_parts, axis=2)[:, :, :T]
+    fn = comp.fn if n_real == 1 else compiled.mapped(comp.fn, n_real, MC_THREADS)
+    # realisation r's rows; its chunk c is the block [r, c*CHUNK:(c+1)*CHUNK]
+    if n_real == 1:
+        D_all = pack_rows(cols[0][0][None], cols[0][1][None], T_pad)
+    else:
+        D_all = pack_rows(np.stack([U for U, _ in cols]), np.stack([Z for _, Z in cols]), T_pad)
+    ny = fn.size1_out(2)
+    X_all = np.empty((n_real, T_pad, nx))
+    Y_all = np.empty((n_real, T_pad, ny))
+    with compiled.pooled(fn) as call:
+        # column-major buffers seen row-major: realisation-major blocks (see the docstring of
+        # chunk_loop for the shapes; P blocks come out transposed, P is symmetric)
+        x_in = call.arg(0).reshape(n_real, nx)
+        P_in = call.arg(1).reshape(n_real, nx, nx)
+        D_in = call.arg(2).reshape(n_real, CHUNK, -1)
+        for i, v in ((3, Q.T), (4, R.T), (5, lb), (6, ub), (7, floor), (8, theta)):
+            call.arg(i).reshape(n_real, -1)[:] = np.ravel(v)
+        X_out = call.res(0).reshape(n_real, CHUNK, nx)
+        P_out = call.res(1)
+        Y_out = call.res(2).reshape(n_real, CHUNK, ny)
+        x_in[:] = X0
+        P_in[:] = P0.T
+        t0, c0 = time.perf_counter(), time.process_time()
+        for c in range(n_chunks):
+            sl = slice(c * CHUNK, (c + 1) * CHUNK)
+            D_in[:] = D_all[:, sl]
+            call.evaluate()
+            X_all[:, sl] = X_out
+            Y_all[:, sl] = Y_out
+            x_in[:] = X_out[:, -1]
+            call.arg(1)[:] = P_out
+        elapsed, cpu = time.perf_counter() - t0, time.process_time() - c0
+        P_end = P_out.reshape(n_real, nx, nx).transpose(0, 2, 1).copy()
     traces = []
     for r in range(n_real):
-        Y = Y_all[:, r, :].T
-        status = np.where(np.isfinite(Y[:, -1]), Y[:, -1], 0).astype(np.int64)
+        Y = Y_all[r, :T]
+        s = Y[:, -1]
+        status = np.where(np.isfinite(s), s, 0).astype(np.int64)
         traces.append(Trace(
-            estimator=name, state_names=model.state_names(), x_hat=X_all[:, r, :].T.copy(),
+            estimator=name, state_names=model.state_names(), x_hat=X_all[r, :T],
             x_std=Y[:, :nx].copy(), innovations=Y[:, nx:nx + nz].copy(),
             nis=Y[:, nx + nz].copy(), residuals=Y[:, nx + nz + 1:nx + 2 * nz + 1].copy(),
             status=status, time_per_sample_s=elapsed / (T * n_real), setup_s=comp.setup_s,
             extra={"backend": comp.backend, "cache": comp.cache, "batch": n_real,
                    # process CPU time (all threads) per sample of the loop
                    "cpu_per_sample_s": cpu / (T * n_real),
-                   "P_final": P[:, r * nx:(r + 1) * nx].copy()}))
+                   "P_final": P_end[r]}))
     return traces
