@@ -8,6 +8,7 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
+from .prose import fill
 from .results import DEFINITIONS
 
 #: metrics shown in the main tables, in this order (others go to the appendix table)
@@ -21,7 +22,12 @@ METRIC_TITLES = {
     "armse_mc": "ARMSE over realisations (eq. 4-47)",
     "r2": "R² (floored at 0)",
     "r2_raw": "R² (raw)",
-    "time_per_sample_s": "time per sample [s] (setup excluded)",
+    "time_per_sample_s": "time per sample [s] (setup excluded; a batched call's share, see "
+                         "Timing)",
+    "time_per_sample_single_s": "time per sample [s] of one realisation run alone (once per "
+                                "tuning; setup excluded)",
+    "posterior_std": "median posterior std (the estimator's own σ)",
+    "coverage_2sigma": "fraction of samples with |e| ≤ 2σ",
     "setup_s": "setup [s]",
     "run_s": "whole-run time [s] (setup excluded)",
     "wall_s": "wall time of the estimator call [s] (setup included)",
@@ -62,8 +68,9 @@ def render_report(job: Any, doc: dict[str, Any], figures: list[str] | None = Non
     noises = list(dict.fromkeys(float(n) for n in job.noise))
     failed = [r for r in runs if r["status"] != "ok"]
     out = [f"# {job.title or job.job}", ""]
+    problems: list[str] = []
     if job.description:
-        out += [job.description.strip(), ""]
+        out += [fill(job.description.strip(), doc, problems), ""]
     out += [
         f"- job: `{job.job}`" + (f" (reproduces {', '.join(job.reproduces)})"
                                  if job.reproduces else ""),
@@ -78,7 +85,8 @@ def render_report(job: Any, doc: dict[str, Any], figures: list[str] | None = Non
     if command:
         out += [f"- produced by: `{command}`"]
     # before the tables: a warning read after the numbers comes too late
-    warned = list(dict.fromkeys(w for r in runs for w in r.get("warnings") or []))
+    warned = list(dict.fromkeys([*problems,
+                                 *(w for r in runs for w in r.get("warnings") or [])]))
     if warned:
         out += ["", "**Warnings** (`warnings` of the runs in results.json):", ""]
         out += [f"- {w}" for w in warned]
@@ -89,7 +97,7 @@ def render_report(job: Any, doc: dict[str, Any], figures: list[str] | None = Non
     index: dict[tuple[str, str, str, float], dict[str, Any]] = {
         (r["label"], r["variable"], r["metric"], float(r["noise"])): r for r in summary}
     variables = list(job.metrics.variables)
-    timings = ("time_per_sample_s", "run_s", "setup_s", "wall_s")
+    timings = ("time_per_sample_s", "time_per_sample_single_s", "run_s", "setup_s", "wall_s")
     for metric in (*MAIN_METRICS, *timings):
         vars_here = [""] if metric in timings else variables
         for var in vars_here:
@@ -105,9 +113,12 @@ def render_report(job: Any, doc: dict[str, Any], figures: list[str] | None = Non
                     row.append(_cell(cells[(lab, n)]))
                 rows.append(row)
             out += _table(["noise", *labels], rows) + [""]
+    out += timing_note(runs)
     # consistency metrics in one compact table
     cons = [r for r in summary if r["metric"] in ("nis_mean", "nis_in_band", "whiteness",
-                                                   "residual_rmse", "r2_raw")]
+                                                   "residual_rmse", "r2_raw", "posterior_std",
+                                                   "coverage_2sigma")
+            or r["metric"].endswith(("_min", "_max"))]
     if cons:
         out += ["## Other metrics", ""]
         out += _table(["label", "noise", "metric", "variable", "mean", "std", "n"],
@@ -147,6 +158,38 @@ def render_report(job: Any, doc: dict[str, Any], figures: list[str] | None = Non
     if figures:
         out += ["## Figures", ""] + [f"![{Path(f).stem}]({f})" for f in figures] + [""]
     return "\n".join(out)
+
+
+def timing_note(runs: list[dict[str, Any]]) -> list[str]:
+    """How time per sample was measured (issue 18 #5), from the run records."""
+    from estune.estimators.kalman import MC_THREADS
+
+    ok = [r for r in runs if r.get("status") == "ok"
+          and (r.get("metrics") or {}).get("time_per_sample_s") is not None]
+    if not ok:
+        return []
+    batches = sorted({int((r["metrics"]).get("timing_batch") or 0) for r in ok})
+    singles = sum(1 for r in ok if r["metrics"].get("time_per_sample_single_s") is not None)
+    lines = ["## Timing", "",
+             "Time per sample is wall-clock time (`time.perf_counter`) of the estimator's loop "
+             "over the record, setup (compilation, building the problem) excluded, on the "
+             "shared 2-core development machine while other jobs ran. "]
+    if any(b > 1 for b in batches):
+        lines[-1] += (
+            "Monte Carlo realisations of one tuning are run in one batched call "
+            f"(compiled EKF/UKF: a CasADi map over the realisations on {MC_THREADS} threads; "
+            "compiled Gauss–Newton MHE: the mapped run); `time_per_sample_s` is that call's "
+            "wall time divided by realisations × samples, which can flatter one run's latency "
+            f"by up to {MC_THREADS}×. `time_per_sample_single_s` is the first realisation run "
+            "again alone, in the same process, once per tuning and noise level (n = 1 in its "
+            "row); `cpu_per_sample_s` is process CPU time (all threads) per sample, where the "
+            "estimator reports it.")
+    elif batches == [0]:
+        lines[-1] += "(Stored before the timing method was recorded: batch size unknown.)"
+    else:
+        lines[-1] += "Every run was timed alone (no batching): `time_per_sample_s` is a "                      "single-run figure."
+    lines[-1] += f" Realisations per timed call: {', '.join(str(b) for b in batches if b)}"                  f"; runs with a single-run figure: {singles}."
+    return [*lines, ""]
 
 
 def _pm(mean: Any, std: Any, n: int) -> str:

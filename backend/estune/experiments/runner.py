@@ -451,6 +451,14 @@ def _finish(run: RunSpec, model: Any, dataset: Any, trace: Any, wall_s: float) -
         # measured around the estimator call (a batch's share), setup included
         "wall_s": float(wall_s),
     }
+    extra = getattr(trace, "extra", None) or {}
+    # how time_per_sample_s was measured: realisations in the call (1 = a single run; > 1 =
+    # the call's wall time over realisations × samples, threads in parallel) and CPU time
+    metrics["timing_batch"] = int(extra.get("batch", 1) or 1)
+    if extra.get("cpu_per_sample_s") is not None:
+        metrics["cpu_per_sample_s"] = float(extra["cpu_per_sample_s"])
+    if metrics["timing_batch"] == 1:
+        metrics["time_per_sample_single_s"] = metrics["time_per_sample_s"]
     if not np.any(np.isfinite(X_hat)):
         return RunResult(run=run, status="failed", reason="estimator: no finite estimate",
                          metrics=metrics, samples=T, failed_samples=int(trace.failed_samples))
@@ -484,6 +492,18 @@ def _finish(run: RunSpec, model: Any, dataset: Any, trace: Any, wall_s: float) -
             else:
                 std_cols.append(np.full(T, np.nan))
         metrics.update(per)
+        # the estimator's own uncertainty, where it gives one: median posterior std and the
+        # fraction of samples whose error lies inside ±2σ (claims a report makes are stored)
+        cover: dict[str, float] = {}
+        post: dict[str, float] = {}
+        for var, xt, xe, sd in zip(covered, truth_cols, est_cols, std_cols, strict=True):
+            ok = np.isfinite(sd) & np.isfinite(xe) & np.isfinite(xt)
+            if ok.any():
+                post[var] = float(np.median(sd[ok]))
+                cover[var] = float(np.mean(np.abs(xe[ok] - xt[ok]) <= 2.0 * sd[ok]))
+        if post:
+            metrics["posterior_std"] = post
+            metrics["coverage_2sigma"] = cover
     if run.metrics.consistency:
         outs = model.output_names()
         if trace.residuals is not None:
@@ -545,10 +565,31 @@ def execute_group(runs: list[RunSpec]) -> list[RunResult]:
                 batch_ok = True
             except Exception:
                 batch_ok = False  # fall back to one run at a time, which reports per run
+            if batch_ok and members[0].metrics.single_timing:
+                _time_single(out[members[0].run_id], preps[0])
         if not batch_ok:
             for r, p in zip(members, preps, strict=True):
                 out[r.run_id] = _run_prepared(r, p)
     return [out[r.run_id] for r in runs]
+
+
+def _time_single(res: RunResult, prep: _Prepared) -> None:
+    """Time the first realisation of a batched tuning alone (issue 18 #5): the batched
+    ``time_per_sample_s`` is a share of a multi-threaded call and can flatter per-sample
+    latency. Stored on that run as ``time_per_sample_single_s`` (one value per tuning)."""
+    from estune import estimators
+
+    if res.status != "ok":
+        return
+    try:
+        tr = estimators.run(prep.model, prep.dataset, prep.config, x0=prep.x0,
+                            seed=res.run.seed)
+    except Exception:  # the batched result stands; the single timing is only missing
+        return
+    res.metrics["time_per_sample_single_s"] = float(tr.time_per_sample_s)
+    cpu = (getattr(tr, "extra", None) or {}).get("cpu_per_sample_s")
+    if cpu is not None:
+        res.metrics["cpu_per_sample_single_s"] = float(cpu)
 
 
 def _same_model(preps: list[Any]) -> bool:
@@ -591,9 +632,17 @@ def summarise(job: JobSpec,
                     order.append(key)
                 cells[key].append(math.nan if x is None else float(x))
     rows = []
+    ranged = set(job.metrics.ranges)
     for key in order:
         mean, std, n = M.mean_std(cells[key])
         rows.append(_row(job, key, mean, std, n))
+        vals = [x for x in cells[key] if math.isfinite(x)]
+        if key[3] in ranged and vals:  # per-realisation extremes as their own rows
+            est, label, var, metric, noise = key
+            rows.append(_row(job, (est, label, var, metric + "_min", noise), min(vals),
+                             math.nan, len(vals)))
+            rows.append(_row(job, (est, label, var, metric + "_max", noise), max(vals),
+                             math.nan, len(vals)))
     rows.extend(_monte_carlo_rows(job, [r for r in results if isinstance(r, RunResult)]))
     return rows
 

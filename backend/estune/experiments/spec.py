@@ -124,6 +124,12 @@ class MetricsSpec(_Strict):
     armse_last: int = Field(default=100, ge=0)
     #: also report output residual RMSE, NIS consistency and innovation whiteness
     consistency: bool = True
+    #: metrics whose per-realisation extremes are stored as extra summary rows
+    #: ``<metric>_min`` / ``<metric>_max`` (per-seed ranges a report's prose can cite)
+    ranges: list[str] = Field(default_factory=list)
+    #: time one realisation alone once per tuning (``time_per_sample_single_s``) beside the
+    #: batched Monte Carlo call's share
+    single_timing: bool = True
 
 
 class PublishedValue(_Strict):

@@ -1,0 +1,85 @@
+"""Report prose is filled from the results (issue 18 #4): placeholders, per-seed ranges,
+posterior std/coverage rows and the timing disclosure."""
+
+from pathlib import Path
+
+import pytest
+
+from estune.experiments.prose import MISSING, check, fill, typed_numbers
+from estune.experiments.runner import load_job, summarise
+
+JOBS = Path(__file__).resolve().parents[2] / "jobs"
+
+DOC = {
+    "spec": {"dataset": {"options": {"C_p": [500.0, 502.0], "height": 0.3}}},
+    "summary": [
+        {"label": "EKF", "variable": "C_p", "metric": "rmse", "noise": 0.0003, "mean": 9.46,
+         "std": 0.5, "n": 5, "published": 3.713, "ratio": 2.55},
+        {"label": "EKF", "variable": "C_p", "metric": "rmse_min", "noise": 0.0003, "mean": 8.0,
+         "std": None, "n": 5},
+        {"label": "EKF", "variable": "C_p", "metric": "rmse_max", "noise": 0.0003,
+         "mean": 10.5, "std": None, "n": 5},
+        {"label": "EKF", "variable": "SOC", "metric": "rmse", "noise": 0.0003, "mean": -2e-4,
+         "std": 0.0, "n": 5},
+    ],
+    "sweep": [{"option": "noise_channels", "value": ["theta"], "fixed": {}, "label": "LS",
+               "variable": "M3", "metric": "error_pct", "noise": 0.01, "mean": 24.0,
+               "std": 2.0, "n": 5},
+              {"option": "noise_model", "value": "relative_rms", "fixed": {"dt": 5e-05},
+               "label": "LS", "variable": "M3", "metric": "error_pct", "noise": 0.01,
+               "mean": -1.6, "std": 3.5, "n": 5}],
+}
+
+
+def test_fill_fields_and_numbers_compare_as_numbers():
+    problems: list[str] = []
+    t = fill("C_p {{label=EKF; variable=C_p; metric=rmse; noise=3e-4}}, "
+             "{{label=EKF; variable=C_p; metric=rmse | pm}}, ratio "
+             "{{label=EKF; variable=C_p; metric=rmse|ratio}}, seeds "
+             "{{label=EKF; variable=C_p; metric=rmse | range}}, "
+             "{{label=EKF; metric=rmse | maxabs}}, {{spec=dataset.options.C_p}}, "
+             "{{spec=dataset.options.height}}", DOC, problems)
+    assert problems == []
+    assert t == ("C_p 9.46, 9.46 ± 0.5, ratio 2.55, seeds 8 to 10.5, 9.46, 500 → 502, 0.3")
+
+
+def test_sweep_rows_nested_and_list_filters():
+    assert fill("{{option=noise_channels; value=theta; label=LS; variable=M3; "
+                "metric=error_pct}}", DOC) == "24"
+    assert fill("{{option=noise_model; value=relative_rms; fixed.dt=5e-5; label=LS; "
+                "variable=M3; metric=error_pct | pm}}", DOC) == "-1.6 ± 3.5"
+
+
+def test_unfilled_placeholders_are_visible_and_reported():
+    problems: list[str] = []
+    assert fill("x {{label=UKF; metric=rmse}} y {{label=EKF; metric=rmse}}", DOC,
+                problems) == f"x {MISSING} y {MISSING}"
+    assert "no stored row" in problems[0] and "2 stored rows" in problems[1]
+    assert fill("{{label=EKF; metric=rmse | median}}", DOC, problems) == MISSING
+
+
+def test_typed_numbers_ignore_placeholders():
+    assert typed_numbers("mean 8.8 and {{label=EKF; noise=0.01}} and N = 20, 1e-3") == \
+        ["8.8", "1e-3"]
+
+
+@pytest.mark.parametrize("name", ["landing-gear-id", "battery-soc-sim",
+                                  "battery-soc-sim-armse", "ev-friction-sim"])
+def test_reproduction_prose_placeholders_name_the_jobs_own_rows(name):
+    job = load_job(JOBS / f"{name}.yaml")
+    text = job.description + "".join(str(v) for k, v in job.options.items()
+                                     if k in ("differences", "discussion"))
+    assert check(text, job) == []
+
+
+def test_ranges_rows_from_per_seed_values():
+    job = load_job({"job": "t", "model": {"name": "battery"},
+                    "dataset": {"simulate": "battery-soc", "options": {"duration": 600.0}},
+                    "estimators": [{"estimator": "ekf", "config": {
+                        "P0": [1.0] * 5, "Q": [1.0] * 5, "R": [1.0]}}],
+                    "metrics": {"variables": ["SOC"], "ranges": ["rmse"]}})
+    recs = [{"status": "ok", "estimator": "ekf", "label": "EKF", "noise": 0.0,
+             "schema_version": 2, "metrics": {"rmse": {"SOC": x}}} for x in (1.0, 3.0, 2.0)]
+    rows = {r["metric"]: r for r in summarise(job, recs)}
+    assert rows["rmse_min"]["mean"] == 1.0 and rows["rmse_max"]["mean"] == 3.0
+    assert rows["rmse"]["n"] == 3
