@@ -7,9 +7,11 @@ title: "Landing-gear grey-box identification from a drop test (T6, Tables 6.1–
 kind: identification
 reproduces: ["T6"]
 description: >
-  Setup: a 10.2 t gear is released 0.3 m above the ground with the wheel spun backwards at
-  60 rad/s (tread 24 m/s, so the tyre drags the strut at touchdown as in a spin-up drop test)
-  and recorded at 500 Hz for 1.5 s (CVODES, tolerances 1e-10). Every measured output (z, θ, φ,
+  Setup: a 10.2 t gear is released {{spec=dataset.options.height}} m above the ground with
+  the wheel spun at {{spec=dataset.options.spin}} rad/s (backwards, so the tyre drags the
+  strut at touchdown as in a spin-up drop test) and recorded every
+  {{spec=dataset.options.dt}} s for {{spec=dataset.options.duration}} s (CVODES, tolerances
+  1e-10). Every measured output (z, θ, φ,
   ż, θ̇, φ̇, the accelerometer z̈, F_z, F_b) gets Gaussian noise of 0, 0.1 % or 1 % of each
   sample (noise_model relative_sample). Θ = [M1, M2, M3, k, b] is identified from the z and θ
   equations derived from the Lagrangian. Rows: "LS"/"RLS" use every sample and
@@ -20,7 +22,9 @@ description: >
   measurements (§6.2), instead of differentiating ż; "-sg" differentiate θ̇ with a
   Savitzky–Golay slope (cubic over 10 ms) instead of central differences; "-iv" solve the
   instrumental-variable equations (instruments: the regressor rows 2h + 1 samples before and
-  after, which share no noise with the row) instead of least squares.
+  after, which share no noise with the row) instead of least squares. Every number of a
+  result in this report's prose is filled from results.json when the report is written
+  (estune.experiments.prose).
 model:
   name: landing_gear
 dataset:
@@ -56,6 +60,9 @@ estimators:
       instrument: lagged_regressor
       regressor: {acceleration: accelerometer, exclude_force_steps_s: 0.01,
                   differentiator: savitzky_golay, savgol_window_s: 0.01}
+# per-seed extremes of the errors as summary rows error_pct_min / error_pct_max (prose ranges)
+metrics:
+  ranges: [error_pct]
 # Thesis Tables 6.1–6.3, LS columns (the KF columns agree to ±0.0005 %); error in %.
 published:
   - {estimator: ls, variable: M1, metric: error_pct, noise: 0.0, value: 0.0002, source: "Table 6.1"}
@@ -121,23 +128,30 @@ options:
     The thesis's method as it describes it (rows LS and RLS: least squares on every sample,
     central-difference accelerations, noise "with a standard deviation of 1 %", read here as
     1 % of each sample) does **not** reproduce Table 6.3 on our simulated drop test, and we
-    found no setup in which it does: at 1 % noise M1 is −7.5 %, M2 +20 % and M3 scatters by
-    ± 900 %, against the thesis's 0.0008 %, −1.05 % and +4.3 %. Two causes, both
-    measured below: (1) the end of the wheel spin-down is a step in F_b that central
-    differences cannot follow (M2 +24 % even without noise); (2) errors in variables:
-    accelerations differenced from noisy velocities, and the noisy θ that enters both Φ and
-    F, bias least squares. The issue-2 targets (|error| < 2 % for M1, M2, k, b, < 5 % for M3
-    at 1 % noise) are met only by departing from the thesis, all four changes together: z̈
-    from the rig's accelerometer, a Savitzky–Golay differentiator, instrumental variables
-    instead of least squares, and sampling at 20 kHz (row LS-acc-sg-iv of the `dt` sweep:
-    M1 −0.004 ± 0.01, M2 −0.45 ± 1.5, M3 −3.5 ± 5.2, k 0.008 ± 0.03, b 0.002 ± 0.05 %).
-    That is a mean over 5 realisations; single realisations of M3 range from −8.3 to +5.2 %
-    (seeds 0–4), so one run can miss the M3 target. The thesis gives no sampling rate, record
-    length, drop height or wheel spin, so ours are choices; its noise-free errors (M2 −1.1 %,
-    M3 +1.2 %, k −0.8 %) are larger than ours (≤ 2e-5 % with the departures), which fits
-    the sign and factor-½ errors of its printed equations (SPEC erratum). Its errors barely
-    change between 0 and 1 % noise, which suggests its noise hardly entered its regressor;
-    we cannot check that without its code.
+    found no setup in which it does: at 1 % noise (row LS) M1 is {{label=LS; variable=M1; metric=error_pct; noise=0.01 | mean}} %,
+    M2 {{label=LS; variable=M2; metric=error_pct; noise=0.01 | mean}} % and M3 scatters with std {{label=LS; variable=M3; metric=error_pct; noise=0.01 | std}} %, against
+    the thesis's {{label=LS; variable=M1; metric=error_pct; noise=0.01 | published}} %, {{label=LS; variable=M2; metric=error_pct; noise=0.01 | published}} % and
+    {{label=LS; variable=M3; metric=error_pct; noise=0.01 | published}} %. Two causes, both measured below: (1) the end of the
+    wheel spin-down is a step in F_b that central differences cannot follow (M2
+    {{label=LS; variable=M2; metric=error_pct; noise=0 | mean}} % even without noise); (2) errors in variables: accelerations
+    differenced from noisy velocities, and the noisy θ that enters both Φ and F, bias least
+    squares. The issue-2 targets (|error| < 2 % for M1, M2, k, b, < 5 % for M3 at 1 % noise)
+    are met only by departing from the thesis, all four changes together: z̈ from the rig's
+    accelerometer, a Savitzky–Golay differentiator, instrumental variables instead of least
+    squares, and sampling at 20 kHz (row LS-acc-sg-iv of the `dt` sweep: M1
+    {{option=dt; value=5e-05; label=LS-acc-sg-iv; variable=M1; metric=error_pct; noise=0.01 | pm}}, M2 {{option=dt; value=5e-05; label=LS-acc-sg-iv; variable=M2; metric=error_pct; noise=0.01 | pm}},
+    M3 {{option=dt; value=5e-05; label=LS-acc-sg-iv; variable=M3; metric=error_pct; noise=0.01 | pm}}, k {{option=dt; value=5e-05; label=LS-acc-sg-iv; variable=k; metric=error_pct; noise=0.01 | pm}},
+    b {{option=dt; value=5e-05; label=LS-acc-sg-iv; variable=b; metric=error_pct; noise=0.01 | pm}} %). That is a mean over
+    {{spec=realisations}} realisations; single realisations of M3 range from
+    {{option=dt; value=5e-05; label=LS-acc-sg-iv; variable=M3; metric=error_pct; noise=0.01 | range}} % (the `error_pct_min`/`_max` rows of
+    the sweep), so one run can miss the M3 target. The thesis gives no sampling rate, record
+    length, drop height or wheel spin, so ours are choices; its noise-free errors (M2
+    {{label=LS; variable=M2; metric=error_pct; noise=0 | published}} %, M3 {{label=LS; variable=M3; metric=error_pct; noise=0 | published}} %, k
+    {{label=LS; variable=k; metric=error_pct; noise=0 | published}} %) are larger than ours with the departures (largest |error|
+    of LS-acc-sg-iv without noise {{label=LS-acc-sg-iv; metric=error_pct; noise=0 | maxabs}} %),
+    which fits the sign and factor-½ errors of its printed equations (SPEC erratum). Its errors
+    barely change between 0 and 1 % noise, which suggests its noise hardly entered its
+    regressor; we cannot check that without its code.
   discussion: |
     **Equations.** The regressor comes from the same Lagrangian as the simulator, so it is exact:
     with the model's own accelerations its residual is round-off (tests/backend/
@@ -145,42 +159,67 @@ options:
     and the θ row `M2 θ̈ + (M3/2)(z̈ + g) sin θ + k (θ − θ0) + b θ̇ = F_z L sin θ + F_b L cos θ`;
     the thesis prints −θ̈ sin θ, no ½ on M3, and −M3 g cos θ in the potential (SPEC erratum).
 
-    **Noise-free.** Every sample with central differences (LS, RLS): M1, k and b are within
-    0.13 %, but M2 is +24 % and M3 +10 %: when the tread reaches ground speed the tyre drag
-    collapses within microseconds, a step of tens of kN in F_b; θ̈ jumps and decays with
-    M2/b = 1.4 ms, which central differences at 500 Hz cannot follow. Leaving out 10 ms around
-    the detected step (LS-excl) gives M2 0.008 %; with the accelerometer z̈ (LS-acc-excl) all
-    errors are below 0.02 %, and with the Savitzky–Golay slope and IV below 2e-5 %.
+    **Noise-free.** Every sample with central differences (LS): M1 {{label=LS; variable=M1; metric=error_pct; noise=0 | mean}} %, k
+    {{label=LS; variable=k; metric=error_pct; noise=0 | mean}} % and b {{label=LS; variable=b; metric=error_pct; noise=0 | mean}} %, but M2 {{label=LS; variable=M2; metric=error_pct; noise=0 | mean}} % and M3
+    {{label=LS; variable=M3; metric=error_pct; noise=0 | mean}} %: when the tread reaches ground speed the tyre drag collapses within
+    microseconds, a step of tens of kN in F_b; θ̈ jumps and decays with the time constant
+    M2/b of the true parameters (about a millisecond), which central differences at 500 Hz
+    cannot follow. Leaving out 10 ms around the detected step (LS-excl) gives M2
+    {{label=LS-excl; variable=M2; metric=error_pct; noise=0 | mean}} %; with the accelerometer z̈ (LS-acc-excl) the largest |error| is
+    {{label=LS-acc-excl; metric=error_pct; noise=0 | maxabs}} %, and with the
+    Savitzky–Golay slope and IV {{label=LS-acc-sg-iv; metric=error_pct; noise=0 | maxabs}} %.
 
     **Noise model.** "1 % of each sample" (relative_sample, the main tables) and "1 % of each
     signal's RMS" (relative_rms, sweep tables) give the same record-average noise std; the
     first has no noise where a signal is zero. At 500 Hz they differ little (LS-acc-excl at
-    1 %: M2 −23 ± 9 % vs −19 ± 7 %, M3 −14 ± 30 % vs 0 ± 12 %), and at 20 kHz the IV row
-    meets the targets on average under both (relative_rms: M2 −0.11 ± 0.53, M3 −1.6 ± 3.5 %).
+    1 %: M2 {{label=LS-acc-excl; variable=M2; metric=error_pct; noise=0.01 | pm}} % vs {{option=noise_model; value=relative_rms; fixed=; label=LS-acc-excl; variable=M2; metric=error_pct; noise=0.01 | pm}} %,
+    M3 {{label=LS-acc-excl; variable=M3; metric=error_pct; noise=0.01 | pm}} % vs {{option=noise_model; value=relative_rms; fixed=; label=LS-acc-excl; variable=M3; metric=error_pct; noise=0.01 | pm}} %),
+    and at 20 kHz the IV row meets the targets on average under both (relative_rms: M2
+    {{option=noise_model; value=relative_rms; fixed.dt=5e-05; label=LS-acc-sg-iv; variable=M2; metric=error_pct; noise=0.01 | pm}}, M3
+    {{option=noise_model; value=relative_rms; fixed.dt=5e-05; label=LS-acc-sg-iv; variable=M3; metric=error_pct; noise=0.01 | pm}} %).
 
     **Which signal's noise matters** (`noise_channels` sweep, 1 % on one output, 500 Hz,
-    LS-acc-excl): noise on θ biases M3 by +24 % (θ enters both Φ, through k (θ − θ0), and F,
-    through F_z L sin θ); on θ̇ it biases M2 by −15 % and M3 by −9 % (the differenced θ̈); on
-    F_z and z̈ it only scatters M3 (± 35 % and ± 26 %); F_b noise does nothing. IV removes the
-    M3 biases (θ: −0.3 ± 0.5 %, θ̇: −1.2 ± 1.7 %) but not the F_z scatter, which is plain
-    equation error and falls only with more samples.
+    LS-acc-excl): noise on θ biases M3 by {{option=noise_channels; value=theta; label=LS-acc-excl; variable=M3; metric=error_pct; noise=0.01 | mean}} %
+    (θ enters both Φ, through k (θ − θ0), and F, through F_z L sin θ); on θ̇ it biases M2 by
+    {{option=noise_channels; value=thetadot; label=LS-acc-excl; variable=M2; metric=error_pct; noise=0.01 | mean}} % and M3 by
+    {{option=noise_channels; value=thetadot; label=LS-acc-excl; variable=M3; metric=error_pct; noise=0.01 | mean}} % (the differenced θ̈);
+    on F_z and z̈ it mostly scatters M3 (std {{option=noise_channels; value=Fz; label=LS-acc-excl; variable=M3; metric=error_pct; noise=0.01 | std}} %
+    and {{option=noise_channels; value=zddot; label=LS-acc-excl; variable=M3; metric=error_pct; noise=0.01 | std}} %); F_b noise leaves M3 at
+    {{option=noise_channels; value=Fb; label=LS-acc-excl; variable=M3; metric=error_pct; noise=0.01 | pm}} %. IV removes the M3 biases (θ:
+    {{option=noise_channels; value=theta; label=LS-acc-sg-iv; variable=M3; metric=error_pct; noise=0.01 | pm}} %, θ̇:
+    {{option=noise_channels; value=thetadot; label=LS-acc-sg-iv; variable=M3; metric=error_pct; noise=0.01 | pm}} %) but not the F_z scatter
+    ({{option=noise_channels; value=Fz; label=LS-acc-sg-iv; variable=M3; metric=error_pct; noise=0.01 | pm}} %), which is plain equation error
+    and falls only with more samples.
 
     **Differentiator and sampling rate** (`dt` sweep). Central differences need a slow rate
     (their truncation error) and a fast one (their noise gain, σ_q̇/(√2 Δt)): with them no rate
-    works at 1 % noise (LS-acc-excl M2: −99 % at 20 kHz, −36 % at 1 kHz, −23 % at 500 Hz,
-    −6 ± 28 % at 200 Hz with M3 +71 ± 119 %). A Savitzky–Golay slope over a fixed 10 ms window
-    has a noise gain that falls as the rate rises, and is exact to 0.003 % without noise. With
-    least squares it still leaves the θ-noise bias (LS-acc-sg at 20 kHz: M2 −1.9 ± 1.2 %, M3
-    +24 ± 5 %); with IV (LS-acc-sg-iv) M2 is −0.45 ± 1.5 % and M3 −3.5 ± 5.2 % at 20 kHz,
-    −0.04 ± 2.6 % and −3.6 ± 9.8 % at 10 kHz, and at 500 Hz (main table) −11 ± 14 % and
-    −16 ± 31 %: too few samples for the weakly excited M2 and M3.
+    works at 1 % noise (LS-acc-excl M2: {{option=dt; value=5e-05; label=LS-acc-excl; variable=M2; metric=error_pct; noise=0.01 | mean}} % at
+    20 kHz, {{option=dt; value=0.001; label=LS-acc-excl; variable=M2; metric=error_pct; noise=0.01 | mean}} % at 1 kHz,
+    {{option=dt; value=0.002; label=LS-acc-excl; variable=M2; metric=error_pct; noise=0.01 | mean}} % at 500 Hz,
+    {{option=dt; value=0.005; label=LS-acc-excl; variable=M2; metric=error_pct; noise=0.01 | pm}} % at 200 Hz with M3
+    {{option=dt; value=0.005; label=LS-acc-excl; variable=M3; metric=error_pct; noise=0.01 | pm}} %). A Savitzky–Golay slope over a fixed 10 ms
+    window has a noise gain that falls as the rate rises, and without noise its largest
+    |error| (LS-acc-sg, 500 Hz) is {{label=LS-acc-sg; metric=error_pct; noise=0 | maxabs}} %.
+    With least squares it still leaves the θ-noise bias (LS-acc-sg at 20 kHz: M2
+    {{option=dt; value=5e-05; label=LS-acc-sg; variable=M2; metric=error_pct; noise=0.01 | pm}} %, M3 {{option=dt; value=5e-05; label=LS-acc-sg; variable=M3; metric=error_pct; noise=0.01 | pm}} %);
+    with IV (LS-acc-sg-iv) M2 is {{option=dt; value=5e-05; label=LS-acc-sg-iv; variable=M2; metric=error_pct; noise=0.01 | pm}} % and M3
+    {{option=dt; value=5e-05; label=LS-acc-sg-iv; variable=M3; metric=error_pct; noise=0.01 | pm}} % at 20 kHz,
+    {{option=dt; value=0.0001; label=LS-acc-sg-iv; variable=M2; metric=error_pct; noise=0.01 | pm}} % and
+    {{option=dt; value=0.0001; label=LS-acc-sg-iv; variable=M3; metric=error_pct; noise=0.01 | pm}} % at 10 kHz, and at 500 Hz (main table)
+    {{label=LS-acc-sg-iv; variable=M2; metric=error_pct; noise=0.01 | pm}} % and {{label=LS-acc-sg-iv; variable=M3; metric=error_pct; noise=0.01 | pm}} %: too few
+    samples for the weakly excited M2 and M3.
 
-    **0.1 % noise.** At 500 Hz LS-acc-excl, RLS-acc-excl and LS-acc-sg-iv meet the targets
-    on average (e.g. LS-acc-excl M2 −1.09 ± 0.82 %, M3 −1.8 ± 1.9 %); the plain LS/RLS rows do not (M2
-    +24 %, the spin-down step).
+    **0.1 % noise.** At 500 Hz compare LS-acc-excl (M2 {{label=LS-acc-excl; variable=M2; metric=error_pct; noise=0.001 | pm}} %,
+    M3 {{label=LS-acc-excl; variable=M3; metric=error_pct; noise=0.001 | pm}} %), RLS-acc-excl (M2
+    {{label=RLS-acc-excl; variable=M2; metric=error_pct; noise=0.001 | pm}} %, M3 {{label=RLS-acc-excl; variable=M3; metric=error_pct; noise=0.001 | pm}} %) and
+    LS-acc-sg-iv (M2 {{label=LS-acc-sg-iv; variable=M2; metric=error_pct; noise=0.001 | pm}} %, M3
+    {{label=LS-acc-sg-iv; variable=M3; metric=error_pct; noise=0.001 | pm}} %) with the targets; the plain LS/RLS rows keep the
+    spin-down step (LS M2 {{label=LS; variable=M2; metric=error_pct; noise=0.001 | mean}} %).
 
     **LS vs RLS.** RLS from Θ0 = 0 with P0 = 1e3 I is exactly least squares plus the prior
     ‖Θ‖²/1e3 (tested), and the prior's pull on the large M1 and k is absorbed by the weakly
-    excited M3: M1, M2, k and b agree with LS to 0.13 % or better, while M3 differs by up to
-    3.5 %. With P0 = 1e9 (RLS-acc-excl-P0=1e9) RLS matches LS to round-off. Instrumental
-    variables are implemented for batch LS only (no recursive IV).
+    excited M3: at 1 % noise M3 is {{label=LS-acc-excl; variable=M3; metric=error_pct; noise=0.01 | mean}} % with LS-acc-excl and
+    {{label=RLS-acc-excl; variable=M3; metric=error_pct; noise=0.01 | mean}} % with RLS-acc-excl (M1 {{label=LS-acc-excl; variable=M1; metric=error_pct; noise=0.01 | mean}} against
+    {{label=RLS-acc-excl; variable=M1; metric=error_pct; noise=0.01 | mean}} %). With P0 = 1e9 (RLS-acc-excl-P0=1e9) RLS matches LS to
+    round-off (M3 {{label=RLS-acc-excl-P0=1e9; variable=M3; metric=error_pct; noise=0.01 | mean}} %). Instrumental variables are
+    implemented for batch LS only (no recursive IV).
