@@ -76,7 +76,7 @@ def test_mean_resampling_conserves_charge(tmp_path):
 @pytest.mark.parametrize(("mutate", "message"), [
     (lambda f: f.drop(columns="voltage"), r"^mapping.outputs: column 'voltage' not found"),
     (lambda f: f.assign(time=f.time.where(f.index != 5, f.time[4])),
-     r"^column 'time': duplicate time"),
+     r"^column 'time': duplicate time 0\.4 at rows 4 and 5$"),
     (lambda f: f.assign(time=f.time.where(f.index != 5, 0.0)),
      r"^column 'time': time is not increasing at row 5"),
     (lambda f: f.assign(voltage=f.voltage.where(f.index != 7, np.nan)),
@@ -93,6 +93,27 @@ def test_bad_csv_is_rejected_and_leaves_nothing(tmp_path, mutate, message):
     with pytest.raises(DatasetImportError, match=message):
         import_file(p, "bad", mapping=MAP)
     assert _nothing_stored()
+
+
+def test_csv_parse_errors_read_in_plain_words(tmp_path):
+    p = tmp_path / "ragged.csv"
+    p.write_text("time,current,voltage,soc\n0,1,3.7,0.9\n1,1,3.6,0.9,7\n2,1,3.5,0.9\n")
+    with pytest.raises(DatasetImportError) as err:
+        import_file(p, "ragged", mapping=MAP)
+    assert str(err.value) == ("file: line 3 of ragged.csv has 5 fields but the header has 4 "
+                              "(a stray separator, or a header name missing?)")
+    assert "C error" not in str(err.value) and "tokenizing" not in str(err.value)
+    assert _nothing_stored()
+
+
+def test_licence_is_kept_in_provenance(tmp_path):
+    _frame().to_csv(tmp_path / "ok.csv", index=False)
+    ds = import_file(tmp_path / "ok.csv", "lic", mapping=MAP, licence=" CC-BY-4.0 ")
+    assert ds.provenance["licence"] == "CC-BY-4.0"
+    from estune.data.registry import dataset_info, list_datasets, load_dataset
+    assert load_dataset("lic").provenance["licence"] == "CC-BY-4.0"
+    assert dataset_info("lic")["licence"] == "CC-BY-4.0"
+    assert next(r for r in list_datasets() if r["name"] == "lic")["licence"] == "CC-BY-4.0"
 
 
 def test_nan_interpolated_on_request(tmp_path):

@@ -29,7 +29,7 @@ after(async () => {
 test("Datasets: a bad CSV shows the error beside the column; a good one imports and deletes", async () => {
   const { page, problems } = await browser.newPage();
   // the refused upload answers 400: that failed request is expected, not a page error
-  const expected = (p) => !/Failed to load resource: the server responded with a status of 400/.test(p);
+  const expected = (p) => !/Failed to load resource: the server responded with a status of (400|409)/.test(p);
   try {
     await page.goto(`${server.url}/#/datasets`);
     await page.locator("#ds-file").setInputFiles({ name: "bad-cell.csv", mimeType: "text/csv", buffer: csv(true) });
@@ -52,10 +52,27 @@ test("Datasets: a bad CSV shows the error beside the column; a good one imports 
     await page.locator("#ds-file").setInputFiles({ name: "good-cell.csv", mimeType: "text/csv", buffer: csv(false) });
     await page.getByLabel("channel name of current").fill("i");
     await page.getByLabel("unit of current").fill("A");
+    await page.getByLabel("Licence").fill("CC-BY-4.0");
     await page.getByRole("button", { name: "Import" }).click();
     const detail = page.locator('[data-testid="dataset-detail"]');
     await detail.waitFor({ timeout: 30_000 });
     assert.match((await detail.textContent()) ?? "", /good-cell/);
+    assert.match((await detail.textContent()) ?? "", /licence:\s*CC-BY-4\.0/, "the licence field is stored");
+    // the form is fresh for the next file
+    assert.equal(await page.locator("#ds-name").inputValue(), "");
+    assert.equal(await page.getByLabel("Licence").inputValue(), "");
+    assert.equal(await page.locator('[data-testid="column-mapping"]').count(), 0);
+    assert.ok(await page.getByRole("button", { name: "Import" }).isDisabled());
+    // the same name again: refused with a pointer to the overwrite control, then replaced with it
+    await page.locator("#ds-file").setInputFiles({ name: "good-cell.csv", mimeType: "text/csv", buffer: csv(false) });
+    await page.getByRole("button", { name: "Import" }).click();
+    const nameErr = page.locator('[data-testid="name-error"]');
+    await nameErr.waitFor({ timeout: 30_000 });
+    assert.match((await nameErr.textContent()) ?? "", /exists already: tick “overwrite”/);
+    await page.getByTestId("ds-overwrite").check();
+    assert.equal(await nameErr.count(), 0, "a stale error clears on new input");
+    await page.getByRole("button", { name: "Import" }).click();
+    await page.waitForFunction(() => document.querySelector("#ds-name")?.value === "", null, { timeout: 30_000 });
     await page.locator('[data-testid="preview-output-U_t"] canvas').waitFor();
     await page.locator('[data-testid="preview-input-i"] canvas').waitFor();
     await screenshot(page, "datasets-imported");

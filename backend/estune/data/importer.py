@@ -167,12 +167,13 @@ def check_time(t: np.ndarray, column: str) -> None:
     dup = np.flatnonzero(d == 0)
     if dup.size:
         raise DatasetImportError(
-            f"column {column!r}: duplicate time {t[dup[0]]!r} at rows {dup[0]} and {dup[0] + 1}")
+            f"column {column!r}: duplicate time {float(t[dup[0]]):g} at rows {dup[0]} and "
+            f"{dup[0] + 1}")
     back = np.flatnonzero(d < 0)
     if back.size:
         raise DatasetImportError(
             f"column {column!r}: time is not increasing at row {back[0] + 1} "
-            f"({t[back[0]]!r} then {t[back[0] + 1]!r})")
+            f"({float(t[back[0]]):g} then {float(t[back[0] + 1]):g})")
 
 
 def build_dataset(columns: MappingABC[str, Any], mapping: ColumnMapping | dict[str, Any] | None,
@@ -349,13 +350,17 @@ def import_file(path: str | Path, name: str, format: str | None = None,
                 mapping: dict[str, Any] | ColumnMapping | None = None, *,
                 nonfinite: Literal["reject", "interpolate"] | None = None,
                 max_bytes: int = DEFAULT_MAX_BYTES, overwrite: bool = False,
-                source_name: str | None = None, limits: Any = None) -> Dataset:
-    """Read, validate and store a file as dataset ``name``; nothing is stored on failure."""
+                source_name: str | None = None, limits: Any = None,
+                licence: str | None = None) -> Dataset:
+    """Read, validate and store a file as dataset ``name``; nothing is stored on failure.
+    ``licence`` (the data's terms of use, e.g. "CC-BY-4.0") is kept in the provenance."""
     from estune.data.registry import DatasetExistsError, dataset_exists, save_dataset
 
     if not overwrite and dataset_exists(name):
         raise DatasetExistsError(f"name: a dataset called {name!r} exists (use overwrite)")
     ds = read_file(path, name, format, mapping, nonfinite=nonfinite, max_bytes=max_bytes,
                    source_name=source_name, limits=limits)
+    if licence and licence.strip():
+        ds.provenance["licence"] = licence.strip()
     save_dataset(ds, overwrite=overwrite)
     return ds

@@ -152,6 +152,9 @@ def _entry(name: str, kind: str, path: Path, manifest: dict[str, Any]) -> dict[s
     for key in ("licence", "description", "checksum"):
         if key in manifest:
             row[key] = manifest[key]
+    if "licence" not in row and isinstance(row["provenance"], dict) \
+            and row["provenance"].get("licence"):
+        row["licence"] = row["provenance"]["licence"]  # an import's licence field
     return row
 
 
@@ -227,6 +230,8 @@ def dataset_info(name: str, ds: Dataset | None = None) -> dict[str, Any]:
     for key in ("licence", "description"):
         if key in manifest:
             info[key] = manifest[key]
+    if "licence" not in info and ds.provenance.get("licence"):
+        info["licence"] = ds.provenance["licence"]  # an import's licence field
     return info
 
 

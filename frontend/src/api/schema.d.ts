@@ -477,7 +477,9 @@ export interface paths {
         put?: never;
         /**
          * Quick
-         * @description Run a quick estimator (EKF/UKF/LS/RLS) on a dataset and answer with metrics and traces
+         * @description Run a quick estimator (EKF/UKF/LS/RLS, and MHE with ``solver: gn`` where its declared
+         *     cost × samples is under a second, else 422 ``config.estimator``) on a dataset and answer
+         *     with metrics and traces
          *     downsampled to ``width`` points. ``save: true`` also stores the run.
          */
         post: operations["quick_api_runs_post"];
@@ -774,6 +776,11 @@ export interface components {
              */
             format?: string | null;
             /**
+             * Licence
+             * @description the data's licence or terms of use, kept in the provenance
+             */
+            licence?: string | null;
+            /**
              * Mapping
              * @description column mapping as JSON
              */
@@ -1011,8 +1018,50 @@ export interface components {
             /** Errors */
             errors: components["schemas"]["FieldError"][];
         };
+        /** EstimatorCapabilities */
+        EstimatorCapabilities: {
+            /**
+             * Bounded Fields
+             * @description config field -> server limit setting
+             */
+            bounded_fields: {
+                [key: string]: string;
+            };
+            /**
+             * Cost Per Sample S
+             * @description rough wall time per sample [s]; null when unknown or config-dependent
+             */
+            cost_per_sample_s: number | null;
+            /**
+             * Export Targets
+             * @description export targets with a path for it
+             */
+            export_targets: string[];
+            /**
+             * Quick
+             * @description answers quick runs
+             */
+            quick: boolean;
+            /**
+             * Requires
+             * @description model features it needs (e.g. regressor)
+             */
+            requires: string[];
+            /**
+             * Streams Live
+             * @description a job run streams its trace (default config)
+             */
+            streams_live: boolean;
+            /**
+             * Uses Seed
+             * @description a run is passed the run's seed
+             */
+            uses_seed: boolean;
+        };
         /** EstimatorInfo */
         EstimatorInfo: {
+            /** @description what the estimator declares (estimators/capabilities.py) */
+            capabilities: components["schemas"]["EstimatorCapabilities"];
             /** Doc */
             doc: string;
             /**
@@ -1371,6 +1420,11 @@ export interface components {
             derived: string[];
             /** Description */
             description: string;
+            /**
+             * Estimators
+             * @description registered estimators this model supports (their Capabilities.requires, e.g. LS/RLS a regressor, against the model's features)
+             */
+            estimators?: string[];
             /** Inputs */
             inputs: components["schemas"]["VarInfo"][];
             /** Name */
@@ -1532,8 +1586,18 @@ export interface components {
             };
             /** Failed Samples */
             failed_samples: number;
-            /** R2 */
+            /**
+             * R2
+             * @description per state with truth: R² floored at 0 (as the job records' r2)
+             */
             r2: {
+                [key: string]: number | null;
+            };
+            /**
+             * R2 Raw
+             * @description R² not floored (negative: worse than the mean)
+             */
+            r2_raw?: {
                 [key: string]: number | null;
             };
             /**

@@ -223,6 +223,8 @@ function UploadPanel({ onImported }: { onImported: (name: string) => void }) {
   const [name, setName] = useState("");
   const [nonfinite, setNonfinite] = useState<"reject" | "interpolate">("reject");
   const [timeScale, setTimeScale] = useState("1");
+  const [overwrite, setOverwrite] = useState(false);
+  const [licence, setLicence] = useState("");
   const [error, setError] = useState<unknown>(null);
   const [parseError, setParseError] = useState<string | null>(null);
   const [busy, setBusy] = useState(false);
@@ -267,7 +269,7 @@ function UploadPanel({ onImported }: { onImported: (name: string) => void }) {
   const serverError = error instanceof ApiError ? error : null;
   const badParam = serverError && model ? paramOfError(serverError.detail, model.name) : null;
   const badColumn = serverError && !badParam ? columnOfError(serverError.detail) : null;
-  const fileError = error && !badColumn && !badParam ? errorText(error) : null;
+  const fileError = error && !badColumn && !badParam && !serverError?.forField("name") ? errorText(error) : null;
   const paramErrors = badParam && serverError ? { ...params.errors, [badParam]: serverError.detail } : params.errors;
   const missing = model && preview ? missingChannels(cols, model) : null;
 
@@ -295,6 +297,8 @@ function UploadPanel({ onImported }: { onImported: (name: string) => void }) {
       const form = new FormData();
       form.append("file", file);
       form.append("name", name);
+      if (overwrite) form.append("overwrite", "true");
+      if (licence.trim()) form.append("licence", licence.trim());
       const keys = modelKeys(model?.name, params.values);
       if (isCsv && cols.length) {
         form.append("mapping", JSON.stringify({ ...buildMapping(cols, { nonfinite, timeScale: Number(timeScale) || 1 }), ...keys }));
@@ -313,6 +317,8 @@ function UploadPanel({ onImported }: { onImported: (name: string) => void }) {
       setParamEdits({});
       setNonfinite("reject");
       setTimeScale("1");
+      setOverwrite(false);
+      setLicence("");
       setParseError(null);
       setFormKey((k) => k + 1);
     } catch (e) {
@@ -349,9 +355,20 @@ function UploadPanel({ onImported }: { onImported: (name: string) => void }) {
       </div>
       <div className="numfield">
         <label htmlFor="ds-name">Name</label>
-        <input id="ds-name" type="text" value={name} onChange={(e) => setName(e.target.value)} placeholder="lower-case, e.g. my-cell-run" />
+        <input id="ds-name" type="text" value={name} onChange={(e) => { setError(null); setName(e.target.value); }} placeholder="lower-case, e.g. my-cell-run" />
       </div>
-      {serverError?.forField("name") ? <div className="field-error" role="alert">{serverError.forField("name")}</div> : null}
+      <div className="numfield">
+        <label htmlFor="ds-licence">Licence</label>
+        <input id="ds-licence" type="text" value={licence} onChange={(e) => setLicence(e.target.value)} placeholder="e.g. CC-BY-4.0, or the data's terms of use" maxLength={200} />
+      </div>
+      <label className="check small">
+        <input type="checkbox" checked={overwrite} onChange={(e) => { setError(null); setOverwrite(e.target.checked); }} data-testid="ds-overwrite" /> overwrite an existing imported dataset of this name
+      </label>
+      {serverError?.forField("name") ? (
+        <div className="field-error" role="alert" data-testid="name-error">
+          {serverError.status === 409 ? `A dataset called “${name}” exists already: tick “overwrite” above to replace it, or choose another name.` : serverError.forField("name")}
+        </div>
+      ) : null}
       {parseError ? <div className="field-error" role="alert">{parseError}</div> : null}
       {file && !isCsv ? <p className="muted small">Parquet, MAT and known logs are imported with their own column names; the server validates them.</p> : null}
       {preview ? (

@@ -86,6 +86,9 @@ def upload(file: Annotated[UploadFile, File(description="CSV, Parquet, MAT or a 
            = None,
            mapping: Annotated[str | None, Form(description="column mapping as JSON")] = None,
            overwrite: Annotated[bool, Form()] = False,
+           licence: Annotated[str | None, Form(max_length=200,
+                                               description="the data's licence or terms of "
+                                               "use, kept in the provenance")] = None,
            svc: Service = Depends(service)) -> dict[str, Any]:
     """Import an uploaded file as dataset ``name``; nothing is stored if validation fails."""
     from estune.data.importer import import_file
@@ -119,7 +122,8 @@ def upload(file: Annotated[UploadFile, File(description="CSV, Parquet, MAT or a 
                                    field="file")
                 out.write(chunk)
         ds = import_file(tmp, name, format, mapping_obj, max_bytes=limit, overwrite=overwrite,
-                         source_name=FsPath(file.filename or "upload").name, limits=sizes)
+                         source_name=FsPath(file.filename or "upload").name, limits=sizes,
+                         licence=licence)
     svc.datasets.discard(lambda k: k[0] == name)
     return ds.summary()  # type: ignore[no-any-return]
 

@@ -30,7 +30,7 @@ def read_csv_columns(path: Path) -> dict[str, np.ndarray]:
     except UnicodeDecodeError:
         raise DatasetImportError(f"file: {path.name} is not UTF-8 text") from None
     except Exception as exc:  # pandas' parser errors (ParserError, EmptyDataError, ...)
-        raise DatasetImportError(f"file: cannot read {path.name} as CSV: {exc}") from None
+        raise DatasetImportError(f"file: {_csv_problem(path.name, exc)}") from None
     if df.shape[1] == 0 or df.shape[0] == 0:
         raise DatasetImportError(f"file: {path.name} has no data rows")
     cols: dict[str, np.ndarray] = {}
@@ -48,6 +48,25 @@ def read_csv_columns(path: Path) -> dict[str, np.ndarray]:
     if not cols:
         raise DatasetImportError(f"file: {path.name} has no numeric columns")
     return cols
+
+
+def _csv_problem(name: str, exc: Exception) -> str:
+    """pandas' parser error in plain words (no "C error", no tokenizer jargon)."""
+    import re
+
+    text = str(exc)
+    m = re.search(r"Expected (\d+) fields in line (\d+), saw (\d+)", text)
+    if m:
+        want, line, got = m.groups()
+        return (f"line {line} of {name} has {got} fields but the header has {want} "
+                "(a stray separator, or a header name missing?)")
+    if "No columns to parse" in text:
+        return f"{name} is empty"
+    m = re.search(r"EOF inside string starting at row (\d+)", text)
+    if m:
+        return f"{name} has a quote opened at row {m.group(1)} that is never closed"
+    text = re.sub(r"^Error tokenizing data\.\s*|C error:\s*", "", text).strip()
+    return f"cannot read {name} as CSV: {text[:200]}"
 
 
 def _numeric_share(num: Any, raw: Any) -> float:
