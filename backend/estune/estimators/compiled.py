@@ -51,13 +51,28 @@ import numpy as np
 #: lets gcc inline sqrt (no errno bookkeeping; results unchanged). -O3 and -march=native
 #: measured no faster on the filters.
 CFLAGS = ("-O2", "-fno-math-errno", "-shared", "-fPIC")
+#: ``ESTUNE_JIT_CFLAGS=native``: opt-in flags for this machine's CPU. ``-ffp-contract=off``
+#: keeps gcc from fusing a*b+c into FMA instructions (which -march=native enables and which
+#: round differently), so the results stay bit-for-bit those of ``CFLAGS``
+#: (tests/backend/test_ekf_ukf.py checks it); the library is cached under its own name.
+NATIVE_CFLAGS = ("-O3", "-march=native", "-ffp-contract=off", "-fno-math-errno", "-shared",
+                 "-fPIC")
+
+
+def cflags() -> tuple[str, ...]:
+    """The flags compiled loops are built with: ``CFLAGS``, or ``NATIVE_CFLAGS`` when
+    ``ESTUNE_JIT_CFLAGS=native``."""
+    choice = os.environ.get("ESTUNE_JIT_CFLAGS", "").strip().lower()
+    return NATIVE_CFLAGS if choice == "native" else CFLAGS
+
 #: memory key -> (function, backend, family), least recently used first
 _MEMORY: OrderedDict[str, tuple[ca.Function, str, str]] = OrderedDict()
 #: memory key -> (done event, library path, function name) of background compilations
 _PENDING: dict[str, tuple[threading.Event, Path, str]] = {}
 #: background gcc jobs waiting for the worker (beyond this, misses are served by the VM only)
 _QUEUE_SIZE = 2
-_JOBS: queue.Queue[tuple[str, Path, Path, threading.Event]] = queue.Queue(_QUEUE_SIZE)
+_JOBS: queue.Queue[tuple[str, Path, Path, threading.Event, tuple[str, ...]]] = queue.Queue(
+    _QUEUE_SIZE)
 _WORKER: list[threading.Thread] = []
 _BACKGROUND: ContextVar[bool | None] = ContextVar("estune_jit_background", default=None)
 _CASADI_VERSION = str(ca.CasadiMeta.version())
@@ -222,7 +237,9 @@ def get_compiled(memory_key: dict[str, Any], build: Callable[[str], ca.Function]
     """
     t0 = time.perf_counter()
     cc = compiler() if jit else None
-    mkey = describe_key({**memory_key, "jit": cc is not None, "casadi": _CASADI_VERSION})
+    flags = cflags()
+    mkey = describe_key({**memory_key, "jit": cc is not None, "casadi": _CASADI_VERSION,
+                         **({"cflags": flags} if flags != CFLAGS else {})})
     fam = family(memory_key)
     with _LOCK:
         pending = _PENDING.get(mkey)
@@ -240,7 +257,7 @@ def get_compiled(memory_key: dict[str, Any], build: Callable[[str], ca.Function]
     src = sources_digest(files) if files else None
     backend, cache = ("gcc" if cc else "vm"), "new"
     if cc is not None and src is not None:
-        digest = describe_key({'key': mkey, 'sources': src, 'cc': cc, 'flags': CFLAGS})
+        digest = describe_key({'key': mkey, 'sources': src, 'cc': cc, 'flags': flags})
         name = f"estune_{fam}_{digest}"
         lib = cache_dir() / f"{name}.so"
         loaded = _load(name, lib) if lib.exists() else None
@@ -277,11 +294,12 @@ def _generate(fn: ca.Function, out_dir: Path) -> Path:
     return out_dir / src_name
 
 
-def _gcc(cc: str, src: Path, lib: Path) -> None:
+def _gcc(cc: str, src: Path, lib: Path, flags: tuple[str, ...] | None = None) -> None:
     """Compile ``src`` to a temporary library next to it, then move it to ``lib`` atomically
     (another process may have won the race: either library is the same code)."""
+    flags = flags or cflags()
     tmp_lib = src.with_suffix(".so")
-    proc = subprocess.run([cc, *CFLAGS, "-o", str(tmp_lib), str(src), "-lm"],
+    proc = subprocess.run([cc, *flags, "-o", str(tmp_lib), str(src), "-lm"],
                           capture_output=True, text=True)
     if proc.returncode != 0:
         raise RuntimeError(f"compiling {src.stem} with {cc} failed: {proc.stderr.strip()[:2000]}")
@@ -292,9 +310,10 @@ def _compile(fn: ca.Function, cc: str, lib: Path | None = None) -> tuple[ca.Func
     """Generate C for ``fn``, compile it into the disk cache and load it. Without ``lib`` the
     library is named by a hash of the serialised function."""
     name = fn.name()
+    flags = cflags()
     out_dir = cache_dir()
     if lib is None:
-        digest = hashlib.sha256((fn.serialize() + _CASADI_VERSION + " ".join(CFLAGS) + cc)
+        digest = hashlib.sha256((fn.serialize() + _CASADI_VERSION + " ".join(flags) + cc)
                                 .encode()).hexdigest()[:32]
         lib = out_dir / f"{name}_{digest}.so"
         loaded = _load(name, lib) if lib.exists() else None
@@ -302,7 +321,7 @@ def _compile(fn: ca.Function, cc: str, lib: Path | None = None) -> tuple[ca.Func
             return loaded, "disk"
     out_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=out_dir, prefix=".build-") as tmp:
-        _gcc(cc, _generate(fn, Path(tmp)), lib)
+        _gcc(cc, _generate(fn, Path(tmp)), lib, flags)
     return ca.external(name, str(lib)), "new"
 
 
@@ -317,7 +336,7 @@ def _compile_in_background(fn: ca.Function, cc: str, lib: Path,
     src = _generate(fn, tmp)
     event = threading.Event()
     try:
-        _JOBS.put_nowait((cc, src, lib, event))
+        _JOBS.put_nowait((cc, src, lib, event, cflags()))
     except queue.Full:
         shutil.rmtree(tmp, ignore_errors=True)
         return None
@@ -331,9 +350,9 @@ def _compile_in_background(fn: ca.Function, cc: str, lib: Path,
 
 def _background_worker() -> None:
     while True:
-        cc, src, lib, event = _JOBS.get()
+        cc, src, lib, event, flags = _JOBS.get()
         try:
-            _gcc(cc, src, lib)
+            _gcc(cc, src, lib, flags)
             prune_disk(family_of_library(lib), keep=lib)
         except (RuntimeError, OSError):
             pass  # the VM keeps serving; the next foreground miss reports the error

@@ -1,0 +1,89 @@
+"""The compiled filters' driver and build flags (issue 17 #1): the opt-in native flags give
+bit-for-bit the default build's results, the pooled buffers and cached Monte Carlo maps give
+the same traces on repeated and concurrent calls as a fresh run."""
+
+from __future__ import annotations
+
+import threading
+from pathlib import Path
+
+import numpy as np
+import pytest
+from estune import estimators
+from estune.estimators import compiled, kalman
+from estune.data.schema import Dataset
+from estune.models import get_model
+
+needs_cc = pytest.mark.skipif(compiled.compiler() is None, reason="no C compiler")
+FIELDS = ("x_hat", "x_std", "innovations", "nis", "residuals", "status")
+#: settings that converge (those of benchmarks/cases.py)
+EV = {"P0": [0.01, 0.01, 0.01, 0.01, 0.01, 0.1], "Q": [1e-6, 1e-4, 1e-4, 1e-4, 1e-4, 1e-6],
+      "R": [1e-4] * 5, "x0": [5.0, 16.7, 16.7, 16.8, 16.8, 1.0]}
+BATTERY = {"P0": [1e-4, 0.01, 1e-4, 1e-4, 1e5], "Q": [1e-8, 1e-10, 1e-12, 1e-12, 1e-4],
+           "R": [1e-6], "x0": [0.0, 0.5, 0.066, 0.054, 1800.0]}
+
+
+def _record(model: object, x0: list[float], U: np.ndarray, std: float, seed: int) -> Dataset:
+    T = U.shape[0]
+    X = model.simulate(np.array(x0), U)  # type: ignore[attr-defined]
+    Z = np.asarray(model.H.map(T)(X.T, U.T)).T.reshape(T, model.nz)  # type: ignore[attr-defined]
+    Z = Z + std * np.random.default_rng(seed).standard_normal(Z.shape)
+    return Dataset(f"r{seed}", np.arange(T) * model.Ts, U, Z,  # type: ignore[attr-defined]
+                   model.input_names(), model.output_names(),  # type: ignore[attr-defined]
+                   X=X, state_names=model.state_names())  # type: ignore[attr-defined]
+
+
+def _same(a: estimators.Trace, b: estimators.Trace) -> None:
+    for f in FIELDS:
+        np.testing.assert_array_equal(getattr(a, f), getattr(b, f), err_msg=f)
+    np.testing.assert_array_equal(a.extra["P_final"], b.extra["P_final"])
+
+
+@needs_cc
+@pytest.mark.parametrize("estimator", ["ekf", "ukf"])
+def test_native_flags_give_the_default_builds_results_bit_for_bit(
+        estimator: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("ESTUNE_CACHE_DIR", str(tmp_path))
+    model = get_model("ev_longitudinal", substeps=1)
+    t = np.arange(1500) * model.Ts
+    rear = 4.0 + 2.0 * np.sin(2 * np.pi * 0.5 * t)
+    U = np.column_stack([0 * t, 0 * t, rear, rear])
+    ds = _record(model, [5.0, 16.67, 16.67, 16.83, 16.83, 0.8], U, 0.01, 0)
+    cfg = estimators.parse_config({"estimator": estimator, **EV})
+    monkeypatch.delenv("ESTUNE_JIT_CFLAGS", raising=False)
+    default = estimators.run(model, ds, cfg)
+    monkeypatch.setenv("ESTUNE_JIT_CFLAGS", "native")
+    assert compiled.cflags() == compiled.NATIVE_CFLAGS
+    native = estimators.run(model, ds, cfg)
+    assert (default.extra["backend"], native.extra["backend"]) == ("gcc", "gcc")
+    assert native.extra["cache"] == "new"  # its own library, not the default one
+    assert len(list((tmp_path / "casadi").glob("*.so"))) == 2
+    _same(default, native)
+
+
+def test_repeated_concurrent_and_batched_runs_agree() -> None:
+    model = get_model("battery")
+    k = np.arange(kalman.CHUNK + 300)
+    U = (1.5 * np.sin(2 * np.pi * k / 720))[:, None]
+    dss = [_record(model, [0.0, 0.6, 0.055, 0.045, 1500.0], U, 1e-3, seed) for seed in range(3)]
+    cfg = estimators.parse_config({"estimator": "ekf", **BATTERY})
+    first = [estimators.run(model, d, cfg) for d in dss]
+    again = estimators.run(model, dss[1], cfg)  # a pooled buffer of the same function
+    _same(first[1], again)
+    batch = estimators.run_batch(model, dss, cfg, [None] * 3)
+    batch2 = estimators.run_batch(model, dss, cfg, [None] * 3)  # the cached map
+    for a, b, c in zip(first, batch, batch2, strict=True):
+        np.testing.assert_allclose(b.x_hat, a.x_hat, rtol=1e-12, atol=0)
+        _same(b, c)
+    out: dict[int, estimators.Trace] = {}
+
+    def work(i: int) -> None:
+        out[i] = estimators.run(model, dss[i % 3], cfg)
+
+    threads = [threading.Thread(target=work, args=(i,)) for i in range(6)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for i, tr in out.items():
+        _same(first[i % 3], tr)
