@@ -76,8 +76,9 @@ def _burst(client: Any, n: int, tag: str) -> list[str]:
     return [r.json()["id"] for r in answers]
 
 
-def _wait_all(client: Any, ids: list[str], limit_s: float = 300) -> list[dict[str, Any]]:
-    deadline = time.monotonic() + limit_s
+def _wait_all(client: Any, ids: list[str]) -> list[dict[str, Any]]:
+    # a job costs ~0.5 s here (run, results.json, report and figures) on 2 threads
+    deadline = time.monotonic() + 60 + 1.5 * len(ids)
     pending = set(ids)
     rows: dict[str, dict[str, Any]] = {}
     while pending and time.monotonic() < deadline:
@@ -100,7 +101,10 @@ def test_concurrent_submissions_all_run_and_none_is_failed_unrun(
         ids: list[str] = []
         for b in range(bursts):
             ids += _burst(client, 50, f"b{b}")
+        t0 = time.monotonic()
         rows = _wait_all(client, ids)
+        print(f"{len(ids)} jobs in {bursts} bursts of 50: all final "
+              f"{time.monotonic() - t0:.0f} s after the last burst")
         wrong = [(r["id"], r["status"], r["error"], r["progress"]) for r in rows
                  if r["status"] != "succeeded"]
         assert wrong == [], wrong[:3]
