@@ -33,12 +33,49 @@ def test_run_recording_has_estimate_truth_band_and_rmse(client: Any, tmp_path: P
     f.write_bytes(r.content)
     rec_id, paths = _entities(f)
     assert rec_id == f"run-{out['id']}"
+    # RMSE(t) one panel per unit: SOC is dimensionless, U_p in V, R_s and R_p in Ohm
     for p in ("/states/SOC/estimate", "/states/SOC/truth", "/states/SOC/plus_2sigma",
-              "/rmse/SOC", "/residuals/U_t", "/innovations/U_t", "/outputs/U_t/measured"):
+              "/rmse/1/SOC", "/rmse/V/U_p", "/rmse/Ohm/R_s", "/rmse/Ohm/R_p", "/residuals/U_t",
+              "/innovations/U_t", "/outputs/U_t/measured"):
         assert any(x.startswith(p) for x in paths), (p, sorted(paths)[:20])
     # served again from the stored artifact
     assert client.get(f"/api/runs/{out['id']}/recording.rrd").content == r.content
     assert client.get("/api/runs/q-nothere/recording.rrd").status_code == 404
+
+
+def test_recording_plots_open_fitted_to_the_whole_run() -> None:
+    import numpy as np
+    from estune.viz.rerun import _fit
+
+    fit = _fit(np.arange(0.0, 32401.0, 10.0))  # a 9 h record
+    # the x axis spans first to last sample (nanoseconds on the "time" duration timeline)
+    assert fit["axis_x"].view_range.as_arrow_array().to_pylist() == [
+        {"start": 0, "end": 32_400_000_000_000}]
+    assert _fit(np.array([1.0])) == {}
+
+
+def test_every_plot_of_a_run_recording_is_fitted_and_rmse_split_by_unit(monkeypatch) -> None:
+    import numpy as np
+    import rerun.blueprint as rrb
+    from estune.viz.rerun import run_recording
+
+    views: list[dict[str, Any]] = []
+    real = rrb.TimeSeriesView
+
+    def spy(**kw: Any) -> Any:
+        views.append(kw)
+        return real(**kw)
+
+    monkeypatch.setattr(rrb, "TimeSeriesView", spy)
+    t = np.arange(0.0, 32401.0, 10.0)
+    one = np.ones_like(t)
+    cols = {"t": t, "x:SOC": one, "xhat:SOC": one * 1.01, "x:U_p": one, "xhat:U_p": one,
+            "z:U_t": one, "resid:U_t": one}
+    run_recording(cols, {"state_names": ["SOC", "U_p"], "output_names": ["U_t"],
+                         "units": {"U_p": "V"}}, "fit")
+    assert views and all("axis_x" in v and "time_ranges" in v for v in views), views
+    rmse = sorted(v["name"] for v in views if str(v["origin"]).startswith("rmse"))
+    assert rmse == ["RMSE(t) [1]", "RMSE(t) [V]"]
 
 
 def test_job_recording_compares_tunings(tmp_path: Path) -> None:

@@ -52,6 +52,26 @@ class _Writer:
                               columns=rr.Scalars.columns(scalars=np.asarray(y, dtype=float)))
 
 
+def _fit(t: np.ndarray) -> dict[str, Any]:
+    """TimeSeriesView arguments that open a plot fitted to the whole record (the x axis spans
+    first to last sample, every sample visible), not on the viewer's default window at t = 0."""
+    import rerun.blueprint as rrb
+
+    tt = np.asarray(t, dtype=float)
+    tt = tt[np.isfinite(tt)]
+    if tt.size < 2:
+        return {}
+    b = rrb.TimeRangeBoundary
+    return {"axis_x": rrb.archetypes.TimeAxis(view_range=rrb.TimeRange(
+                start=b.absolute(seconds=float(tt[0])), end=b.absolute(seconds=float(tt[-1])))),
+            "time_ranges": rrb.VisibleTimeRange("time", start=b.infinite(), end=b.infinite())}
+
+
+def _unit_label(unit: str) -> str:
+    u = " ".join(str(unit or "").split())
+    return "1" if u in ("", "-", "1") else u
+
+
 def _finish(rec: Any, mem: Any, blueprint: Any) -> bytes:
     rec.send_blueprint(blueprint)
     rec.flush()
@@ -59,7 +79,9 @@ def _finish(rec: Any, mem: Any, blueprint: Any) -> bytes:
 
 
 def run_recording(cols: dict[str, np.ndarray], meta: dict[str, Any], run_id: str) -> bytes:
-    """The .rrd bytes of one run (columns as written by store.traces / the job manager)."""
+    """The .rrd bytes of one run (columns as written by store.traces / the job manager).
+    Every plot opens fitted to the whole run; RMSE(t) has one panel per unit
+    (``meta["units"]``: variable -> unit; undeclared units share the dimensionless panel)."""
     import rerun as rr
     import rerun.blueprint as rrb
 
@@ -69,6 +91,9 @@ def run_recording(cols: dict[str, np.ndarray], meta: dict[str, Any], run_id: str
     # a closed-loop control run has no estimate: its plant states are stored as the truth
     states = list(meta.get("state_names") or meta.get("truth_names", []))
     outputs = list(meta.get("output_names", []))
+    units = dict(meta.get("units") or {})
+    fit = _fit(cols["t"])
+    rmse_units: list[str] = []
     rows = []
     for v in states:
         p = _part(v)
@@ -86,8 +111,15 @@ def run_recording(cols: dict[str, np.ndarray], meta: dict[str, Any], run_id: str
                 e = cols[f"xhat:{v}"] - cols[f"x:{v}"]
                 w.series(f"errors/{p}", e, f"{v} error", _EST)
                 # RMSE(t) of a single realisation is |e(t)| (eq. 4-46 with one run)
-                w.series(f"rmse/{p}", np.abs(e), f"{v} RMSE(t)", _EST)
-        rows.append(rrb.TimeSeriesView(origin=f"states/{p}", name=v))
+                unit = _unit_label(units.get(v, ""))
+                if unit not in rmse_units:
+                    rmse_units.append(unit)
+                colour = _PALETTE[len([x for x in states[:states.index(v)]
+                                       if _unit_label(units.get(x, "")) == unit])
+                                  % len(_PALETTE)]
+                w.series(f"rmse/{_part(unit)}/{p}", np.abs(e), f"{v} RMSE(t) [{unit}]", colour)
+        unit = _unit_label(units.get(v, ""))
+        rows.append(rrb.TimeSeriesView(origin=f"states/{p}", name=f"{v} [{unit}]", **fit))
     resid_views = []
     for n in outputs:
         p = _part(n)
@@ -98,20 +130,20 @@ def run_recording(cols: dict[str, np.ndarray], meta: dict[str, Any], run_id: str
         if f"innov:{n}" in cols:
             w.series(f"innovations/{p}", cols[f"innov:{n}"], f"{n} innovation", _PALETTE[1])
     if any(k.startswith("z:") for k in cols):
-        resid_views.append(rrb.TimeSeriesView(origin="outputs", name="measurements"))
+        resid_views.append(rrb.TimeSeriesView(origin="outputs", name="measurements", **fit))
     if any(k.startswith("resid:") for k in cols):
-        resid_views.append(rrb.TimeSeriesView(origin="residuals", name="residuals"))
+        resid_views.append(rrb.TimeSeriesView(origin="residuals", name="residuals", **fit))
     if any(k.startswith("innov:") for k in cols):
-        resid_views.append(rrb.TimeSeriesView(origin="innovations", name="innovations"))
+        resid_views.append(rrb.TimeSeriesView(origin="innovations", name="innovations", **fit))
     if "nis" in cols:
         w.series("consistency/nis", cols["nis"], "NIS", _PALETTE[4])
     if "sample_time_s" in cols and np.any(np.isfinite(cols["sample_time_s"])):
         w.series("timing/sample_time_s", cols["sample_time_s"], "solver time per sample [s]",
                  _PALETTE[2])
-    bottom = [rrb.TimeSeriesView(origin="rmse", name="RMSE(t)")] if any(
-        k.startswith("x:") for k in cols) else []
+    bottom = [rrb.TimeSeriesView(origin=f"rmse/{_part(u)}", name=f"RMSE(t) [{u}]", **fit)
+              for u in rmse_units]
     if "sample_time_s" in cols:
-        bottom.append(rrb.TimeSeriesView(origin="timing", name="time per sample"))
+        bottom.append(rrb.TimeSeriesView(origin="timing", name="time per sample", **fit))
     parts: list[Any] = [rrb.Grid(*rows, name="estimate vs truth")] if rows else []
     if resid_views:
         parts.append(rrb.Horizontal(*resid_views, name="residuals"))
@@ -167,9 +199,11 @@ def job_recording(job_id: str, runs: Iterable[tuple[dict[str, Any],
         w.series(f"rmse/{_part(v)}/noise_{_part(noise)}/{_part(label)}",
                  rmse_t(np.stack(errs)), f"{label} RMSE(t), {len(errs)} runs", colours[label])
     views = []
+    fit = _fit(next(iter(times.values()))) if times else {}
     for v in variables:
-        views.append(rrb.TimeSeriesView(origin=f"estimates/{_part(v)}", name=f"{v} estimates"))
-        views.append(rrb.TimeSeriesView(origin=f"rmse/{_part(v)}", name=f"{v} RMSE(t)"))
+        views.append(rrb.TimeSeriesView(origin=f"estimates/{_part(v)}", name=f"{v} estimates",
+                                        **fit))
+        views.append(rrb.TimeSeriesView(origin=f"rmse/{_part(v)}", name=f"{v} RMSE(t)", **fit))
     blueprint = rrb.Blueprint(rrb.Grid(*views, grid_columns=2) if views else rrb.Vertical(),
                               collapse_panels=True)
     return _finish(rec, mem, blueprint)

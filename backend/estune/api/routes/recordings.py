@@ -26,6 +26,18 @@ def _file(svc: Service, rel: str, name: str) -> FileResponse:
     return FileResponse(svc.artifacts.path(rel), media_type=MEDIA_TYPE, filename=name)
 
 
+def _model_units(model: str | None) -> dict[str, str]:
+    """Units of a model's states and outputs (for the recording's RMSE(t) panels); {} if the
+    model is unknown here."""
+    from estune.models import get_model
+
+    try:
+        m = get_model(str(model))
+    except Exception:  # a model removed since the run: the recording keeps its plots
+        return {}
+    return {v.name: v.unit for v in (*m.states, *m.outputs) if v.unit}
+
+
 def run_recording_path(svc: Service, run_id: str) -> str:
     """The artifact path of a run's recording, building it if needed."""
     from estune.store.tables import Run
@@ -41,6 +53,7 @@ def run_recording_path(svc: Service, run_id: str) -> str:
     if not svc.artifacts.exists(r.trace_path):
         raise ApiError(404, f"run: {run_id!r} has no stored trace to record", field="run")
     cols, meta = read_trace(svc.artifacts.path(str(r.trace_path)))
+    meta["units"] = {**_model_units(r.model), **(meta.get("units") or {})}
     data = run_recording(cols, meta, run_id)
     rel = str(r.trace_path).rsplit(".", 1)[0] + ".rrd"
     svc.artifacts.write_bytes(rel, data)
