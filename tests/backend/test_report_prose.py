@@ -83,3 +83,10 @@ def test_ranges_rows_from_per_seed_values():
     rows = {r["metric"]: r for r in summarise(job, recs)}
     assert rows["rmse_min"]["mean"] == 1.0 and rows["rmse_max"]["mean"] == 3.0
     assert rows["rmse"]["n"] == 3
+
+
+def test_defaults_apply_to_the_placeholders_that_follow():
+    doc = {"summary": [{"label": "A", "metric": "m", "noise": n, "mean": n * 10} for n in (0, 1)]}
+    assert fill("{{label=A; metric=m}}", doc) == "‹?›"
+    assert fill("{{defaults: noise=1}}{{label=A; metric=m}} {{label=A; metric=m; noise=0}}"
+                "{{defaults:}}", doc) == "10 0"

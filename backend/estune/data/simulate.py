@@ -365,9 +365,12 @@ def random_walk_current(T: int, rng: np.random.Generator, Ts: float, C_n: float,
 def battery_soc(seed: int = 0, noise: float = 0.0003, *, duration: float = 9 * 3600.0,
                 Ts: float = 10.0, soc0: float = 0.9, R_s: Sequence[float] = (0.055, 0.060),
                 R_p: Sequence[float] = (0.045, 0.040), C_p: Sequence[float] = (1500.0, 1700.0),
-                input_seed: int = 0, hold_s: float = 60.0,
+                input_seed: int = 0, hold_s: float = 60.0, current_scale: float = 1.0,
                 params: dict[str, Any] | None = None) -> Dataset:
     """Thevenin cell under a random-walk current at ``Ts`` = 10 s with drifting parameters.
+
+    ``current_scale`` multiplies the random-walk current (e.g. the low-current record the
+    thesis's Table 9.2 RMSE/R² pairs imply, jobs/battery-soc-sim-thesis-truth.yaml).
 
     ``R_s``, ``R_p`` and ``C_p`` are (start, end) values; the truth moves linearly between
     them over the record (the thesis makes the lumped parameters time-varying to test change
@@ -384,10 +387,12 @@ def battery_soc(seed: int = 0, noise: float = 0.0003, *, duration: float = 9 * 3
     options = {"duration": duration, "Ts": Ts, "soc0": soc0, "R_s": list(R_s),
                "R_p": list(R_p), "C_p": list(C_p), "input_seed": input_seed,
                "hold_s": hold_s, "params": params or {}}
+    if current_scale != 1.0:
+        options["current_scale"] = current_scale
     frac = t / t[-1]
     drift = np.column_stack([a + (b - a) * frac for a, b in (R_s, R_p, C_p)])
     i = random_walk_current(T, np.random.default_rng(input_seed), Ts, model.p.C_n, soc0,  # type: ignore[attr-defined]
-                            hold_s=hold_s)
+                            hold_s=hold_s) * float(current_scale)
     U = i[:, None]
     x_start = np.array([0.0, soc0, *drift[0]])
 

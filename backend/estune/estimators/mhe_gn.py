@@ -402,4 +402,6 @@ def run_gn_batch(model: Model, data: list[tuple[np.ndarray, np.ndarray]], cfg: C
         info = info_all[:, r * T:(r + 1) * T]
         traces.append(_trace(model, cfg, U, Z, X, info, x0s[r], total, setup,
                              out[6][:, r * T:(r + 1) * T].T, out[7][:, r * T:(r + 1) * T]))
+    for tr in traces:  # how the time was measured: a serial map's wall time over R runs
+        tr.extra["batch"] = R
     return traces

@@ -13,9 +13,11 @@ mapping, ``fixed=`` matches rows without one, and a list value matches its comma
 ``mean``): ``mean``, ``std``, ``n``, ``published``, ``ratio``, ``pm`` (mean ± std), ``min``,
 ``max`` and ``range`` (the per-realisation extremes, from the ``<metric>_min``/``<metric>_max``
 rows that ``metrics.ranges`` asks for) and ``maxabs`` (the largest |mean| of all matching rows,
-the one field that accepts several), each optionally scaled with ``*100`` (a fraction shown
+the one field that accepts several) and ``implied_std`` (published RMSE / √(1 − published R²) of
+the row and its ``metric=r2`` twin: the spread of the truth that pair implies), each optionally scaled with ``*100`` (a fraction shown
 in %). ``spec=path`` prints a value of the validated job file (a dotted path, list indices as
-numbers). A placeholder that cannot be filled prints ``‹?›`` and is listed in the report's
+numbers). ``{{defaults: noise=0.01}}`` prints nothing and adds its filters to the placeholders
+that follow (``{{defaults:}}`` clears them). A placeholder that cannot be filled prints ``‹?›`` and is listed in the report's
 warnings, so a stale or mistyped reference is seen, never a stale number.
 """
 
@@ -26,7 +28,8 @@ import re
 from typing import Any
 
 PLACEHOLDER = re.compile(r"\{\{(.*?)\}\}", re.S)
-FIELDS = ("mean", "std", "n", "published", "ratio", "pm", "min", "max", "range", "maxabs")
+FIELDS = ("mean", "std", "n", "published", "ratio", "pm", "min", "max", "range", "maxabs",
+          "implied_std")
 #: what an unfilled placeholder prints
 MISSING = "‹?›"
 
@@ -131,6 +134,12 @@ def value(doc: dict[str, Any], filters: dict[str, str], field: str) -> float | s
         if not hits:
             raise LookupError("no stored row matches")
         return max(abs(float(x)) for x in hits)
+    if field == "implied_std":  # the truth's spread a published RMSE/R² pair implies
+        rmse = _one(rows, filters).get("published")
+        r2 = _one(rows, {**filters, "metric": "r2"}).get("published")
+        if rmse is None or r2 is None or r2 >= 1:
+            raise LookupError("needs a published RMSE and a published R² < 1")
+        return float(rmse) / math.sqrt(1.0 - float(r2))
     if field in ("min", "max", "range"):
         base = filters.get("metric", "")
         lo = _one(rows, {**filters, "metric": base + "_min"})["mean"]
@@ -151,10 +160,15 @@ def fill(text: str, doc: dict[str, Any], problems: list[str] | None = None) -> s
     from .report import fmt
 
     spec = doc.get("spec") or {}
+    defaults: dict[str, str] = {}
 
     def one(m: re.Match[str]) -> str:
         body = " ".join(m.group(1).split())
         try:
+            if body.startswith("defaults:"):  # filters for the placeholders that follow
+                defaults.clear()
+                defaults.update(parse(body[9:] + "| mean")[0] if body[9:].strip() else {})
+                return ""
             if body.startswith("spec="):
                 path, _, tail = body[5:].partition("|")
                 v = _spec_value(spec, path.strip())
@@ -162,7 +176,7 @@ def fill(text: str, doc: dict[str, Any], problems: list[str] | None = None) -> s
                     return " → ".join(fmt(x) for x in v)
                 return fmt(v)
             filters, field, scale = parse(body)
-            v = value(doc, filters, field)
+            v = value(doc, {**defaults, **filters}, field)
         except (ValueError, LookupError, KeyError, IndexError, TypeError) as exc:
             if problems is not None:
                 problems.append(f"prose placeholder {{{{{body}}}}}: {exc}")
@@ -193,6 +207,10 @@ def check(text: str, job: Any) -> list[str]:
         try:
             if body.startswith("spec="):
                 _spec_value(spec, body[5:].partition("|")[0].strip())
+                continue
+            if body.startswith("defaults:"):
+                if body[9:].strip():
+                    parse(body[9:] + "| mean")
                 continue
             filters, _, _ = parse(body)
         except (ValueError, KeyError, IndexError) as exc:

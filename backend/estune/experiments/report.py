@@ -178,9 +178,10 @@ def timing_note(runs: list[dict[str, Any]]) -> list[str]:
         lines[-1] += (
             "Monte Carlo realisations of one tuning are run in one batched call "
             f"(compiled EKF/UKF: a CasADi map over the realisations on {MC_THREADS} threads; "
-            "compiled Gauss–Newton MHE: the mapped run); `time_per_sample_s` is that call's "
-            "wall time divided by realisations × samples, which can flatter one run's latency "
-            f"by up to {MC_THREADS}×. `time_per_sample_single_s` is the first realisation run "
+            "compiled Gauss–Newton MHE: one serial map of the whole run over the "
+            "realisations); `time_per_sample_s` is that call's wall time divided by "
+            f"realisations × samples, which can flatter one run's latency by up to "
+            f"{MC_THREADS}× for the threaded maps. `time_per_sample_single_s` is the first realisation run "
             "again alone, in the same process, once per tuning and noise level (n = 1 in its "
             "row); `cpu_per_sample_s` is process CPU time (all threads) per sample, where the "
             "estimator reports it.")

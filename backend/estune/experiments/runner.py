@@ -501,6 +501,10 @@ def _finish(run: RunSpec, model: Any, dataset: Any, trace: Any, wall_s: float) -
             if ok.any():
                 post[var] = float(np.median(sd[ok]))
                 cover[var] = float(np.mean(np.abs(xe[ok] - xt[ok]) <= 2.0 * sd[ok]))
+        # the spread of the truth itself: what R² divides by (the thesis's RMSE/R² pairs imply
+        # its truth's spread, std = RMSE/√(1 − R²); reports compare the two)
+        metrics["truth_std"] = {var: float(np.nanstd(xt)) for var, xt in zip(
+            covered, truth_cols, strict=True)}
         if post:
             metrics["posterior_std"] = post
             metrics["coverage_2sigma"] = cover
