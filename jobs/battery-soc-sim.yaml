@@ -11,22 +11,30 @@ job: battery-soc-sim
 title: "Battery SOC and parameters, simulated random-walk cell (thesis Table 9.2)"
 description: >-
   Plant: Thevenin cell with the OCV fitted to NASA RW26 (docs/models.md), C_n = 2.1002 Ah,
-  truth R_s 0.055 → 0.060 Ω, R_p 0.045 → 0.040 Ω, C_p 1500 → 1700 F (linear drift; our choice,
-  the thesis does not print its truth), random-walk current (new setpoint every minute, SOC
-  swept between ≈ 0.15 and 0.9). Noise 0.03 % of the rms voltage ≈ 1.1 mV.
+  truth R_s {{spec=dataset.options.R_s}} Ω, R_p {{spec=dataset.options.R_p}} Ω, C_p
+  {{spec=dataset.options.C_p}} F (linear drift; our choice, the thesis does not print its
+  truth; jobs/battery-soc-sim-thesis-truth.yaml runs the truth its own RMSE/R² pairs imply),
+  random-walk current (new setpoint every minute, SOC swept over most of its range: truth std
+  of SOC {{label=EKF thesis; variable=SOC; metric=truth_std | mean}}, against the {{label=EKF thesis; variable=SOC; metric=rmse_thesis | implied_std}}
+  the thesis's SOC RMSE/R² pair implies). Voltage noise {{spec=noise.0}} of the rms voltage.
   Why our MHE numbers are above Table 9.2 (measured, not guessed): "MHSE thesis" uses
-  ρ_SOC = 10, so each window nearly refits SOC and it wanders by several 1e-4 (89× the
-  published 6.8e-6); with ρ_SOC = 1e4 ("strong SOC prior") SOC matches (0.87×). For U_p, R_s,
-  R_p and C_p the limit is the information in this record: the Kalman-consistent MHE
-  ("MHSE EKF-filtered arrival", whose ±2σ bands hold the truth 95–100 % of the time) reports a
-  median posterior std of 2.9e-4 V, 1.7e-4 Ω, 3.4e-4 Ω and 9.7 F at 1.1 mV noise under our
-  random-walk current and drift, 2–8× the published RMSEs (1.3e-4, 4.9e-5, 5.5e-5, 1.3), and
-  its errors (mean |e| 2.2e-4, 1.3e-4, 2.4e-4, 8.8) match those stds. An estimator
-  consistent with these data cannot be expected to do much better; the thesis's record must
-  carry more information (less noise, a
-  richer current or smaller drift; its truth and current are not printed), so the ratios
-  measure the data, not the estimator. (The std is for random-walk parameters sized to the
-  drift, a slightly looser model than the true linear ramp.)
+  ρ_SOC = 10, so each window nearly refits SOC and it wanders (SOC
+  {{label=MHSE thesis; variable=SOC; metric=rmse_thesis | ratio}}× the published); with ρ_SOC = 1e4 ("strong SOC prior") SOC
+  is {{label=MHSE strong SOC prior; variable=SOC; metric=rmse_thesis | ratio}}× the published. For U_p, R_s, R_p and C_p the limit is the
+  information in this record: the Kalman-consistent MHE ("MHSE EKF-filtered arrival") holds the
+  truth inside its ±2σ band for a fraction {{label=MHSE EKF-filtered arrival; variable=U_p; metric=coverage_2sigma | mean}}, {{label=MHSE EKF-filtered arrival; variable=R_s; metric=coverage_2sigma | mean}},
+  {{label=MHSE EKF-filtered arrival; variable=R_p; metric=coverage_2sigma | mean}} and {{label=MHSE EKF-filtered arrival; variable=C_p; metric=coverage_2sigma | mean}} of the samples (U_p, R_s, R_p, C_p;
+  `coverage_2sigma`) and reports a median posterior std of {{label=MHSE EKF-filtered arrival; variable=U_p; metric=posterior_std | mean}} V,
+  {{label=MHSE EKF-filtered arrival; variable=R_s; metric=posterior_std | mean}} Ω, {{label=MHSE EKF-filtered arrival; variable=R_p; metric=posterior_std | mean}} Ω and {{label=MHSE EKF-filtered arrival; variable=C_p; metric=posterior_std | mean}} F
+  (`posterior_std`), against published MHSE RMSEs of {{label=MHSE EKF-filtered arrival; variable=U_p; metric=rmse_thesis | published}},
+  {{label=MHSE EKF-filtered arrival; variable=R_s; metric=rmse_thesis | published}}, {{label=MHSE EKF-filtered arrival; variable=R_p; metric=rmse_thesis | published}} and {{label=MHSE EKF-filtered arrival; variable=C_p; metric=rmse_thesis | published}};
+  its errors (mean |e| {{label=MHSE EKF-filtered arrival; variable=U_p; metric=rmse_thesis | mean}}, {{label=MHSE EKF-filtered arrival; variable=R_s; metric=rmse_thesis | mean}}, {{label=MHSE EKF-filtered arrival; variable=R_p; metric=rmse_thesis | mean}},
+  {{label=MHSE EKF-filtered arrival; variable=C_p; metric=rmse_thesis | mean}}) match those stds. An estimator consistent with these data cannot be
+  expected to do much better; the thesis's record carries more information per parameter
+  (its RMSE/R² pairs imply a C_p that moves by only {{label=MHSE EKF-filtered arrival; variable=C_p; metric=rmse_thesis | implied_std}} F (std),
+  against our {{label=EKF thesis; variable=C_p; metric=truth_std | mean}} F), so the ratios measure the data, not the estimator. (The
+  std is for random-walk parameters sized to the drift, a slightly looser model than the
+  true linear ramp.)
 reproduces: [T9.2]
 model:
   name: battery
