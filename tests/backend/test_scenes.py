@@ -177,3 +177,35 @@ def test_slider_moves_the_vehicle_and_recolours_the_wheels() -> None:
         assert tuple(h.wheels[1].color) == slip_color(0.0)
     finally:
         server.stop()
+
+
+def test_play_steps_the_slider_to_the_end_and_pause_stops_it() -> None:
+    import time
+
+    import viser
+    from estune.viz import scene as sc
+
+    t = np.linspace(0.0, 10.0, 2001)
+    cols = {"v": np.full(2001, 5.0), **{f"omega{i}": np.full(2001, 5.0 / 0.3) for i in range(1, 5)}}
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        h = sc.build_scene(server, sc.motion_from_columns("ev_longitudinal", t, cols), "test")
+        p = h.player
+        assert p is not None and not p.playing
+        frames = p.frames_from(float(h.motion.t[0]))
+        assert frames[0] == 0 and frames[-1] == len(h.motion.t) - 1
+        assert len(frames) <= sc.PLAY_SECONDS * sc.PLAY_FPS + 2  # the whole run in ~20 s
+        p.play()
+        assert p.playing
+        time.sleep(0.3)
+        p.pause()
+        p.join(2.0)
+        moved = float(h.slider.value)
+        assert h.motion.t[0] < moved < h.motion.t[-1], moved
+        time.sleep(0.2)
+        assert float(h.slider.value) == moved, "paused: the slider stays"
+        np.testing.assert_allclose(h.vehicle.position[0], 5.0 * moved, atol=0.05)
+        # play from the end starts over from the beginning
+        assert p.frames_from(float(h.motion.t[-1]))[0] == 0
+    finally:
+        server.stop()

@@ -1,5 +1,6 @@
 """A viser 3-D scene of one vehicle run: the body as a box, four wheels coloured by their
-longitudinal slip, the travelled path as a line and a time slider that moves the vehicle.
+longitudinal slip, the travelled path as a line, a time slider that moves the vehicle and a
+Play/Pause button that steps the slider through the run.
 
 Two kinds of run have a scene:
 
@@ -127,6 +128,90 @@ class SceneHandles:
     slider: Any
     vehicle: Any
     wheels: list[Any]
+    player: Player | None = None
+
+
+#: playback: the whole run in about this many seconds, at this many frames per second
+PLAY_SECONDS = 20.0
+PLAY_FPS = 25.0
+
+
+class Player:
+    """Play/pause of a scene's time slider: a daemon thread steps the slider through the run
+    (whole run in about ``PLAY_SECONDS``) while playing; it starts over from the beginning
+    when started at the end, and stops at the end or when the scene's server stops."""
+
+    def __init__(self, slider: Any, t: np.ndarray, button: Any = None) -> None:
+        import threading
+
+        self.slider, self.t, self.button = slider, np.asarray(t, dtype=float), button
+        self._lock = threading.Lock()
+        self._thread: threading.Thread | None = None
+        self._playing = threading.Event()
+        n = len(self.t)
+        self.stride = max(1, int(np.ceil(n / (PLAY_SECONDS * PLAY_FPS))))
+
+    @property
+    def playing(self) -> bool:
+        return self._playing.is_set()
+
+    def _label(self) -> None:
+        if self.button is not None:
+            self.button.label = "Pause" if self.playing else "Play"
+
+    def frames_from(self, value: float) -> list[int]:
+        """The frame indices played from slider value ``value`` (the start, at the end)."""
+        k = int(np.clip(np.searchsorted(self.t, value), 0, len(self.t) - 1))
+        if k >= len(self.t) - 1:
+            k = 0
+        idx = list(range(k, len(self.t), self.stride))
+        if idx[-1] != len(self.t) - 1:
+            idx.append(len(self.t) - 1)
+        return idx
+
+    def play(self) -> None:
+        import threading
+        import time
+
+        with self._lock:
+            if self.playing or len(self.t) < 2:
+                return
+            self._playing.set()
+            frames = self.frames_from(float(self.slider.value))
+
+            def loop() -> None:
+                try:
+                    for k in frames:
+                        if not self._playing.is_set():
+                            return
+                        self.slider.value = float(self.t[k])
+                        time.sleep(1.0 / PLAY_FPS)
+                except Exception:  # the scene's server stopped under us: end quietly
+                    return
+                finally:
+                    self._playing.clear()
+                    try:
+                        self._label()
+                    except Exception:
+                        pass
+
+            self._thread = threading.Thread(target=loop, name="scene-play", daemon=True)
+            self._thread.start()
+        self._label()
+
+    def pause(self) -> None:
+        self._playing.clear()
+        self._label()
+
+    def toggle(self) -> None:
+        if self.playing:
+            self.pause()
+        else:
+            self.play()
+
+    def join(self, timeout: float | None = None) -> None:
+        if self._thread is not None:
+            self._thread.join(timeout)
 
 
 def build_scene(server: Any, motion: VehicleMotion, title: str) -> SceneHandles:
@@ -161,7 +246,13 @@ def build_scene(server: Any, motion: VehicleMotion, title: str) -> SceneHandles:
     slider = gui.add_slider("time [s]", min=float(m.t[0]), max=float(m.t[-1]),
                             step=float(np.min(np.diff(m.t))) if len(m.t) > 1 else 1.0,
                             initial_value=float(m.t[0]))
+    play_button = gui.add_button("Play")
     readout = gui.add_markdown("")
+    player = Player(slider, m.t, play_button)
+
+    @play_button.on_click
+    def _(_event: Any) -> None:
+        player.toggle()
 
     def show(k: int) -> None:
         vehicle.position = (float(m.x[k]), float(m.y[k]), 0.0)
@@ -182,7 +273,7 @@ def build_scene(server: Any, motion: VehicleMotion, title: str) -> SceneHandles:
     s0 = float(np.sin(m.psi[0]))
     server.initial_camera.position = (x0 - 10 * c0 + 6 * s0, y0 - 10 * s0 - 6 * c0, 6.0)
     server.initial_camera.look_at = (x0, y0, 0.5)
-    return SceneHandles(m, slider, vehicle, [w for _, w in wheels])
+    return SceneHandles(m, slider, vehicle, [w for _, w in wheels], player)
 
 
 def start_server(motion: VehicleMotion, title: str) -> Any:

@@ -14,3 +14,11 @@ describe("sceneDatasets", () => {
     expect(sceneDatasets(rows).map((r) => r.name)).toEqual(["ev-friction-sim", "z-track"]);
   });
 });
+
+describe("scene runs", () => {
+  it("offers only finished runs with a trace of a model that has a scene", async () => {
+    const { sceneRuns } = await import("./ScenePage");
+    const r = (id: string, model: string, status = "succeeded", has_trace = true) => ({ id, model, status, has_trace }) as unknown as Parameters<typeof sceneRuns>[0][number];
+    expect(sceneRuns([r("a", "single_track"), r("b", "battery"), r("c", "ev_longitudinal", "failed"), r("d", "ev_longitudinal", "succeeded", false), r("e", "ev_longitudinal")]).map((x) => x.id)).toEqual(["a", "e"]);
+  });
+});

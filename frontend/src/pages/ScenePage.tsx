@@ -3,7 +3,7 @@
 // in an iframe and the scene is stopped when the view closes (DELETE /api/scenes/{id}).
 import { useEffect, useRef, useState } from "react";
 import { api, getToken } from "../api/client";
-import type { DatasetRow } from "../api/views";
+import type { DatasetRow, StoredRun } from "../api/views";
 import { Empty, ErrorBox, Loading } from "../components/status";
 import { useQueryState } from "../router";
 import { useAsync } from "../useAsync";
@@ -16,6 +16,11 @@ export function sceneDatasets(rows: DatasetRow[]): DatasetRow[] {
   return rows
     .filter((r) => !r.error && (SCENE_MODELS as readonly string[]).includes(String(r.provenance?.model ?? "")))
     .sort((a, b) => a.name.localeCompare(b.name));
+}
+
+/** Stored runs with a trace of a model that has a 3-D scene, newest first as the API lists them. */
+export function sceneRuns(rows: StoredRun[]): StoredRun[] {
+  return rows.filter((r) => r.status === "succeeded" && r.has_trace && (SCENE_MODELS as readonly string[]).includes(r.model));
 }
 
 interface Scene {
@@ -40,6 +45,8 @@ function stopScene(id: string, onLeave = false): void {
 export default function ScenePage() {
   const list = useAsync((signal) => api.get("/api/datasets", { signal }), []);
   const choices = sceneDatasets(list.data ?? []);
+  const runs = useAsync((signal) => api.get("/api/runs", { query: { limit: 500, status: "succeeded" }, signal }) as Promise<StoredRun[]>, []);
+  const runChoices = sceneRuns(runs.data ?? []);
   // #/scene?run=<id> or ?dataset=<name> (links from other pages) pre-select the source
   const [q] = useQueryState("scene");
   const [source, setSource] = useState<"dataset" | "run">(q.get("run") ? "run" : "dataset");
@@ -104,7 +111,7 @@ export default function ScenePage() {
         >
           <label>
             show{" "}
-            <select value={source} onChange={(e) => setSource(e.target.value as "dataset" | "run")}>
+            <select aria-label="What to show" value={source} onChange={(e) => setSource(e.target.value as "dataset" | "run")}>
               <option value="dataset">a dataset</option>
               <option value="run">a stored run</option>
             </select>
@@ -121,10 +128,23 @@ export default function ScenePage() {
               </select>
             </label>
           ) : (
-            <label>
-              run id{" "}
-              <input type="text" value={runId} onChange={(e) => setRunId(e.target.value)} placeholder="from the Jobs page" />
-            </label>
+            <>
+              <label>
+                run{" "}
+                <select value={runChoices.some((r) => r.id === runId) ? runId : ""} onChange={(e) => setRunId(e.target.value)} data-testid="scene-run">
+                  <option value="">{runs.loading ? "loading runs…" : runChoices.length ? "choose a run…" : "no vehicle runs stored yet"}</option>
+                  {runChoices.map((r) => (
+                    <option key={r.id} value={r.id}>
+                      {r.label || r.estimator} · {r.model} · {r.dataset}{r.seed !== null ? ` · seed ${r.seed}` : ""}
+                    </option>
+                  ))}
+                </select>
+              </label>
+              <label>
+                or run id{" "}
+                <input type="text" value={runId} onChange={(e) => setRunId(e.target.value)} placeholder="from the Jobs page" />
+              </label>
+            </>
           )}
           <button type="submit" disabled={!ready || starting} data-testid="scene-start">
             {scene ? "Restart scene" : "Start scene"}
@@ -144,7 +164,7 @@ export default function ScenePage() {
         <>
           <p className="hint">
             {scene.title}: body, wheels coloured by longitudinal slip (green 0, red ≥ 0.2), the path in blue. Drag
-            the time [s] slider in the scene's panel to move the vehicle. The scene stops when you leave this page.
+            the time [s] slider in the scene's panel to move the vehicle, or press Play there to run through it. The scene stops when you leave this page.
           </p>
           <iframe
             className="scene-frame"
