@@ -74,6 +74,8 @@ CASES: dict[str, Case] = {
     # a network trained for seconds on 210 samples of EKF estimates: it learns, not well
     "nnmhe": Case({"estimator": "nnmhe", "x0": X0_GUESS}, [("model_dir", "/nonexistent")],
                   prepare=_train_nnmhe, converge_to=0.5),
+    "pf": Case({"estimator": "pf", "particles": 1000, "roughening": 0.5, **KALMAN_SETTINGS},
+               [*_KALMAN_BAD, ("particles", 1), ("roughen", ["nope"])]),
 }
 
 

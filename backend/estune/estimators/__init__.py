@@ -24,6 +24,7 @@ _BUILTIN: dict[str, str] = {
     "nnmhe": "estune.estimators.nnmhe",
     "ls": "estune.estimators.least_squares",
     "rls": "estune.estimators.least_squares",
+    "pf": "estune.estimators.pf",
 }
 # registry name -> dotted module path (imported on first use) or the module itself
 _REGISTRY: dict[str, str | ModuleType] = dict(_BUILTIN)
