@@ -53,6 +53,7 @@ test-backend: setup
 # Vitest (incl. the OpenAPI snapshot check), then the browser tests against a real server.
 test-frontend: setup
 	cd frontend && npm test
+	@test -x "$${ESTUNE_CHROMIUM:-/usr/bin/chromium}" || { echo "browser tests need Debian's chromium: apt-get install chromium (or set ESTUNE_CHROMIUM to a chromium binary)"; exit 1; }
 	node --test --test-concurrency=1 tests/e2e/
 
 test: setup lint test-backend test-frontend

@@ -3,6 +3,8 @@ import { getToken, setToken } from "./api/client";
 import { Loading } from "./components/status";
 import { useRoute } from "./router";
 import { TunePage } from "./pages/TunePage";
+import { Shortcuts } from "./ui/ShortcutHelp";
+import { useTheme } from "./ui/theme";
 
 // pages other than Tune load on demand (the Rerun viewer alone is tens of MB of wasm)
 const JobsPage = lazy(() => import("./pages/JobsPage"));
@@ -50,8 +52,19 @@ function TokenControl() {
   );
 }
 
+/** Light/dark toggle: follows the system setting until overridden (kept in this browser). */
+function ThemeToggle({ theme }: { theme: ReturnType<typeof useTheme> }) {
+  const label = theme.choice === "system" ? `colours: system (${theme.theme})` : `colours: ${theme.choice}`;
+  return (
+    <button type="button" className="link small theme-toggle" onClick={theme.toggle} aria-label={`Switch colours, now ${label} (d)`} data-testid="theme-toggle" data-theme={theme.theme} data-choice={theme.choice}>
+      {theme.theme === "dark" ? "☾" : "☀"} {label}
+    </button>
+  );
+}
+
 export function App() {
   const route = useRoute();
+  const theme = useTheme();
   const page = PAGES.some((p) => p.id === route.page) ? route.page : "tune";
   return (
     <div className="app">
@@ -64,6 +77,8 @@ export function App() {
             </a>
           ))}
         </nav>
+        <ThemeToggle theme={theme} />
+        <Shortcuts onTheme={theme.toggle} />
         <TokenControl />
       </header>
       <main id="main">
