@@ -90,3 +90,52 @@ def test_defaults_apply_to_the_placeholders_that_follow():
     assert fill("{{label=A; metric=m}}", doc) == "‹?›"
     assert fill("{{defaults: noise=1}}{{label=A; metric=m}} {{label=A; metric=m; noise=0}}"
                 "{{defaults:}}", doc) == "10 0"
+
+
+def test_step_metrics_lag_and_settling():
+    import numpy as np
+
+    from estune.experiments.runner import step_metrics
+
+    t = np.arange(0, 10, 0.01)
+    truth = np.where(t < 4, 1.0, 0.5)
+    est = truth.copy()
+    est[:100] = np.linspace(0.0, 1.0, 100)  # converges from 0 within the first second
+    est[(t >= 4) & (t < 4.5)] = 1.0  # follows the step 0.5 s late
+    m = step_metrics(t, truth, est, post_s=1.0)
+    assert m["step_lag_s"] == pytest.approx(0.5, abs=0.011)
+    assert 0.85 <= m["converge_90_s"] <= 1.0
+    assert m["post_step_abs_e"] == pytest.approx(0.25, abs=0.01)
+
+
+def test_order_sorts_labels_by_their_values():
+    doc = {"summary": [{"label": lab, "metric": "lag", "noise": 0, "mean": v}
+                       for lab, v in (("A", 2.0), ("B", 0.5), ("C", 1.0))]}
+    assert fill("{{order: labels=A, B, C; metric=lag}}", doc) == "B (0.5) < C (1) < A (2)"
+
+
+def test_claims_file_placeholders_parse_and_render(tmp_path):
+    import json
+    import shutil
+
+    from estune import yamlio
+    from estune.experiments.prose import PLACEHOLDER, parse
+    from estune.experiments.reproduce import claims_section
+
+    src = JOBS.parent / "docs" / "results" / "claims.yaml"
+    claims = yamlio.load(src.read_text(), "claims.yaml")
+    assert claims and all({"claim", "job", "thesis", "ours", "reason"} <= set(c) for c in claims)
+    for c in claims:
+        for key in ("claim", "thesis", "ours", "reason"):
+            for m in PLACEHOLDER.finditer(str(c[key])):
+                body = " ".join(m.group(1).split())
+                parse(body.split(":", 1)[1] if body.startswith("order:") else body)
+    # rendered against a results document: filled cells, pipes escaped
+    shutil.copy(src, tmp_path / "claims.yaml")
+    (tmp_path / "landing-gear-id").mkdir()
+    (tmp_path / "landing-gear-id" / "results.json").write_text(json.dumps({
+        "schema_version": 2, "job": "landing-gear-id", "runs": [], "summary": [
+            {"label": "LS", "variable": "M2", "metric": "error_pct", "noise": 0.01,
+             "mean": 20.5, "std": 1.0, "n": 5}]}))
+    text = claims_section(tmp_path)
+    assert "M2 20.5 %" in text and "## The thesis's qualitative claims" in text

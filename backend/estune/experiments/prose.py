@@ -17,7 +17,8 @@ the one field that accepts several) and ``implied_std`` (published RMSE / √(1 
 the row and its ``metric=r2`` twin: the spread of the truth that pair implies), each optionally scaled with ``*100`` (a fraction shown
 in %). ``spec=path`` prints a value of the validated job file (a dotted path, list indices as
 numbers). ``{{defaults: noise=0.01}}`` prints nothing and adds its filters to the placeholders
-that follow (``{{defaults:}}`` clears them). A placeholder that cannot be filled prints ``‹?›`` and is listed in the report's
+that follow (``{{defaults:}}`` clears them). ``{{order: labels=A,B,C; metric=...; variable=...
+| mean}}`` prints the labels sorted by that value, smallest first, with their values. A placeholder that cannot be filled prints ``‹?›`` and is listed in the report's
 warnings, so a stale or mistyped reference is seen, never a stale number.
 """
 
@@ -28,7 +29,7 @@ import re
 from typing import Any
 
 PLACEHOLDER = re.compile(r"\{\{(.*?)\}\}", re.S)
-FIELDS = ("mean", "std", "n", "published", "ratio", "pm", "min", "max", "range", "maxabs",
+FIELDS = ("mean", "std", "n", "published", "published_std", "ratio", "pm", "min", "max", "range", "maxabs",
           "implied_std")
 #: what an unfilled placeholder prints
 MISSING = "‹?›"
@@ -169,6 +170,15 @@ def fill(text: str, doc: dict[str, Any], problems: list[str] | None = None) -> s
                 defaults.clear()
                 defaults.update(parse(body[9:] + "| mean")[0] if body[9:].strip() else {})
                 return ""
+            if body.startswith("order:"):  # labels sorted by a stored value, smallest first
+                filters, field, scale = parse(body[6:])
+                labels = [x.strip() for x in filters.pop("labels", "").split(",") if x.strip()]
+                if not labels:
+                    raise ValueError("order: give labels=A,B,...")
+                vals = [(float(value(doc, {**defaults, **filters, "label": lab}, field)), lab)
+                        for lab in labels]
+                return " < ".join(f"{lab} ({fmt(v * scale)})" for v, lab in
+                                  sorted(vals, key=lambda p: (math.isnan(p[0]), p[0])))
             if body.startswith("spec="):
                 path, _, tail = body[5:].partition("|")
                 v = _spec_value(spec, path.strip())
@@ -207,6 +217,13 @@ def check(text: str, job: Any) -> list[str]:
         try:
             if body.startswith("spec="):
                 _spec_value(spec, body[5:].partition("|")[0].strip())
+                continue
+            if body.startswith("order:"):
+                f = parse(body[6:])[0]
+                bad = [x.strip() for x in f.get("labels", "").split(",")
+                       if x.strip() and x.strip() not in labels]
+                if bad or not f.get("labels"):
+                    problems.append(f"{{{{{body}}}}}: labels {bad or 'missing'}")
                 continue
             if body.startswith("defaults:"):
                 if body[9:].strip():

@@ -66,6 +66,43 @@ def _index_row(job_dir: Path) -> str | None:
             f"({doc['job']}/report.md) |")
 
 
+def claims_section(results_dir: Path) -> str:
+    """The thesis's qualitative claims (``docs/results/claims.yaml``), each with whether we
+    reproduce it under the thesis's tunings and ours; every number filled from the named job's
+    results.json (estune.experiments.prose), so the section never goes stale silently."""
+    from estune import yamlio
+
+    from .prose import fill
+
+    src = results_dir / "claims.yaml"
+    if not src.is_file():
+        return ""
+    try:
+        claims = yamlio.load(src.read_text(), "claims.yaml") or []
+    except yamlio.YamlError as exc:
+        return f"Qualitative claims skipped: {exc}\n\n"
+    lines = ["## The thesis's qualitative claims", "",
+             "From `docs/results/claims.yaml`; numbers are filled from each job's `results.json` "
+             "when this index is written (‹?› = not in the stored results).", "",
+             "| claim (source) | thesis tunings | our tunings | measured reason where not |",
+             "|---|---|---|---|"]
+    problems: list[str] = []
+    for c in claims if isinstance(claims, list) else []:
+        f = results_dir / str(c.get("job", "")) / "results.json"
+        doc = read_results(json.loads(f.read_text())) if f.is_file() else {}
+
+        def cell(key: str, doc: dict = doc) -> str:  # type: ignore[type-arg]
+            return " ".join(fill(str(c.get(key, "")), doc, problems).split()).replace("|", "\\|")
+
+        lines.append(f"| {cell('claim')} ({c.get('source', '')}; [{c.get('job')}]"
+                     f"({c.get('job')}/report.md)) | {cell('thesis')} | {cell('ours')} "
+                     f"| {cell('reason')} |")
+    lines.append("")
+    if problems:
+        lines += ["Unfilled: " + "; ".join(dict.fromkeys(problems)), ""]
+    return "\n".join(lines) + "\n"
+
+
 def write_index(results_dir: Path) -> Path:
     dirs = [d for d in sorted(results_dir.iterdir()) if d.is_dir()]
     rows = [r for d in dirs for r in [_index_row(d)] if r]
@@ -73,7 +110,8 @@ def write_index(results_dir: Path) -> Path:
     others = [f"- [{d.name}]({d.name}/{doc.name})" for d in dirs
               if not (d / "results.json").is_file()
               for doc in [d / "README.md", d / "report.md"] if doc.is_file()][:50]
-    text = INDEX_HEAD + "\n".join(rows) + "\n"
+    head, sep, table = INDEX_HEAD.partition("| job |")
+    text = head + claims_section(results_dir) + sep + table + "\n".join(rows) + "\n"
     if others:
         text += "\nOther generated results (not job runs):\n\n" + "\n".join(others) + "\n"
     path = results_dir / "README.md"

@@ -505,6 +505,20 @@ def _finish(run: RunSpec, model: Any, dataset: Any, trace: Any, wall_s: float) -
         # its truth's spread, std = RMSE/√(1 − R²); reports compare the two)
         metrics["truth_std"] = {var: float(np.nanstd(xt)) for var, xt in zip(
             covered, truth_cols, strict=True)}
+        # |error| of the first estimate: how far off a drawn x0 started (T9.3's spread)
+        metrics["initial_abs_error"] = {var: float(abs(xe[0] - xt[0])) for var, xt, xe in zip(
+            covered, truth_cols, est_cols, strict=True)}
+        steps = [v for v in run.metrics.steps if v in covered]
+        if steps:
+            t = np.asarray(dataset.t, dtype=float)
+            got: dict[str, dict[str, float]] = {"step_lag_s": {}, "converge_90_s": {},
+                                                "post_step_abs_e": {}}
+            for var in steps:
+                j = covered.index(var)
+                for k, v in step_metrics(t, truth_cols[j], est_cols[j],
+                                         run.metrics.post_step_s).items():
+                    got[k][var] = v
+            metrics.update({k: v for k, v in got.items() if v})
         if post:
             metrics["posterior_std"] = post
             metrics["coverage_2sigma"] = cover
@@ -527,6 +541,40 @@ def _finish(run: RunSpec, model: Any, dataset: Any, trace: Any, wall_s: float) -
         std=np.column_stack(std_cols) if std_cols else None,
         innovations=None if trace.innovations is None else np.asarray(trace.innovations),
         output_names=model.output_names())
+
+
+def step_metrics(t: np.ndarray, xt: np.ndarray, xe: np.ndarray,
+                 post_s: float = 1.0) -> dict[str, float]:
+    """Lag and settling of an estimate whose truth changes (issue 18 #3, Fig. 8.4): the
+    largest interval where the truth moves (a step or a ramp) goes from ``old`` to ``new``;
+    ``step_lag_s`` = first time the estimate passes old + 0.9 (new − old) after the change
+    began, minus the time the truth did (nan if it never does); ``converge_90_s`` = first time
+    |e| ≤ 0.1 |e(0)| before the change; ``post_step_abs_e`` = mean |e| over ``post_s`` after the
+    truth reaches ``new``."""
+    out: dict[str, float] = {}
+    moving = np.flatnonzero(np.abs(np.diff(xt)) > 1e-12 * max(1.0, float(np.nanmax(np.abs(xt)))))
+    e = np.abs(xe - xt)
+    end_first = len(t) if moving.size == 0 else int(moving[0]) + 1
+    ok = np.flatnonzero(e[:end_first] <= 0.1 * e[0]) if e[0] > 0 else np.array([0])
+    out["converge_90_s"] = float(t[ok[0]] - t[0]) if ok.size else math.nan
+    if moving.size == 0:
+        return out
+    # contiguous runs of moving samples (gaps of up to 2 samples join), the largest change wins
+    splits = np.flatnonzero(np.diff(moving) > 2) + 1
+    best = max(np.split(moving, splits), key=lambda g: abs(xt[g[-1] + 1] - xt[g[0]]))
+    k0, k1 = int(best[0]), int(best[-1]) + 1
+    old, new = float(xt[k0]), float(xt[k1])
+    level = old + 0.9 * (new - old)
+    sign = 1.0 if new > old else -1.0
+    passed_t = np.flatnonzero(sign * (xt[k0:] - level) >= 0)
+    passed_e = np.flatnonzero(sign * (xe[k0:] - level) >= 0)
+    if passed_t.size:
+        out["step_lag_s"] = (float(t[k0 + passed_e[0]] - t[k0 + passed_t[0]])
+                             if passed_e.size else math.nan)
+    window = (t >= t[k1]) & (t < t[k1] + post_s)
+    if window.any():
+        out["post_step_abs_e"] = float(np.mean(e[window]))
+    return out
 
 
 def execute_group(runs: list[RunSpec]) -> list[RunResult]:

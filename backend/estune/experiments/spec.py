@@ -127,6 +127,12 @@ class MetricsSpec(_Strict):
     #: metrics whose per-realisation extremes are stored as extra summary rows
     #: ``<metric>_min`` / ``<metric>_max`` (per-seed ranges a report's prose can cite)
     ranges: list[str] = Field(default_factory=list)
+    #: variables whose truth changes in steps or ramps (e.g. a friction change): per run
+    #: ``step_lag_s`` (time from the truth reaching 90 % of its largest change until the
+    #: estimate does), ``converge_90_s`` (first time |e| ≤ 10 % of the first |e|, before any
+    #: change) and ``post_step_abs_e`` (mean |e| over ``post_step_s`` after the truth settles)
+    steps: list[str] = Field(default_factory=list)
+    post_step_s: float = Field(default=1.0, gt=0)
     #: time one realisation alone once per tuning (``time_per_sample_single_s``) beside the
     #: batched Monte Carlo call's share
     single_timing: bool = True
