@@ -26,35 +26,45 @@ N = 20
 RHO = [1e-8, 10.0, 1e-8, 1e-8, 1e-8]  # the thesis tuning (T9.2)
 
 
-def _plain_ipopt(model: Any, U: np.ndarray, Z: np.ndarray, x0: np.ndarray) -> tuple[
-        np.ndarray, float, int]:
+def _plain_ipopt(model: Any, U: np.ndarray, Z: np.ndarray, x0: np.ndarray,
+                 plugin: str = "ipopt", n: int = N, rho: Any = None,
+                 q: Any = None) -> tuple[np.ndarray, float, int, float]:
     """A straightforward MHE: one nlpsol (multiple shooting, bounds) with the window data as
     parameters, every solve started from the arrival prior repeated along the window (no
-    shifted warm start), fixed arrival weight. Windows start once N+1 samples exist; before
-    that the estimate is the initial state propagated."""
+    shifted warm start), fixed arrival weight diag(rho), measurement weight diag(q) (default
+    identity), exact Hessian. Windows start once n+1 samples exist; before that the estimate
+    is the initial state propagated. ``plugin``: ipopt, or sqpmethod with qrqp. Returns
+    (estimates, wall s/sample, failed solves, CPU s/sample) over the solved windows."""
+    N = n  # noqa: N806 - the module's window length by default
     nx, nu, nz = model.nx, model.nu, model.nz
     X = ca.SX.sym("X", nx, N + 1)
     xb = ca.SX.sym("xb", nx)
     Zp = ca.SX.sym("Z", nz, N + 1)
     Up = ca.SX.sym("U", nu, N + 1)
     d = model.x_nominal
-    J = ca.sumsqr(ca.sqrt(ca.DM(RHO)) * (X[:, 0] - xb))
+    J = ca.sumsqr(ca.sqrt(ca.DM(RHO if rho is None else rho)) * (X[:, 0] - xb))
+    sq = ca.sqrt(ca.DM(np.ones(nz) if q is None else q))
     g = []
     for s in range(N + 1):
-        J += ca.sumsqr(Zp[:, s] - model.H(X[:, s], Up[:, s]))
+        J += ca.sumsqr(sq * (Zp[:, s] - model.H(X[:, s], Up[:, s])))
         if s < N:
             g.append((X[:, s + 1] - model.F(X[:, s], Up[:, s])) / d)
-    solver = ca.nlpsol("plain", "ipopt", {"x": ca.vec(X), "p": ca.vertcat(xb, ca.vec(Zp),
-                                                                         ca.vec(Up)),
-                                          "f": J, "g": ca.vertcat(*g)},
-                       {"print_time": False, "ipopt": {"print_level": 0, "sb": "yes"}})
+    opts: dict[str, Any] = {"print_time": False, "ipopt": {"print_level": 0, "sb": "yes"}}
+    if plugin == "sqpmethod":
+        opts = {"print_time": False, "qpsol": "qrqp", "print_header": False,
+                "print_iteration": False, "print_status": False, "error_on_fail": False,
+                "qpsol_options": {"print_iter": False, "print_header": False,
+                                  "error_on_fail": False}}
+    solver = ca.nlpsol("plain", plugin, {"x": ca.vec(X), "p": ca.vertcat(xb, ca.vec(Zp),
+                                                                        ca.vec(Up)),
+                                         "f": J, "g": ca.vertcat(*g)}, opts)
     lbx = np.tile(model.x_lower, N + 1)
     ubx = np.tile(model.x_upper, N + 1)
     T = U.shape[0]
     Xh = model.simulate(x0, U)
     first = x0.copy()
     failed = 0
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     for k in range(N, T):
         xbar = x0 if k == N else np.asarray(model.F(first, U[k - N - 1])).ravel()
         p = np.concatenate([xbar, Z[k - N:k + 1].ravel(), U[k - N:k + 1].ravel()])
@@ -65,7 +75,7 @@ def _plain_ipopt(model: Any, U: np.ndarray, Z: np.ndarray, x0: np.ndarray) -> tu
         first = W[0]
         Xh[k] = W[N]
     per = (time.perf_counter() - t0) / (T - N)
-    return Xh, per, failed
+    return Xh, per, failed, (time.process_time() - c0) / (T - N)
 
 
 def run(quick: bool = False) -> str:
@@ -87,9 +97,7 @@ def run(quick: bool = False) -> str:
         err = tr.x_hat[N:, 1] - ds.X[N:, 1]
         rows.append((f"estune MHE, {solver}", tr.time_per_sample_s, cpu, tr.setup_s,
                      float(np.sqrt(np.mean(err**2))), tr.failed_samples))
-    t0 = time.process_time()
-    Xp, per, failed = _plain_ipopt(model, ds.U, ds.Z, x0)
-    cpu = (time.process_time() - t0) / (T - N)
+    Xp, per, failed, cpu = _plain_ipopt(model, ds.U, ds.Z, x0)
     err = Xp[N:, 1] - ds.X[N:, 1]
     rows.append(("plain CasADi/IPOPT MHE, no warm start", per, cpu, float("nan"),
                  float(np.sqrt(np.mean(err**2))), failed))
@@ -156,28 +164,70 @@ def _ev_rows(quick: bool) -> list[str]:
               "samples only (and gn beside them). μp ARMSE over the last 1000 samples (the "
               "short rows: the last half). Issue 3 target: ≤ 1 ms per sample (thesis Table "
               "8.4: 12.7 ms)."), "",
-             "| estimator | wall s/sample | CPU s/sample | setup [s] | μp ARMSE | failed |",
-             "|---|---|---|---|---|---|"]
+             ("| estimator | wall s/sample | CPU s/sample | setup [s] | μp ARMSE | failed | "
+              "max rel. dev. |"),
+             "|---|---|---|---|---|---|---|"]
     # the NLP solvers are slow here (10 RK4 sub-steps expanded in the NLP): the first
     # T_nlp samples (constant μp before the ramp at 1 s: a timing row), beside gn on them
-    T_nlp = 101 if quick else 301
+    T_nlp = 101 if quick else 201
     short = ds.slice(0, T_nlp)
     runs = [(f"gn, {label}", {"solver": "gn", "max_iter": 3, **extra}, ds, 1000)
             for label, extra in EV_ROWS.items()]
+    # IPOPT first: the reference of the deviation column
+    nlp = {"ipopt": SOLVERS["ipopt"], **{k: v for k, v in SOLVERS.items() if k != "ipopt"},
+           "sqp+qrqp, Gauss–Newton Hessian": {"solver": "sqp",
+                                                         "hessian": "gauss_newton"},
+           "sqp+hpipm, Gauss–Newton Hessian": {"solver": "sqp", "qpsol": "hpipm",
+                                               "hessian": "gauss_newton"},
+           "ipopt, Gauss–Newton Hessian": {"solver": "ipopt", "hessian": "gauss_newton"}}
     runs += [(f"{name}, thesis weights, first {T_nlp} samples",
               {**kw, **EV_ROWS["thesis weights"], **({"max_iter": 3} if name == "gn" else {})},
               short, T_nlp // 2)
-             for name, kw in SOLVERS.items() if name != "sqp+qrqp"]
+             for name, kw in nlp.items()]
+    cpus: dict[str, float] = {}
+    ref = None
     for label, kw, data, last in runs:
         cfg = mhe.Config(N=10, P=[1.0] * 5 + [100.0], **kw)
-        mhe.run(model, data.slice(0, 30), cfg, x0=x0)  # build/compile once (disk cache)
+        if kw["solver"] == "gn":
+            mhe.run(model, data.slice(0, 30), cfg, x0=x0)  # compile once (disk cache)
         t0 = time.process_time()
         tr = mhe.run(model, data, cfg, x0=x0)
-        cpu = (time.process_time() - t0) / data.T
+        # the NLP paths time their solve loop (their setup builds the NLP on every run)
+        cpu = tr.extra.get("cpu_per_sample_s", (time.process_time() - t0) / data.T)
+        cpus[label] = cpu
+        if label.startswith("ipopt, thesis"):
+            ref = tr.x_hat
+        dev = "" if ref is None or data is not short else \
+            f"{float(np.max(np.abs(tr.x_hat - ref) / np.max(np.abs(ref), axis=0))):.1e}"
         err = tr.x_hat[-last:, 5] - data.X[-last:, 5]
         lines.append(f"| estune MHE, {label} | {tr.time_per_sample_s:.3e} | {cpu:.3e} | "
                      f"{tr.setup_s:.2f} | {float(np.sqrt(np.mean(err**2))):.3e} | "
-                     f"{tr.failed_samples} |")
+                     f"{tr.failed_samples} | {dev} |")
+        print(f"  ev {label}: {1e3 * cpu:.2f} ms/sample CPU", flush=True)
+    wp = [1.0] * 5 + [100.0]
+    for plugin, name in (("sqpmethod", "sqpmethod+qrqp"), ("ipopt", "IPOPT")):
+        Xp, per, failed, cpu = _plain_ipopt(model, short.U, short.Z, x0, plugin, 10, wp,
+                                            EV_ROWS["thesis weights"]["Q"])
+        cpus[f"plain {name}"] = cpu
+        err = Xp[-(T_nlp // 2):, 5] - short.X[-(T_nlp // 2):, 5]
+        dev = "" if ref is None else \
+            f"{float(np.max(np.abs(Xp[10:] - ref[10:]) / np.max(np.abs(ref), axis=0))):.1e}"
+        lines.append(f"| plain CasADi {name} MHE (exact Hessian, no warm start), first "
+                     f"{T_nlp} samples | {per:.3e} | {cpu:.3e} | nan | "
+                     f"{float(np.sqrt(np.mean(err**2))):.3e} | {failed} | {dev} |")
+    sq = cpus[f"sqp+qrqp, Gauss–Newton Hessian, thesis weights, first {T_nlp} samples"]
+    ex = cpus[f"sqp+qrqp, thesis weights, first {T_nlp} samples"]
+    lines += ["", (f"Peer ratios (CPU): plain sqpmethod+qrqp / estune sqp+qrqp with the "
+                   f"Gauss–Newton Hessian = {cpus['plain sqpmethod+qrqp'] / sq:.2f}× (exact "
+                   f"Hessian: {cpus['plain sqpmethod+qrqp'] / ex:.2f}×; issue 17 goal ≥ 2×); "
+                   f"plain IPOPT / estune gn (thesis weights, whole record) = "
+                   f"{cpus['plain IPOPT'] / cpus['gn, thesis weights']:.0f}×. Max rel. dev.: "
+                   "max over states of max_k |x − x_ipopt| / max_k |x_ipopt| against estune "
+                   "IPOPT (exact Hessian) on the same samples (the plain peers from sample N "
+                   "on). The exact-Hessian sqp+qrqp goes through the second derivatives of 10 "
+                   "RK4 sub-steps per interval and its indefinite QPs; the Gauss–Newton "
+                   "Hessian (`hessian: gauss_newton`, 2 JᵀWJ of the residuals) needs first "
+                   "derivatives only and is positive semidefinite.")]
     return [*lines, ""]
 
 

@@ -106,6 +106,13 @@ class Config(EstimatorConfig):
         "qrqp", kind="choice",
         description="QP solver of solver sqp: qrqp (dense active set) or hpipm "
                     "(OCP-structured; multiple shooting only)")
+    hessian: Literal["exact", "gauss_newton"] = setting(
+        "exact", kind="choice",
+        description="ipopt/sqp: Hessian of the Lagrangian, exact (second derivatives through "
+                    "the model, constraints included) or gauss_newton (2 JᵀWJ of the "
+                    "least-squares residuals only: no second derivatives of the dynamics, "
+                    "positive semidefinite; same solution, far cheaper iterations on models "
+                    "with many RK4 sub-steps)")
     max_iter: int | None = setting(
         None, ge=1, le=10000, kind="count", range=(1, 200), scale="log",
         description="iteration limit; default 100 (ipopt, fatrop), 50 (sqp), 6 (gn: fewer "

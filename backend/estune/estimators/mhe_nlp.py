@@ -146,16 +146,26 @@ def build_nlp(fns: ModelFunctions, cfg: Config, w: Weights) -> NLP:
         ubx.append(np.full(nx * N, np.inf))
     dx = X[:, 0] - x_bar
     J = ca.bilin(Pm, dx, dx)
+    # the least-squares terms (residual, weight) for a Gauss–Newton Hessian
+    terms: list[tuple[ca.SX, Any]] = [(dx, Pm)]
     for s in range(N + 1):
         e = measurement_error(fns, X[:, s], s, win)
         J += ca.bilin(ca.DM(w.Q), e, e)
+        terms.append((e, ca.DM(w.Q)))
     if Wn is not None and w.W is not None:
         for s in range(N):
             J += ca.bilin(ca.DM(w.W), Wn[:, s], Wn[:, s])
+            terms.append((Wn[:, s], ca.DM(w.W)))
     wdec = ca.vertcat(*dec)
     nlp = {"x": wdec, "p": p, "f": fscale * J, "g": ca.vertcat(*g) if g else ca.SX(0, 1)}
     plugin = {"ipopt": "ipopt", "fatrop": "fatrop", "sqp": "sqpmethod"}[cfg.solver]
-    solver = ca.nlpsol("mhe", plugin, nlp, _solver_options(cfg, int(nlp["g"].numel())))
+    opts = _solver_options(cfg, int(nlp["g"].numel()))
+    if cfg.hessian == "gauss_newton" and cfg.solver in ("ipopt", "sqp"):
+        opts["hess_lag"] = gauss_newton_hessian(wdec, p, nlp["g"], fscale * 2, terms,
+                                                triangle=cfg.solver == "ipopt")
+        if cfg.solver == "sqp":
+            opts.pop("convexify_strategy", None)  # positive semidefinite already
+    solver = ca.nlpsol("mhe", plugin, nlp, opts)
     traj = ca.Function("traj", [wdec, p], [X])
     cost = ca.Function("cost", [wdec, p], [J])
     Xg = ca.SX.sym("Xg", nx, N + 1)
@@ -174,6 +184,26 @@ def build_nlp(fns: ModelFunctions, cfg: Config, w: Weights) -> NLP:
                lbx=np.concatenate(lbx), ubx=np.concatenate(ubx),
                lbg=np.concatenate(lbg) if lbg else np.zeros(0),
                ubg=np.concatenate(ubg) if ubg else np.zeros(0))
+
+
+def gauss_newton_hessian(x: ca.SX, p: ca.SX, g: ca.SX, scale: ca.SX,
+                         terms: list[tuple[ca.SX, Any]], triangle: bool) -> ca.Function:
+    """The Gauss–Newton Lagrangian Hessian of ``f = scale/2 · Σ rᵢᵀ Wᵢ rᵢ``:
+    ``σ · scale · Σ Jᵢᵀ Wᵢ Jᵢ`` (``Jᵢ = ∂rᵢ/∂x``), as nlpsol's ``hess_lag`` Function
+    ``(x, p, lam_f, lam_g) -> H``. The constraints' second derivatives (the RK4 sub-steps of
+    the dynamics) and the residuals' own are left out: only first derivatives of the model
+    are evaluated, and H is positive semidefinite. ``triangle``: the upper triangle (IPOPT),
+    else the full symmetric matrix (sqpmethod)."""
+    sigma = ca.SX.sym("lam_f")
+    lam_g = ca.SX.sym("lam_g", g.numel())
+    H = ca.SX(x.numel(), x.numel())
+    for r, W in terms:
+        Jr = ca.jacobian(r, x)
+        H += Jr.T @ (W @ Jr)
+    H = sigma * scale * H
+    H = ca.triu(H) if triangle else 0.5 * (H + H.T)
+    return ca.Function("mhe_hess_gn", [x, p, sigma, lam_g], [H],
+                       ["x", "p", "lam_f", "lam_g"], ["hess"], {"cse": True})
 
 
 def prior_function(fns: ModelFunctions, win: WindowSymbols, cfg: Config,
@@ -228,7 +258,7 @@ def run_nlp(model: Model, U: np.ndarray, Z: np.ndarray, cfg: Config, w: Weights,
     P0 = w.P0
     xa = x0  # the previous window's arrival prior (EKF arrival)
     returns: dict[str, int] = {}
-    t_run = time.perf_counter()
+    t_run, c_run = time.perf_counter(), time.process_time()
     for k in range(T):
         t0 = time.perf_counter()
         row = rows[k]
@@ -283,5 +313,8 @@ def run_nlp(model: Model, U: np.ndarray, Z: np.ndarray, cfg: Config, w: Weights,
         times[k] = time.perf_counter() - t0
         live.report(k + 1, T, X_hat, status, model.state_names())  # no-op without a sink
     total = time.perf_counter() - t_run
+    # process CPU time per sample of the solve loop (steadier than wall on a loaded machine)
+    cpu = (time.process_time() - c_run) / max(T, 1)
     return finish_trace(model, cfg, U, Z, X_hat, x0, status, iters, times, total, setup_s,
-                        {"return_status": returns}, x_std=X_std, gated=gated)
+                        {"return_status": returns, "cpu_per_sample_s": cpu}, x_std=X_std,
+                        gated=gated)
