@@ -50,12 +50,42 @@ test("Jobs: submit an MHE job, watch it finish, open a run's recording, compare 
     await page.getByRole("button", { name: "Submit job" }).click();
     const detail = page.locator('[data-testid="job-detail"]');
     await detail.waitFor({ timeout: 30_000 });
+    // one source of truth: sample the list row and the detail every 50 ms while the job runs
+    await page.evaluate(() => {
+      window.__mismatch = [];
+      window.__samples = 0;
+      window.__timer = setInterval(() => {
+        const prog = document.querySelector('[data-testid="job-progress"]');
+        const id = new URLSearchParams(location.hash.split("?")[1] ?? "").get("job");
+        const row = document.querySelector(`[data-testid="job-list"] tr[data-job="${id}"]`);
+        if (!prog || !row) return;
+        window.__samples++;
+        const list = row.querySelector('[data-testid="job-list-count"]').textContent;
+        const want = `${prog.dataset.done}/${prog.dataset.total}`;
+        const status = document.querySelector('[data-testid="job-detail"]').dataset.status;
+        if (list !== want || row.dataset.status !== status) window.__mismatch.push(`list ${list} ${row.dataset.status} vs detail ${want} ${status}`);
+      }, 50);
+    });
     await page.waitForFunction(
       () => ["succeeded", "failed", "cancelled"].includes(document.querySelector('[data-testid="job-detail"]')?.getAttribute("data-status") ?? ""),
       null,
       { timeout: 300_000 },
     );
     assert.equal(await detail.getAttribute("data-status"), "succeeded");
+    await page.waitForTimeout(300);
+    const agreement = await page.evaluate(() => {
+      clearInterval(window.__timer);
+      return { mismatch: window.__mismatch, samples: window.__samples };
+    });
+    assert.ok(agreement.samples > 5, `the list and the detail were compared (${agreement.samples} samples)`);
+    assert.deepEqual(agreement.mismatch, [], "the job list and the detail never disagree");
+    assert.equal(await page.locator('[data-testid="job-progress"]').getAttribute("data-done"), "4");
+    // the runs table agrees too: every run of the finished job reads succeeded, none running
+    await page.waitForFunction(() => document.querySelectorAll('[data-testid="job-runs"] tbody tr').length === 4, null, { timeout: 30_000 });
+    assert.deepEqual(
+      [...new Set(await page.locator('[data-testid="job-runs"] tbody tr').evaluateAll((rows) => rows.map((r) => r.dataset.status)))],
+      ["succeeded"],
+    );
     const log = (await page.locator('[data-testid="job-log"]').textContent()) ?? "";
     assert.match(log, /finished: 4 succeeded, 0 failed/);
     // the report lists our ARMSE per estimator
@@ -63,7 +93,7 @@ test("Jobs: submit an MHE job, watch it finish, open a run's recording, compare 
     await report.waitFor({ timeout: 30_000 });
     const reportText = (await report.textContent()) ?? "";
     assert.match(reportText, /MHE N=5/);
-    assert.match(reportText, /armse/);
+    assert.match(reportText, /ARMSE \(last S\+1\)/, "no published values here: the report opens on the conventional ARMSE");
     // report.md rendered as formatted content: headings, tables, figures loaded from the job
     const md = page.locator('[data-testid="job-report-md"]');
     await md.waitFor({ timeout: 30_000 });
@@ -84,6 +114,12 @@ test("Jobs: submit an MHE job, watch it finish, open a run's recording, compare 
     const mheRow = page.locator('[data-testid="job-runs"] tr', { hasText: "MHE N=5" }).first();
     await mheRow.getByRole("link", { name: "open" }).click();
     await page.locator('[data-testid="rrd-download"]').waitFor({ timeout: 60_000 });
+    // the page names the run and its job, and offers the job's other runs
+    const recTitle = page.locator('[data-testid="recording-title"]');
+    await page.waitForFunction(() => /e2e-tiny-mhe/.test(document.querySelector('[data-testid="recording-title"]')?.textContent ?? ""), null, { timeout: 30_000 });
+    assert.match((await recTitle.textContent()) ?? "", /MHE N=5 · seed \d+ · noise 0\.0003.*job e2e-tiny-mhe/);
+    const picker = page.locator('[data-testid="recording-picker"]');
+    assert.equal(await picker.locator("option").count(), 5, "the job's comparison and its 4 runs");
     const href = await page.locator('[data-testid="rrd-download"]').getAttribute("href");
     const rrd = await page.evaluate(async (u) => {
       const r = await fetch(u);
@@ -96,6 +132,11 @@ test("Jobs: submit an MHE job, watch it finish, open a run's recording, compare 
     await page.locator('[data-testid="rerun-viewer"] canvas').waitFor({ timeout: 120_000 });
     await page.waitForTimeout(3000); // let the viewer load and lay out the recording
     await screenshot(page, "jobs-recording");
+    // the picker opens another run of the job
+    const ekfOption = await picker.locator("option", { hasText: "EKF" }).first().getAttribute("value");
+    await picker.selectOption(ekfOption);
+    await page.waitForFunction(() => /EKF · seed/.test(document.querySelector('[data-testid="recording-title"]')?.textContent ?? ""), null, { timeout: 30_000 });
+    assert.match(page.url(), /run=/);
 
     // the finished job's runs are in the comparison store: table, scatter, RMSE(t) overlay
     await page.goto(`${server.url}/#/compare?metric=armse&variable=SOC`);
@@ -104,6 +145,27 @@ test("Jobs: submit an MHE job, watch it finish, open a run's recording, compare 
     const labels = await table.locator("tbody tr:not(.group-row)").allTextContents();
     assert.equal(labels.length, 2, "EKF and MHE rows for SOC");
     assert.equal(await page.locator('[data-testid="scatter"] circle').count(), 2);
+    // grouped by variable, simulated data named by its simulator and noise, "best" defined
+    assert.equal(await table.locator('[data-testid="compare-group"]').count(), 1, "one variable group (SOC)");
+    assert.match((await table.locator("tbody tr:not(.group-row) td").nth(1).textContent()) ?? "", /^battery-soc \(simulated, noise 0\.0003\)$/);
+    assert.match((await page.getByTestId("best-definition").textContent()) ?? "", /lowest ARMSE/);
+    const means = await table.locator('[data-testid="compare-mean"]').allTextContents();
+    const bestRows = table.locator("tr.best-row");
+    assert.equal(await bestRows.count(), 1, "one best row of the two");
+    const bestMean = Number.parseFloat((await bestRows.locator('[data-testid="compare-mean"]').textContent()) ?? "");
+    assert.equal(bestMean, Math.min(...means.map((m) => Number.parseFloat(m))), "the best row has the lowest ARMSE, never the worst");
+    // units from the model: U_t in volts
+    await page.goto(`${server.url}/#/compare?metric=armse&variable=U_t`);
+    await page.locator('[data-testid="compare-group"][data-variable="U_t"]').waitFor({ timeout: 30_000 });
+    assert.match((await page.locator('[data-testid="compare-group"]').textContent()) ?? "", /^U_t \[V\]/);
+    assert.match((await page.locator('[data-testid="compare-mean"]').first().textContent()) ?? "", / V$/);
+    // scatter labels show on hover only
+    assert.equal(await page.locator('[data-testid="scatter-label"]').count(), 0);
+    await page.locator('[data-testid="scatter-point"]').first().hover();
+    await page.locator('[data-testid="scatter-label"]').waitFor();
+    await screenshot(page, "jobs-compare-units");
+    await page.goto(`${server.url}/#/compare?metric=armse&variable=SOC`);
+    await table.waitFor({ timeout: 30_000 });
     await table.locator("tbody tr input[type=checkbox]").first().check();
     await page.locator('[data-testid="compare-rmse"] canvas').waitFor({ timeout: 60_000 });
     assert.match(page.url(), /sel=/, "the selection is part of the shareable URL");
