@@ -78,7 +78,8 @@ def test_quick_run_ukf_and_lttb(client: Any, ds: Any) -> None:
 @pytest.mark.parametrize("over, status, field", [
     ({"config": dict(EKF_BATTERY, Q=[-1.0, 0, 0, 0, 0])}, 422, "config.Q"),
     ({"config": dict(EKF_BATTERY, R=[1e-6, 1e-6])}, 400, "R"),
-    ({"config": dict(EKF_BATTERY, estimator="mhe")}, 422, "config.estimator"),
+    # an NLP MHE costs ~10 ms per sample: 800 samples are over the quick-run budget
+    ({"config": {"estimator": "mhe", "N": 5, "solver": "ipopt"}}, 422, "config.estimator"),
     ({"config": {"P0": [1.0]}}, 422, "config.estimator"),
     ({"config": dict(EKF_BATTERY, bogus=1)}, 422, "config.bogus"),
     ({"model_params": {"no_such_param": 1.0}}, 422, "model_params"),

@@ -1,5 +1,6 @@
-"""The quick run behind the sliders: one EKF/UKF pass over a dataset, answered synchronously
-with metrics and traces downsampled to the plot's width."""
+"""The quick run behind the sliders: one pass of a quick estimator (EKF/UKF/LS/RLS, or one
+whose declared cost fits the record, e.g. the Gauss–Newton MHE: ``quick_estimate``) over a
+dataset, answered synchronously with metrics and traces downsampled to the plot's width."""
 
 from __future__ import annotations
 
@@ -41,15 +42,43 @@ class QuickRunRequest(BaseModel):
     save: bool = False
 
 
+#: a quick run is answered in the request; estimators not always quick qualify when their
+#: declared cost per sample times the record's samples stays under this
+QUICK_BUDGET_S = 1.0
+
+
+def may_be_quick(name: str) -> bool:
+    """Quick always (EKF/UKF/LS/RLS) or for small enough records (a declared cost, e.g. the
+    Gauss–Newton MHE): the estimator's ``CAPABILITIES`` decide (estimators/capabilities.py)."""
+    from estune import estimators
+
+    caps = estimators.capabilities_of(name)
+    return caps.quick or callable(caps.cost_per_sample_s) or caps.cost_per_sample_s is not None
+
+
+def quick_estimate(name: str, model: Any, cfg: Any, samples: int) -> tuple[bool, float]:
+    """The one quick-run rule: ``(eligible, estimated seconds)``. Declared quick estimators
+    always are; others when ``cost_per_sample_s(model, config) × samples < QUICK_BUDGET_S``."""
+    from estune import estimators
+
+    caps = estimators.capabilities_of(name)
+    cost = caps.cost(model, cfg)
+    estimate = float(cost * samples) if cost is not None else float("inf")
+    if caps.quick:
+        return True, estimate if cost is not None else 0.0
+    return estimate < QUICK_BUDGET_S, estimate
+
+
 def score(model: Any, ds: Any, trace: Any, S: int) -> dict[str, Any]:
     """RMSE and ARMSE (last S+1 samples) as sqrt(mean e²), the thesis's time mean of RMSE(t)
-    and its ARMSE (``rmse_thesis``, ``armse_thesis``) and R² of every state that has truth,
+    and its ARMSE (``rmse_thesis``, ``armse_thesis``) and R² (``r2`` floored at 0 like the job
+    records, ``r2_raw`` unfloored) of every state that has truth,
     and the residual RMSE of every output (ARCHITECTURE "Metrics names")."""
     from estune.analysis import metrics as m
     from estune.data.binding import bind
 
     out: dict[str, Any] = {"rmse": {}, "armse": {}, "rmse_thesis": {}, "armse_thesis": {},
-                           "r2": {}, "residual_rmse": {},
+                           "r2": {}, "r2_raw": {}, "residual_rmse": {},
                            "time_per_sample_s": trace.time_per_sample_s,
                            "setup_s": trace.setup_s, "failed_samples": trace.failed_samples}
     b = bind(model, ds)
@@ -62,7 +91,9 @@ def score(model: Any, ds: Any, trace: Any, S: int) -> dict[str, Any]:
         out["armse"][n] = m.armse(e, S)
         out["rmse_thesis"][n] = m.rmse_time_mean(curve)
         out["armse_thesis"][n] = m.armse_thesis(curve, S)
-        out["r2"][n] = m.r2(truth, trace.x_hat[:, i])[0]
+        # the job records' names (runner): r2 floored at 0 as the thesis reports it, r2_raw
+        raw, floored = m.r2(truth, trace.x_hat[:, i])
+        out["r2"][n], out["r2_raw"][n] = floored, raw
     if trace.residuals is not None:
         rr = m.residual_rmse(trace.residuals)
         # residual columns are in the model's output order
@@ -159,8 +190,8 @@ def quick_run(svc: Service, req: QuickRunRequest, keep_trace: bool = False) -> d
     t0 = time.perf_counter()
     cfg_data = dict(req.config)
     name = str(cfg_data.get("estimator", ""))
-    if name not in estimators.QUICK or name not in estimators.estimator_names():
-        quick = sorted(set(estimators.QUICK) & set(estimators.estimator_names()))
+    if name not in estimators.estimator_names() or not may_be_quick(name):
+        quick = sorted(n for n in estimators.estimator_names() if may_be_quick(n))
         raise ApiError(422, f"config.estimator: {name or 'missing'!s} is not a quick estimator "
                        f"(quick: {quick}); submit a job for the others", field="config.estimator")
     try:
@@ -181,6 +212,12 @@ def quick_run(svc: Service, req: QuickRunRequest, keep_trace: bool = False) -> d
                        field="stop")
     width = min(req.width, svc.settings.max_trace_width)
     model, key = model_for(svc, req.model, ds, req.model_params, req.Ts, req.substeps)
+    ok, estimate = quick_estimate(name, model, cfg, n)
+    if not ok:
+        raise ApiError(422, f"config.estimator: {name} with these settings is not a quick run "
+                       f"here: about {estimate:.1f} s for {n} samples (quick runs stay under "
+                       f"{QUICK_BUDGET_S:g} s); run it as a job or slice the data",
+                       field="config.estimator")
     from estune.estimators import compiled
 
     # a new model variant (parameter, Ts, substeps) is answered by the CasADi VM while gcc runs

@@ -43,7 +43,9 @@ def run_row(r: Any) -> dict[str, Any]:
 @router.post("", dependencies=[Depends(require_token)], response_model=QuickRunResult,
              responses=errors(400, 401, 404, 422))
 def quick(req: QuickRunRequest, svc: Service = Depends(service)) -> Response:
-    """Run a quick estimator (EKF/UKF/LS/RLS) on a dataset and answer with metrics and traces
+    """Run a quick estimator (EKF/UKF/LS/RLS, and MHE with ``solver: gn`` where its declared
+    cost × samples is under a second, else 422 ``config.estimator``) on a dataset and answer
+    with metrics and traces
     downsampled to ``width`` points. ``save: true`` also stores the run."""
     result = quick_run(svc, req, keep_trace=req.save)
     trace_obj = result.pop("_trace", None)

@@ -43,7 +43,10 @@ class QuickRunMetrics(ApiModel):
     armse_thesis: dict[str, float | None] = Field(
         default_factory=dict, description="the thesis's ARMSE: mean RMSE(t) over the last "
         "armse_last + 1 samples")
-    r2: dict[str, float | None]
+    r2: dict[str, float | None] = Field(
+        description="per state with truth: R² floored at 0 (as the job records' r2)")
+    r2_raw: dict[str, float | None] = Field(
+        default_factory=dict, description="R² not floored (negative: worse than the mean)")
     residual_rmse: dict[str, float | None] = Field(description="per output")
     time_per_sample_s: float | None
     setup_s: float | None
