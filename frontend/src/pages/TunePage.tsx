@@ -1,19 +1,35 @@
 // The Tune page: a dataset, a model and one to four estimators side by side; every settings
 // change re-runs the quick estimators and updates the plots and the metrics table in place.
+// The whole page is a session (tune/session.ts) kept in the URL hash and in local storage.
 import { useCallback, useEffect, useMemo, useRef, useState } from "react";
 import { api } from "../api/client";
 import type { DatasetRow, EstimatorInfo, ExampleJob, ModelInfo, Tuning } from "../api/views";
-import { Empty, ErrorBox, Loading } from "../components/status";
+import { Empty, ErrorBox, Loading, errorText } from "../components/status";
 import { TimeSeriesPlot } from "../plots/TimeSeriesPlot";
-import { useQueryState } from "../router";
-import { EstimatorCard, configFor, type Column, type RunState } from "../tune/EstimatorCard";
+import { downloadText, fileName } from "../plots/download";
+import { useRoute } from "../router";
+import { pushTiming } from "../tune/changes";
+import { EstimatorCard, configFor, firstPresetId, type Column, type RunState } from "../tune/EstimatorCard";
 import { MetricsTable } from "../tune/MetricsTable";
 import { MonteCarloButton } from "../tune/MonteCarlo";
 import { TuningPanel } from "../tune/TuningPanel";
 import { presetsFromJobs, presetsFromTunings } from "../tune/presets";
 import {
+  STORAGE_KEY,
+  TRANSIENT_FRACTION,
+  decodeSession,
+  encodeSession,
+  loadStored,
+  sessionHash,
+  shouldPush,
+  type PlotPrefs,
+  type Session,
+} from "../tune/session";
+import {
+  hasTruth,
   isParameterState,
   nisData,
+  withoutBands,
   outputData,
   residualData,
   rmseDbData,
@@ -46,23 +62,33 @@ function useStableArray<T>(arr: T[]): T[] {
   return ref.current;
 }
 
-function Plot({ title, yLabel, views, compute, testId, height }: {
+function Plot({ title, yLabel, views, compute, testId, height, prefs }: {
   title: string;
   yLabel: string;
   views: RunView[];
   compute: (views: RunView[]) => PlotData | null;
   testId: string;
   height?: number;
+  prefs: PlotPrefs;
 }) {
-  // recompute only when the runs change, so a re-render never pushes the same data again
+  const bands = prefs.bands !== false;
+  // recompute only when the runs or the plot choices change, so a re-render never pushes the
+  // same data again
   const pd = useMemo(() => {
-    const out = compute(views);
+    const raw = compute(views);
+    const out = bands ? raw : withoutBands(raw);
     // records longer than three hours read better in hours
     const t = out?.data[0] ?? [];
     const last = t[t.length - 1];
     if (!out || last === null || last === undefined || last <= 3 * 3600) return out ? { ...out, xLabel: "time [s]" } : null;
     return { ...out, xLabel: "time [h]", data: [t.map((x) => (x === null ? null : x / 3600)), ...out.data.slice(1)] };
-  }, [views]); // eslint-disable-line react-hooks/exhaustive-deps
+  }, [views, bands]); // eslint-disable-line react-hooks/exhaustive-deps
+  // y from the data after the start-up transient (the first few % of the record)
+  const yFrom = useMemo(() => {
+    if (!prefs.skipTransient || !pd) return undefined;
+    const t = pd.data[0].filter((x): x is number => x !== null);
+    return t.length ? t[0] + TRANSIENT_FRACTION * (t[t.length - 1] - t[0]) : undefined;
+  }, [pd, prefs.skipTransient]);
   if (!pd) return null;
   return (
     <div>
@@ -75,6 +101,9 @@ function Plot({ title, yLabel, views, compute, testId, height }: {
         bands={pd.bands}
         height={height ?? 210}
         testId={testId}
+        syncKey="tune-time"
+        yFrom={yFrom}
+        downloads
       />
       {pd.note ? <p className="muted small plot-note">{pd.note}</p> : null}
     </div>
@@ -83,8 +112,20 @@ function Plot({ title, yLabel, views, compute, testId, height }: {
 
 let nextId = 1;
 
+/** The session of the page's current state (card ids are the page's own, not the session's). */
+function sessionOf(dataset: string, model: string, columns: Column[], plots: PlotPrefs): Session {
+  return { v: 1, dataset, model, cards: columns.map(({ id: _id, ...c }) => c), plots };
+}
+
+function writeHash(hash: string, push: boolean) {
+  if (hash === window.location.hash) return;
+  if (push) window.history.pushState(null, "", hash);
+  else window.history.replaceState(null, "", hash);
+  window.dispatchEvent(new HashChangeEvent("hashchange"));
+}
+
 export function TunePage() {
-  const [q, setQ] = useQueryState("tune");
+  const q = useRoute().params;
   const datasets = useAsync((signal) => api.get("/api/datasets", { signal }) as unknown as Promise<DatasetRow[]>, []);
   const models = useAsync((signal) => api.get("/api/models", { signal }) as unknown as Promise<ModelInfo[]>, []);
   const estimators = useAsync((signal) => api.get("/api/estimators", { signal }) as unknown as Promise<EstimatorInfo[]>, []);
@@ -109,16 +150,107 @@ export function TunePage() {
 
   const [columns, setColumns] = useState<Column[]>([]);
   const [runs, setRuns] = useState<Record<string, RunState>>({});
+  const [prefs, setPrefs] = useState<PlotPrefs>({});
+  const [progress, setProgress] = useState<Record<string, string>>({});
 
-  // start with one EKF (or the first quick estimator) whenever the model changes, on the first
-  // preset for it (the job files' tunings come first)
+  // ---- the session: URL hash and local storage --------------------------------------------
+  const [pending, setPending] = useState<Session | null>(null);
+  const [sessionError, setSessionError] = useState<string | null>(null);
+  const builtFor = useRef<string>("");
+  const lastWritten = useRef<string>("");
+  const lastSession = useRef<Session | null>(null);
+  const lastWriteAt = useRef(0);
+  const replaceNext = useRef(false);
+  const restored = useRef(false);
+  const sParam = q.get("s");
+  useEffect(() => {
+    if (sParam) {
+      restored.current = true;
+      if (sParam === lastWritten.current) return; // our own write
+      const d = decodeSession(sParam);
+      if (d.session) {
+        setPending(d.session);
+        setSessionError(null);
+      } else setSessionError(d.error);
+      return;
+    }
+    // no session in the URL: the last one of this browser, unless the link names a dataset
+    if (!restored.current && !q.get("dataset")) {
+      restored.current = true;
+      const stored = loadStored(globalThis.localStorage);
+      if (stored) writeHash(sessionHash(stored), false);
+    }
+    restored.current = true;
+  }, [sParam]); // eslint-disable-line react-hooks/exhaustive-deps
+
+  // cards from a session (a link, Back/Forward, a reload), else one EKF (or the first quick
+  // estimator) whenever the model changes, on the first preset for it (job files' tunings first)
   const presetsReady = !examples.loading;
   useEffect(() => {
     if (!model || !ests.length || !presetsReady) return;
+    if (pending) {
+      if (pending.model === model.name && pending.dataset === datasetName) {
+        setColumns((old) =>
+          pending.cards.map((c, i) => ({ ...c, id: old[i] && old[i].estimator === c.estimator ? old[i].id : `c${nextId++}` })),
+        );
+        setPrefs(pending.plots);
+        builtFor.current = model.name;
+        lastSession.current = pending;
+        lastWritten.current = encodeSession(pending);
+        lastWriteAt.current = performance.now();
+      }
+      setPending(null);
+      return;
+    }
+    if (builtFor.current === model.name) return;
+    builtFor.current = model.name;
     const first = ests.find((e) => e.name === "ekf") ?? ests.find((e) => e.quick) ?? ests[0];
-    setColumns([{ id: `c${nextId++}`, estimator: first.name, config: configFor(first, model, presets), color: COLORS[0] }]);
+    setColumns([{ id: `c${nextId++}`, estimator: first.name, config: configFor(first, model, presets), color: COLORS[0], preset: firstPresetId(first, model, presets) }]);
     setRuns({});
-  }, [model?.name, ests.length, presetsReady]); // eslint-disable-line react-hooks/exhaustive-deps
+  }, [model?.name, ests.length, presetsReady, pending]); // eslint-disable-line react-hooks/exhaustive-deps
+
+  // every state change is written to the hash (a new history entry for a step of the user's,
+  // the same entry while a slider moves) and to local storage
+  useEffect(() => {
+    if (pending || !columns.length || !modelName || builtFor.current !== modelName) return;
+    const sess = sessionOf(datasetName, modelName, columns, prefs);
+    const enc = encodeSession(sess);
+    if (enc === lastWritten.current && window.location.hash.includes(enc)) return;
+    const now = performance.now();
+    const push = lastSession.current !== null && !replaceNext.current && shouldPush(lastSession.current, sess, now - lastWriteAt.current);
+    replaceNext.current = false;
+    lastWritten.current = enc;
+    lastSession.current = sess;
+    lastWriteAt.current = now;
+    writeHash(sessionHash(sess), push);
+    try {
+      globalThis.localStorage?.setItem(STORAGE_KEY, enc);
+    } catch (e) {
+      setSessionError(`session: not kept in this browser's storage (${e instanceof Error ? e.message : String(e)}); the link still holds it`);
+    }
+  }, [datasetName, modelName, columns, prefs, pending]);
+
+  /** Another dataset or model: a history step; a model change starts its cards afresh. */
+  const navigate = (dataset: string, nextModel: string | null) => {
+    const guessed = nextModel ?? guessModel(dsList.find((d) => d.name === dataset), models.data ?? []) ?? "";
+    if (guessed && guessed === modelName && columns.length) {
+      writeHash(sessionHash(sessionOf(dataset, guessed, columns, prefs)), true);
+      return;
+    }
+    replaceNext.current = true;
+    const qs = new URLSearchParams({ dataset, ...(guessed ? { model: guessed } : {}) });
+    window.history.pushState(null, "", `#/tune?${qs.toString()}`);
+    window.dispatchEvent(new HashChangeEvent("hashchange"));
+  };
+
+  // a new card scrolls into view
+  const scrollTo = useRef<string | null>(null);
+  useEffect(() => {
+    const id = scrollTo.current;
+    if (!id) return;
+    scrollTo.current = null;
+    document.querySelector(`[data-card-id="${id}"]`)?.scrollIntoView({ block: "nearest", behavior: "smooth" });
+  }, [columns]);
 
   // the plots' width decides how many points the API sends back
   const [mainEl, setMainEl] = useState<HTMLDivElement | null>(null);
@@ -137,8 +269,27 @@ export function TunePage() {
     setRuns((prev) => {
       const old = prev[id] ?? { busy: false };
       const next: RunState = { ...old, ...s };
-      if (s.result) next.previous = old.result;
+      if (s.result) {
+        next.previous = old.result;
+        next.timings = pushTiming(old.timings, s.result.metrics.time_per_sample_s);
+      }
       return { ...prev, [id]: next };
+    });
+    // a card's first result is its baseline until one is pinned
+    if (s.result) {
+      const r = s.result;
+      setColumns((cs) => cs.map((c) => (c.id === id && !c.baseline && r.estimator === c.estimator
+        ? { ...c, baseline: { metrics: r.metrics as unknown as Record<string, unknown>, pinned: false, at: new Date().toISOString() } }
+        : c)));
+    }
+  }, []);
+  const onProgress = useCallback((id: string, text: string | null) => {
+    setProgress((p) => {
+      if ((p[id] ?? null) === text) return p;
+      const next = { ...p };
+      if (text === null) delete next[id];
+      else next[id] = text;
+      return next;
     });
   }, []);
 
@@ -158,6 +309,9 @@ export function TunePage() {
         .map(({ c, i, r }) => ({ id: c.id, label: `${i + 1} ${c.estimator.toUpperCase()}`, color: c.color, result: r! })),
     [shownResults, colorKey], // eslint-disable-line react-hooks/exhaustive-deps
   );
+  // the plots leave out the cards switched off there (the table keeps every card)
+  const hiddenKey = columns.map((c) => (c.hidden ? "1" : "0")).join("");
+  const plotViews = useMemo(() => views.filter((v) => !columns.find((c) => c.id === v.id)?.hidden), [views, hiddenKey]); // eslint-disable-line react-hooks/exhaustive-deps
 
   const busy = columns.some((c) => runs[c.id]?.busy);
   const lastMs = Math.max(0, ...columns.map((c) => runs[c.id]?.elapsedMs ?? 0));
@@ -172,8 +326,48 @@ export function TunePage() {
   const anyElapsed = columns.some((c) => runs[c.id]?.elapsedMs !== undefined);
   const plain = (model?.states ?? []).filter((s) => !isParameterState(s.name, s.description));
   const params = (model?.states ?? []).filter((s) => isParameterState(s.name, s.description));
-  const [rmseVar, setRmseVar] = useState("");
-  const rmseVariable = rmseVar || plain.find((s) => s.name.toLowerCase() === "soc")?.name || plain[0]?.name || "";
+  const rmseVariable = prefs.rmseVar || plain.find((s) => s.name.toLowerCase() === "soc")?.name || plain[0]?.name || "";
+  const setCol = (nc: Column) => setColumns((cs) => cs.map((x) => (x.id === nc.id ? nc : x)));
+  const failed = columns.map((c, i) => ({ c, i, e: runs[c.id]?.error })).filter((x) => x.e);
+  const progressLines = Object.entries(progress).map(([id, text]) => `card ${columns.findIndex((c) => c.id === id) + 1}: ${text}`);
+
+  const addCard = () => {
+    if (!model) return;
+    const used = new Set(columns.map((c) => c.color));
+    const est = ests.find((e) => e.quick && !columns.some((c) => c.estimator === e.name)) ?? ests.find((e) => e.quick) ?? ests[0];
+    const id = `c${nextId++}`;
+    scrollTo.current = id;
+    setColumns((cs) => [
+      ...cs,
+      { id, estimator: est.name, config: configFor(est, model, presets), color: COLORS.find((x) => !used.has(x)) ?? COLORS[0], preset: firstPresetId(est, model, presets) },
+    ]);
+  };
+  const jobCard = columns.findIndex((c) => runs[c.id]?.jobOnly);
+  const runAsJob = () => {
+    const card = document.querySelector(`[data-card-id="${columns[jobCard]?.id}"]`);
+    card?.scrollIntoView({ block: "nearest", behavior: "smooth" });
+    card?.querySelector<HTMLButtonElement>(".slow-run button")?.click();
+  };
+  const autoTune = () => {
+    const panel = document.querySelector('[data-testid="tuning-panel"]');
+    panel?.scrollIntoView({ block: "start", behavior: "smooth" });
+    panel?.querySelector<HTMLElement>("select, button")?.focus({ preventScroll: true });
+  };
+  const downloadSession = () => {
+    const doc = {
+      format: "estune-tune-session",
+      saved_at: new Date().toISOString(),
+      url: window.location.href,
+      session: sessionOf(datasetName, modelName, columns, prefs),
+      cards: columns.map((c, i) => {
+        const st = runs[c.id];
+        const r = st?.result;
+        return { card: i + 1, estimator: c.estimator, config: c.config, error: st?.error ? errorText(st.error) : null,
+          result: r ? { metrics: r.metrics, samples: r.samples, dataset_checksum: r.dataset_checksum, config: r.config, traces: r.traces } : null };
+      }),
+    };
+    downloadText(fileName(`tune-session-${datasetName}-${modelName}`, "json"), JSON.stringify(doc, null, 1), "application/json");
+  };
 
   if (datasets.error || models.error || estimators.error) {
     return <ErrorBox error={datasets.error ?? models.error ?? estimators.error} retry={() => { datasets.reload(); models.reload(); estimators.reload(); }} />;
@@ -190,9 +384,22 @@ export function TunePage() {
   return (
     <div className="tune">
       <aside className="tune-sidebar" aria-label="Settings">
+        {model ? (
+          <div className="tune-actions panel" role="toolbar" aria-label="Main actions">
+            <button type="button" className="secondary" disabled={columns.length >= MAX_COLUMNS} onClick={addCard}>
+              Add estimator ({columns.length}/{MAX_COLUMNS})
+            </button>
+            <MonteCarloButton model={model.name} columns={columns} examples={examples.data ?? []} dataset={ds} />
+            <button type="button" className="secondary" onClick={autoTune}>Auto-tune…</button>
+            <button type="button" className="secondary" disabled={jobCard < 0} onClick={runAsJob}
+              title={jobCard < 0 ? "every card runs live (quick runs); settings too slow for that run as a job" : `run card ${jobCard + 1} as a job`}>
+              {jobCard < 0 ? "Run as job" : `Run card ${jobCard + 1} as job`}
+            </button>
+          </div>
+        ) : null}
         <section className="panel picker">
           <label htmlFor="tune-dataset">Dataset</label>
-          <select id="tune-dataset" value={datasetName} onChange={(e) => setQ({ dataset: e.target.value, model: null })}>
+          <select id="tune-dataset" value={datasetName} onChange={(e) => navigate(e.target.value, null)}>
             {dsList.map((d) => (
               <option key={d.name} value={d.name} disabled={Boolean(d.error)}>
                 {d.name} ({d.source}{d.samples ? `, ${d.samples} samples` : ""})
@@ -200,7 +407,7 @@ export function TunePage() {
             ))}
           </select>
           <label htmlFor="tune-model">Model</label>
-          <select id="tune-model" value={modelName} onChange={(e) => setQ({ model: e.target.value })}>
+          <select id="tune-model" value={modelName} onChange={(e) => navigate(datasetName, e.target.value)}>
             {!modelName ? <option value="">choose a model…</option> : null}
             {(models.data ?? []).map((m) => (
               <option key={m.name} value={m.name}>
@@ -227,32 +434,20 @@ export function TunePage() {
                 canRemove={columns.length > 1}
                 state={runs[c.id]}
                 onRunState={onRunState}
+                onProgress={onProgress}
+                onPin={() => {
+                  const r = runs[c.id]?.result;
+                  if (r) setCol({ ...c, baseline: { metrics: r.metrics as unknown as Record<string, unknown>, pinned: true, at: new Date().toISOString() } });
+                }}
                 onChange={(nc) => {
                   // another estimator type starts afresh: no stale result, no "change" against it
                   if (nc.estimator !== c.estimator) setRuns((r) => ({ ...r, [nc.id]: { busy: false } }));
-                  setColumns((cs) => cs.map((x) => (x.id === nc.id ? nc : x)));
+                  setCol(nc);
                 }}
                 onRemove={() => setColumns((cs) => cs.filter((x) => x.id !== c.id))}
               />
             ))}
-            <button
-              type="button"
-              className="secondary"
-              disabled={columns.length >= MAX_COLUMNS}
-              onClick={() => {
-                const used = new Set(columns.map((c) => c.color));
-                const est = ests.find((e) => e.quick && !columns.some((c) => c.estimator === e.name)) ?? ests.find((e) => e.quick) ?? ests[0];
-                setColumns((cs) => [
-                  ...cs,
-                  { id: `c${nextId++}`, estimator: est.name, config: configFor(est, model, presets), color: COLORS.find((x) => !used.has(x)) ?? COLORS[0] },
-                ]);
-              }}
-            >
-              Add estimator ({columns.length}/{MAX_COLUMNS})
-            </button>
-            <MonteCarloButton model={model.name} columns={columns} examples={examples.data ?? []} dataset={ds} />
-            <TuningPanel columns={columns} model={model} dataset={datasetName} hasTruth={Boolean(ds?.has_truth)}
-              onApply={(nc) => setColumns((cs) => cs.map((x) => (x.id === nc.id ? nc : x)))} />
+            <TuningPanel columns={columns} model={model} dataset={datasetName} hasTruth={Boolean(ds?.has_truth)} onApply={setCol} />
           </>
         )}
       </aside>
@@ -261,12 +456,42 @@ export function TunePage() {
           {busy ? <span className="busy"><span className="spinner" aria-hidden="true" /> running…</span> : null}
           {!busy && views.length && anyElapsed ? <span>last run {lastMs.toFixed(0)} ms (request to answer)</span> : null}
           {ds ? <span>{ds.samples} samples{ds.dt ? ` at ${ds.dt} s` : ""}{ds.has_truth ? ", with ground truth" : ", no ground truth"}</span> : null}
+          {progressLines.map((l) => (
+            <span key={l} className="busy" data-testid="slow-progress"><span className="spinner" aria-hidden="true" /> {l}</span>
+          ))}
+          <span className="run-status-actions">
+            <button type="button" className="link small" onClick={downloadSession} disabled={!columns.length} data-testid="download-session">Download this session</button>
+          </span>
         </div>
+        {sessionError ? <div className="field-error" role="alert" data-testid="session-error">{sessionError}</div> : null}
+        {failed.length ? (
+          <div className="panel run-errors" role="alert" data-testid="run-errors">
+            {failed.map(({ c, i, e }) => (
+              <p key={c.id} className="field-error">Card {i + 1} ({c.estimator.toUpperCase()}) failed: {errorText(e)}</p>
+            ))}
+          </div>
+        ) : null}
+        {model && views.length ? (
+          <div className="plot-choices small" role="group" aria-label="Plot choices">
+            {columns.map((c, i) => (
+              <label key={c.id} className="check" style={{ color: c.color }}>
+                <input type="checkbox" checked={!c.hidden} onChange={(e) => setCol({ ...c, hidden: !e.target.checked })} /> {i + 1} {c.estimator.toUpperCase()}
+              </label>
+            ))}
+            <label className="check">
+              <input type="checkbox" checked={prefs.bands !== false} onChange={(e) => setPrefs((p) => ({ ...p, bands: e.target.checked }))} /> ±2σ bands
+            </label>
+            <label className="check" title={`y ranges from the data after the first ${100 * TRANSIENT_FRACTION} % of the record`}>
+              <input type="checkbox" checked={Boolean(prefs.skipTransient)} onChange={(e) => setPrefs((p) => ({ ...p, skipTransient: e.target.checked }))} /> autoscale past the start-up transient
+            </label>
+            <span className="muted">drag on a plot to zoom all of them, double-click to reset</span>
+          </div>
+        ) : null}
         {model && !views.length ? (
-          busy ? <Loading what="the first run" /> : columns.some((c) => ests.find((e) => e.name === c.estimator)?.quick) ? (
+          busy ? <Loading what="the first run" /> : columns.some((c) => runs[c.id]?.jobOnly) ? (
+            <Empty title="These settings run as jobs">Press “Run as a job” on a card on the left (or in the bar above it): its progress and the estimate, growing while the job runs, show in that card; the plots here fill when it finishes.</Empty>
+          ) : failed.length ? null : (
             <Empty title="No result yet">Change a setting on the left to run the estimators.</Empty>
-          ) : (
-            <Empty title="Slow estimators run as jobs">Press “Run as a job” on a card on the left: its progress and the estimate, growing while the job runs, show in that card; the plots here fill when it finishes.</Empty>
           )
         ) : null}
         {model && views.length ? (
@@ -275,24 +500,24 @@ export function TunePage() {
             <h2>States</h2>
             <div className="plots two">
               {plain.map((s) => (
-                <Plot key={s.name} title={`${s.name}: estimate ±2σ${withTruth ? " vs truth" : ""}`} yLabel={`${s.name} [${s.unit || "–"}]`} views={views} compute={(v) => stateData(v, s.name)} testId={`plot-state-${s.name}`} />
+                <Plot key={s.name} title={`${s.name}: estimate${prefs.bands !== false ? " ±2σ" : ""}${hasTruth(plotViews, s.name) ? " vs truth" : ""}`} yLabel={`${s.name} [${s.unit || "–"}]`} views={plotViews} prefs={prefs} compute={(v) => stateData(v, s.name)} testId={`plot-state-${s.name}`} />
               ))}
             </div>
             {hasRole("measurement") || hasRole("residual") ? <h2>Outputs and residuals</h2> : null}
             <div className="plots two">
               {/* an output that is a state is already drawn, with its measurements, above */}
               {model.outputs.filter((o) => !model.states.some((s) => s.name === o.name)).map((o) => (
-                <Plot key={`o-${o.name}`} title={`${o.name}: measured and h(x̂)`} yLabel={`${o.name} [${o.unit || "–"}]`} views={views} compute={(v) => outputData(v, o.name)} testId={`plot-output-${o.name}`} />
+                <Plot key={`o-${o.name}`} title={`${o.name}: measured and h(x̂)`} yLabel={`${o.name} [${o.unit || "–"}]`} views={plotViews} prefs={prefs} compute={(v) => outputData(v, o.name)} testId={`plot-output-${o.name}`} />
               ))}
               {model.outputs.map((o) => (
-                <Plot key={`r-${o.name}`} title={`${o.name} residual z − h(x̂)`} yLabel={`residual [${o.unit || "–"}]`} views={views} compute={(v) => residualData(v, o.name)} testId={`plot-residual-${o.name}`} />
+                <Plot key={`r-${o.name}`} title={`${o.name} residual z − h(x̂)`} yLabel={`residual [${o.unit || "–"}]`} views={plotViews} prefs={prefs} compute={(v) => residualData(v, o.name)} testId={`plot-residual-${o.name}`} />
               ))}
             </div>
             {withTruth ? (
               <>
                 <h2>
                   RMSE(t) in dB of{" "}
-                  <select aria-label="State for RMSE(t)" value={rmseVariable} onChange={(e) => setRmseVar(e.target.value)}>
+                  <select aria-label="State for RMSE(t)" value={rmseVariable} onChange={(e) => setPrefs((p) => ({ ...p, rmseVar: e.target.value }))}>
                     {model.states.map((s) => (
                       <option key={s.name} value={s.name}>{s.name}</option>
                     ))}
@@ -302,7 +527,7 @@ export function TunePage() {
                   key={rmseVariable}
                   title={`RMSE(t) of ${rmseVariable} (one realisation: |x̂ − x|, 20·log10)`}
                   yLabel={`dB re 1 ${units[rmseVariable] || "unit"}`}
-                  views={views} compute={(v) => rmseDbData(v, rmseVariable)}
+                  views={plotViews} prefs={prefs} compute={(v) => rmseDbData(v, rmseVariable)}
                   testId="plot-rmse-db"
                 />
               </>
@@ -312,13 +537,13 @@ export function TunePage() {
                 <h2>Parameter estimates</h2>
                 <div className="plots two">
                   {params.map((s) => (
-                    <Plot key={s.name} title={`${s.name}: estimate ±2σ${withTruth ? " vs truth" : ""}`} yLabel={`${s.name} [${s.unit || "–"}]`} views={views} compute={(v) => stateData(v, s.name)} testId={`plot-param-${s.name}`} />
+                    <Plot key={s.name} title={`${s.name}: estimate${prefs.bands !== false ? " ±2σ" : ""}${hasTruth(plotViews, s.name) ? " vs truth" : ""}`} yLabel={`${s.name} [${s.unit || "–"}]`} views={plotViews} prefs={prefs} compute={(v) => stateData(v, s.name)} testId={`plot-param-${s.name}`} />
                   ))}
                 </div>
               </>
             ) : null}
             {hasRole("nis") ? <h2>Consistency: NIS</h2> : null}
-            <Plot title="Normalised innovation squared with the 95 % χ² band" yLabel="NIS [–]" views={views} compute={(v) => nisData(v, model.outputs.length)} testId="plot-nis" />
+            <Plot title="Normalised innovation squared with the 95 % χ² band" yLabel="NIS [–]" views={plotViews} prefs={prefs} compute={(v) => nisData(v, model.outputs.length)} testId="plot-nis" />
           </>
         ) : null}
       </div>

@@ -1,8 +1,9 @@
 // A uPlot chart that is created once per series layout and then updated in place with
 // setData, so moving a slider never rebuilds the canvas (that is what keeps the Tune page fast).
-import { useEffect, useRef } from "react";
+import { useEffect, useRef, useState } from "react";
 import uPlot from "uplot";
 import "uplot/dist/uPlot.min.css";
+import { downloadBlob, downloadText, fileName, plotCsv } from "./download";
 
 export interface SeriesSpec {
   label: string;
@@ -36,10 +37,49 @@ export interface TimeSeriesPlotProps {
   logX?: boolean;
   xKind?: "time" | "value";
   testId?: string;
+  /** plots with the same key share the cursor and the x zoom (drag to zoom, double-click resets) */
+  syncKey?: string;
+  /** y autoscale from the data at x ≥ yFrom only (skip a start-up transient) */
+  yFrom?: number;
+  /** PNG and CSV download buttons */
+  downloads?: boolean;
+}
+
+// x zoom shared by the plots of one sync key: the zoomed range (null = whole record) and
+// the plots that follow it
+const zoomGroups = new Map<string, { range: { min: number; max: number } | null; plots: Set<uPlot> }>();
+let propagating = false;
+
+function group(key: string) {
+  let g = zoomGroups.get(key);
+  if (!g) {
+    g = { range: null, plots: new Set() };
+    zoomGroups.set(key, g);
+  }
+  return g;
+}
+
+/** The x extent of a plot's data (first and last finite x). */
+function xExtent(u: uPlot): [number, number] | null {
+  const x = u.data[0] as ArrayLike<number | null>;
+  let lo: number | null = null;
+  let hi: number | null = null;
+  for (let i = 0; i < x.length; i++) if (x[i] !== null && Number.isFinite(x[i] as number)) { lo = x[i]; break; }
+  for (let i = x.length - 1; i >= 0; i--) if (x[i] !== null && Number.isFinite(x[i] as number)) { hi = x[i]; break; }
+  return lo === null || hi === null ? null : [lo, hi];
+}
+
+/** The zoom group's range after one plot's x scale was set by the user (null: not zoomed). */
+function zoomOf(u: uPlot): { min: number; max: number } | null {
+  const { min, max } = u.scales.x;
+  const ext = xExtent(u);
+  if (min === undefined || max === undefined || min === null || max === null || !ext) return null;
+  const tol = 1e-9 * Math.max(1, Math.abs(ext[1] - ext[0]));
+  return min <= ext[0] + tol && max >= ext[1] - tol ? null : { min, max };
 }
 
 function layoutKey(p: TimeSeriesPlotProps): string {
-  return JSON.stringify([p.title, p.xLabel, p.yLabel, p.series, p.bands, p.height, p.yRange, p.xKind]);
+  return JSON.stringify([p.title, p.xLabel, p.yLabel, p.series, p.bands, p.height, p.yRange, p.xKind, p.syncKey, p.yFrom]);
 }
 
 function buildOptions(p: TimeSeriesPlotProps, width: number): uPlot.Options {
@@ -65,15 +105,46 @@ function buildOptions(p: TimeSeriesPlotProps, width: number): uPlot.Options {
     bands: (p.bands ?? []).map((b) => ({ series: [b.upper + 1, b.lower + 1], fill: b.fill })),
     scales: {
       x: { time: false },
-      y: p.yRange ? { range: p.yRange } : { range: (u) => dataRange(u, p.series) },
+      y: p.yRange ? { range: p.yRange } : { range: (u) => dataRange(u, p.series, p.yFrom) },
     },
     axes: [
       { label: p.xLabel, values: (_u, splits) => splits.map(fmtTick) },
       { label: p.yLabel, size: 64, values: (_u, splits) => splits.map(fmtTick) },
     ],
     legend: { live: true },
-    cursor: { drag: { x: true, y: false } },
+    cursor: { drag: { x: true, y: false }, ...(p.syncKey ? { sync: { key: p.syncKey, setSeries: false } } : {}) },
     hooks: {
+      // a zoom (drag) or reset (double-click) on one plot of the group moves all of them
+      setScale: [
+        // the x window on the figure, for tests and the benchmark (linked zoom)
+        (u, key) => {
+          if (key !== "x") return;
+          const fig = u.root.closest("figure");
+          fig?.setAttribute("data-xmin", String(u.scales.x.min));
+          fig?.setAttribute("data-xmax", String(u.scales.x.max));
+        },
+        ...(p.syncKey
+        ? [
+            (u: uPlot, key: string) => {
+              if (key !== "x" || propagating) return;
+              const g = group(p.syncKey!);
+              if (!g.plots.has(u)) return;
+              g.range = zoomOf(u);
+              propagating = true;
+              try {
+                for (const o of g.plots) {
+                  if (o === u) continue;
+                  const ext = xExtent(o);
+                  const r = g.range ?? (ext ? { min: ext[0], max: ext[1] } : null);
+                  if (r) o.setScale("x", r);
+                }
+              } finally {
+                propagating = false;
+              }
+            },
+          ]
+        : []),
+      ],
       // band edges are drawn as a fill, not as lines: keep them out of the legend
       init: [
         (u) => {
@@ -91,13 +162,25 @@ function buildOptions(p: TimeSeriesPlotProps, width: number): uPlot.Options {
  * y range from the drawn lines only: band edges (helper series) may be far wider than the
  * estimate (a large P0), and letting them set the scale would flatten every line.
  */
-export function seriesRange(data: ArrayLike<number | null | undefined>[], series: SeriesSpec[]): [number, number] {
+export function seriesRange(
+  data: ArrayLike<number | null | undefined>[],
+  series: SeriesSpec[],
+  window?: { from?: number; to?: number },
+): [number, number] {
   let lo = Infinity;
   let hi = -Infinity;
+  const x = data[0] ?? [];
+  const inWindow = (k: number) => {
+    if (!window) return true;
+    const xv = x[k];
+    if (xv === null || xv === undefined) return false;
+    return (window.from === undefined || xv >= window.from) && (window.to === undefined || xv <= window.to);
+  };
   series.forEach((s, i) => {
     if (s.helper) return;
     const ys = data[i + 1] ?? [];
     for (let k = 0; k < ys.length; k++) {
+      if (!inWindow(k)) continue;
       const v = ys[k];
       if (v !== null && v !== undefined && Number.isFinite(v)) {
         if (v < lo) lo = v;
@@ -110,8 +193,45 @@ export function seriesRange(data: ArrayLike<number | null | undefined>[], series
   return [lo - pad, hi + pad];
 }
 
-function dataRange(u: uPlot, series: SeriesSpec[]): [number, number] {
-  return seriesRange(u.data as unknown as (number | null)[][], series);
+/** y range of the lines inside the visible x window (a zoom rescales y), from yFrom on. */
+function dataRange(u: uPlot, series: SeriesSpec[], yFrom?: number): [number, number] {
+  const data = u.data as unknown as (number | null)[][];
+  const min = u.scales.x?.min;
+  const max = u.scales.x?.max;
+  const from = Math.max(min ?? -Infinity, yFrom ?? -Infinity);
+  const window = { from: Number.isFinite(from) ? from : undefined, to: max ?? undefined };
+  const r = seriesRange(data, series, window);
+  // nothing drawn in the window (e.g. all of it before yFrom): the whole record
+  return r[0] === 0 && r[1] === 1 ? seriesRange(data, series) : r;
+}
+
+/** The plot as a PNG: white background, title, a legend line and the canvas. */
+function plotPng(u: uPlot, p: TimeSeriesPlotProps): Promise<Blob> {
+  const src = u.ctx.canvas;
+  const dpr = src.width / Math.max(1, u.width);
+  const head = Math.round(44 * dpr);
+  const out = document.createElement("canvas");
+  out.width = src.width;
+  out.height = src.height + head;
+  const ctx = out.getContext("2d")!;
+  ctx.fillStyle = "#ffffff";
+  ctx.fillRect(0, 0, out.width, out.height);
+  ctx.fillStyle = "#111111";
+  ctx.font = `600 ${Math.round(14 * dpr)}px sans-serif`;
+  ctx.fillText(p.title, 8 * dpr, 17 * dpr);
+  ctx.font = `${Math.round(11 * dpr)}px sans-serif`;
+  let x = 8 * dpr;
+  for (const s of p.series) {
+    if (s.helper) continue;
+    ctx.fillStyle = s.color;
+    ctx.fillRect(x, 27 * dpr, 14 * dpr, 3 * dpr);
+    x += 18 * dpr;
+    ctx.fillStyle = "#333333";
+    ctx.fillText(s.label, x, 33 * dpr);
+    x += ctx.measureText(s.label).width + 14 * dpr;
+  }
+  ctx.drawImage(src, 0, head);
+  return new Promise((resolve, reject) => out.toBlob((b) => (b ? resolve(b) : reject(new Error("PNG: the browser could not encode the canvas"))), "image/png"));
 }
 
 export function fmtTick(v: number): string {
@@ -135,6 +255,10 @@ export function TimeSeriesPlot(props: TimeSeriesPlotProps) {
     const width = Math.max(200, el.clientWidth);
     const u = new uPlot(buildOptions(latest.current, width), latest.current.data as uPlot.AlignedData, el);
     plot.current = u;
+    const syncKey = latest.current.syncKey;
+    const g = syncKey ? group(syncKey) : null;
+    g?.plots.add(u);
+    if (g?.range) u.setScale("x", g.range);
     const ro = new ResizeObserver(() => {
       const w = Math.max(200, el.clientWidth);
       if (Math.abs(w - u.width) > 2) u.setSize({ width: w, height: u.height });
@@ -142,6 +266,7 @@ export function TimeSeriesPlot(props: TimeSeriesPlotProps) {
     ro.observe(el);
     return () => {
       ro.disconnect();
+      g?.plots.delete(u);
       u.destroy();
       plot.current = null;
     };
@@ -153,14 +278,43 @@ export function TimeSeriesPlot(props: TimeSeriesPlotProps) {
   useEffect(() => {
     if (!plot.current) return;
     plot.current.setData(props.data as uPlot.AlignedData);
+    // new data resets the x scale: keep the group's zoom
+    const g = props.syncKey ? zoomGroups.get(props.syncKey) : undefined;
+    if (g?.range) {
+      propagating = true;
+      try {
+        plot.current.setScale("x", g.range);
+      } finally {
+        propagating = false;
+      }
+    }
     // a counter the browser tests and the benchmark watch for "the plot has new data"
     version.current += 1;
     fig.current?.setAttribute("data-version", String(version.current));
   }, [props.data]);
 
+  const [downloadError, setDownloadError] = useState<string | null>(null);
+  const png = () => {
+    const u = plot.current;
+    if (!u) return;
+    setDownloadError(null);
+    plotPng(u, props).then((b) => downloadBlob(fileName(props.title, "png"), b)).catch((e: unknown) => setDownloadError(String(e instanceof Error ? e.message : e)));
+  };
+  const csv = () => {
+    const labels = props.series.map((s) => s.label);
+    downloadText(fileName(props.title, "csv"), plotCsv(props.xLabel, labels, props.data), "text/csv");
+  };
+
   return (
     <figure ref={fig} className="plot" data-testid={props.testId} aria-label={`${props.title}: ${props.yLabel} against ${props.xLabel}`}>
+      {props.downloads ? (
+        <div className="plot-downloads">
+          <button type="button" className="link small" onClick={png} aria-label={`Download “${props.title}” as PNG`}>PNG</button>
+          <button type="button" className="link small" onClick={csv} aria-label={`Download “${props.title}” data as CSV`}>CSV</button>
+        </div>
+      ) : null}
       <div ref={host} className="plot-host" />
+      {downloadError ? <div className="field-error" role="alert">{downloadError}</div> : null}
     </figure>
   );
 }

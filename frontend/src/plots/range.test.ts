@@ -18,3 +18,15 @@ describe("plot y range", () => {
     expect(seriesRange([[0, 1], [null, null]], [{ label: "a", color: "#000" }])).toEqual([0, 1]);
   });
 });
+
+describe("plot y range in a window", () => {
+  it("leaves out samples before the window (a start-up transient)", () => {
+    const series = [{ label: "est", color: "#000" }];
+    const data = [[0, 1, 2, 3], [100, 2, 3, 4]];
+    expect(seriesRange(data, series)[1]).toBeGreaterThan(100);
+    const [lo, hi] = seriesRange(data, series, { from: 1 });
+    expect(lo).toBeCloseTo(1.9);
+    expect(hi).toBeCloseTo(4.1);
+    expect(seriesRange(data, series, { from: 1, to: 2 })).toEqual([1.95, 3.05]);
+  });
+});

@@ -1,6 +1,6 @@
 // One estimator column of the Tune page: its type, preset, generated settings form, and the
 // quick run behind it (debounced; a newer setting aborts the request in flight).
-import { useEffect, useMemo, useRef, useState } from "react";
+import { useEffect, useMemo, useRef } from "react";
 import { ApiError, api } from "../api/client";
 import type { EstimatorInfo, ModelInfo, QuickRunResult } from "../api/views";
 import { SchemaForm, type ConfigValue, type ModelDims } from "../forms/SchemaForm";
@@ -10,13 +10,21 @@ import { ExportButton } from "../export/ExportButton";
 import { SaveTuning } from "./SaveTuning";
 import { SlowRun } from "./SlowRun";
 import { LatestRequest } from "./latest";
+import { NSweep } from "./NSweep";
 import { defaultConfig, presetsFor, type Preset } from "./presets";
+import { presetModified, type Baseline } from "./session";
 
 export interface Column {
   id: string;
   estimator: string;
   config: ConfigValue;
   color: string;
+  /** the preset the card started from ("" none); the box says "modified" once edited */
+  preset?: string;
+  /** the run the metrics table's change column compares with */
+  baseline?: Baseline;
+  /** left out of the plots */
+  hidden?: boolean;
 }
 
 export interface RunArgs {
@@ -42,6 +50,17 @@ export interface RunState {
   error?: unknown;
   busy: boolean;
   elapsedMs?: number;
+  /** the card's last few times per sample (the timing change's jitter rule) */
+  timings?: number[];
+  /** the server's reason these settings are not a quick run here: the card runs them as a job */
+  jobOnly?: string;
+}
+
+/** The quick run's refusal of settings that are too slow to answer in a request. */
+export function notQuickReason(error: unknown): string | null {
+  if (!(error instanceof ApiError) || error.status !== 422) return null;
+  const hit = error.errors.find((e) => e.field === "config.estimator");
+  return hit ? hit.message.replace(/^config\.estimator:\s*/, "") : null;
 }
 
 interface Props {
@@ -59,6 +78,10 @@ interface Props {
   onRemove: () => void;
   onRunState: (id: string, s: Partial<RunState> & { result?: QuickRunResult }) => void;
   state: RunState | undefined;
+  /** pin the card's current result as its baseline */
+  onPin: () => void;
+  /** a slow run's progress line for the page's status bar (null when none) */
+  onProgress?: (id: string, text: string | null) => void;
 }
 
 /** GET /api/estimators entries say whether POST /api/exports has a path for the estimator. */
@@ -71,6 +94,11 @@ export function configFor(est: EstimatorInfo, model: ModelInfo, extra: Preset[] 
   return preset ? { ...base, ...preset.config } : base;
 }
 
+/** The id of the preset configFor starts from ("" when none). */
+export function firstPresetId(est: EstimatorInfo, model: ModelInfo, extra: Preset[] = []): string {
+  return presetsFor(model.name, est.name, extra)[0]?.id ?? "";
+}
+
 export function EstimatorCard(p: Props) {
   const { column, estimators, model, dataset, width } = p;
   const info = estimators.find((e) => e.name === column.estimator);
@@ -80,10 +108,10 @@ export function EstimatorCard(p: Props) {
     [model],
   );
   const presets = presetsFor(model.name, column.estimator, p.presets);
-  // show which preset the column started from (its values all still in the settings)
-  const [presetId, setPresetId] = useState(
-    () => presets.find((pr) => Object.entries(pr.config).every(([k, v]) => JSON.stringify(column.config[k]) === JSON.stringify(v)))?.id ?? "",
-  );
+  // the preset the column started from; "modified" once a value of it was changed
+  const presetId = column.preset ?? "";
+  const preset = presets.find((pr) => pr.id === presetId);
+  const modified = presetId === "__default" ? false : presetModified(preset?.config, column.config);
 
   const onRunState = useRef(p.onRunState);
   onRunState.current = p.onRunState;
@@ -93,8 +121,13 @@ export function EstimatorCard(p: Props) {
       quickRun,
       {
         onStart: () => onRunState.current(column.id, { busy: true }),
-        onResult: (result, _a, ms) => onRunState.current(column.id, { result, busy: false, error: undefined, elapsedMs: ms }),
-        onError: (error) => onRunState.current(column.id, { error, busy: false }),
+        onResult: (result, _a, ms) => onRunState.current(column.id, { result, busy: false, error: undefined, elapsedMs: ms, jobOnly: undefined }),
+        onError: (error) => {
+          const reason = notQuickReason(error);
+          // too slow to answer in a request: the card offers the job path with the reason
+          if (reason) onRunState.current(column.id, { busy: false, error: undefined, jobOnly: reason, result: undefined });
+          else onRunState.current(column.id, { error, busy: false });
+        },
       },
       DEBOUNCE_MS,
     );
@@ -109,21 +142,31 @@ export function EstimatorCard(p: Props) {
     return checkMatrix(column.config[f.name], n, f.name, STRICT_MATRICES.has(f.name)) !== null;
   });
   const configKey = JSON.stringify(column.config);
+  // every card tries the quick run: the server's rule (declared cost × samples) decides, and a
+  // refusal turns the card to the job path with the reason
   useEffect(() => {
-    if (!info?.quick || !dataset || width <= 0 || invalid) return;
+    if (!info || !dataset || width <= 0 || invalid) return;
     lr.current?.request({ dataset, model: model.name, config: column.config, width });
-  }, [configKey, dataset, model.name, width, info?.quick, invalid]); // eslint-disable-line react-hooks/exhaustive-deps
+  }, [configKey, dataset, model.name, width, info?.name, invalid]); // eslint-disable-line react-hooks/exhaustive-deps
 
+  // errors of fields the form shows go next to them; every other error shows on the card
+  const formFields = new Set(fields.map((f) => f.name));
   const fieldErrors: Record<string, string> = {};
+  let unplaced = Boolean(p.state?.error);
   if (p.state?.error instanceof ApiError) {
+    unplaced = !p.state.error.errors.length;
     for (const e of p.state.error.errors) {
       const f = e.field.replace(/^config\./, "").split(".")[0];
-      if (f) fieldErrors[f] = e.message;
+      if (f && formFields.has(f)) fieldErrors[f] = e.message;
+      else unplaced = true;
     }
   }
+  const jobOnly = p.state?.jobOnly;
+  const result = p.state?.result;
+  const hasN = typeof column.config.N === "number";
 
   return (
-    <section className="panel est-card" style={{ ["--swatch" as string]: column.color }} aria-label={`Estimator ${p.index + 1}`}>
+    <section className="panel est-card" style={{ ["--swatch" as string]: column.color }} aria-label={`Estimator ${p.index + 1}`} data-card-id={column.id}>
       <header>
         <span className="badge" style={{ background: column.color, color: "#fff" }} aria-hidden="true">
           {p.index + 1}
@@ -136,13 +179,14 @@ export function EstimatorCard(p: Props) {
               aria-label={`Estimator ${p.index + 1} type`}
               onChange={(e) => {
                 const est = estimators.find((x) => x.name === e.target.value);
-                if (est) p.onChange({ ...column, estimator: est.name, config: configFor(est, model, p.presets) });
+                // another type starts afresh: its first preset, no baseline
+                if (est) p.onChange({ ...column, estimator: est.name, config: configFor(est, model, p.presets), preset: firstPresetId(est, model, p.presets), baseline: undefined });
               }}
             >
               {estimators.map((e) => (
                 <option key={e.name} value={e.name}>
                   {e.name.toUpperCase()}
-                  {e.quick ? "" : " (job)"}
+                  {e.quick ? "" : " (quick if small, else a job)"}
                 </option>
               ))}
             </select>
@@ -155,29 +199,39 @@ export function EstimatorCard(p: Props) {
         ) : null}
       </header>
       {info?.doc ? <p className="quick-note">{info.doc.split("\n")[0]}</p> : null}
+      {p.state?.busy ? (
+        <p className="small card-busy" role="status" data-testid={`card-busy-${p.index + 1}`}>
+          <span className="spinner" aria-hidden="true" /> running {column.estimator.toUpperCase()}…
+        </p>
+      ) : null}
       <div className="numfield">
         <label htmlFor={`${column.id}-preset`}>Preset</label>
         <select
           id={`${column.id}-preset`}
           value={presetId}
+          data-modified={modified ? "true" : "false"}
+          title={modified ? "values of this preset were changed" : undefined}
           onChange={(e) => {
-            setPresetId(e.target.value);
-            if (e.target.value === "__default" && info) {
-              p.onChange({ ...column, config: defaultConfig(info.name, fields, model) });
+            const id = e.target.value;
+            if (id === "__default" && info) {
+              p.onChange({ ...column, preset: id, config: defaultConfig(info.name, fields, model) });
             }
-            const pr = presets.find((x) => x.id === e.target.value);
-            if (pr && info) p.onChange({ ...column, config: { ...defaultConfig(info.name, fields, model), ...pr.config } });
+            const pr = presets.find((x) => x.id === id);
+            if (pr && info) p.onChange({ ...column, preset: id, config: { ...defaultConfig(info.name, fields, model), ...pr.config } });
+            if (!id) p.onChange({ ...column, preset: "" });
           }}
         >
           <option value="">choose a preset…</option>
           {presets.map((pr) => (
             <option key={pr.id} value={pr.id} title={pr.source}>
               {pr.title}
+              {pr.id === presetId && modified ? " (modified)" : ""}
             </option>
           ))}
           <option value="__default">neutral defaults (from the model's nominal scales)</option>
         </select>
       </div>
+      {modified ? <p className="small muted" data-testid={`preset-modified-${p.index + 1}`}>modified from the preset</p> : null}
       {!info ? (
         <p className="field-error">Unknown estimator {column.estimator}.</p>
       ) : (
@@ -192,6 +246,18 @@ export function EstimatorCard(p: Props) {
       )}
       {info ? (
         <SaveTuning model={model.name} dataset={dataset} config={column.config} metrics={p.state?.result?.metrics} onSaved={p.onSaved} />
+      ) : null}
+      {info ? (
+        <div className="toolbar">
+          <button type="button" className="secondary small" disabled={!result || p.state?.busy}
+            onClick={p.onPin} data-testid={`pin-${p.index + 1}`}
+            title="Measure the metrics table's changes against this run">
+            {column.baseline?.pinned ? "Re-pin baseline" : "Pin as baseline"}
+          </button>
+          {hasN && result && !jobOnly ? (
+            <NSweep dataset={dataset} model={model.name} config={column.config} index={p.index} />
+          ) : null}
+        </div>
       ) : null}
       {info ? (
         <div className="toolbar">
@@ -210,7 +276,8 @@ export function EstimatorCard(p: Props) {
           />
         </div>
       ) : null}
-      {info && !info.quick ? (
+      {info && jobOnly ? <p className="quick-note" data-testid={`job-reason-${p.index + 1}`}>{jobOnly}</p> : null}
+      {info && jobOnly ? (
         <SlowRun
           model={model.name}
           dataset={dataset}
@@ -218,11 +285,12 @@ export function EstimatorCard(p: Props) {
           config={column.config}
           width={width}
           variables={model.states.map((v) => v.name)}
-          onResult={(result) => p.onRunState(column.id, { result, busy: false, error: undefined })}
+          onResult={(r) => p.onRunState(column.id, { result: r, busy: false, error: undefined })}
+          onProgress={(text) => p.onProgress?.(column.id, text)}
         />
       ) : null}
-      {p.state?.error && !(p.state.error instanceof ApiError && Object.keys(fieldErrors).length) ? (
-        <div className="field-error" role="alert">
+      {p.state?.error && unplaced ? (
+        <div className="field-error" role="alert" data-testid={`card-error-${p.index + 1}`}>
           {errorText(p.state.error)}
         </div>
       ) : null}

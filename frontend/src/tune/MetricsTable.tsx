@@ -1,8 +1,11 @@
-// Metrics of every estimator side by side, each with its change against the previous setting.
+// Metrics of every estimator side by side, each with its change against the card's baseline
+// (the pinned run, else the card's first run); timing changes are coloured only above the
+// card's measured run-to-run jitter.
 import { METRIC_DEFINITIONS } from "../compare/metricNames";
 import { fmt } from "../forms/logscale";
+import { baselineTitle, timingChange } from "./changes";
 import type { Column, RunState } from "./EstimatorCard";
-import { change, fmtChange, metricRows } from "./metrics";
+import { change, fmtChange, metricRows, type Metrics } from "./metrics";
 import type { RunView } from "./traceData";
 
 export function MetricsTable({ columns, runs, views, units }: {
@@ -16,15 +19,16 @@ export function MetricsTable({ columns, runs, views, units }: {
   return (
     <section className="panel" aria-label="Metrics">
       <table className="data metrics" data-testid="metrics-table">
-        <caption className="visually-hidden">Metrics per estimator, with the change against the previous setting</caption>
+        <caption className="visually-hidden">Metrics per estimator, with the change against each card's baseline run</caption>
         <thead>
           <tr>
             <th scope="col">metric</th>
             {shown.map((c) => {
               const v = views.find((x) => x.id === c.id)!;
               return (
-                <th scope="col" key={c.id} colSpan={2} style={{ color: c.color }}>
+                <th scope="col" key={c.id} colSpan={2} style={{ color: c.color }} title={baselineTitle(c.baseline)}>
                   {v.label}
+                  <span className="muted small baseline-kind" data-testid={`baseline-kind-${c.id}`}> {c.baseline?.pinned ? "vs pinned" : "vs first run"}</span>
                 </th>
               );
             })}
@@ -40,11 +44,16 @@ export function MetricsTable({ columns, runs, views, units }: {
               {shown.map((c) => {
                 const st = runs[c.id];
                 const now = st?.result ? row.get(st.result.metrics) : undefined;
-                const before = st?.previous ? row.get(st.previous.metrics) : undefined;
-                const ch = change(now, before, row.lowerIsBetter);
+                const base = c.baseline?.metrics as Metrics | undefined;
+                const before = base ? row.get(base) : undefined;
+                const tc = row.key === "tps" ? timingChange(now, before, st?.timings) : null;
+                const ch = tc ?? change(now, before, row.lowerIsBetter);
+                const title = tc
+                  ? `${baselineTitle(c.baseline)}; coloured only beyond this card's run-to-run jitter (${tc.jitter === null ? "not measured yet" : `±${(100 * tc.jitter).toFixed(0)} %`})`
+                  : baselineTitle(c.baseline);
                 return [
                   <td key={`${c.id}-v`} data-metric={row.key}>{fmt(now ?? null, 4)}</td>,
-                  <td key={`${c.id}-d`} className={ch.better === null ? "muted" : ch.better ? "better" : "worse"} title="change against the previous setting">
+                  <td key={`${c.id}-d`} className={ch.better === null ? "muted" : ch.better ? "better" : "worse"} title={title}>
                     {fmtChange(ch)}
                   </td>,
                 ];

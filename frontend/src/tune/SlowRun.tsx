@@ -32,7 +32,7 @@ interface StoredRun {
   error: string | null;
 }
 
-export function SlowRun({ model, dataset, estimator, config, width, variables, onResult }: {
+export function SlowRun({ model, dataset, estimator, config, width, variables, onResult, onProgress }: {
   model: string;
   variables: string[];
   dataset: string;
@@ -40,6 +40,8 @@ export function SlowRun({ model, dataset, estimator, config, width, variables, o
   config: Record<string, unknown>;
   width: number;
   onResult: (r: QuickRunResult) => void;
+  /** a one-line progress text for the page's status bar, null when no job runs */
+  onProgress?: (text: string | null) => void;
 }) {
   const [jobId, setJobId] = useState<string | null>(null);
   const [error, setError] = useState<unknown>(null);
@@ -63,7 +65,7 @@ export function SlowRun({ model, dataset, estimator, config, width, variables, o
         model, dataset, estimator, config: run.config, samples: traces.samples, dataset_checksum: "",
         metrics: {
           rmse: m.rmse ?? {}, armse: m.armse ?? {}, rmse_thesis: m.rmse_thesis ?? {}, armse_thesis: m.armse_thesis ?? {},
-          r2: m.r2 ?? {}, residual_rmse: m.residual_rmse ?? {},
+          r2: m.r2 ?? {}, r2_raw: (m as { r2_raw?: Record<string, number | null> }).r2_raw ?? {}, residual_rmse: m.residual_rmse ?? {},
           time_per_sample_s: m.time_per_sample_s ?? null, setup_s: m.setup_s ?? null, failed_samples: m.failed_samples ?? 0,
         },
         status_counts: {}, traces, elapsed_s: 0, id: run.id,
@@ -91,6 +93,12 @@ export function SlowRun({ model, dataset, estimator, config, width, variables, o
   };
   const running = Boolean(jobId && status && !FINAL.includes(status));
   const last = live.logs[live.logs.length - 1]?.message;
+  const pct = trace && trace.total ? Math.round((100 * trace.done) / trace.total) : null;
+  const progressText = running ? `${estimator.toUpperCase()} job ${status}${pct !== null ? `: ${pct} %` : ""}` : null;
+  useEffect(() => {
+    onProgress?.(progressText);
+  }, [progressText]); // eslint-disable-line react-hooks/exhaustive-deps
+  useEffect(() => () => onProgress?.(null), []); // eslint-disable-line react-hooks/exhaustive-deps
   return (
     <div className="slow-run" data-testid={`slow-run-${estimator}`}>
       <p className="quick-note">{estimator.toUpperCase()} is not a quick estimator: it runs as a job on the server.</p>

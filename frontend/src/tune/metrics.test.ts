@@ -23,13 +23,16 @@ describe("metric changes", () => {
   it("lists RMSE, ARMSE, the thesis's metrics, R² and residual rows with units", () => {
     const m = {
       rmse: { SOC: 1e-3 }, armse: { SOC: 1e-4 }, rmse_thesis: { SOC: 8e-4 }, armse_thesis: { SOC: 9e-5 },
-      r2: { SOC: 0.9 }, residual_rmse: { U_t: 1e-3 }, time_per_sample_s: 1e-6, setup_s: 0, failed_samples: 0,
+      r2: { SOC: 0 }, r2_raw: { SOC: -3.5 }, residual_rmse: { U_t: 1e-3 }, time_per_sample_s: 1e-6, setup_s: 0, failed_samples: 0,
     };
     const rows = metricRows(m, { SOC: "", U_t: "V" });
     expect(rows.map((r) => r.label)).toEqual([
       "RMSE SOC", "ARMSE (last S+1) SOC", "thesis mean RMSE(t) SOC", "thesis ARMSE SOC",
-      "R² SOC", "residual RMSE U_t", "time per sample", "flagged samples",
+      "R² (floored at 0) SOC", "R² (raw) SOC", "residual RMSE U_t", "time per sample", "flagged samples",
     ]);
+    // one definition per name: r2 floored, r2_raw raw
+    expect(rows.find((r) => r.key === "r2:SOC")?.get(m)).toBe(0);
+    expect(rows.find((r) => r.key === "r2_raw:SOC")?.get(m)).toBe(-3.5);
     // each row reads its own key
     expect(rows.find((r) => r.key === "rmse_thesis:SOC")?.get(m)).toBe(8e-4);
     expect(rows.find((r) => r.key === "armse:SOC")?.get(m)).toBe(1e-4);

@@ -29,8 +29,13 @@ export function metricRows(m: Metrics | undefined, units: Record<string, string>
       rows.push({ key: `${k}:${v}`, label: `${metricLabel(k)} ${v}`, unit: units[v] ?? "", lowerIsBetter: true, get: (x) => x[k]?.[v] });
     }
   }
+  // one definition per name, in every row and card (quick runs and jobs alike): r2 is floored
+  // at 0 as the thesis reports it, r2_raw is not (negative: worse than the truth's mean)
   for (const v of Object.keys(m.r2 ?? {})) {
-    rows.push({ key: `r2:${v}`, label: `R² ${v}`, unit: "", lowerIsBetter: false, get: (x) => x.r2?.[v] });
+    rows.push({ key: `r2:${v}`, label: `R² (floored at 0) ${v}`, unit: "", lowerIsBetter: false, get: (x) => x.r2?.[v] });
+  }
+  for (const v of Object.keys(m.r2_raw ?? {})) {
+    rows.push({ key: `r2_raw:${v}`, label: `R² (raw) ${v}`, unit: "", lowerIsBetter: false, get: (x) => x.r2_raw?.[v] });
   }
   for (const v of Object.keys(m.residual_rmse ?? {})) {
     rows.push({

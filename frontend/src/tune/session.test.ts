@@ -56,6 +56,11 @@ describe("history entries", () => {
     expect(structuralChange(base, { ...base, cards: [{ ...base.cards[0], estimator: "ukf" }, base.cards[1]] })).toBe(true);
     expect(structuralChange(base, { ...base, plots: { ...base.plots, bands: true } })).toBe(true);
     expect(structuralChange(null, base)).toBe(true);
+    // the automatic first-run baseline is no history step; a pin is
+    const auto = { metrics: { rmse: { SOC: 1 } }, pinned: false, at: "" };
+    const withAuto: Session = { ...base, cards: [{ ...base.cards[0], baseline: auto }, base.cards[1]] };
+    expect(structuralChange(base, withAuto)).toBe(false);
+    expect(structuralChange(base, { ...base, cards: [{ ...base.cards[0], baseline: { ...auto, pinned: true } }, base.cards[1]] })).toBe(true);
   });
 });
 

@@ -141,8 +141,9 @@ export function structuralChange(a: Session | null, b: Session): boolean {
   if (JSON.stringify(a.plots) !== JSON.stringify(b.plots)) return true;
   return a.cards.some((c, i) => {
     const d = b.cards[i];
-    return c.estimator !== d.estimator || (c.preset ?? "") !== (d.preset ?? "") || c.hidden !== d.hidden ||
-      JSON.stringify(c.baseline ?? null) !== JSON.stringify(d.baseline ?? null);
+    // an automatic baseline (the card's first run) is no step of the user's: only pins count
+    const pin = (x: CardSession) => JSON.stringify(x.baseline?.pinned ? x.baseline : null);
+    return c.estimator !== d.estimator || (c.preset ?? "") !== (d.preset ?? "") || Boolean(c.hidden) !== Boolean(d.hidden) || pin(c) !== pin(d);
   });
 }
 

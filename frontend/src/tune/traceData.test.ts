@@ -1,7 +1,7 @@
 import { describe, expect, it } from "vitest";
 import type { QuickRunResult } from "../api/views";
 import { chi2Quantile } from "../plots/chi2";
-import { isParameterState, nisData, outputData, rmseDbData, stateData, type RunView } from "./traceData";
+import { hasTruth, isParameterState, nisData, outputData, rmseDbData, stateData, withoutBands, type RunView } from "./traceData";
 
 function run(id: string, est: number[], extra: Partial<QuickRunResult["traces"]> = {}): RunView {
   const t = est.map((_, i) => i * 10);
@@ -29,29 +29,40 @@ function run(id: string, est: number[], extra: Partial<QuickRunResult["traces"]>
 }
 
 describe("Tune plot data", () => {
-  it("draws truth, then each estimate with its ±2σ band as a fill", () => {
+  it("draws each estimate with its ±2σ band as a fill, then the truth on top", () => {
     const pd = stateData([run("a", [0.4, 0.5, 0.6]), run("b", [0.6, 0.5, 0.4])], "SOC")!;
-    expect(pd.series.map((s) => s.label)).toEqual(["truth", "a", "a +2σ", "a −2σ", "b", "b +2σ", "b −2σ"]);
+    expect(pd.series.map((s) => s.label)).toEqual(["a", "a +2σ", "a −2σ", "b", "b +2σ", "b −2σ", "truth"]);
     expect(pd.data).toHaveLength(8); // t + 7 series
     expect(pd.bands).toEqual([
-      { upper: 2, lower: 3, fill: expect.any(String) },
-      { upper: 5, lower: 6, fill: expect.any(String) },
+      { upper: 1, lower: 2, fill: expect.any(String) },
+      { upper: 4, lower: 5, fill: expect.any(String) },
     ]);
-    expect(pd.data[3][0]).toBeCloseTo(0.5);
+    expect(pd.data[2][0]).toBeCloseTo(0.5);
+    expect(pd.data[7]).toEqual([0.5, 0.5, 0.5]);
+  });
+
+  it("drops the bands on request and tells where truth exists", () => {
+    const runs = [run("a", [0.4, 0.5, 0.6]), run("b", [0.6, 0.5, 0.4])];
+    const pd = withoutBands(stateData(runs, "SOC"))!;
+    expect(pd.series.map((s) => s.label)).toEqual(["a", "b", "truth"]);
+    expect(pd.data.map((d) => d[0])).toEqual([0, 0.4, 0.6, 0.5]);
+    expect(pd.bands).toEqual([]);
+    expect(hasTruth(runs, "SOC")).toBe(true);
+    expect(hasTruth(runs, "U_p")).toBe(false);
   });
 
   it("adds the measurements of a state that is also an output", () => {
     const r = run("a", [1, 2, 3]);
     r.result.traces.channels.push({ name: "measurement:SOC", role: "measurement", variable: "SOC", unit: "", y: [1.1, 2.1, 2.9] });
     const pd = stateData([r], "SOC")!;
-    expect(pd.series.map((s) => s.label)).toEqual(["measured", "truth", "a", "a +2σ", "a −2σ"]);
+    expect(pd.series.map((s) => s.label)).toEqual(["measured", "a", "a +2σ", "a −2σ", "truth"]);
     expect(pd.data[1]).toEqual([1.1, 2.1, 2.9]);
-    expect(pd.bands[0]).toMatchObject({ upper: 3, lower: 4 });
+    expect(pd.bands[0]).toMatchObject({ upper: 2, lower: 3 });
   });
 
   it("skips runs whose time axis differs (an answer for an older width)", () => {
     const pd = stateData([run("a", [1, 2, 3]), run("b", [1, 2])], "SOC")!;
-    expect(pd.series.filter((s) => !s.helper).map((s) => s.label)).toEqual(["truth", "a"]);
+    expect(pd.series.filter((s) => !s.helper).map((s) => s.label)).toEqual(["a", "truth"]);
   });
 
   it("recovers the fitted output h(x̂) = z − residual", () => {

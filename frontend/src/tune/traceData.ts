@@ -58,10 +58,6 @@ export function stateData(runs: RunView[], variable: string): PlotData | null {
     data.push(meas.y);
   }
   const truth = al.runs.map((r) => channel(r.result.traces, `truth:${variable}`)).find(Boolean);
-  if (truth) {
-    series.push({ label: "truth", color: "#111111", width: 1.5, dash: [6, 3] });
-    data.push(truth.y);
-  }
   for (const r of al.runs) {
     const est = channel(r.result.traces, `estimate:${variable}`);
     if (!est) continue;
@@ -75,7 +71,25 @@ export function stateData(runs: RunView[], variable: string): PlotData | null {
       bands.push({ upper: i, lower: i + 1, fill: alpha(r.color, 0.15) });
     }
   }
+  // the truth last: drawn on top of every estimate and band
+  if (truth) {
+    series.push({ label: "truth", color: "#111111", width: 1.5, dash: [6, 3] });
+    data.push(truth.y);
+  }
   return series.length ? { series, data, bands } : null;
+}
+
+/** Whether any run carries the truth of a variable (plot titles say "vs truth" only then). */
+export function hasTruth(runs: RunView[], variable: string): boolean {
+  return runs.some((r) => Boolean(channel(r.result.traces, `truth:${variable}`)));
+}
+
+/** The plot without its ±2σ bands (their helper series and fills). */
+export function withoutBands(pd: PlotData | null): PlotData | null {
+  if (!pd || !pd.bands.length) return pd;
+  const drop = new Set(pd.bands.flatMap((b) => [b.upper, b.lower]));
+  const keep = pd.series.map((_s, i) => i).filter((i) => !drop.has(i));
+  return { ...pd, series: keep.map((i) => pd.series[i]), data: [pd.data[0], ...keep.map((i) => pd.data[i + 1])], bands: [] };
 }
 
 /** Measured output (bucket envelope as a band) and each run's fitted output z − residual. */
