@@ -87,7 +87,13 @@ def _wait_all(client: Any, ids: list[str]) -> list[dict[str, Any]]:
                 rows[row["id"]] = row
                 pending.discard(row["id"])
         time.sleep(0.3)
-    assert not pending, f"{len(pending)} accepted jobs never finished"
+    wrong = [(r["id"], r["status"], r["error"]) for r in rows.values()
+             if r["status"] != "succeeded"]
+    assert wrong == [], wrong[:3]  # checked first: a slow drain must not hide these
+    if pending:
+        left = [client.get(f"/api/jobs/{i}").json() for i in sorted(pending)[:5]]
+        raise AssertionError(f"{len(pending)} of {len(ids)} accepted jobs not final in time "
+                             f"(first: {[(j['status'], j['progress']) for j in left]})")
     return [rows[i] for i in ids]
 
 
