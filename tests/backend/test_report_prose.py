@@ -95,7 +95,7 @@ def test_defaults_apply_to_the_placeholders_that_follow():
 def test_step_metrics_lag_and_settling():
     import numpy as np
 
-    from estune.experiments.runner import step_metrics
+    from estune.analysis.scoring import step_metrics
 
     t = np.arange(0, 10, 0.01)
     truth = np.where(t < 4, 1.0, 0.5)

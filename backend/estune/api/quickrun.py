@@ -70,35 +70,17 @@ def quick_estimate(name: str, model: Any, cfg: Any, samples: int) -> tuple[bool,
 
 
 def score(model: Any, ds: Any, trace: Any, S: int) -> dict[str, Any]:
-    """RMSE and ARMSE (last S+1 samples) as sqrt(mean e²), the thesis's time mean of RMSE(t)
-    and its ARMSE (``rmse_thesis``, ``armse_thesis``) and R² (``r2`` floored at 0 like the job
-    records, ``r2_raw`` unfloored) of every state that has truth,
-    and the residual RMSE of every output (ARCHITECTURE "Metrics names")."""
-    from estune.analysis import metrics as m
+    """The job records' error metrics (``analysis.scoring``: rmse, armse, rmse_thesis,
+    armse_thesis, r2 floored at 0, r2_raw) of every state that has truth, and the residual
+    RMSE of every output (ARCHITECTURE "Metrics names")."""
+    from estune.analysis import scoring
     from estune.data.binding import bind
 
-    out: dict[str, Any] = {"rmse": {}, "armse": {}, "rmse_thesis": {}, "armse_thesis": {},
-                           "r2": {}, "r2_raw": {}, "residual_rmse": {},
-                           "time_per_sample_s": trace.time_per_sample_s,
-                           "setup_s": trace.setup_s, "failed_samples": trace.failed_samples}
-    b = bind(model, ds)
-    for n in b.truth_states:
-        i = model.state_index(n)
-        truth = b.X[:, i]  # type: ignore[index]
-        e = trace.x_hat[:, i] - truth
-        curve = m.rmse_t(e)
-        out["rmse"][n] = m.rmse(e)
-        out["armse"][n] = m.armse(e, S)
-        out["rmse_thesis"][n] = m.rmse_time_mean(curve)
-        out["armse_thesis"][n] = m.armse_thesis(curve, S)
-        # the job records' names (runner): r2 floored at 0 as the thesis reports it, r2_raw
-        raw, floored = m.r2(truth, trace.x_hat[:, i])
-        out["r2"][n], out["r2_raw"][n] = floored, raw
-    if trace.residuals is not None:
-        rr = m.residual_rmse(trace.residuals)
-        # residual columns are in the model's output order
-        for j, n in enumerate(model.output_names()[: len(np.atleast_1d(rr))]):
-            out["residual_rmse"][n] = float(np.atleast_1d(rr)[j])
+    sc = scoring.score(model, ds, trace, bind(model, ds).truth_states, S)
+    out: dict[str, Any] = {k: sc.metrics.get(k, {}) for k in scoring.ERROR_METRICS}
+    out.update(residual_rmse=scoring.residual_rmse(model, trace),
+               time_per_sample_s=trace.time_per_sample_s, setup_s=trace.setup_s,
+               failed_samples=trace.failed_samples)
     return out
 
 

@@ -25,6 +25,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, ValidationError
 
 from estune.analysis import metrics as M  # noqa: N812
+from estune.analysis.scoring import score
 from estune.files import atomic_write_text
 
 from .results import SCHEMA_VERSION, read_record
@@ -437,11 +438,7 @@ def finish_run(run: RunSpec, model: Any, dataset: Any, trace: Any, wall_s: float
 
 
 def _finish(run: RunSpec, model: Any, dataset: Any, trace: Any, wall_s: float) -> RunResult:
-    from estune.data.binding import MissingTruthError, bind, series, truth_series
-
     X_hat = np.asarray(trace.x_hat, dtype=float)
-    bound = bind(model, dataset)  # truth and inputs by channel name, in model order
-    U = bound.U
     T = X_hat.shape[0]
     metrics: dict[str, Any] = {
         "time_per_sample_s": float(trace.time_per_sample_s),
@@ -462,119 +459,16 @@ def _finish(run: RunSpec, model: Any, dataset: Any, trace: Any, wall_s: float) -
     if not np.any(np.isfinite(X_hat)):
         return RunResult(run=run, status="failed", reason="estimator: no finite estimate",
                          metrics=metrics, samples=T, failed_samples=int(trace.failed_samples))
-    variables = list(run.metrics.variables)
-    truth_cols, est_cols, std_cols, covered = [], [], [], []
-    missing: dict[str, str] = {}  # asked-for variables without truth, and why
-    if variables:
-        S = run.metrics.armse_last
-        per: dict[str, dict[str, float]] = {
-            k: {} for k in ("rmse", "armse", "rmse_thesis", "armse_thesis", "r2", "r2_raw")}
-        for var in variables:
-            try:
-                xt = truth_series(model, dataset, var, bound)
-            except MissingTruthError as exc:
-                missing[var] = str(exc)  # reported, never silently dropped
-                continue
-            covered.append(var)
-            xe = series(model, var, X_hat, U)
-            e = xe - xt
-            curve = np.abs(e)  # RMSE(t) of one realisation (ARCHITECTURE "Metrics names")
-            per["rmse"][var] = M.rmse(e)
-            per["armse"][var] = M.armse(e, S)
-            per["rmse_thesis"][var] = M.rmse_time_mean(curve)
-            per["armse_thesis"][var] = M.armse_thesis(curve, S)
-            raw, floored = M.r2(xt, xe)
-            per["r2"][var], per["r2_raw"][var] = floored, raw
-            truth_cols.append(xt)
-            est_cols.append(xe)
-            if trace.x_std is not None and var in model.state_names():
-                std_cols.append(np.asarray(trace.x_std)[:, model.state_index(var)])
-            else:
-                std_cols.append(np.full(T, np.nan))
-        metrics.update(per)
-        # the estimator's own uncertainty, where it gives one: median posterior std and the
-        # fraction of samples whose error lies inside ±2σ (claims a report makes are stored)
-        cover: dict[str, float] = {}
-        post: dict[str, float] = {}
-        for var, xt, xe, sd in zip(covered, truth_cols, est_cols, std_cols, strict=True):
-            ok = np.isfinite(sd) & np.isfinite(xe) & np.isfinite(xt)
-            if ok.any():
-                post[var] = float(np.median(sd[ok]))
-                cover[var] = float(np.mean(np.abs(xe[ok] - xt[ok]) <= 2.0 * sd[ok]))
-        # the spread of the truth itself: what R² divides by (the thesis's RMSE/R² pairs imply
-        # its truth's spread, std = RMSE/√(1 − R²); reports compare the two)
-        metrics["truth_std"] = {var: float(np.nanstd(xt)) for var, xt in zip(
-            covered, truth_cols, strict=True)}
-        # |error| of the first estimate: how far off a drawn x0 started (T9.3's spread)
-        metrics["initial_abs_error"] = {var: float(abs(xe[0] - xt[0])) for var, xt, xe in zip(
-            covered, truth_cols, est_cols, strict=True)}
-        steps = [v for v in run.metrics.steps if v in covered]
-        if steps:
-            t = np.asarray(dataset.t, dtype=float)
-            got: dict[str, dict[str, float]] = {"step_lag_s": {}, "converge_90_s": {},
-                                                "post_step_abs_e": {}}
-            for var in steps:
-                j = covered.index(var)
-                for k, v in step_metrics(t, truth_cols[j], est_cols[j],
-                                         run.metrics.post_step_s).items():
-                    got[k][var] = v
-            metrics.update({k: v for k, v in got.items() if v})
-        if post:
-            metrics["posterior_std"] = post
-            metrics["coverage_2sigma"] = cover
-    if run.metrics.consistency:
-        outs = model.output_names()
-        if trace.residuals is not None:
-            metrics["residual_rmse"] = dict(zip(outs, M.residual_rmse(trace.residuals),
-                                                strict=False))
-        if trace.nis is not None and np.any(np.isfinite(trace.nis)):
-            s = M.nis_stats(trace.nis, dof=model.nz)
-            metrics["nis_mean"] = s.mean
-            metrics["nis_in_band"] = s.fraction_in_band
-        if trace.innovations is not None:
-            metrics["whiteness"] = dict(zip(outs, M.whiteness(trace.innovations), strict=False))
+    sc = score(model, dataset, trace, run.metrics.variables, run.metrics.armse_last,
+               steps=run.metrics.steps, post_step_s=run.metrics.post_step_s,
+               consistency=run.metrics.consistency)
+    metrics.update(sc.metrics)
     return RunResult(
         run=run, status="ok", metrics=metrics, failed_samples=int(trace.failed_samples),
-        samples=T, t=np.asarray(dataset.t), variables=covered, metrics_missing=missing,
-        truth=np.column_stack(truth_cols) if truth_cols else None,
-        estimate=np.column_stack(est_cols) if est_cols else None,
-        std=np.column_stack(std_cols) if std_cols else None,
+        samples=T, t=np.asarray(dataset.t), variables=sc.variables,
+        metrics_missing=sc.missing, truth=sc.truth, estimate=sc.estimate, std=sc.std,
         innovations=None if trace.innovations is None else np.asarray(trace.innovations),
         output_names=model.output_names())
-
-
-def step_metrics(t: np.ndarray, xt: np.ndarray, xe: np.ndarray,
-                 post_s: float = 1.0) -> dict[str, float]:
-    """Lag and settling of an estimate whose truth changes (issue 18 #3, Fig. 8.4): the
-    largest interval where the truth moves (a step or a ramp) goes from ``old`` to ``new``;
-    ``step_lag_s`` = first time the estimate passes old + 0.9 (new − old) after the change
-    began, minus the time the truth did (nan if it never does); ``converge_90_s`` = first time
-    |e| ≤ 0.1 |e(0)| before the change; ``post_step_abs_e`` = mean |e| over ``post_s`` after the
-    truth reaches ``new``."""
-    out: dict[str, float] = {}
-    moving = np.flatnonzero(np.abs(np.diff(xt)) > 1e-12 * max(1.0, float(np.nanmax(np.abs(xt)))))
-    e = np.abs(xe - xt)
-    end_first = len(t) if moving.size == 0 else int(moving[0]) + 1
-    ok = np.flatnonzero(e[:end_first] <= 0.1 * e[0]) if e[0] > 0 else np.array([0])
-    out["converge_90_s"] = float(t[ok[0]] - t[0]) if ok.size else math.nan
-    if moving.size == 0:
-        return out
-    # contiguous runs of moving samples (gaps of up to 2 samples join), the largest change wins
-    splits = np.flatnonzero(np.diff(moving) > 2) + 1
-    best = max(np.split(moving, splits), key=lambda g: abs(xt[g[-1] + 1] - xt[g[0]]))
-    k0, k1 = int(best[0]), int(best[-1]) + 1
-    old, new = float(xt[k0]), float(xt[k1])
-    level = old + 0.9 * (new - old)
-    sign = 1.0 if new > old else -1.0
-    passed_t = np.flatnonzero(sign * (xt[k0:] - level) >= 0)
-    passed_e = np.flatnonzero(sign * (xe[k0:] - level) >= 0)
-    if passed_t.size:
-        out["step_lag_s"] = (float(t[k0 + passed_e[0]] - t[k0 + passed_t[0]])
-                             if passed_e.size else math.nan)
-    window = (t >= t[k1]) & (t < t[k1] + post_s)
-    if window.any():
-        out["post_step_abs_e"] = float(np.mean(e[window]))
-    return out
 
 
 def execute_group(runs: list[RunSpec]) -> list[RunResult]:

@@ -48,7 +48,8 @@ def _scaled(cfg: dict[str, Any], factor: float) -> dict[str, Any]:
 def run_window_sweep_job(job: JobSpec, out_dir: Path | None, progress: Any = None,
                          executor: Any = None) -> list[dict[str, Any]]:
     from estune.analysis import metrics as M  # noqa: N812
-    from estune.data.binding import bind, series, truth_series
+    from estune.analysis.scoring import estimate_series
+    from estune.data.binding import bind, truth_series
     from estune.estimators import mhe
 
     from .runner import _clean, atomic_write_text, build_dataset, build_model, draw_x0
@@ -77,9 +78,10 @@ def run_window_sweep_job(job: JobSpec, out_dir: Path | None, progress: Any = Non
             for N in opts.windows:
                 cfg = mhe.Config.model_validate({**_scaled(opts.mhe, scale), "N": N})
                 traces = mhe.run_batch(model, data, cfg, x0s)
-                E = np.stack([np.column_stack([series(model, v, tr.x_hat, b.U)
+                E = np.stack([np.column_stack([estimate_series(model, d, tr, v, b)
                                                for v in variables]) - t
-                              for tr, b, t in zip(traces, bound, truth, strict=True)])
+                              for d, tr, b, t in zip(data, traces, bound, truth,
+                                                     strict=True)])
                 S = job.metrics.armse_last
                 armse = {v: M.armse(E[:, :, j], S) for j, v in enumerate(variables)}
                 thesis = {v: M.armse_thesis(M.rmse_t(E[:, :, j]), S)

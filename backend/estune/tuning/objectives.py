@@ -34,6 +34,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from estune.analysis import metrics as M  # noqa: N812
+from estune.analysis import scoring
 
 ObjectiveName = Literal["armse", "residual_rmse", "nis", "whiteness", "smoothness",
                         "coulomb_soc"]
@@ -100,21 +101,15 @@ def run_traces(problem: Problem, config: dict[str, Any], idx: list[int]) -> tupl
     return traces, (float(np.mean(tps)) if tps else wall / max(samples, 1))
 
 
-def _truth(problem: Problem, ds: Any, var: str) -> np.ndarray:
-    from estune.data.binding import MissingTruthError, truth_series
+def _paired(problem: Problem, ds: Any, trace: Any, var: str) -> tuple[np.ndarray, np.ndarray]:
+    """(truth, estimate) of ``var`` (``analysis.scoring.paired``, as the run records)."""
+    from estune.data.binding import MissingTruthError
 
     try:
-        return truth_series(problem.model, ds, var)
+        return scoring.paired(problem.model, ds, trace, var)
     except MissingTruthError as exc:
         raise ValueError(f"objective.kind: 'armse' needs datasets with ground truth ({exc}); use "
                          "residual_rmse, nis or whiteness on real data") from None
-
-
-def _series(problem: Problem, name: str, X: np.ndarray, ds: Any) -> np.ndarray:
-    """``name`` along the estimate ``X``, with the dataset's inputs bound by name."""
-    from estune.data.binding import bind, series
-
-    return series(problem.model, name, X, bind(problem.model, ds).U)
 
 
 def raw_scores(problem: Problem, spec: ObjectiveSpec, traces: list[Any],
@@ -137,9 +132,7 @@ def _raw_scores(problem: Problem, spec: ObjectiveSpec, traces: list[Any],
         for var in names:
             errs = []
             for tr, i in zip(traces, idx, strict=True):
-                ds = problem.datasets[i]
-                xt = _truth(problem, ds, var)
-                xe = _series(problem, var, np.asarray(tr.x_hat, dtype=float), ds)
+                xt, xe = _paired(problem, problem.datasets[i], tr, var)
                 errs.append(xe - xt)
             E = np.stack(errs)
             out[var] = _armse(E, spec) if np.all(np.isfinite(E)) else math.nan
@@ -200,8 +193,7 @@ def smoothness(problem: Problem, names: list[str], traces: list[Any],
         scale = abs(float(nominal[states.index(var)])) if var in states else 0.0
         vals = []
         for tr, i in zip(traces, idx, strict=True):
-            ds = problem.datasets[i]
-            x = _series(problem, var, np.asarray(tr.x_hat, dtype=float), ds)
+            x = scoring.estimate_series(model, problem.datasets[i], tr, var)
             d = np.diff(x)
             ref = scale if scale > 0 else float(np.sqrt(np.nanmean(x ** 2))) or 1.0
             vals.append(float(np.mean((d / ref) ** 2)) if np.all(np.isfinite(d)) else math.nan)
