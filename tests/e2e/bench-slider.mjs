@@ -3,7 +3,12 @@
 // key makes), then wait until the residual plot holds the new data and two animation frames
 // have passed (the frame with the new plot was produced). Includes the HTTP request, the EKF
 // run on the server, downsampling, JSON, React and uPlot (one step skips the debounce).
-//   node tests/e2e/bench-slider.mjs [--samples N] [--width 1366] [--markdown]
+// Then (issue 14 targets) with four cards — EKF, UKF, MHE gn and a fourth quick estimator
+// (NNMHE needs a trained network folder, so it cannot be a card's quick run here; the fourth
+// card is whatever "Add estimator" offers) — the same EKF R step with every plot holding four
+// runs, and the MHE card's N slider: N and N+1 alternately (both compiled after the warm-up;
+// a never-seen N is answered by CasADi's VM while gcc compiles it, reported apart).
+//   node tests/e2e/bench-slider.mjs [--samples N] [--width 1366] [--markdown] [--cards-samples N]
 import { batteryDataset, startBrowser, startServer, waitPlotVersion } from "./harness.mjs";
 
 const args = process.argv.slice(2);
@@ -15,6 +20,32 @@ const SAMPLES = Number(opt("samples", 25));
 const WIDTH = Number(opt("width", 1366));
 const PLOT = "plot-residual-U_t";
 const DRAGS = Number(opt("drags", 5));
+const CARD_SAMPLES = Number(opt("cards-samples", 8));
+
+/** One slider step (an input event) to the plot's next data version plus two frames [ms]. */
+async function stepTime(page, sliderSel, plot, dir) {
+  const version = Number(await page.locator(`[data-testid="${plot}"]`).getAttribute("data-version"));
+  return page.evaluate(
+    ([sel, p, d, v]) =>
+      new Promise((resolve, reject) => {
+        const input = document.querySelector(sel);
+        const fig = document.querySelector(`[data-testid="${p}"]`);
+        if (!input || !fig) return reject(new Error(`slider ${sel} or plot missing`));
+        const setter = Object.getOwnPropertyDescriptor(HTMLInputElement.prototype, "value").set;
+        const t0 = performance.now();
+        setter.call(input, String(Number(input.value) + d * Number(input.step || 1)));
+        input.dispatchEvent(new Event("input", { bubbles: true }));
+        const check = () => {
+          const busy = document.querySelector('[data-testid="run-status"] .busy');
+          if (!busy && Number(fig.getAttribute("data-version")) > v) {
+            requestAnimationFrame(() => requestAnimationFrame(() => resolve(performance.now() - t0)));
+          } else setTimeout(check, 1);
+        };
+        setTimeout(check, 1);
+      }),
+    [sliderSel, plot, dir, version],
+  );
+}
 
 function quantile(xs, q) {
   const s = [...xs].sort((a, b) => a - b);
@@ -107,7 +138,57 @@ try {
     await page.waitForTimeout(300);
   }
   const samples = await page.evaluate(() => document.querySelector('[data-testid="run-status"]')?.textContent ?? "");
+
+  // four cards: EKF (1), UKF (2), MHE gn (3), and the fourth quick estimator offered (4)
+  const idle = () => page.waitForFunction(() => !document.querySelector('[data-testid="run-status"] .busy'), null, { timeout: 600_000 });
+  const addCard = async (n) => {
+    await page.getByRole("toolbar", { name: "Main actions" }).getByRole("button", { name: /Add estimator/ }).click();
+    await page.locator(`section[aria-label="Estimator ${n}"]`).waitFor();
+  };
+  await addCard(2);
+  await page.getByLabel("Estimator 2 type").selectOption("ukf");
+  await addCard(3);
+  await page.getByLabel("Estimator 3 type").selectOption("mhe");
+  const mhe = page.locator('section[aria-label="Estimator 3"]');
+  const solver = mhe.getByLabel(/^solver$/i);
+  if (!(await solver.isVisible())) await mhe.locator("details > summary").first().click();
+  if ((await solver.inputValue()) !== "gn") await solver.selectOption("gn");
+  await addCard(4);
+  const fourth = await page.getByLabel("Estimator 4 type").inputValue();
+  await page.waitForFunction(() => document.querySelectorAll('[data-testid="metrics-table"] thead th[colspan]').length >= 3, null, { timeout: 600_000 });
+  await idle();
+  const cardsShown = await page.locator('[data-testid="metrics-table"] thead th[colspan]').allTextContents();
+  const four = [];
+  for (let i = -1; i < CARD_SAMPLES; i++) {
+    const ms = await stepTime(page, '[data-testid="ekf-R-0"] input[type="range"]', PLOT, i % 2 === 0 ? -1 : 1);
+    if (i >= 0) four.push(ms);
+    await page.waitForTimeout(150);
+  }
+  // the MHE N slider: first move to a new N (VM while gcc compiles), then N+1 / N alternately
+  const nSel = 'section[aria-label="Estimator 3"] input[type="range"][aria-label^="N slider"]';
+  const nFirst = await stepTime(page, nSel, PLOT, 1);
+  const nFirstBack = await stepTime(page, nSel, PLOT, -1);
+  // wait until both variants are compiled (the background gcc): a few alternations
+  for (let w = 0; w < 3; w++) {
+    await page.waitForTimeout(8000);
+    await stepTime(page, nSel, PLOT, 1);
+    await stepTime(page, nSel, PLOT, -1);
+  }
+  const nSteps = [];
+  for (let i = 0; i < CARD_SAMPLES; i++) {
+    nSteps.push(await stepTime(page, nSel, PLOT, i % 2 === 0 ? 1 : -1));
+    await page.waitForTimeout(150);
+  }
   out = {
+    four_cards: cardsShown.map((x) => x.replace(/vs (pinned|first run)/, "").trim()),
+    fourth_card: fourth,
+    four_median_ms: quantile(four, 0.5),
+    four_max_ms: Math.max(...four),
+    four_n: four.length,
+    n_first_ms: [nFirst, nFirstBack],
+    n_median_ms: quantile(nSteps, 0.5),
+    n_max_ms: Math.max(...nSteps),
+    n_n: nSteps.length,
     dataset: ds.note,
     samplesInfo: samples,
     n: total.length,
@@ -146,6 +227,14 @@ A drag (10 steps, 16 ms apart, as a mouse drag at 60 Hz): from the last step unt
 holds the answer for the final setting and no request is pending — median **${f(out.drag_median_ms)} ms**,
 max ${f(out.drag_max_ms)} ms over ${out.drags} drags (the 80 ms debounce collapses the steps;
 the request in flight is aborted when a newer one starts).
+
+With four cards (${out.four_cards.join(", ")}; NNMHE needs a trained network folder, so it is
+not a quick-run card here): the same EKF R step until the residual plot (four runs) is
+redrawn — median **${f(out.four_median_ms)} ms**, max ${f(out.four_max_ms)} ms over ${out.four_n} steps
+(target ≤ 150 ms). The MHE (Gauss–Newton) card's N slider, N and N+1 alternately once both are
+compiled: median **${f(out.n_median_ms)} ms**, max ${f(out.n_max_ms)} ms over ${out.n_n} steps (target
+≤ 600 ms); the first move to a never-seen N took ${out.n_first_ms.map(f).join(" / ")} ms (CasADi's
+VM answers while gcc compiles that window length in the background).
 
 Command: \`node tests/e2e/bench-slider.mjs --samples ${out.n} --markdown\`.`);
 } else {

@@ -117,11 +117,16 @@ function sessionOf(dataset: string, model: string, columns: Column[], plots: Plo
   return { v: 1, dataset, model, cards: columns.map(({ id: _id, ...c }) => c), plots };
 }
 
-function writeHash(hash: string, push: boolean) {
+/**
+ * Write the hash. A new entry tells the router (Back then finds the route changed); a replaced
+ * entry does not: a slider step then re-renders nothing beyond the card (the route's stale `s`
+ * is never an entry Back returns to, since every push updates it).
+ */
+function writeHash(hash: string, push: boolean, tellRouter = push) {
   if (hash === window.location.hash) return;
   if (push) window.history.pushState(null, "", hash);
   else window.history.replaceState(null, "", hash);
-  window.dispatchEvent(new HashChangeEvent("hashchange"));
+  if (tellRouter) window.dispatchEvent(new HashChangeEvent("hashchange"));
 }
 
 export function TunePage() {
@@ -178,7 +183,7 @@ export function TunePage() {
     if (!restored.current && !q.get("dataset")) {
       restored.current = true;
       const stored = loadStored(globalThis.localStorage);
-      if (stored) writeHash(sessionHash(stored), false);
+      if (stored) writeHash(sessionHash(stored), false, true);
     }
     restored.current = true;
   }, [sParam]); // eslint-disable-line react-hooks/exhaustive-deps
@@ -234,6 +239,7 @@ export function TunePage() {
   const navigate = (dataset: string, nextModel: string | null) => {
     const guessed = nextModel ?? guessModel(dsList.find((d) => d.name === dataset), models.data ?? []) ?? "";
     if (guessed && guessed === modelName && columns.length) {
+      replaceNext.current = true; // this push is the step; the writer's echo replaces it
       writeHash(sessionHash(sessionOf(dataset, guessed, columns, prefs)), true);
       return;
     }
