@@ -489,3 +489,37 @@ def test_pruning_tolerates_files_vanishing(tmp_path: Path, monkeypatch: pytest.M
     assert files[1].name in left and files[4].name in left and other.name in left
     assert files[2].name not in left and files[3].name not in left
     assert compiled._load("estune_ekf_battery_gone", d / "gone.so") is None
+
+
+def test_unauthenticated_write_is_refused_before_its_body_is_read() -> None:
+    """An upload without the token was read in full before the 401 (defect 9): the guard
+    answers from the headers alone, so the body is never received."""
+    import asyncio
+
+    from estune.api.security import RequestGuard
+
+    inner_called: list[bool] = []
+
+    async def inner(scope: Any, receive: Any, send: Any) -> None:
+        inner_called.append(True)
+
+    async def receive() -> dict[str, Any]:
+        raise AssertionError("the body was read")
+
+    sent: list[dict[str, Any]] = []
+
+    async def send(message: dict[str, Any]) -> None:
+        sent.append(message)
+
+    guard = RequestGuard(inner, cors_origins=[], auth="writes", token="s3cret")
+    scope = {"type": "http", "method": "POST", "path": "/api/datasets",
+             "headers": [(b"host", b"127.0.0.1:8000"), (b"content-length", b"52428800")]}
+    asyncio.run(guard(scope, receive, send))
+    assert not inner_called
+    assert sent[0]["status"] == 401
+    body = json.loads(b"".join(m.get("body", b"") for m in sent[1:]))
+    assert body["errors"][0]["field"] == "authorization"
+    # with the token the request goes on to the app
+    scope["headers"].append((b"authorization", b"Bearer s3cret"))
+    asyncio.run(guard(scope, receive, send))
+    assert inner_called

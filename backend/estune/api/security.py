@@ -7,8 +7,10 @@ and, with ``ESTUNE_AUTH=all``, reads without the token. docs/security.md has the
   sent by sandboxed frames and files, is refused too). A browser sends ``Origin`` with every
   cross-origin request and every non-GET one, so a form or ``fetch`` of a foreign page cannot
   write, even to a tokenless loopback server; clients that send no ``Origin`` (the CLI,
-  scripts, curl) are not browsers and are unaffected. The token, when set, is still required
-  on writes (``deps.require_token``).
+  scripts, curl) are not browsers and are unaffected.
+* With a token set, every ``/api`` write must carry it as ``Authorization: Bearer``; the guard
+  answers 401 before the body is read, so an unauthenticated upload costs no more than its
+  headers (``deps.require_token`` checks the same again and documents it in OpenAPI).
 * ``ESTUNE_AUTH=all``: every ``/api`` route except ``/api/health`` needs the token, reads and
   the job WebSocket included. It comes as ``Authorization: Bearer <token>`` or, for reads only
   (``<img>``, WebSockets and downloads cannot set headers), as the ``estune_token`` cookie the
@@ -82,6 +84,7 @@ class RequestGuard:
                  token: str | None) -> None:
         self.app = app
         self.allowed = set(cors_origins)
+        self.token = token
         self.read_token = token if auth == "all" else None
 
     async def __call__(self, scope: Any, receive: Any, send: Any) -> None:
@@ -98,6 +101,13 @@ class RequestGuard:
                              "allow an origin with ESTUNE_CORS_ORIGINS)")(scope, receive, send)
                 return
         path = scope.get("path", "")
+        if self.token is not None and kind == "http" and method in WRITE_METHODS and \
+                path.startswith("/api/"):
+            given = given_token(headers, cookie_ok=False)
+            if not hmac.compare_digest(given.encode(), self.token.encode()):
+                await _error(401, "authorization", "authorization: a valid bearer token is "
+                             "required")(scope, receive, send)
+                return
         if self.read_token is not None and path.startswith("/api/") and \
                 path not in OPEN_PATHS and method in ("GET", "HEAD"):
             given = given_token(headers, cookie_ok=True)
