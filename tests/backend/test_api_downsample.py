@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
-from estune.api.downsample import lttb, minmax
+from estune.downsample import lttb, minmax
 from hypothesis import given, settings
 from hypothesis import strategies as st
 

@@ -16,8 +16,9 @@ from pydantic import ValidationError
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from estune.files import is_disk_full
+from estune.serialize import jsonable
 
-from .jsonsafe import SafeJSONResponse, jsonable
+from .jsonsafe import SafeJSONResponse
 
 log = logging.getLogger("estune.api")
 

@@ -82,9 +82,9 @@ async def job_events(ws: WebSocket, job_id: str) -> None:
       ``metrics``, ``error``, ``partial`` (a 200-point downsampled estimate and truth).
 
     Run ids are the job's own (``<run_id>``; the REST id is ``<job_id>:<run_id>``)."""
+    from estune.serialize import dumps
     from estune.store.tables import JOB_FINAL
 
-    from .jsonsafe import dumps
     from .routes.jobs import job_logs, job_row
 
     svc = ws.app.state.service

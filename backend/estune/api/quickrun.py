@@ -10,10 +10,11 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+from estune.downsample import lttb, minmax
+from estune.serialize import finite_list
+
 from .deps import Service
-from .downsample import lttb, minmax
 from .errors import ApiError, invalid
-from .jsonsafe import finite_list
 from .modelcache import model_for, model_lock
 
 

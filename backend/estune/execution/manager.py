@@ -674,7 +674,7 @@ class JobManager:
                 job.summary = summary
         doc["summary"] = summary
         try:
-            from estune.api.jsonsafe import dumps
+            from estune.serialize import dumps
 
             self.artifacts.write_bytes(f"jobs/{job_id}/results.json", dumps(doc))
         except OSError as exc:
@@ -891,8 +891,8 @@ def _partial_trace(res: Any, width: int = 200) -> dict[str, Any] | None:
     """A small downsampled view of a finished run (estimate vs truth) for live plots."""
     if getattr(res, "t", None) is None or res.estimate is None:
         return None
-    from estune.api.downsample import minmax
-    from estune.api.jsonsafe import finite_list
+    from estune.downsample import minmax
+    from estune.serialize import finite_list
 
     t, mean, _lo, _hi = minmax(res.t, res.estimate, width)
     out: dict[str, Any] = {"t": finite_list(t, 10), "estimate": {}, "truth": {}}

@@ -11,10 +11,11 @@ from typing import Annotated, Any
 import numpy as np
 from fastapi import APIRouter, Depends, File, Form, Path, Query, UploadFile
 
+from estune.downsample import minmax
+from estune.serialize import finite_list
+
 from ..deps import Service, require_token, service
-from ..downsample import minmax
 from ..errors import ApiError
-from ..jsonsafe import finite_list
 from ..schemas import DatasetDetail, DatasetRow, DatasetSummary, errors
 
 router = APIRouter(prefix="/datasets", tags=["datasets"])

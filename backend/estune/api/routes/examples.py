@@ -9,7 +9,8 @@ from typing import Any
 
 from fastapi import APIRouter
 
-from ..jsonsafe import jsonable
+from estune.serialize import jsonable
+
 from ..schemas import ExampleJob
 
 router = APIRouter(prefix="/examples", tags=["examples"])
@@ -36,17 +37,17 @@ def _estimators(raw: dict[str, Any]) -> list[dict[str, Any]]:
 def example_job(path: Path) -> dict[str, Any]:
     """One job file: its text and the fields the dashboard shows (parse errors are reported in
     ``error``, never raised: one broken file must not hide the others)."""
-    import yaml
+    from estune.yamlio import load
 
     row: dict[str, Any] = {"name": path.stem, "file": f"jobs/{path.name}"}
     try:
         if path.stat().st_size > MAX_JOB_FILE_BYTES:
             raise ValueError(f"over {MAX_JOB_FILE_BYTES} bytes")
         text = path.read_text(encoding="utf-8")
-        raw = yaml.safe_load(text)
+        raw = load(text, path.name)
         if not isinstance(raw, dict):
             raise ValueError("not a mapping")
-    except (OSError, UnicodeDecodeError, ValueError, yaml.YAMLError) as exc:
+    except (OSError, UnicodeDecodeError, ValueError) as exc:  # YamlError is a ValueError
         row["error"] = f"file: cannot read {path.name}: {exc}"
         return row
     model = raw.get("model")
