@@ -85,3 +85,16 @@ def test_ls_without_a_regressor_names_why(client: Any, ds: Any) -> None:
     r = client.post("/api/runs", json=body(config={"estimator": "ls"}))
     assert 400 <= r.status_code < 500, r.text
     assert "regressor" in r.json()["detail"], r.text
+
+
+def test_mhe_gn_cost_grows_with_the_window(ds: Any) -> None:
+    from estune.api import quickrun
+    from estune.estimators import parse_config
+    from estune.models import get_model
+
+    model = get_model("battery", ds.meta["model_params"]["battery"], Ts=ds.dt)
+    small = quickrun.quick_estimate("mhe", model, parse_config(dict(MHE_GN, N=5)), 3241)
+    large = quickrun.quick_estimate("mhe", model, parse_config(dict(MHE_GN, N=200)), 3241)
+    # the bundled battery record: N = 5 is live, N = 200 (≈ 4 s) goes to a job
+    assert small[0] and small[1] < 0.3
+    assert not large[0] and large[1] > quickrun.QUICK_BUDGET_S

@@ -218,8 +218,14 @@ def _streams(config: Mapping[str, Any]) -> bool:
 
 
 def _cost(model: Any, config: Any) -> float:
-    # orders of magnitude from benchmarks/results.md (EV, battery): gn ~0.1 ms, NLPs ~10 ms
-    return 1e-4 if config.solver == "gn" else 1e-2
+    # gn: one condensed window of N+1 slots per sample, ~nx² per slot; 0.2 µs × (N+1) × nx²
+    # fits the bundled battery record (nx 5: measured ≈ 37 µs at N = 5, 0.1 ms at N = 20,
+    # 0.4 ms at N = 80), so the quick-run rule sees a larger window cost more. NLPs ~10 ms
+    # (benchmarks/results.md, EV and battery)
+    if config.solver != "gn":
+        return 1e-2
+    nx = int(getattr(model, "nx", 1) or 1)
+    return 0.2e-6 * (int(config.N) + 1) * nx * nx
 
 
 CAPABILITIES = Capabilities(cost_per_sample_s=_cost, streams_live=_streams,
