@@ -26,7 +26,7 @@ SECTIONS = HERE / "sections"
 RESULTS = HERE / "results.md"
 #: benchmark modules, in the order their sections appear in results.md
 MODULES = ["filters", "dashboard", "api_bench", "control_bench", "mhe_bench", "nnmhe_bench",
-           "export_bench", "tuning_bench", "soak_bench", "pf_bench"]
+           "export_bench", "tuning_bench", "soak_bench", "pf_bench", "cold_bench"]
 
 
 def machine_note() -> str:

@@ -5,6 +5,7 @@ so the server starts fast."""
 from __future__ import annotations
 
 import logging
+import threading
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from pathlib import Path
@@ -105,6 +106,24 @@ class _JsonTooLarge:
         await self.app(scope, receive, send_json)
 
 
+#: what a quick run imports beyond the app itself (issue 17 #4: first run ≤ 300 ms)
+WARM_MODULES = ("casadi", "estune.estimators.ekf", "estune.estimators.ukf",
+                "estune.estimators.least_squares", "estune.analysis.scoring",
+                "estune.api.quickrun", "estune.data.registry", "pyarrow.parquet")
+
+
+def warm_imports() -> None:
+    """Import the quick run's modules (a background thread at start-up); failures are left
+    for the request that needs the module to report."""
+    import importlib
+
+    for name in WARM_MODULES:
+        try:
+            importlib.import_module(name)
+        except Exception:  # noqa: BLE001 - the request path reports a broken import
+            log.debug("warm import of %s failed", name, exc_info=True)
+
+
 def create_app(settings: Settings | None = None, *, start_jobs: bool = True) -> FastAPI:
     """Build the app. ``start_jobs=False`` keeps the job manager from executing anything
     (read-only tools, tests of the HTTP layer)."""
@@ -124,6 +143,9 @@ def create_app(settings: Settings | None = None, *, start_jobs: bool = True) -> 
         app.state.service = svc
         if start_jobs:
             svc.jobs.start()
+        # the first quick run must not pay the imports behind it (≈ 0.45 s CPU: CasADi, the
+        # filters, scoring, Parquet): load them off the request path once the server is up
+        threading.Thread(target=warm_imports, name="estune-warm", daemon=True).start()
         try:
             yield
         finally:
