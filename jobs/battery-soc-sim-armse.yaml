@@ -5,23 +5,38 @@
 job: battery-soc-sim-armse
 title: "Battery SOC ARMSE over random initial estimates (thesis Table 9.3)"
 description: >-
-  Plant: Thevenin cell with the OCV fitted to NASA RW26 (docs/models.md), C_n = 2.1002 Ah,
-  truth R_s 0.055 → 0.060 Ω, R_p 0.045 → 0.040 Ω, C_p 1500 → 1700 F (linear drift; our choice,
-  the thesis does not print its truth), random-walk current (new setpoint every minute, SOC
-  swept between ≈ 0.15 and 0.9). Noise 0.03 % of the rms voltage ≈ 1.1 mV.
-  Why our MHE numbers are above Table 9.2 (measured, not guessed): "MHSE thesis" uses
-  ρ_SOC = 10, so each window nearly refits SOC and it wanders by several 1e-4 (89× the
-  published 6.8e-6); with ρ_SOC = 1e4 ("strong SOC prior") SOC matches (0.87×). For U_p, R_s,
-  R_p and C_p the limit is the information in this record: the Kalman-consistent MHE
-  ("MHSE EKF-filtered arrival", whose ±2σ bands hold the truth 95–100 % of the time) reports a
-  median posterior std of 2.9e-4 V, 1.7e-4 Ω, 3.4e-4 Ω and 9.7 F at 1.1 mV noise under our
-  random-walk current and drift, 2–8× the published RMSEs (1.3e-4, 4.9e-5, 5.5e-5, 1.3), and
-  its errors (mean |e| 2.2e-4, 1.3e-4, 2.4e-4, 8.8) match those stds. An estimator
-  consistent with these data cannot be expected to do much better; the thesis's record must
-  carry more information (less noise, a
-  richer current or smaller drift; its truth and current are not printed), so the ratios
-  measure the data, not the estimator. (The std is for random-walk parameters sized to the
-  drift, a slightly looser model than the true linear ramp.)
+  Plant and tunings of jobs/battery-soc-sim.yaml (T9.2): our truth R_s
+  {{spec=dataset.options.R_s}} Ω, R_p {{spec=dataset.options.R_p}} Ω, C_p
+  {{spec=dataset.options.C_p}} F under a 0.5–4 A random walk
+  (jobs/battery-soc-sim-armse-thesis-truth.yaml repeats this table under the truth the
+  thesis's Table 9.2 implies). Each of {{spec=realisations}} realisations draws the initial
+  estimate from the box in x0 (the thesis does not print its range), and ARMSE is the
+  thesis's: mean |e| over the last {{spec=metrics.armse_last}} + 1 samples, then mean and std
+  over the realisations. **The published values point to noise-free runs:** an SOC ARMSE of
+  {{label=EKF thesis; variable=SOC; metric=armse_thesis; noise=0 | published}} (EKF) and {{label=MHSE thesis; variable=SOC; metric=armse_thesis; noise=0 | published}} (MHSE, below the
+  double-precision spacing of SOC near 1) cannot come from a record with measurement noise,
+  so this job runs noise 0 beside our 1.1 mV (noise {{spec=noise.1}} of the rms voltage).
+  Noise-free, SOC ARMSE: EKF thesis {{label=EKF thesis; variable=SOC; metric=armse_thesis; noise=0 | mean}}, EKF noise-matched
+  {{label=EKF noise-matched; variable=SOC; metric=armse_thesis; noise=0 | mean}}, MHSE thesis {{label=MHSE thesis; variable=SOC; metric=armse_thesis; noise=0 | mean}}, MHSE strong SOC prior
+  {{label=MHSE strong SOC prior; variable=SOC; metric=armse_thesis; noise=0 | mean}}, MHSE EKF arrival {{label=MHSE EKF arrival; variable=SOC; metric=armse_thesis; noise=0 | mean}}, MHSE EKF-filtered
+  arrival {{label=MHSE EKF-filtered arrival; variable=SOC; metric=armse_thesis; noise=0 | mean}}; U_t: EKF thesis {{label=EKF thesis; variable=U_t; metric=armse_thesis; noise=0 | mean}}
+  (published {{label=EKF thesis; variable=U_t; metric=armse_thesis; noise=0 | published}}), MHSE thesis {{label=MHSE thesis; variable=U_t; metric=armse_thesis; noise=0 | mean}}
+  (published {{label=MHSE thesis; variable=U_t; metric=armse_thesis; noise=0 | published}}). With noise: SOC ARMSE EKF thesis {{label=EKF thesis; variable=SOC; metric=armse_thesis; noise=0.0003 | mean}} (noise-free
+  the same: it is limited by the parameters it does not learn under our truth, not by the
+  noise), MHSE thesis {{label=MHSE thesis; variable=SOC; metric=armse_thesis; noise=0.0003 | mean}}, MHSE EKF-filtered arrival
+  {{label=MHSE EKF-filtered arrival; variable=SOC; metric=armse_thesis; noise=0.0003 | mean}}. Noise-free, no row here comes near the published
+  values; under the thesis-consistent truth see that job's report.
+  **The strong SOC prior that matches T9.2 is the worst row here:** with ρ_SOC = 1e4 and a
+  wrong initial SOC, each window's arrival cost holds the wrong SOC, which then moves only by
+  Coulomb counting. Its SOC ARMSE is {{label=MHSE strong SOC prior; variable=SOC; metric=armse_thesis; noise=0.0003 | pm}} (per realisation
+  {{label=MHSE strong SOC prior; variable=SOC; metric=armse_thesis; noise=0.0003 | range}}), the size of the initial SOC errors drawn (mean |e| of the first
+  estimate {{label=MHSE strong SOC prior; variable=SOC; metric=initial_abs_error; noise=0.0003 | mean}}, per realisation {{label=MHSE strong SOC prior; variable=SOC; metric=initial_abs_error; noise=0.0003 | range}}),
+  while the EKF-filtered arrival, which carries the prior through the EKF covariance, forgets
+  the initial error (SOC ARMSE {{label=MHSE EKF-filtered arrival; variable=SOC; metric=armse_thesis; noise=0.0003 | pm}}). In T9.2 the initial SOC
+  equals the truth, so the strong prior only helps there. The published U_t ARMSE of the EKF has a std
+  ({{label=EKF thesis; variable=U_t; metric=armse_thesis; noise=0 | published_std}}) about ten times its mean, a heavy tail (a few diverging
+  initial estimates) that our box does not produce: EKF thesis U_t ARMSE per realisation
+  {{label=EKF thesis; variable=U_t; metric=armse_thesis; noise=0.0003 | range}}.
 reproduces: [T9.3]
 model:
   name: battery
@@ -34,7 +49,7 @@ dataset:
     R_s: [0.055, 0.060]
     R_p: [0.045, 0.040]
     C_p: [1500.0, 1700.0]
-noise: [0.0003]
+noise: [0.0, 0.0003]
 realisations: 10
 x0:
   uniform:
@@ -79,6 +94,7 @@ estimators:
 metrics:
   variables: [SOC, U_t, U_p, R_s, R_p, C_p]
   armse_last: 100
+  ranges: [armse_thesis, initial_abs_error]
 published:
   - {estimator: ekf, label: EKF thesis, variable: SOC, metric: armse_thesis, value: 7.7879e-11, source: Table 9.3}
   - {estimator: ekf, label: EKF thesis, variable: SOC, metric: armse_thesis, value: 1.8564e-10, stat: std, source: Table 9.3}

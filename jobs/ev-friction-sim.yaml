@@ -11,11 +11,44 @@
 job: ev-friction-sim
 title: "EV friction level μp, simulated dry-to-wet road (thesis Tables 8.2–8.4)"
 description: >-
-  Plant: Table 8.1 constants with c = c_aer/m (SPEC check), 10 RK4 sub-steps per 0.002 s
-  sample in plant and filters, F_z = m g / 4. Inputs: synthetic rear-motor currents around 4 A
-  (the Bucknell currents are not available here), the same for every realisation; start at
-  1 m/s rolling freely; true μp ramps from 1.0 to 0.5 over 1 s at 40 % of the run. Noise on v
-  only, as a fraction of its rms. Initial estimates drawn per realisation from the box in x0.
+  Plant: Table 8.1 constants with c = c_aer/m (SPEC check), {{spec=model.substeps}} RK4
+  sub-steps per {{spec=model.Ts}} s sample in plant and filters, F_z = m g / 4. Inputs:
+  synthetic rear-motor currents around 4 A (the Bucknell currents are not available here), the
+  same for every realisation; start at 1 m/s rolling freely; true μp ramps from
+  {{spec=dataset.options.mu_dry}} to {{spec=dataset.options.mu_wet}} over
+  {{spec=dataset.options.ramp_time}} s at 40 % of the {{spec=dataset.options.duration}} s
+  run. Noise on v only, as a fraction of its rms. Initial estimates drawn per realisation from
+  the box in x0.
+
+  **MHSE with the §8.4.1 weights.** Noise-free, §8.4.1 sets P = Q = I (row "MHSE §8.4.1
+  P=Q=I"): μp ARMSE {{label=MHSE §8.4.1 P=Q=I; variable=mu_p; metric=armse_thesis; noise=0 | mean}} ({{label=MHSE §8.4.1 P=Q=I; variable=mu_p; metric=armse_thesis; noise=0 | ratio}}× the
+  published {{label=MHSE §8.4.1 P=Q=I; variable=mu_p; metric=armse_thesis; noise=0 | published}}); with speed noise eq. 8-11's Q = diag(0.1, 1, 1, 1, 1)
+  and P = I (row "MHSE §8.4.1 P=I Q=eq8-11"), e.g. at noise 0.01 {{label=MHSE §8.4.1 P=I Q=eq8-11; variable=mu_p; metric=armse_thesis; noise=0.01 | mean}}
+  ({{label=MHSE §8.4.1 P=I Q=eq8-11; variable=mu_p; metric=armse_thesis; noise=0.01 | ratio}}×). The earlier "MHSE thesis weights" row keeps the F8.6
+  arrival weight P = diag(1, 1, 1, 1, 1, 100) at every noise level: noise-free its μp ARMSE is
+  {{label=MHSE thesis weights; variable=mu_p; metric=armse_thesis; noise=0 | mean}}.
+
+  **Whole run and lag (Fig. 8.4).** The figure's curves are not in the thesis text we have;
+  its prose says EKF and MHSE are adequate with different convergence times, the UKF
+  converges slower, and MHSE is accurate and quick both at the start and after the road
+  change. Measured noise-free (mean over realisations; `converge_90_s`: first time |e| ≤ 10 %
+  of the initial |e|; `step_lag_s`: time from the truth passing 90 % of the friction change
+  until the estimate does): start {{order: labels=EKF thesis, UKF thesis, EKF noise-matched, UKF noise-matched, MHSE thesis weights, MHSE §8.4.1 P=Q=I, MHSE wheel-weighted EKF arrival; variable=mu_p; metric=converge_90_s; noise=0}} s; after the change
+  {{order: labels=EKF thesis, UKF thesis, EKF noise-matched, UKF noise-matched, MHSE thesis weights, MHSE §8.4.1 P=Q=I, MHSE wheel-weighted EKF arrival; variable=mu_p; metric=step_lag_s; noise=0}} s. Whole-run μp RMSE (sqrt(mean e²), the
+  start included): {{order: labels=EKF thesis, UKF thesis, EKF noise-matched, UKF noise-matched, MHSE thesis weights, MHSE §8.4.1 P=Q=I, MHSE wheel-weighted EKF arrival; variable=mu_p; metric=rmse; noise=0}}.
+
+  **Why the UKF is far from Table 8.3 (not explained yet).** The published UKF μp ARMSE
+  ({{label=UKF thesis; variable=mu_p; metric=armse_thesis; noise=0 | published}} noise-free) has a std over initial estimates of only
+  {{label=UKF thesis; variable=mu_p; metric=armse_thesis; noise=0 | published_std}}: the error does not depend on x0, so it is deterministic (a bias
+  or a lag), not a convergence failure. A slow recovery after the friction change inside the
+  thesis's ARMSE window would be one such cause, but our UKF with the same tuning shows none:
+  ARMSE {{label=UKF thesis; variable=mu_p; metric=armse_thesis; noise=0 | mean}} ({{label=UKF thesis; variable=mu_p; metric=armse_thesis; noise=0 | ratio}}× the published), lag after the change
+  {{label=UKF thesis; variable=mu_p; metric=step_lag_s; noise=0 | mean}} s (EKF thesis {{label=EKF thesis; variable=mu_p; metric=step_lag_s; noise=0 | mean}} s), mean |e| in the
+  {{spec=metrics.post_step_s}} s after the truth settles {{label=UKF thesis; variable=mu_p; metric=post_step_abs_e; noise=0 | mean}} (EKF thesis
+  {{label=EKF thesis; variable=mu_p; metric=post_step_abs_e; noise=0 | mean}}), all far below the published value. So on our record the gap is not
+  a lag; what remains unmeasured here is what the thesis does not print for this table (the
+  Bucknell currents, its record length and ARMSE window, its sigma-point weights beyond
+  eqs. 8-8 to 8-10).
 reproduces: [T8.2, T8.3, T8.4]
 model:
   name: ev_longitudinal
@@ -78,6 +111,16 @@ estimators:
     label: MHSE thesis weights
     config: {N: 10, P: [1.0, 1.0, 1.0, 1.0, 1.0, 100.0], Q: [0.1, 1.0, 1.0, 1.0, 1.0],
              solver: gn, max_iter: 3}
+  # §8.4.1 as printed: noise-free, "P and Q ... defined as identity", N = 10; with speed noise
+  # Q = diag(0.1, 1, 1, 1, 1) (eq. 8-11) and P still the identity
+  - estimator: mhe
+    label: MHSE §8.4.1 P=Q=I
+    config: {N: 10, P: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0], Q: [1.0, 1.0, 1.0, 1.0, 1.0],
+             solver: gn, max_iter: 3}
+  - estimator: mhe
+    label: MHSE §8.4.1 P=I Q=eq8-11
+    config: {N: 10, P: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0], Q: [0.1, 1.0, 1.0, 1.0, 1.0],
+             solver: gn, max_iter: 3}
   - estimator: mhe
     label: MHSE wheel-weighted EKF arrival
     config: {N: 10, P: [1.0, 1.0, 1.0, 1.0, 1.0, 100.0],
@@ -86,6 +129,9 @@ estimators:
 metrics:
   variables: [mu_p, v, omega4]
   armse_last: 1000
+  # Fig. 8.4: how fast μp follows the start and the friction change
+  steps: [mu_p]
+  post_step_s: 1.0
 published:
   # Table 8.2, no noise (ARMSE; one run per estimator)
   - {estimator: ekf, label: EKF thesis, variable: v, metric: armse_thesis, noise: 0.0, value: 2.9837e-17, source: Table 8.2}

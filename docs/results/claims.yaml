@@ -48,7 +48,9 @@
   ours: >-
     Noise-matched, at noise 0.01: {{order: labels=EKF noise-matched, UKF noise-matched,
     MHSE wheel-weighted EKF arrival; variable=mu_p; metric=armse_thesis; noise=0.01}}.
-  reason: See the report's "MHSE with the §8.4.1 weights"; the thesis's EKF/UKF covariances have Q/R = 0.1 on every channel.
+  reason: >-
+    Reproduced under the thesis's tunings (noise-free EKF and MHSE both at round-off). The UKF's
+    distance from Table 8.3 is not a lag on our record and stays unexplained (report, "Why the UKF").
 - claim: MHSE follows the start and the friction change fastest, the UKF slowest (Fig. 8.4)
   source: "§8.4.1, Fig. 8.4"
   job: ev-friction-sim
@@ -58,7 +60,12 @@
   ours: >-
     {{order: labels=EKF noise-matched, UKF noise-matched, MHSE wheel-weighted EKF arrival;
     variable=mu_p; metric=step_lag_s; noise=0}} s.
-  reason: Read the order against the claim; the figure's curves are not in the text we have.
+  reason: >-
+    After the change MHSE (P = Q = I) is fastest, as claimed, but the UKF ties with the EKF
+    instead of being slowest; at the start {{order: labels=EKF thesis, UKF thesis,
+    MHSE §8.4.1 P=Q=I; variable=mu_p; metric=converge_90_s; noise=0}} s (time to 10 % of the
+    initial error). The F8.6 arrival weight P = 100 on μp (row MHSE thesis weights) makes MHSE the
+    slowest. The figure's curves are not in the text we have.
 - claim: MHSE is superior to the EKF in every state and parameter of the battery
   source: "§9.4.1, Table 9.2"
   job: battery-soc-sim-thesis-truth
