@@ -104,9 +104,9 @@ def load_mapping_file(path: str | Path) -> dict[str, Any]:
         raise DatasetImportError(f"mapping: cannot read {p}: {exc.strerror}") from None
     try:
         if p.suffix.lower() in (".yaml", ".yml"):
-            import yaml
+            from estune.yamlio import load
 
-            data = yaml.safe_load(text)
+            data = load(text, p.name)
         else:
             data = json.loads(text)
     except Exception as exc:  # yaml and json raise their own error types

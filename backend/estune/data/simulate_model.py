@@ -511,7 +511,7 @@ def simulate_spec_file(path: Any, seed: int = 0, noise: float = 0.0) -> Dataset:
     """Simulate the spec in a YAML or JSON file (``estune datasets simulate``)."""
     from pathlib import Path
 
-    import yaml
+    from estune.yamlio import YamlError, load
 
     p = Path(path)
     try:
@@ -519,11 +519,9 @@ def simulate_spec_file(path: Any, seed: int = 0, noise: float = 0.0) -> Dataset:
     except OSError as exc:
         raise ValueError(f"spec: cannot read {p}: {exc.strerror}") from None
     try:
-        data = yaml.safe_load(text)  # JSON is YAML too
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise ValueError(f"spec: {p.name} is not valid YAML/JSON{where}") from None
+        data = load(text, f"spec: {p.name}")  # JSON is YAML too
+    except YamlError as exc:
+        raise ValueError(str(exc)) from None
     from .simulate import simulate
 
     return simulate("model", seed=seed, noise=noise, **spec_options(data))
