@@ -107,12 +107,14 @@ def test_stored_tuning_resolves(tmp_path: Path) -> None:
                      estimator="ekf", dataset="battery-soc-sim", config=EKF,
                      model_params={"eta": 0.99}, metrics={"rmse": {"SOC": 2e-3}}))
     db.dispose()
-    req = resolve("battery ekf", database_url=url)
+    from estune.api.export_sources import resolve as resolve_stored
+
+    req = resolve_stored("battery ekf", database_url=url)
     assert req.model == "battery" and req.dataset == "battery-soc-sim"
     assert req.config == EKF and req.model_params == {"eta": 0.99}
     assert req.origin.startswith("tuning:")
     with pytest.raises(ExportError, match="no tuning file, stored tuning or run"):
-        resolve("no-such-tuning", database_url=url)
+        resolve_stored("no-such-tuning", database_url=url)
 
 
 def test_stored_run_resolves_with_its_job_model(tmp_path: Path) -> None:
@@ -130,7 +132,9 @@ def test_stored_run_resolves_with_its_job_model(tmp_path: Path) -> None:
                   dataset="battery-soc-sim", config=EKF, status="ok",
                   record={"metrics": {"rmse": {"SOC": 3e-3}}}))
     db.dispose()
-    req = resolve("run-1", database_url=url)
+    from estune.api.export_sources import resolve as resolve_stored
+
+    req = resolve_stored("run-1", database_url=url)
     assert (req.model, req.Ts, req.model_params) == ("battery", 10.0, {"eta": 0.98})
     assert req.metrics == {"rmse": {"SOC": 3e-3}} and req.origin == "run:run-1"
     assert prepare(req).model.p.eta == 0.98
@@ -153,7 +157,9 @@ def test_stored_run_on_simulated_data_regenerates_its_realisation(tmp_path: Path
                   dataset="sim:battery-soc", config=EKF, status="succeeded", seed=7,
                   noise="0.01"))
     db.dispose()
-    req = resolve("run-2", database_url=url)
+    from estune.api.export_sources import resolve as resolve_stored
+
+    req = resolve_stored("run-2", database_url=url)
     p = prepare(req)  # "sim:battery-soc" is no registry name: the realisation is rebuilt
     expected = build_dataset(DatasetSpec.model_validate(data), 0.01, 7, 10**9)
     np.testing.assert_array_equal(p.dataset.Z, expected.Z)

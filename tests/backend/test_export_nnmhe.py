@@ -158,7 +158,7 @@ def test_stored_nnmhe_job_resolves_its_model_folder(network: Path, tmp_path: Pat
     arts = tmp_path / "artifacts"
     models = arts / "jobs" / ("b" * 32) / "output" / "models"
     shutil.copytree(network, models / "n10")
-    from estune.export.source import from_store
+    from estune.api.export_sources import from_store
 
     req = from_store("b" * 32, database_url=url, label="NNMHE 10 neurons", artifacts_dir=arts)
     assert req.config == {"estimator": "nnmhe", "model_dir": str((models / "n10").resolve())}

@@ -34,7 +34,10 @@ def export_cmd(
 ) -> None:
     """Export a tuned estimator: C99 (a dependency-free library with a header, a Makefile, an
     example program, a manifest and a README) or ONNX (the NNMHE network)."""
-    from .source import ExportError, NotExportableError, check_exportable, resolve
+    # stored tunings and runs live in the service's store: the CLI, the outermost layer, asks it
+    from estune.api.export_sources import resolve
+
+    from .source import ExportError, NotExportableError, check_exportable
     from .targets import export
 
     try:

@@ -56,13 +56,13 @@ def create_export(body: ExportIn, svc: Service = Depends(service)) -> Response:
     manifest. Anything else (MHE with ipopt/sqp or process_weight, LS/RLS, ONNX of a Kalman
     filter) is 422 with the field and the reason; ``estune.export.check_exportable`` is the
     rule."""
+    from estune.api.export_sources import from_store
     from estune.export.c_export import archive_name, export_zip
     from estune.export.source import (
         ExportError,
         NotExportableError,
         SourceNotFoundError,
         from_dict,
-        from_store,
     )
 
     if (body.source is None) == (body.tuning is None):
