@@ -3,11 +3,7 @@
 from __future__ import annotations
 
 import ipaddress
-import json
-import sys
-import time
 from pathlib import Path
-from typing import Any
 
 import typer
 
@@ -71,6 +67,8 @@ def submit(job_file: Path = typer.Argument(..., help="a job file (YAML or JSON)"
     """Submit a job to a running server, print its id and follow its progress."""
     import httpx
 
+    from estune import remote
+
     try:
         text = job_file.read_text()
     except OSError as exc:
@@ -82,45 +80,14 @@ def submit(job_file: Path = typer.Argument(..., help="a job file (YAML or JSON)"
         with httpx.Client(base_url=base, headers=headers, timeout=30) as c:
             r = c.post("/api/jobs", json={"yaml": text})
             if r.status_code >= 400:
-                typer.echo(f"error: {_detail(r)}", err=True)
+                typer.echo(f"error: {remote.detail(r)}", err=True)
                 raise typer.Exit(1)
             job = r.json()
             typer.echo(job["id"])
             if not follow:
                 return
-            status = _follow(c, job["id"])
+            status = remote.follow(c, job["id"])
     except httpx.HTTPError as exc:
         typer.echo(f"error: server: cannot reach {base}: {exc}", err=True)
         raise typer.Exit(1) from None
     raise typer.Exit(0 if status == "succeeded" else 1)
-
-
-def _detail(r: Any) -> str:
-    try:
-        return str(r.json().get("detail", r.text))
-    except json.JSONDecodeError:
-        return f"HTTP {r.status_code}"
-
-
-def _follow(c: Any, job_id: str) -> str:
-    """Poll the job until it ends, printing progress and new log lines."""
-    seen = 0
-    last = ""
-    while True:
-        job = c.get(f"/api/jobs/{job_id}").json()
-        logs = c.get(f"/api/jobs/{job_id}/logs", params={"after": seen}).json()
-        for line in logs:
-            typer.echo(f"  {line['message']}")
-            seen = max(seen, line["id"])
-        p = job["progress"]
-        line = (f"{job['status']}: {p['succeeded']}/{p['total']} done, {p['failed']} failed, "
-                f"{p['running']} running")
-        if line != last:
-            typer.echo(line)
-            last = line
-        if job["status"] in ("succeeded", "failed", "cancelled"):
-            if job.get("error"):
-                typer.echo(f"error: {job['error']}", err=True)
-            return str(job["status"])
-        sys.stdout.flush()
-        time.sleep(1.0)

@@ -84,7 +84,7 @@ def _submit(job: Any, server: str, token: str | None) -> int:
     the exit code (0 = the job succeeded)."""
     import httpx
 
-    from estune.api.cli import _detail, _follow
+    from estune.remote import detail, follow
 
     headers = {"Authorization": f"Bearer {token}"} if token else {}
     base = server.rstrip("/")
@@ -94,11 +94,11 @@ def _submit(job: Any, server: str, token: str | None) -> int:
         with httpx.Client(base_url=base, headers=headers, timeout=30) as c:
             r = c.post("/api/jobs", json={"spec": spec})
             if r.status_code >= 400:
-                typer.echo(f"error: {_detail(r)}", err=True)
+                typer.echo(f"error: {detail(r)}", err=True)
                 return 1
             job_id = r.json()["id"]
             typer.echo(f"{job_id} (study {study}: GET {base}/api/tuning/{study})")
-            status = _follow(c, job_id)
+            status = follow(c, job_id)
             view = c.get(f"/api/tuning/{study}").json()
     except httpx.HTTPError as exc:
         typer.echo(f"error: server: cannot reach {base}: {exc}", err=True)
