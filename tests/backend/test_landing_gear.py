@@ -202,7 +202,7 @@ def test_relative_sample_noise_scales_with_each_sample() -> None:
 
 
 def test_savitzky_golay_derivative_is_exact_on_cubics_and_smooths_noise() -> None:
-    from estune.data.differentiate import derivative, stencil_half_width
+    from estune.analysis.differentiate import derivative, stencil_half_width
 
     dt = 1e-3
     t = np.arange(200) * dt

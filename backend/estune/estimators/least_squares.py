@@ -26,7 +26,7 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, field_validator
 
-from ..data.differentiate import stencil_half_width
+from ..analysis.differentiate import stencil_half_width
 from .base import EstimatorConfig, MatrixSpec, Status, Trace, as_matrix, check_psd_spec
 from .capabilities import Capabilities
 from .fields import setting
@@ -54,7 +54,7 @@ class RegressorOptions(BaseModel):
         description="how velocities are differentiated: central_difference (SPEC §1.6) or "
                     "savitzky_golay (slope of a local cubic over savgol_window_s: a smoothing "
                     "differentiator, a departure from SPEC for noisy data; "
-                    "estune.data.differentiate)")
+                    "estune.analysis.differentiate)")
     savgol_window_s: float = setting(
         0.01, gt=0, kind="scalar", range=(1e-3, 0.1), scale="log",
         description="savitzky_golay: window length in seconds")

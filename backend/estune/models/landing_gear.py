@@ -30,7 +30,7 @@ import casadi as ca
 import numpy as np
 from pydantic import Field
 
-from ..data.differentiate import derivative
+from ..analysis.differentiate import derivative
 from .base import Model, ModelParams, Var
 from .tyres import BurckhardtParams, burckhardt
 
@@ -280,7 +280,7 @@ class LandingGear(Model):
         ``acceleration="accelerometer"`` the sprung-mass z̈ is the measured ``zddot`` instead
         (the rig's accelerometer, thesis §6.2). ``differentiator="savitzky_golay"`` replaces
         the central differences of the velocities by the slope of a local polynomial over
-        ``savgol_window_s`` (a departure from SPEC, see :mod:`estune.data.differentiate`).
+        ``savgol_window_s`` (a departure from SPEC, see :mod:`estune.analysis.differentiate`).
         T' = T − 2 and rows ``2j, 2j+1`` are the z and θ equations of sample ``j + 1``.
         Non-finite measurements give non-finite rows (the estimators skip and flag them).
         """
