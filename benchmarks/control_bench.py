@@ -43,11 +43,14 @@ def _loop(plant: Any, controller: Any, steps: int) -> dict[str, Any]:
         err.append(x[0] - float(_reference(np.array([t]))[0, 0]))
         x = np.asarray(plant.F(x, u)).ravel()
     w = np.array(wall)
+    c = np.array(cpu)
     return {"p50": float(np.median(w)), "p95": float(np.percentile(w, 95)),
-            "cpu_mean": float(np.mean(cpu)), "rmse": float(np.sqrt(np.mean(np.square(err))))}
+            "cpu_mean": float(np.mean(cpu)), "rmse": float(np.sqrt(np.mean(np.square(err)))),
+            # share of steps whose compute exceeds the sample time (the real-time budget)
+            "over_wall": float(np.mean(w > plant.Ts)), "over_cpu": float(np.mean(c > plant.Ts))}
 
 
-def _estune_nmpc(model: Any) -> Any:
+def _estune_nmpc(model: Any, solver: str = "ipopt") -> Any:
     import casadi as ca
     from estune.control.nmpc import NMPC, NMPCConfig, NMPCController, PathConstraint
     from estune.control.static_relation import StableBranch
@@ -55,7 +58,7 @@ def _estune_nmpc(model: Any) -> Any:
     br = StableBranch(model.friction)
     x, u = model.symbols
     c = ca.Function("slip", [x, u], [model.derived(x, u)["slip"]])
-    mpc = NMPC.from_model(model, NMPCConfig(N=10, Q=1e4, R=0.0, S=1e-3, solver="ipopt"),
+    mpc = NMPC.from_model(model, NMPCConfig(N=10, Q=1e4, R=0.0, S=1e-3, solver=solver),
                           outputs=["v"], constraints=[PathConstraint(
                               c, np.array([br.lam_min]), np.array([br.lam_max]))])
     ctl = NMPCController(mpc, _reference, model.Ts)
@@ -132,6 +135,8 @@ def run(quick: bool = False) -> str:
     rows = []
     for label, build in (("estune NMPC, full model (IPOPT)", lambda: _estune_nmpc(model)),
                          ("do-mpc 5.1, full model (IPOPT)", lambda: _do_mpc(model)),
+                         ("estune NMPC, full model, SQP-RTI (1 Gauss–Newton QP, qrqp)",
+                          lambda: _estune_nmpc(model, "sqp_rti")),
                          ("estune HMPC (chassis NMPC sqpmethod+qrqp, PID)",
                           lambda: _estune_hmpc(model, "sqpmethod")),
                          ("estune HMPC (chassis NMPC IPOPT, PID)",
@@ -146,13 +151,23 @@ def run(quick: bool = False) -> str:
              (f"{steps} closed-loop samples at 100 Hz (Ts = 0.01 s), N = 10, Q = 1e4, R = 0, "
              "S = 1e-3, slip bounded to the stable branch; see the module docstring."), "",
              ("| controller | setup [s] | wall / step p50 [ms] | p95 [ms] | CPU / step mean [ms] "
-             "| vs estune NMPC (p50) | tracking RMSE [m/s] |"),
-             "|---|---|---|---|---|---|---|"]
+             "| steps over the 10 ms sample: wall / CPU | vs estune NMPC (p50) "
+             "| tracking RMSE [m/s] |"),
+             "|---|---|---|---|---|---|---|---|"]
     for label, setup, r in rows:
         lines.append(f"| {label} | {setup:.2f} | {1e3 * r['p50']:.3f} | {1e3 * r['p95']:.3f} | "
-                     f"{1e3 * r['cpu_mean']:.3f} | {r['p50'] / base:.3g}× | {r['rmse']:.4f} |")
+                     f"{1e3 * r['cpu_mean']:.3f} | {100 * r['over_wall']:.1f} % / "
+                     f"{100 * r['over_cpu']:.1f} % | {r['p50'] / base:.3g}× | "
+                     f"{r['rmse']:.4f} |")
     lines += ["", ("The 0.01 s sample time is the budget of one step. do-mpc's step includes its "
               "own bookkeeping (data object, time-varying-parameter callback); the NLPs have the "
               "same size (N = 10 shooting intervals of the same RK4 transition). One run per "
-              "controller on a shared machine: the load average is in the header.")]
+              "controller on a shared machine: the load average is in the header."), "",
+              ("SQP-RTI (`solver: sqp_rti`, Diehl et al. 2002): one sqpmethod iteration per "
+               "sample with a Gauss–Newton Hessian and qrqp from the shifted previous primal "
+               "and dual solution; the answer is applied unconverged. Literature, not "
+               "measured here (acados is not installed): acados' RTI with HPIPM reports "
+               "per-step times well below a millisecond for OCPs of this size (Verschueren "
+               "et al., acados, Math. Prog. Comp. 2022); the structure-exploiting QP (HPIPM "
+               "or FATROP inside the RTI) is not wired here yet.")]
     return "\n".join(lines) + "\n"

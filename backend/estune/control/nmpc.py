@@ -13,7 +13,11 @@ first input is applied (receding horizon); the previous solution, shifted by one
 is the initial guess of the next solve (warm start).
 
 Solvers: ``ipopt`` (interior point, robust) or ``sqpmethod`` with the ``qrqp`` QP solver
-(exact-Hessian SQP, the fast path for small problems that start near the solution).
+(exact-Hessian SQP, the fast path for small problems that start near the solution), or
+``sqp_rti``: the real-time iteration (Diehl et al. 2002) — one Gauss–Newton SQP step per
+sample (sqpmethod, one QP with qrqp, Hessian 2 JᵀWJ of the least-squares cost, no second
+derivatives of the model) from the shifted previous solution and multipliers; the QP's answer
+is applied whether or not the NLP has converged, the next samples keep iterating.
 """
 
 from __future__ import annotations
@@ -53,8 +57,9 @@ class NMPCConfig(BaseModel):
     S: MatrixOrScalar = Field(default=0.0, description="weight of the input increment Δu")
     Q_N: MatrixOrScalar | None = Field(
         default=None, description="extra weight on the last predicted output (terminal cost)")
-    solver: Literal["ipopt", "sqpmethod"] = Field(
-        default="ipopt", description="ipopt, or sqpmethod with qrqp (fast path)")
+    solver: Literal["ipopt", "sqpmethod", "sqp_rti"] = Field(
+        default="ipopt", description="ipopt, sqpmethod with qrqp (fast path), or sqp_rti "
+                                     "(one Gauss–Newton SQP step per sample, real time)")
     max_iter: int = Field(default=100, ge=1, le=10000)
     tol: float = Field(default=1e-8, gt=0, description="solver tolerance")
     warm_start: bool = Field(default=True,
@@ -150,6 +155,7 @@ class NMPC:
         p_uprev = ca.SX.sym("uprev", nu)
         Q, R, S, QN = (ca.DM(m) for m in (self.Q, self.R, self.S, self.Q_N))
         J = ca.SX(0)
+        terms: list[tuple[ca.SX, Any]] = []  # (residual, weight): the Gauss–Newton Hessian
         g: list[ca.SX] = [Xs[0] - p_x0]
         lbg: list[np.ndarray] = [np.zeros(nx)]
         ubg: list[np.ndarray] = [np.zeros(nx)]
@@ -167,8 +173,10 @@ class NMPC:
             du = Us[k] - u_last
             eu = Us[k] - p_ur[:, k]
             J += ca.bilin(Q, e, e) + ca.bilin(R, eu, eu) + ca.bilin(S, du, du)
+            terms += [(e, Q), (eu, R), (du, S)]
             if k == N - 1:
                 J += ca.bilin(QN, e, e)
+                terms.append((e, QN))
             u_last = Us[k]
         p = ca.vertcat(p_x0, ca.vec(p_r), ca.vec(p_ur), p_uprev)
         nlp = {"x": w, "f": J, "g": ca.vertcat(*g), "p": p}
@@ -190,7 +198,14 @@ class NMPC:
                     "tol_pr": c.tol, "tol_du": c.tol, "error_on_fail": False,
                     "qpsol_options": {"print_iter": False, "print_header": False,
                                       "print_info": False, "error_on_fail": False}}
-        self.solver = ca.nlpsol("nmpc", c.solver, nlp, opts)
+        if c.solver == "sqp_rti":
+            from estune.estimators.mhe_nlp import gauss_newton_hessian
+
+            opts["max_iter"] = 1
+            opts["hess_lag"] = gauss_newton_hessian(w, p, nlp["g"], 2.0, terms,
+                                                    triangle=False)
+        self.solver = ca.nlpsol("nmpc", "ipopt" if c.solver == "ipopt" else "sqpmethod",
+                                nlp, opts)
         self.lbg = np.concatenate(lbg)
         self.ubg = np.concatenate(ubg)
         lbx = np.concatenate([np.concatenate([self.x_lower, self.u_lower])] * N
@@ -263,6 +278,9 @@ class NMPC:
         st = self.solver.stats()
         w = np.asarray(sol["x"]).ravel()
         ok = bool(st.get("success", False)) and bool(np.all(np.isfinite(w)))
+        if self.config.solver == "sqp_rti":  # one step by design: a solved QP is the answer
+            ok = bool(np.all(np.isfinite(w))) and st.get("return_status") in (
+                "Maximum_Iterations_Exceeded", "Solve_Succeeded")
         if np.all(np.isfinite(w)):
             self._w0 = w
             self._lam_x = np.asarray(sol["lam_x"]).ravel()
