@@ -97,6 +97,8 @@ def measure(quick: bool = False) -> dict[str, Any]:
                 model=case_name, filter=fname, run=f"single, T = {single_t}",
                 ours_wall_us=1e6 * statistics.median(t.time_per_sample_s for t, _ in ours),
                 ours_cpu_us=1e6 * statistics.median(t.extra["cpu_per_sample_s"] for t, _ in ours),
+                # the whole estimators.run() call (binding, packing, traces): process CPU
+                whole_cpu_us=1e6 * statistics.median(c for _, c in ours) / single_t,
                 ref_wall_us=1e6 * float(np.median(ref.sample_time_s)),
                 ref_cpu_us=1e6 * ref_cpu / single_t,
                 diff=reference.relative_difference(ours[0][0].x_hat, ref.x_hat)))
@@ -111,11 +113,129 @@ def measure(quick: bool = False) -> dict[str, Any]:
                 ours_wall_us=1e6 * statistics.median(b[0].time_per_sample_s for b, _ in batches),
                 ours_cpu_us=1e6 * statistics.median(b[0].extra["cpu_per_sample_s"]
                                                     for b, _ in batches),
+                whole_cpu_us=1e6 * statistics.median(c for _, c in batches) / (mc_r * mc_t),
                 ref_wall_us=1e6 * float(np.median(np.concatenate(
                     [r.sample_time_s for r, _ in refs]))),
                 ref_cpu_us=1e6 * sum(c for _, c in refs) / (mc_ref * mc_t), diff=diff))
     long = _long_monte_carlo(*((10, 2000) if quick else (LONG_R, LONG_T)))
-    return {"rows": rows, "setups": setups, "long": long}
+    return {"rows": rows, "setups": setups, "long": long, "jacobians": _jacobian_variants(),
+            "native": _native_flags(quick)}
+
+
+def _jacobian_variants(T: int = 3000) -> list[dict[str, Any]]:
+    """The EV transition and its Jacobian ∂F/∂x three ways, each compiled and mapped over T
+    states: RK4 variational equations in SX (what the EKF and MHE gn use), AD of the
+    unrolled RK4 in SX, and the variational equations in MX with the stage (f, ∂f/∂x) as an
+    SX function called per stage (not expanded). CPU µs per evaluation, generated
+    instructions, and the largest difference from the SX variational Jacobian."""
+    import casadi as ca
+    from estune.estimators.compiled import BufferedCall
+    from estune.models import get_model
+
+    out = []
+    old = os.environ.get("ESTUNE_CACHE_DIR")
+    with tempfile.TemporaryDirectory() as tmp:
+        os.environ["ESTUNE_CACHE_DIR"] = tmp
+        try:
+            for ss in (1, 5):
+                m = get_model("ev_longitudinal", substeps=ss)
+                x, u = m.symbols
+                xn, A = ekf.transition_and_jacobian(m, x, u)
+                fa = m.F(x, u)
+                f = m.rhs(x, u)
+                stage = ca.Function("stage", [x, u], [f, ca.jacobian(f, x)], {"cse": True})
+                xm, um = ca.MX.sym("x", m.nx), ca.MX.sym("u", m.nu)
+                h = m.Ts / ss
+                xk, Phi = xm, ca.MX.eye(m.nx)
+                for _ in range(ss):
+                    k1, J1 = stage(xk, um)
+                    d1 = J1 @ Phi
+                    k2, J2 = stage(xk + h / 2 * k1, um)
+                    d2 = J2 @ (Phi + h / 2 * d1)
+                    k3, J3 = stage(xk + h / 2 * k2, um)
+                    d3 = J3 @ (Phi + h / 2 * d2)
+                    k4, J4 = stage(xk + h * k3, um)
+                    d4 = J4 @ (Phi + h * d3)
+                    xk = xk + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+                    Phi = Phi + h / 6 * (d1 + 2 * d2 + 2 * d3 + d4)
+                variants = [
+                    ("SX, RK4 variational equations", ca.Function(
+                        "jv", [x, u], [xn, A], {"cse": True})),
+                    ("SX, AD of the unrolled RK4", ca.Function(
+                        "ja", [x, u], [fa, ca.jacobian(fa, x)], {"cse": True})),
+                    ("MX, variational, stage calls", ca.Function("jm", [xm, um], [xk, Phi]))]
+                rng = np.random.default_rng(0)
+                X = np.array([5.0, 16.7, 16.7, 16.9, 16.9, 0.8])[:, None] \
+                    + 0.01 * rng.random((m.nx, T))
+                Uv = np.tile(np.array([0.0, 0.0, 4.0, 4.0])[:, None], (1, T))
+                ref = None
+                for label, fn in variants:
+                    Xs, Us = ca.MX.sym("X", m.nx, T), ca.MX.sym("U", m.nu, T)
+                    mapped = ca.Function(f"{fn.name()}_map{ss}", [Xs, Us],
+                                         [ca.densify(e) for e in fn.map(T)(Xs, Us)])
+                    lib = compiled.get_compiled(
+                        {"kind": f"jacbench_{fn.name()}_{ss}"},
+                        lambda name, g=mapped: ca.Function(name, g.mx_in(),
+                                                           g.call(g.mx_in()))).fn
+                    call = BufferedCall(lib)
+                    cpus = []
+                    for _ in range(7):
+                        c0 = time.process_time()
+                        res = call(X, Uv)
+                        cpus.append(time.process_time() - c0)
+                    if ref is None:
+                        ref = res[1]
+                    instr = (fn.expand() if fn.is_a("MXFunction") else fn).n_instructions()
+                    out.append({"substeps": ss, "variant": label,
+                                "cpu_us": 1e6 * statistics.median(cpus) / T,
+                                "instructions": instr,
+                                "diff": float(np.max(np.abs(res[1] - ref)))})
+        finally:
+            if old is None:
+                os.environ.pop("ESTUNE_CACHE_DIR", None)
+            else:
+                os.environ["ESTUNE_CACHE_DIR"] = old
+            compiled.clear_memory_cache()
+    return out
+
+
+def _native_flags(quick: bool) -> list[dict[str, Any]]:
+    """The EV EKF/UKF built with ``ESTUNE_JIT_CFLAGS=native`` beside the default flags, same
+    process and data: CPU per sample of the loop and whether every output is bit-for-bit
+    equal."""
+    from estune.models import get_model
+
+    from .cases import CASES
+
+    case = CASES["ev_longitudinal"]()
+    T = 1000 if quick else 6000
+    ds = case.dataset(T, 0)
+    out = []
+    old = os.environ.get("ESTUNE_JIT_CFLAGS")
+    try:
+        for ss, fname in ((1, "ekf"), (5, "ekf"), (1, "ukf")):
+            model = get_model("ev_longitudinal", substeps=ss)
+            mod = _FILTERS[fname][0]
+            cfg = mod.Config(**case.settings)
+            res = {}
+            for flags in ("default", "native"):
+                os.environ["ESTUNE_JIT_CFLAGS"] = "native" if flags == "native" else ""
+                mod.run(model, ds.slice(0, 10), cfg)  # build outside the timing
+                runs = [mod.run(model, ds, cfg) for _ in range(REPEATS)]
+                res[flags] = (runs[0], 1e6 * statistics.median(
+                    t.extra["cpu_per_sample_s"] for t in runs))
+            a, b = res["default"][0], res["native"][0]
+            same = all(np.array_equal(getattr(a, k), getattr(b, k), equal_nan=True)
+                       for k in ("x_hat", "x_std", "innovations", "nis", "residuals", "status"))
+            out.append({"substeps": ss, "filter": fname, "T": T,
+                        "default_us": res["default"][1], "native_us": res["native"][1],
+                        "same": same})
+    finally:
+        if old is None:
+            os.environ.pop("ESTUNE_JIT_CFLAGS", None)
+        else:
+            os.environ["ESTUNE_JIT_CFLAGS"] = old
+    return out
 
 
 def _long_monte_carlo(R: int, T: int) -> dict[str, Any]:
@@ -143,13 +263,21 @@ def render(res: dict[str, Any]) -> str:
               "CPU columns are the steadier comparison. Max rel. diff: max over states of "
               "max_k |ours − filterpy| / max_k |filterpy| (target < 1e-8). Speed-up target "
               "≥ 50×."), "",
-             ("| model | filter | run | ours wall | ours CPU | filterpy wall | filterpy CPU "
-              "| speed-up wall | speed-up CPU | max rel. diff |"),
-             "|---|---|---|---:|---:|---:|---:|---:|---:|---:|"]
+             ("| model | filter | run | ours wall | ours CPU | whole call CPU | whole / loop "
+              "| filterpy wall | filterpy CPU | speed-up wall | speed-up CPU | speed-up CPU, "
+              "whole call | max rel. diff |"),
+             "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for r in res["rows"]:
         lines.append(f"| {r['model']} | {r['filter']} | {r['run']} | {r['ours_wall_us']:.2f} | "
-                     f"{r['ours_cpu_us']:.2f} | {r['ref_wall_us']:.1f} | {r['ref_cpu_us']:.1f} | "
-                     f"{r['speedup_wall']:.0f}× | {r['speedup_cpu']:.0f}× | {r['diff']:.1e} |")
+                     f"{r['ours_cpu_us']:.2f} | {r['whole_cpu_us']:.2f} | "
+                     f"{r['whole_cpu_us'] / r['ours_cpu_us']:.2f}× | {r['ref_wall_us']:.1f} | "
+                     f"{r['ref_cpu_us']:.1f} | {r['speedup_wall']:.0f}× | "
+                     f"{r['speedup_cpu']:.0f}× | {r['ref_cpu_us'] / r['whole_cpu_us']:.0f}× | "
+                     f"{r['diff']:.1e} |")
+    lines += ["", ("Whole call CPU: process CPU time of the whole `run`/`run_batch` call per "
+                   "sample (binding, data packing, the compiled loop, traces; setup is a "
+                   "memory-cache hit), what a quick run, a tuning trial or a Monte Carlo pays; "
+                   "issue 17 target: within 1.5× of the loop.")]
     lines += ["", ("Setup [s]: compile = empty cache (CasADi code generation + gcc with "
                    "`compiled.CFLAGS`); "
                    "disk = load the cached library (a new process); memory = in-process hit "
@@ -162,6 +290,27 @@ def render(res: dict[str, Any]) -> str:
         lines.append(f"| {s['model']} | {s['filter']} | {s['compile_s']:.2f} | "
                      f"{s['disk_s']:.4f} | {s['memory_s']:.5f} | {s['vm_setup_s']:.2f} | "
                      f"{s['vm_cpu_us']:.1f} |")
+    lines += ["", ("EV transition and Jacobian ∂F/∂x (what the EKF step and every MHE gn "
+                   "slot evaluate), compiled (`compiled.CFLAGS`) and mapped over 3000 states; "
+                   "CPU µs per evaluation including the numpy buffer copies; instructions of "
+                   "the generated function; max |A − A_SX variational|."), "",
+              "| sub-steps | variant | CPU µs | instructions | max diff |",
+              "|---:|---|---:|---:|---:|"]
+    for j in res["jacobians"]:
+        lines.append(f"| {j['substeps']} | {j['variant']} | {j['cpu_us']:.2f} | "
+                     f"{j['instructions']} | {j['diff']:.1e} |")
+    lines += ["", ("Opt-in native build (`ESTUNE_JIT_CFLAGS=native`: `"
+                   + " ".join(compiled.NATIVE_CFLAGS) + "`) beside the default (`"
+                   + " ".join(compiled.CFLAGS) + "`): loop CPU µs/sample, median of "
+                   f"{REPEATS} runs, and whether every output is bit-for-bit equal "
+                   "(`-ffp-contract=off` keeps gcc from fusing multiply-adds)."), "",
+              "| model | filter | T | default CPU | native CPU | native / default | "
+              "bit-for-bit |", "|---|---|---:|---:|---:|---:|---|"]
+    for n in res["native"]:
+        lines.append(f"| ev_longitudinal, {n['substeps']} RK4 sub-step(s) | {n['filter']} | "
+                     f"{n['T']} | {n['default_us']:.2f} | {n['native_us']:.2f} | "
+                     f"{n['native_us'] / n['default_us']:.2f} | "
+                     f"{'yes' if n['same'] else 'NO'} |")
     lg = res["long"]
     lines += ["", (f"Battery EKF Monte Carlo, {lg['R']} realisations × {lg['T']} samples "
               f"(one mapped call per chunk, {compiled_threads()} threads): "
