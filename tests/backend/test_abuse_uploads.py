@@ -188,7 +188,7 @@ def test_tiny_csv_with_a_tiny_dt_is_413_before_the_grid(small_limits: Any) -> No
 
 
 def test_uniform_record_over_the_sample_cap_is_413(tmp_path: Path) -> None:
-    from estune.data.importer import build_dataset
+    from estune.data.columns import build_dataset
     from estune.data.limits import ImportLimits, ImportTooLargeError, applied
 
     cols = {"t": np.arange(1001) * 0.5, "y": np.zeros(1001)}

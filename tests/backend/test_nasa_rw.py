@@ -93,7 +93,7 @@ def test_extract_conserves_charge(rw26):
 def test_import_and_info_show_capacity(shared_datasets, tmp_path):
     sel = tmp_path / "sel.json"
     sel.write_text(json.dumps({"cell": "RW26", "preset": "thesis-9h"}))
-    from estune.data.importer import load_mapping_file
+    from estune.data.columns import load_mapping_file
 
     import_file(shared_datasets / CELL / "RW26.mat", "rw26-9h", format="nasa-rw",
                 mapping=load_mapping_file(sel))

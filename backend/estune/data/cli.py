@@ -106,7 +106,8 @@ def import_cmd(
     overwrite: bool = typer.Option(False, "--overwrite", help="replace a dataset of that name"),
 ) -> None:
     """Import a file as a dataset under ESTUNE_DATA_DIR (nothing is kept if it fails)."""
-    from estune.data.importer import import_file, load_mapping_file
+    from estune.data.columns import load_mapping_file
+    from estune.data.importer import import_file
 
     try:
         m = load_mapping_file(mapping) if mapping else None

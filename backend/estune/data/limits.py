@@ -34,7 +34,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any, Literal
 
-from estune.data.importer import DatasetImportError
+from estune.data.schema import DatasetImportError
 
 CHUNK = 1 << 20
 

@@ -15,11 +15,14 @@ Every error names the mapping field and the channel.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from pydantic import ValidationError
 
-from estune.data.importer import ColumnMapping, DatasetImportError
+from estune.data.schema import DatasetImportError
+
+if TYPE_CHECKING:
+    from estune.data.columns import ColumnMapping
 
 _ROLES = {"inputs": "input", "outputs": "output", "truth": "truth"}
 

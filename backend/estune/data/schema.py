@@ -23,6 +23,10 @@ class DatasetError(ValueError):
     """A dataset that cannot be built or read; the message names the offending field."""
 
 
+class DatasetImportError(DatasetError):
+    """A file or mapping that cannot be imported; the message names the field or column."""
+
+
 @dataclass
 class Dataset:
     name: str

@@ -26,8 +26,8 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from estune.data.importer import DatasetImportError, build_dataset
-from estune.data.schema import Dataset
+from estune.data.columns import ColumnMapping, build_dataset
+from estune.data.schema import Dataset, DatasetImportError
 
 CHANNELS = ("time", "v", "omega1", "omega2", "omega3", "omega4", "i3", "i4")
 UNITS = {"v": "m/s", "omega1": "rad/s", "omega2": "rad/s", "omega3": "rad/s",
@@ -142,11 +142,16 @@ def dataset_from_columns(cols: dict[str, np.ndarray], name: str,
 
 
 def load_bucknell(path: str | Path, name: str,
-                  mapping: dict[str, Any] | BucknellMapping | None = None,
-                  provenance: dict[str, Any] | None = None,
+                  mapping: dict[str, Any] | BucknellMapping | None = None, *,
+                  fmt: str = "bucknell", provenance: dict[str, Any] | None = None,
                   nonfinite: Literal["reject", "interpolate"] | None = None) -> Dataset:
-    """Read a Bucknell log (CSV, Parquet or MAT v5) with the preset or ``mapping``."""
+    """Loader of bucknell (``data.loaders``): read a Bucknell log (CSV, Parquet or MAT v5)
+    with the preset or ``mapping``."""
     from estune.data.loaders.tabular import read_columns
+
+    if isinstance(mapping, ColumnMapping):
+        raise DatasetImportError("mapping: a Bucknell log takes a Bucknell mapping "
+                                 "(columns, scale, clipping), not a column mapping")
 
     p = Path(path)
     n = p.name.lower()

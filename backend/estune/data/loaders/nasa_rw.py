@@ -31,10 +31,9 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from estune.data.importer import DatasetImportError
 from estune.data.ocv import fit_ocv
 from estune.data.resample import resample_linear, resample_mean, running_integral, uniform_grid
-from estune.data.schema import Dataset
+from estune.data.schema import Dataset, DatasetImportError
 
 FULL_CHARGE_V = 4.19
 LICENCE = ("NASA Ames Prognostics Center of Excellence, Randomized Battery Usage Data Set "
@@ -515,10 +514,12 @@ def extract(rec: RwRecord, selection: dict[str, Any] | Selection | None = None,
         units={"t": "s", "i": "A", "U_t": "V", "SOC": "1"}, provenance=prov, meta=meta)
 
 
-def load_extract(path: str | Path, selection: dict[str, Any] | None, name: str,
-                 provenance: dict[str, Any] | None = None) -> Dataset:
-    """Importer entry point: read a cell file and cut the selected extract."""
-    return extract(load_record(path), selection, name=name, provenance=provenance)
+def load_extract(path: str | Path, name: str, selection: dict[str, Any] | None, *,
+                 fmt: str = "nasa-rw", provenance: dict[str, Any] | None = None,
+                 nonfinite: Any = None) -> Dataset:
+    """Loader of nasa-rw (``data.loaders``): read a cell file and cut the selected extract
+    (``selection``: the import's mapping; ``nonfinite`` does not apply)."""
+    return extract(load_record(path), dict(selection or {}), name=name, provenance=provenance)
 
 
 # ---- report ---------------------------------------------------------------------------------

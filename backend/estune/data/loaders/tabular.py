@@ -11,8 +11,8 @@ from typing import Any, Literal
 
 import numpy as np
 
-from estune.data.importer import ColumnMapping, DatasetImportError, build_dataset
-from estune.data.schema import Dataset
+from estune.data.columns import ColumnMapping, build_dataset
+from estune.data.schema import Dataset, DatasetImportError
 
 
 def read_csv_columns(path: Path) -> dict[str, np.ndarray]:
@@ -142,10 +142,11 @@ def read_columns(path: Path, fmt: str) -> dict[str, np.ndarray]:
     return READERS[fmt](path)
 
 
-def load_tabular(path: Path, fmt: str, mapping: ColumnMapping | dict[str, Any] | None,
-                 name: str, *, provenance: dict[str, Any] | None = None,
+def load_tabular(path: Path, name: str, mapping: ColumnMapping | dict[str, Any] | None, *,
+                 fmt: str, provenance: dict[str, Any] | None = None,
                  nonfinite: Literal["reject", "interpolate"] | None = None) -> Dataset:
-    """Read a CSV/Parquet/MAT file and build a dataset through ``mapping``.
+    """Loader of csv/parquet/mat (``data.loaders``): read the file and build a dataset through
+    ``mapping``, a user's import (provenance source "user import").
 
     A Parquet file written by estune (``Dataset.to_parquet``) needs no mapping."""
     if fmt == "parquet" and not mapping:
@@ -165,4 +166,6 @@ def load_tabular(path: Path, fmt: str, mapping: ColumnMapping | dict[str, Any] |
         raise DatasetImportError(
             "mapping: a column mapping is needed (time, inputs, outputs, truth, units)")
     cols = read_columns(path, fmt)
-    return build_dataset(cols, mapping, name, provenance=provenance, nonfinite=nonfinite)
+    return build_dataset(cols, mapping, name, provenance={"source": "user import",
+                                                          **(provenance or {})},
+                         nonfinite=nonfinite)

@@ -24,8 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from estune.data.importer import DatasetImportError
-from estune.data.schema import Dataset
+from estune.data.schema import Dataset, DatasetImportError
 
 REQUIRED = ("SA", "FZ")
 CHANNELS = ("ET", "V", "N", "SA", "IA", "RL", "RE", "P", "FX", "FY", "FZ", "MX", "MZ", "NFX",
@@ -107,9 +106,10 @@ def read_tyre_test(path: str | Path) -> TyreTest:
                     source=source, blanked=sorted(set(blanked)))
 
 
-def load_tyre_dataset(path: str | Path, name: str,
-                      provenance: dict[str, Any] | None = None) -> Dataset:
-    """A tyre test as a ``Dataset`` (see the module docstring for the layout)."""
+def load_tyre_dataset(path: str | Path, name: str, mapping: Any = None, *, fmt: str = "tyre-ttc",
+                      provenance: dict[str, Any] | None = None, nonfinite: Any = None) -> Dataset:
+    """Loader of tyre-ttc (``data.loaders``): a tyre test as a ``Dataset`` (see the module
+    docstring for the layout; ``mapping`` and ``nonfinite`` do not apply)."""
     tt = read_tyre_test(path)
     et = tt.channels.get("ET")
     dt = float(np.median(np.diff(et))) if et is not None and len(et) > 1 else 0.01
