@@ -31,6 +31,7 @@ from .arrival import window_prior
 from .base import Status, Trace
 from .compiled import BufferedCall, model_identity
 from .mhe_problem import ModelFunctions, WindowSymbols, transition, window_rows
+from .mhe_trace import finish_trace
 from .mhe_uncertainty import gate_function, gated_row
 
 if TYPE_CHECKING:
@@ -320,8 +321,6 @@ def compiled_step(model: Model, cfg: Config, w: Weights) -> tuple[ca.Function, f
 def _trace(model: Model, cfg: Config, U: np.ndarray, Z: np.ndarray, X: np.ndarray,
            info: np.ndarray, x0: np.ndarray, total: float, setup: float,
            x_std: np.ndarray, keep: np.ndarray) -> Trace:
-    from .mhe import finish_trace
-
     T = X.shape[0]
     status = np.zeros(T, dtype=np.int64)
     failed = info[0] < 0.5

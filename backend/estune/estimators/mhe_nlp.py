@@ -27,6 +27,7 @@ from . import live
 from .arrival import window_prior
 from .base import Status, Trace
 from .mhe_problem import ModelFunctions, WindowSymbols, measurement_error, transition, window_rows
+from .mhe_trace import finish_trace
 from .mhe_uncertainty import gate_function, mask_sample, std_of, window_covariance
 
 if TYPE_CHECKING:
@@ -229,8 +230,6 @@ def _stats(solver: ca.Function) -> dict[str, Any]:
 
 def run_nlp(model: Model, U: np.ndarray, Z: np.ndarray, cfg: Config, w: Weights,
             x0: np.ndarray) -> Trace:
-    from .mhe import finish_trace
-
     t_setup = time.perf_counter()
     fns = ModelFunctions(model)
     nlp = build_nlp(fns, cfg, w)
