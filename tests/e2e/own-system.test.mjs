@@ -3,7 +3,7 @@
 // Models page and saved; the logger's CSV (its own column names and order, time in ms) is
 // imported model-first on the Datasets page with its roles and channel names set and the
 // tank-1 area it carries set in the parameters panel; on the Tune page an EKF and a UKF
-// estimate the clogged outlet.
+// estimate the clogged outlet, and an MHE card runs beside them.
 import assert from "node:assert/strict";
 import { readFileSync } from "node:fs";
 import { dirname, join } from "node:path";
@@ -31,7 +31,7 @@ after(async () => {
 
 const number = async (loc) => Number(((await loc.textContent()) ?? "").trim());
 
-test("own system: model file and logger CSV to EKF/UKF estimates in the browser", async () => {
+test("own system: model file and logger CSV to EKF/UKF/MHE estimates in the browser", async () => {
   const { page, problems } = await browser.newPage();
   try {
     // 1. the model file, pasted and saved
@@ -87,6 +87,19 @@ test("own system: model file and logger CSV to EKF/UKF estimates in the browser"
       assert.ok(Number.isFinite(v) && v < 0.02 * A2_END, `estimator ${i + 1}: a2 ARMSE ${v}`);
     }
     await screenshot(page, "own-system-tune");
+
+    // an MHE card (Gauss-Newton, a quick run on a record this size) runs on the same record
+    await page.getByRole("button", { name: /Add estimator/ }).click();
+    await page.getByLabel("Estimator 3 type").selectOption("mhe");
+    const mhe = page.locator('section[aria-label="Estimator 3"]');
+    const solver = mhe.getByLabel(/^solver$/i);
+    if (!(await solver.isVisible())) await mhe.locator("details > summary").first().click();
+    await solver.selectOption("gn");
+    await page.waitForFunction(() => {
+      const cells = [...document.querySelectorAll('[data-testid="metrics-table"] td[data-metric="armse:a2"]')];
+      return cells.length === 3 && /\d/.test(cells[2].textContent ?? "");
+    }, null, { timeout: 300_000 });
+    assert.ok(Number.isFinite(await number(a2.nth(2))), "MHE a2 ARMSE is a number");
 
     assert.deepEqual(problems.filter((p) => !/status of 4\d\d/.test(p)), [], "no console errors");
   } finally {
