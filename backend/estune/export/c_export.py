@@ -9,7 +9,6 @@ filter gives the Python estimates to rounding.
 
 from __future__ import annotations
 
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -25,7 +24,7 @@ from .source import ExportError, ExportRequest, check_exportable
 #: C name prefix of the wrapper; the generated step is ``<PREFIX>_casadi_step``
 PREFIX = "estune_filter"
 GEN = f"{PREFIX}_casadi_step"
-__all__ = ["CFLAGS", "GEN", "PREFIX", "export_c", "export_zip", "prepare"]
+__all__ = ["CFLAGS", "GEN", "PREFIX", "export_c", "prepare"]
 
 
 @dataclass
@@ -123,22 +122,13 @@ def step_and_constants(p: Prepared) -> tuple[Any, dict[str, np.ndarray]]:
 
 def export_c(req: ExportRequest, out_dir: str | Path, measure: bool = True,
              bench_steps: int = 1_000_000) -> dict[str, Any]:
-    """Write the C export of ``req`` into ``out_dir`` (created; existing files of the same
-    names are replaced). With ``measure`` and a C compiler, builds it once to put the .text
+    """Write the C export of an EKF/UKF ``req`` into ``out_dir`` (created; existing files of
+    the same names are replaced). With ``measure`` and a C compiler, builds it once to put the .text
     size, the stack use of the step and its time per step into README.md. Returns the
     manifest."""
 
     from estune.estimators.compiled import compiler
 
-    estimator = req.config.get("estimator")
-    if estimator == "nnmhe":
-        from .nnmhe_export import export_nnmhe_c
-
-        return export_nnmhe_c(req, out_dir, measure=measure)
-    if estimator == "mhe":
-        from .mhe_export import export_mhe_c
-
-        return export_mhe_c(req, out_dir, measure=measure)
     p = prepare(req)
     model, ds, cfg = p.model, p.dataset, p.config
     fn, consts = step_and_constants(p)
@@ -164,29 +154,3 @@ def export_c(req: ExportRequest, out_dir: str | Path, measure: bool = True,
     c_files.write_manifest_readme(out, manifest, tpl.README, common, cc, "the step's own frame "
                                   "plus the generated functions it calls", estimator=cfg.estimator)
     return manifest
-
-
-def export_zip(req: ExportRequest, measure: bool = False,
-               target: str = "c") -> tuple[bytes, dict[str, Any]]:
-    """The export of ``req`` to ``target`` as a zip archive (files under one folder) and its
-    manifest."""
-    import io
-    import zipfile
-
-    from .targets import export
-
-    with tempfile.TemporaryDirectory(prefix="estune-export-") as tmp:
-        folder = Path(tmp) / "export"
-        manifest = export(req, folder, target=target, measure=measure)
-        buf = io.BytesIO()
-        root = archive_name(manifest)
-        with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as zf:
-            for f in sorted(folder.iterdir()):
-                zf.write(f, f"{root}/{f.name}")
-    return buf.getvalue(), manifest
-
-
-def archive_name(manifest: dict[str, Any]) -> str:
-    """``estune-<estimator>-<model>`` (C) or ``...-onnx`` (ONNX): the zip's folder and name."""
-    base = f"estune-{manifest['estimator']}-{manifest['model']['name']}"
-    return base if manifest.get("target", "c") == "c" else f"{base}-{manifest['target']}"

@@ -248,11 +248,12 @@ def normalised_module(nn: Any, increment: bool, nx: int) -> Any:
     return Normalised()
 
 
-def export_nnmhe_onnx(req: ExportRequest, out_dir: str | Path) -> dict[str, Any]:
+def export_nnmhe_onnx(req: ExportRequest, out_dir: str | Path,
+                      measure: bool = False) -> dict[str, Any]:
     """Write ``estune_nnmhe.onnx`` (information vectors → estimates, normalisation folded in),
     the manifest, a README and ``iv.csv``/``expected.csv`` (the dataset's closed-loop
     information vectors and the Python estimates) into ``out_dir``; checks the graph with
-    ``onnx.checker``. Returns the manifest."""
+    ``onnx.checker``. Returns the manifest (``measure``: an ONNX export builds nothing)."""
     import onnx
     import torch
 

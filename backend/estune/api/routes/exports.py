@@ -57,13 +57,13 @@ def create_export(body: ExportIn, svc: Service = Depends(service)) -> Response:
     filter) is 422 with the field and the reason; ``estune.export.check_exportable`` is the
     rule."""
     from estune.api.export_sources import from_store
-    from estune.export.c_export import archive_name, export_zip
     from estune.export.source import (
         ExportError,
         NotExportableError,
         SourceNotFoundError,
         from_dict,
     )
+    from estune.export.targets import archive_name, export_zip
 
     if (body.source is None) == (body.tuning is None):
         raise ApiError(422, "source: give exactly one of source (stored tuning or run) and "
