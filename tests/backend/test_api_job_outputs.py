@@ -53,7 +53,7 @@ def test_estimation_job_report_and_figures_over_http(client: Any) -> None:
     row = next(x for x in summary if x["metric"] == "rmse_thesis" and x["variable"] == "SOC")
     assert row["published"] == pytest.approx(PUBLISHED_RMSE_SOC)
     assert row["ratio"] == pytest.approx(row["mean"] / PUBLISHED_RMSE_SOC)
-    from estune.experiments.report import fmt
+    from estune.experiments.prose import fmt
 
     pub_line = next(ln for ln in text.splitlines() if ln.startswith("| Test table |"))
     assert fmt(row["ratio"]) in pub_line and fmt(row["mean"]) in pub_line

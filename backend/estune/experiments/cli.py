@@ -83,7 +83,7 @@ def _print_table(job: Any, results: list[Any]) -> None:
     from rich.console import Console
     from rich.table import Table
 
-    from .report import fmt
+    from .prose import fmt
     from .results import DEFINITIONS
     from .runner import summarise
 

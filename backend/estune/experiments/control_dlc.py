@@ -77,7 +77,7 @@ def run_dlc(job: JobSpec, opts: Any, out_dir: Path | None, progress: Any) -> lis
         if progress is not None:
             progress(i + 1, len(opts.entries), rec)
     if out_dir is not None:
-        from .control_job import write_results, write_trajectory
+        from .control_common import write_results, write_trajectory
 
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
@@ -86,7 +86,7 @@ def run_dlc(job: JobSpec, opts: Any, out_dir: Path | None, progress: Any) -> lis
             rec["trajectory"] = write_trajectory(out, job, plant, str(rec["label"]),
                                                  traces[rec["label"]])
         if opts.recording:
-            from .control_job import write_recording
+            from .control_common import write_recording
 
             first = next(iter(traces.values()))
             write_recording(out, job, {
@@ -116,7 +116,7 @@ def _run_one(job: JobSpec, opts: Any, entry: Any, cfg: Any, plant: Any, ctrl: An
     from estune.control.hmpc import CHASSIS_STATES, SingleTrackHMPC
     from estune.control.references import dlc_centreline
 
-    from .control_job import _slug, _stats
+    from .control_common import slug, stats
 
     try:
         controller = SingleTrackHMPC(ctrl, cfg, ref, plant.Ts)
@@ -139,7 +139,7 @@ def _run_one(job: JobSpec, opts: Any, entry: Any, cfg: Any, plant: Any, ctrl: An
     der = dict(zip(plant.derived_names, np.asarray(D), strict=True))
     mpc_ok = S.get("mpc_ok", np.array([]))
     mpc_ok = mpc_ok[np.isfinite(mpc_ok)]
-    mpc_s, low_s = _stats(S.get("mpc_s", np.array([]))), _stats(S.get("low_level_s", np.array([])))
+    mpc_s, low_s = stats(S.get("mpc_s", np.array([]))), stats(S.get("low_level_s", np.array([])))
     metrics = {
         "path_error_rms_m": _rms(path_err),
         "path_error_max_m": float(np.nanmax(np.abs(path_err))),
@@ -152,14 +152,14 @@ def _run_one(job: JobSpec, opts: Any, entry: Any, cfg: Any, plant: Any, ctrl: An
         "lane_margin_m": margin,
         "inside_cone_lanes": bool(margin["min_margin_m"] >= 0),
         "speed_min": float(np.nanmin(X[:, 0])), "speed_max": float(np.nanmax(X[:, 0])),
-        "compute_s": _stats(res.step_s), "compute_cpu_s": _stats(res.step_cpu_s),
+        "compute_s": stats(res.step_s), "compute_cpu_s": stats(res.step_cpu_s),
         "mpc_solve_s": mpc_s, "low_level_s": low_s,
         "mpc_over_low_level_p50": (mpc_s["p50"] / low_s["p50"]) if low_s["p50"] else None,
         "mpc_every_samples": controller.every,
         "mpc_calls": int(mpc_ok.size), "solver_failures": int(np.sum(mpc_ok < 0.5)),
         "time_per_sample_s": float(np.nanmean(res.step_s)),
     }
-    rec = {"run_id": f"{job.job}-{_slug(entry.label)}", "label": entry.label,
+    rec = {"run_id": f"{job.job}-{slug(entry.label)}", "label": entry.label,
            "controller": "hmpc", "estimator": "hmpc", "noise": 0.0, "seed": job.base_seed,
            "config": cfg.model_dump(mode="json"),
            "status": "ok" if res.completed else "failed", "reason": res.reason,

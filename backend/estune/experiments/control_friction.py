@@ -30,7 +30,7 @@ def run_friction(job: JobSpec, opts: Any, out_dir: Path | None,
     prof = opts.friction.profile
     if any(b[0] <= a[0] for a, b in zip(prof, prof[1:], strict=False)) or not prof:
         raise JobError("options.friction.profile: give (time, μ) pairs with increasing times")
-    from .control_job import plant_and_controller_models
+    from .control_common import plant_and_controller_models
 
     plant, ctrl = plant_and_controller_models(job, opts)
     records, traces = [], {}
@@ -45,13 +45,13 @@ def run_friction(job: JobSpec, opts: Any, out_dir: Path | None,
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         figs = _figures(traces, records, out)
-        from .control_job import write_results, write_trajectory
+        from .control_common import write_results, write_trajectory
 
         for rec in records:
             rec["trajectory"] = write_trajectory(out, job, plant, str(rec["label"]),
                                                  traces[rec["label"]])
         if opts.recording:
-            from .control_job import write_recording
+            from .control_common import write_recording
 
             first = next(iter(traces.values()))
             write_recording(out, job, {
@@ -84,7 +84,7 @@ def _run_one(job: JobSpec, opts: Any, i: int, entry: Any, plant: Any,
     from estune.control.references import stepped
     from estune.estimators.mhe import Config as MHEConfig
 
-    from .control_job import _slug, _stats
+    from .control_common import slug, stats
 
     steps = opts.reference.steps
 
@@ -144,17 +144,17 @@ def _run_one(job: JobSpec, opts: Any, i: int, entry: Any, plant: Any,
         "samples_over_lambda_max": int(np.sum(lam_rear > bound + 1e-6)),
         "mu_hat_rmse": float(np.sqrt(np.mean((S["mu_hat"] - mu_true) ** 2))),
         "mu_hat_final": float(S["mu_hat"][-1]),
-        "compute_s": _stats(res.step_s[ok]),
-        "compute_cpu_s": _stats(res.step_cpu_s[ok]),
-        "mpc_solve_s": _stats(S.get("mpc_s", np.array([]))),
-        "low_level_s": _stats(S.get("low_level_s", np.array([]))),
-        "estimator_s": _stats(S.get("estimator_s", np.array([]))),
+        "compute_s": stats(res.step_s[ok]),
+        "compute_cpu_s": stats(res.step_cpu_s[ok]),
+        "mpc_solve_s": stats(S.get("mpc_s", np.array([]))),
+        "low_level_s": stats(S.get("low_level_s", np.array([]))),
+        "estimator_s": stats(S.get("estimator_s", np.array([]))),
         "estimator_failures": int(np.sum(S["estimator_ok"] < 0.5)) if "estimator_ok" in S
         else 0,
         "mpc_calls": int(mpc_ok.size), "solver_failures": int(np.sum(mpc_ok < 0.5)),
         "time_per_sample_s": float(np.mean(res.step_s[ok])),
     }
-    rec = {"run_id": f"{job.job}-{_slug(entry.label)}", "label": entry.label,
+    rec = {"run_id": f"{job.job}-{slug(entry.label)}", "label": entry.label,
            "controller": entry.kind, "estimator": entry.kind, "noise": 0.0,
            "seed": job.base_seed, "config": entry.model_dump(mode="json"),
            "status": "ok" if res.completed else "failed", "reason": res.reason,

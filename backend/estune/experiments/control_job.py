@@ -5,7 +5,7 @@ entry of ``options.controllers`` is run from the same initial state against the 
 reference. Job options::
 
     options:
-      scenario: quarter_car          # the only scenario implemented so far
+      scenario: quarter_car          # SCENARIOS: quarter_car, double_lane_change, friction_change
       duration: 20.0                 # [s]
       x0: [20.0, 66.667]             # plant initial state (default: v0 rolling freely)
       reference: {steps: [[0, 20], [10, 25], [15, 15]]}   # speed [m/s] from time [s]
@@ -25,18 +25,28 @@ per controller.
 
 from __future__ import annotations
 
-import json
+import importlib
 import os
+import re
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from estune.control.hmpc import QuarterCarHMPCConfig
 from estune.control.nmpc import NMPCConfig
 from estune.control.pid import PIDConfig
 
+from .control_common import (
+    plant_and_controller_models,
+    slug,
+    stats,
+    write_recording,
+    write_results,
+    write_trajectory,
+)
 from .spec import JobError, JobSpec, format_validation_error
 
 
@@ -101,8 +111,39 @@ class SingleTrackControllerEntry(_Strict):
                                  description="SingleTrackHMPCConfig fields")
 
 
+@dataclass(frozen=True)
+class Scenario:
+    """A control scenario: its controller entry model and its runner (``"module:function"``,
+    ``run(job, opts, out_dir, progress) -> records``, imported on first use)."""
+
+    entry: type[BaseModel]
+    runner: str
+
+
+#: scenario name -> Scenario; ``register_scenario`` adds one
+SCENARIOS: dict[str, Scenario] = {}
+_NAME = re.compile(r"^[a-z][a-z0-9_]*$")
+_RUNNER = re.compile(r"^[A-Za-z_][\w.]*:[A-Za-z_]\w*$")
+
+
+def register_scenario(name: str, entry: type[BaseModel], runner: str, *,
+                      replace: bool = False) -> None:
+    """Register a control scenario; a malformed name or runner, an entry that is no pydantic
+    model or a name taken (without ``replace``) raises ``ValueError``."""
+    if not isinstance(name, str) or not _NAME.match(name):
+        raise ValueError(f"scenario: {name!r} must match {_NAME.pattern}")
+    if not (isinstance(entry, type) and issubclass(entry, BaseModel)):
+        raise ValueError(f"scenario {name}: entry must be a pydantic model class")
+    if not isinstance(runner, str) or not _RUNNER.match(runner):
+        raise ValueError(f"scenario {name}: runner {runner!r} must be 'module:function'")
+    if name in SCENARIOS and not replace:
+        raise ValueError(f"scenario: {name!r} is registered already")
+    SCENARIOS[name] = Scenario(entry, runner)
+
+
 class ControlOptions(_Strict):
-    scenario: Literal["quarter_car", "double_lane_change", "friction_change"] = "quarter_car"
+    #: a registered scenario (``SCENARIOS``: quarter_car, double_lane_change, friction_change)
+    scenario: str = "quarter_car"
     duration: float = Field(default=20.0, gt=0, le=600)
     x0: list[float] | None = None
     reference: SteppedReference = Field(
@@ -117,6 +158,13 @@ class ControlOptions(_Strict):
     #: the controllers validated for the scenario (set by the loader)
     entries: list[Any] = Field(default_factory=list, exclude=True)
 
+    @field_validator("scenario")
+    @classmethod
+    def _known(cls, v: str) -> str:
+        if v not in SCENARIOS:
+            raise ValueError(f"{v!r} is not a scenario ({', '.join(SCENARIOS)})")
+        return v
+
 
 def _options(job: JobSpec) -> ControlOptions:
     data = dict(job.options)
@@ -128,10 +176,7 @@ def _options(job: JobSpec) -> ControlOptions:
         opts = ControlOptions.model_validate(data)
     except ValidationError as exc:
         raise JobError(format_validation_error(exc, "options")) from None
-    classes: dict[str, type[BaseModel]] = {"quarter_car": ControllerEntry,
-                                           "double_lane_change": SingleTrackControllerEntry,
-                                           "friction_change": EVControllerEntry}
-    entry_cls = classes[opts.scenario]
+    entry_cls = SCENARIOS[opts.scenario].entry
     entries = []
     for i, c in enumerate(opts.controllers):
         try:
@@ -146,56 +191,18 @@ def _options(job: JobSpec) -> ControlOptions:
     return opts
 
 
-def write_recording(out: Path, job: JobSpec, runs: dict[str, dict[str, Any]],
-                    references: dict[str, np.ndarray] | None = None,
-                    path: dict[str, Any] | None = None) -> str:
-    """Write ``control.rrd`` (see ``control.recording``) and return its file name."""
-    from estune.control.recording import control_recording
-
-    data = control_recording(job.job, runs, references, path)
-    tmp = out / ".control.rrd.tmp"
-    tmp.write_bytes(data)
-    tmp.replace(out / "control.rrd")
-    return "control.rrd"
-
-
-def _stats(a: np.ndarray) -> dict[str, float]:
-    a = np.asarray(a, dtype=float)
-    a = a[np.isfinite(a)]
-    if a.size == 0:
-        return {"mean": float("nan"), "p50": float("nan"), "p95": float("nan"),
-                "max": float("nan"), "n": 0}
-    return {"mean": float(a.mean()), "p50": float(np.median(a)),
-            "p95": float(np.percentile(a, 95)), "max": float(a.max()), "n": int(a.size)}
-
-
-def plant_and_controller_models(job: JobSpec, opts: Any) -> tuple[Any, Any]:
-    """The plant (the job's model) and the controller's own model (the plant's params with
-    ``options.controller_params`` over them); bad params are a one-line JobError."""
-    from estune.models import get_model
-
-    name, params = job.model.name, job.model.params
-    try:
-        plant = get_model(name, params, Ts=job.model.Ts, substeps=job.model.substeps)
-        ctrl = get_model(name, {**params, **opts.controller_params}, Ts=job.model.Ts,
-                         substeps=job.model.substeps)
-    except (ValidationError, ValueError) as exc:
-        raise JobError(f"options.controller_params: {exc}".splitlines()[0]) from None
-    return plant, ctrl
-
-
 def run_control_job(job: JobSpec, out_dir: Path | None, progress: Any = None,
                     executor: Any = None) -> list[dict[str, Any]]:
 
     opts = _options(job)
-    if opts.scenario == "double_lane_change":
-        from .control_dlc import run_dlc
+    module, _, func = SCENARIOS[opts.scenario].runner.partition(":")
+    run = getattr(importlib.import_module(module), func)
+    return run(job, opts, out_dir, progress)  # type: ignore[no-any-return]
 
-        return run_dlc(job, opts, out_dir, progress)
-    if opts.scenario == "friction_change":
-        from .control_friction import run_friction
 
-        return run_friction(job, opts, out_dir, progress)
+def run_quarter_car(job: JobSpec, opts: ControlOptions, out_dir: Path | None,
+                    progress: Any) -> list[dict[str, Any]]:
+    """The quarter-car scenario: speed tracking with slip limits (NMPC/HMPC)."""
     if job.model.name != "quarter_car":
         raise JobError("model.name: the quarter_car scenario needs the quarter_car plant")
     plant, ctrl_model = plant_and_controller_models(job, opts)
@@ -283,10 +290,10 @@ def _run_quarter_car(job: JobSpec, opts: ControlOptions, entry: ControllerEntry,
         # to 1e-6: an active slip constraint puts the plant on the bound to solver tolerance
         "slip_within_stable_branch": bool(np.nanmin(lam) >= plant_branch.lam_min - 1e-6
                                           and np.nanmax(lam) <= plant_branch.lam_max + 1e-6),
-        "compute_s": _stats(res.step_s),
-        "compute_cpu_s": _stats(res.step_cpu_s),
-        "mpc_solve_s": _stats(res.signals.get("mpc_s", np.array([]))),
-        "low_level_s": _stats(res.signals.get("low_level_s", np.array([]))),
+        "compute_s": stats(res.step_s),
+        "compute_cpu_s": stats(res.step_cpu_s),
+        "mpc_solve_s": stats(res.signals.get("mpc_s", np.array([]))),
+        "low_level_s": stats(res.signals.get("low_level_s", np.array([]))),
         "steps_over_sample_time": float(np.mean(res.step_s > plant.Ts)),
         "mpc_calls": int(mpc_ok.size),
         "solver_failures": int(np.sum(mpc_ok < 0.5)),
@@ -294,7 +301,7 @@ def _run_quarter_car(job: JobSpec, opts: ControlOptions, entry: ControllerEntry,
         "time_per_sample_s": float(np.nanmean(res.step_s)),
     }
     # "estimator", "noise", "seed": the keys the CLI's summary table groups by
-    rec = {"run_id": f"{job.job}-{_slug(entry.label)}", "label": entry.label,
+    rec = {"run_id": f"{job.job}-{slug(entry.label)}", "label": entry.label,
            "controller": entry.kind, "estimator": entry.kind, "noise": 0.0,
            "seed": job.base_seed, "config": entry.model_dump(mode="json"),
            "status": "ok" if res.completed else "failed", "reason": res.reason,
@@ -304,53 +311,6 @@ def _run_quarter_car(job: JobSpec, opts: ControlOptions, entry: ControllerEntry,
           "v_ref": reference(res.t)[:, 0], "step_s": res.step_s,
           "omega_ref": res.signals.get("omega_ref")}
     return rec, tr
-
-
-def write_results(out: Path, job: JobSpec, scenario: str, plant: Any,
-                  records: list[dict[str, Any]], **extra: Any) -> tuple[float, ...]:
-    """``results.json`` of a control job: the fields every scenario has, then ``extra``.
-    Returns the load average it recorded (the report quotes it beside the compute times)."""
-    from .runner import _clean, atomic_write_text
-
-    load = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
-    doc = {"job": job.job, "title": job.title, "kind": job.kind,
-           "reproduces": job.reproduces, "spec": job.model_dump(mode="json"),
-           "scenario": scenario, "sample_time_s": plant.Ts, **extra,
-           "load_average": list(load), "cpu_count": os.cpu_count(), "runs": records}
-    atomic_write_text(out / "results.json", json.dumps(_clean(doc), indent=1, allow_nan=False))
-    return tuple(load)
-
-
-def write_trajectory(out: Path, job: JobSpec, plant: Any, label: str,
-                     tr: dict[str, Any]) -> str:
-    """The closed-loop states of one run as ``trajectory_<label>.parquet`` in ``out``
-    (atomic): ``t`` and ``x:<state>`` columns with ``estune-trace`` metadata, the layout of a
-    stored run trace (store/traces.py), so the service stores it as the run's trace (Rerun
-    recording; 3-D replay for vehicle models). Returns the file name."""
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
-    from estune.files import atomic_path
-
-    names = [v.name for v in plant.states]
-    cols: dict[str, Any] = {"t": np.asarray(tr["t"], dtype=float)}
-    cols.update({f"x:{n}": np.asarray(tr["X"][:, j], dtype=float)
-                 for j, n in enumerate(names)})
-    meta = {"estimator": "control", "label": label, "dataset": "closed loop",
-            "model": plant.name, "job": job.job, "units": {}, "state_names": [],
-            "truth_names": names, "output_names": [], "input_names": []}
-    table = pa.table(cols).replace_schema_metadata({"estune-trace": json.dumps(meta)})
-    name = f"trajectory_{_slug(label)}.parquet"
-    with atomic_path(out / name) as tmp:
-        pq.write_table(table, tmp, compression="zstd")
-    return name
-
-
-def _slug(s: str) -> str:
-    out = "".join(ch.lower() if ch.isalnum() else "-" for ch in s).strip("-")
-    while "--" in out:
-        out = out.replace("--", "-")
-    return out or "controller"
 
 
 def _compare(records: list[dict[str, Any]]) -> dict[str, Any]:
@@ -451,3 +411,11 @@ def _report(job: JobSpec, opts: ControlOptions, records: list[dict[str, Any]],
               "HMPC below the 0.01 s sample and NMPC above it (MATLAB).", ""]
     lines += [f"![{f}]({f})" for f in figs]
     return "\n".join(lines) + "\n"
+
+
+for _name, _entry, _runner in (
+        ("quarter_car", ControllerEntry, "estune.experiments.control_job:run_quarter_car"),
+        ("double_lane_change", SingleTrackControllerEntry,
+         "estune.experiments.control_dlc:run_dlc"),
+        ("friction_change", EVControllerEntry, "estune.experiments.control_friction:run_friction")):
+    register_scenario(_name, _entry, _runner)

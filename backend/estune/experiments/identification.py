@@ -18,8 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from .prose import fill
-from .report import fmt, timing_note
+from .prose import fill, fmt
+from .report import timing_note
 from .runner import (
     Executor,
     Progress,

@@ -155,11 +155,26 @@ def value(doc: dict[str, Any], filters: dict[str, str], field: str) -> float | s
     return v  # type: ignore[no-any-return]
 
 
+def fmt(x: Any) -> str:
+    """A number as reports print it (4 significant digits, or scientific outside
+    [1e-3, 1e4); None as an en dash)."""
+    if x is None:
+        return "–"
+    if isinstance(x, str):
+        return x
+    x = float(x)
+    if not math.isfinite(x):
+        return "nan"
+    if x == 0:
+        return "0"
+    if 1e-3 <= abs(x) < 1e4:
+        return f"{x:.4g}"
+    return f"{x:.3e}"
+
+
 def fill(text: str, doc: dict[str, Any], problems: list[str] | None = None) -> str:
     """``text`` with every placeholder replaced; the ones that cannot be filled print
     :data:`MISSING` and are appended to ``problems``."""
-    from .report import fmt
-
     spec = doc.get("spec") or {}
     defaults: dict[str, str] = {}
 

@@ -3,12 +3,11 @@ them, and the ratio ours / published."""
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
-from .prose import fill
+from .prose import fill, fmt
 from .results import DEFINITIONS
 
 #: metrics shown in the main tables, in this order (others go to the appendix table)
@@ -36,21 +35,6 @@ METRIC_TITLES = {
     "nis_in_band": "fraction of NIS inside the 95 % chi-square band",
     "whiteness": "fraction of innovation autocorrelation lags inside ±1.96/√T",
 }
-
-
-def fmt(x: Any) -> str:
-    if x is None:
-        return "–"
-    if isinstance(x, str):
-        return x
-    x = float(x)
-    if not math.isfinite(x):
-        return "nan"
-    if x == 0:
-        return "0"
-    if 1e-3 <= abs(x) < 1e4:
-        return f"{x:.4g}"
-    return f"{x:.3e}"
 
 
 def _table(header: list[str], rows: Iterable[list[str]]) -> list[str]:
