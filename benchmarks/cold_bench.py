@@ -88,8 +88,10 @@ def render(res: dict[str, Any]) -> str:
               "`POST /api/runs` per filter (2 s after the first `/api/health`, the dashboard's "
               "page load between, as when a user opens the Tune page) is answered by CasADi's "
               "VM while gcc compiles on the background worker, then requests every 0.25 s "
-              "until the compiled library is on disk and three more requests. Target (issue 17): first quick run ≤ {1e3 * TARGET_S:.0f} ms. Load "
-              "average after the run: " + ", ".join(f"{v:.1f}" for v in res["load"]) + "."),
+              "until the compiled library is on disk and three more requests. Target (issue "
+              f"17): first quick run ≤ {1e3 * TARGET_S:.0f} ms (server CPU is the column to "
+              "read on this shared machine; wall time grows with the load). Load average "
+              "after the run: " + ", ".join(f"{v:.1f}" for v in res["load"]) + "."),
              "", ("| filter | first run: wall [ms] | handler [ms] | server CPU [ms] | second "
                   "run wall [ms] | requests | last 3 (compiled): wall [ms] | handler [ms] |"),
              "|---|---:|---:|---:|---:|---:|---:|---:|"]

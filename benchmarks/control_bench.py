@@ -16,6 +16,7 @@ controllers solve the same problem.
 
 from __future__ import annotations
 
+import os
 import time
 from typing import Any
 
@@ -170,4 +171,5 @@ def run(quick: bool = False) -> str:
                "per-step times well below a millisecond for OCPs of this size (Verschueren "
                "et al., acados, Math. Prog. Comp. 2022); the structure-exploiting QP (HPIPM "
                "or FATROP inside the RTI) is not wired here yet.")]
-    return "\n".join(lines) + "\n"
+    load = ", ".join(f"{v:.1f}" for v in os.getloadavg())
+    return "\n".join(lines) + f"\n\nLoad average after the run: {load}.\n"

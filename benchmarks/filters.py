@@ -304,8 +304,8 @@ def render(res: dict[str, Any]) -> str:
                    + " ".join(compiled.CFLAGS) + "`): loop CPU µs/sample, median of "
                    f"{REPEATS} runs, and whether every output is bit-for-bit equal "
                    "(`-ffp-contract=off` keeps gcc from fusing multiply-adds)."), "",
-              "| model | filter | T | default CPU | native CPU | native / default | "
-              "bit-for-bit |", "|---|---|---:|---:|---:|---:|---|"]
+              ("| model | filter | T | default CPU | native CPU | native / default | "
+               "bit-for-bit |"), "|---|---|---:|---:|---:|---:|---|"]
     for n in res["native"]:
         lines.append(f"| ev_longitudinal, {n['substeps']} RK4 sub-step(s) | {n['filter']} | "
                      f"{n['T']} | {n['default_us']:.2f} | {n['native_us']:.2f} | "
@@ -326,4 +326,6 @@ def compiled_threads() -> int:
 
 
 def run(quick: bool = False) -> str:
-    return render(measure(quick))
+    text = render(measure(quick))
+    load = ", ".join(f"{v:.1f}" for v in os.getloadavg())
+    return text.rstrip() + f"\n\nLoad average after the run: {load}.\n"

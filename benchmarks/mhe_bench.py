@@ -3,6 +3,7 @@ MHE without warm start, same data, window and weights, in one process; NNMHE inf
 
 from __future__ import annotations
 
+import os
 import time
 from typing import Any
 
@@ -35,7 +36,7 @@ def _plain_ipopt(model: Any, U: np.ndarray, Z: np.ndarray, x0: np.ndarray,
     identity), exact Hessian. Windows start once n+1 samples exist; before that the estimate
     is the initial state propagated. ``plugin``: ipopt, or sqpmethod with qrqp. Returns
     (estimates, wall s/sample, failed solves, CPU s/sample) over the solved windows."""
-    N = n  # noqa: N806 - the module's window length by default
+    N = n
     nx, nu, nz = model.nx, model.nu, model.nz
     X = ca.SX.sym("X", nx, N + 1)
     xb = ca.SX.sym("xb", nx)
@@ -134,7 +135,8 @@ def run(quick: bool = False) -> str:
               "weight 1, the current as a noise-free measurement (do-mpc estimates inputs), "
               "arrival weight diag(ρ), n_horizon = N + 1 measurements, IPOPT defaults, its "
               "own warm start. Run on a shorter record because it is slow."), ""]
-    return "\n".join(lines + ev_lines)
+    load = ", ".join(f"{v:.1f}" for v in os.getloadavg())
+    return "\n".join(lines + ev_lines) + f"\nLoad average after the run: {load}.\n"
 
 
 #: the MHE rows of jobs/ev-friction-sim.yaml (issue 3's target: ≤ 1 ms per sample)
@@ -186,12 +188,19 @@ def _ev_rows(quick: bool) -> list[str]:
              for name, kw in nlp.items()]
     cpus: dict[str, float] = {}
     ref = None
+    model5 = get_model("ev_longitudinal", Ts=0.002, substeps=5)
+    runs.insert(1, ("gn, thesis weights, estimator model with 5 RK4 sub-steps",
+                    {"solver": "gn", "max_iter": 3, **EV_ROWS["thesis weights"]}, ds, 1000))
+    gn_iters = {}
     for label, kw, data, last in runs:
         cfg = mhe.Config(N=10, P=[1.0] * 5 + [100.0], **kw)
+        mdl = model5 if "5 RK4" in label else model
         if kw["solver"] == "gn":
-            mhe.run(model, data.slice(0, 30), cfg, x0=x0)  # compile once (disk cache)
+            mhe.run(mdl, data.slice(0, 30), cfg, x0=x0)  # compile once (disk cache)
         t0 = time.process_time()
-        tr = mhe.run(model, data, cfg, x0=x0)
+        tr = mhe.run(mdl, data, cfg, x0=x0)
+        if kw["solver"] == "gn":
+            gn_iters[label] = float(np.mean(tr.iterations))
         # the NLP paths time their solve loop (their setup builds the NLP on every run)
         cpu = tr.extra.get("cpu_per_sample_s", (time.process_time() - t0) / data.T)
         cpus[label] = cpu
@@ -228,6 +237,20 @@ def _ev_rows(quick: bool) -> list[str]:
                    "RK4 sub-steps per interval and its indefinite QPs; the Gauss–Newton "
                    "Hessian (`hessian: gauss_newton`, 2 JᵀWJ of the residuals) needs first "
                    "derivatives only and is positive semidefinite.")]
+    from estune.estimators.mhe_problem import ModelFunctions
+
+    fa10 = ModelFunctions(model).FA.n_instructions()
+    fa5 = ModelFunctions(model5).FA.n_instructions()
+    it = gn_iters["gn, thesis weights"]
+    lines += ["", (f"gn's floor: a GN iteration evaluates the RK4 step and its variational "
+                   f"Jacobian (`ModelFunctions.FA`) once per interval, N = 10 calls of {fa10} "
+                   f"generated instructions at 10 sub-steps ({fa5} at 5; the filters section "
+                   "times one such call at 1 and 5 sub-steps, ≈ 2 µs per sub-step here); "
+                   f"the thesis-weight run takes {it:.2f} iterations per sample on average, so "
+                   f"its model work alone is ≈ {it * 10 * fa10 / 1e3:.0f}k instructions "
+                   "per sample before the gate, arrival and covariance. The issue's 0.1 ms "
+                   "per sample is out of reach at 10 sub-steps and 3 iterations on this "
+                   "machine; the 5-sub-step estimator model row shows the cost halving.")]
     return [*lines, ""]
 
 

@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 from estune import estimators
-from estune.estimators import compiled, kalman
 from estune.data.schema import Dataset
+from estune.estimators import compiled, kalman
 from estune.models import get_model
 
 needs_cc = pytest.mark.skipif(compiled.compiler() is None, reason="no C compiler")

@@ -4,13 +4,12 @@ problem (10 RK4 sub-steps, where the exact Hessian is the expensive part)."""
 
 from __future__ import annotations
 
+import casadi as ca
 import numpy as np
 import pytest
 from estune.estimators import mhe
 from estune.estimators.mhe_nlp import gauss_newton_hessian
 from mhe_toys import tank_data
-
-import casadi as ca
 
 BASE = {"N": 8, "rho": [1.0, 0.1], "Q": 1e4, "x0": [1.2, 0.4], "jit": False}
 
