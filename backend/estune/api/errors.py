@@ -4,6 +4,7 @@ name the field, so they pass through as 400/422."""
 
 from __future__ import annotations
 
+import functools
 import logging
 import os
 import re
@@ -103,10 +104,25 @@ def install(app: FastAPI) -> None:
                          detail=exc.message)
 
     @app.exception_handler(StarletteHTTPException)
-    async def _http(_r: Request, exc: StarletteHTTPException) -> Any:
-        resp = _response(exc.status_code, [{"field": "", "message": str(exc.detail)}],
-                         detail=str(exc.detail))
-        for k, v in (exc.headers or {}).items():
+    async def _http(request: Request, exc: StarletteHTTPException) -> Any:
+        headers = dict(exc.headers or {})
+        if exc.status_code == 400 and exc.detail == _UNPARSABLE_BODY:
+            # FastAPI's answer to a body it cannot decode (not UTF-8, broken multipart): the
+            # same 422 as a body that is not JSON, naming the body like every other error
+            msg = "body: could not be parsed (JSON must be UTF-8, a form well-formed multipart)"
+            return _response(422, [{"field": "body", "message": msg}], detail=msg)
+        if exc.status_code == 405:
+            allow = allowed_methods(request)
+            if allow:  # else the route's own Allow (a path the OpenAPI does not describe)
+                headers["Allow"] = ", ".join(allow)
+            msg = f"method: {request.method} is not allowed on {request.url.path}"
+            if headers.get("Allow"):
+                msg += f" (allowed: {headers['Allow']})"
+            resp = _response(405, [{"field": "method", "message": msg}], detail=msg)
+        else:
+            resp = _response(exc.status_code, [{"field": "", "message": str(exc.detail)}],
+                             detail=str(exc.detail))
+        for k, v in headers.items():
             resp.headers[k] = v
         return resp
 
@@ -149,6 +165,38 @@ def install(app: FastAPI) -> None:
         log.exception("unhandled error on %s %s", request.method, request.url.path)
         return _response(500, [{"field": "", "message": type(exc).__name__}],
                          detail=f"internal error ({type(exc).__name__}); see the server log")
+
+
+#: FastAPI's 400 detail for a request body it could not read
+_UNPARSABLE_BODY = "There was an error parsing the body"
+
+
+_HTTP_METHODS = frozenset({"get", "put", "post", "delete", "options", "head", "patch",
+                           "trace"})
+
+
+@functools.lru_cache(maxsize=256)
+def _template(path: str) -> re.Pattern[str]:
+    """``/api/jobs/{job_id}`` as a pattern of the paths it serves."""
+    parts = re.split(r"\{[^/{}]+\}", path)
+    return re.compile("[^/]+".join(re.escape(p) for p in parts))
+
+
+def allowed_methods(request: Request) -> list[str]:
+    """Every method the app documents at the request's path, for the ``Allow`` header of a
+    405, from the app's OpenAPI. Starlette names only the methods of the first route whose
+    path matched, while a path is often served by several routes (``GET`` and ``DELETE
+    /api/datasets/{name}``). Empty for a path the OpenAPI does not describe (``/docs``:
+    Starlette's own ``Allow`` is right)."""
+    path = request.url.path
+    by_params: dict[int, set[str]] = {}
+    for template, item in request.app.openapi().get("paths", {}).items():
+        if _template(template).fullmatch(path):
+            methods = by_params.setdefault(template.count("{"), set())
+            methods |= {m.upper() for m in item if m in _HTTP_METHODS}
+    # as OpenAPI matches: a concrete path (``/api/models/validate``) before a templated one
+    # (``/api/models/{name}``)
+    return sorted(by_params[min(by_params)]) if by_params else []
 
 
 def _disk_full(request: Request, exc: BaseException) -> Any:

@@ -8,7 +8,7 @@ import time
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, StrictBool, ValidationError
 
 from estune.downsample import lttb, minmax
 from estune.serialize import finite_list
@@ -40,7 +40,7 @@ class QuickRunRequest(BaseModel):
     #: ARMSE over the last S + 1 samples
     armse_last: int = Field(default=100, ge=0)
     #: store the run (metrics, config, trace) so it can be compared and recorded later
-    save: bool = False
+    save: StrictBool = False
 
 
 #: a quick run is answered in the request; estimators not always quick qualify when their

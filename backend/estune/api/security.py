@@ -121,10 +121,62 @@ class RequestGuard:
         await self.app(scope, receive, send)
 
 
+#: OpenAPI names of the two ways to give the token (``HTTPBearer`` is FastAPI's name for
+#: ``deps.require_token``'s scheme)
+BEARER_SCHEME = "HTTPBearer"
+COOKIE_SCHEME = "TokenCookie"
+
+
+def document(doc: dict[str, Any], auth: str, has_token: bool) -> dict[str, Any]:
+    """Declare in the OpenAPI ``doc`` the security the guard enforces, operation by operation:
+    writes under ``/api`` need the bearer token when the server has one (without a token they
+    take it or nothing: ``[{}, bearer]``); with ``auth="all"`` every other ``/api`` operation
+    but :data:`OPEN_PATHS` needs the token too, as the header or the cookie; everything else
+    declares none. Idempotent; returns ``doc``."""
+    bearer: dict[str, list[str]] = {BEARER_SCHEME: []}
+    schemes = doc.setdefault("components", {}).setdefault("securitySchemes", {})
+    schemes.setdefault(BEARER_SCHEME, {"type": "http", "scheme": "bearer"})
+    schemes[BEARER_SCHEME]["description"] = (
+        "ESTUNE_API_TOKEN; needed for writes when the server has a token, and for reads too "
+        "with ESTUNE_AUTH=all")
+    if auth == "all":
+        schemes[COOKIE_SCHEME] = {
+            "type": "apiKey", "in": "cookie", "name": TOKEN_COOKIE,
+            "description": "the token as a cookie (SameSite=Strict), for reads only"}
+    else:
+        schemes.pop(COOKIE_SCHEME, None)
+    for path, item in doc.get("paths", {}).items():
+        for method, op in item.items():
+            if not isinstance(op, dict) or method.upper() not in WRITE_METHODS | {"GET",
+                                                                                  "HEAD"}:
+                continue
+            api = path.startswith("/api/")
+            if api and method.upper() in WRITE_METHODS:
+                op["security"] = [bearer] if has_token else [{}, bearer]
+            elif api and auth == "all" and has_token and path not in OPEN_PATHS:
+                op["security"] = [bearer, {COOKIE_SCHEME: []}]
+            else:
+                op.pop("security", None)
+                continue
+            # the guard's answer without the token, as ``schemas.common.errors(401)`` has it
+            op.setdefault("responses", {}).setdefault("401", {
+                "description": "a valid bearer token is required (ESTUNE_API_TOKEN)",
+                "content": {"application/json": {"schema": {
+                    "$ref": "#/components/schemas/ErrorBody"}}}})
+    return doc
+
+
 def install(app: Any, settings: Any) -> None:
-    """Add the guard; ``auth="all"`` without a token is a configuration error."""
+    """Add the guard, and document what it enforces in the app's OpenAPI (:func:`document`);
+    ``auth="all"`` without a token is a configuration error."""
     auth = getattr(settings, "auth", None) or "writes"
     if auth == "all" and settings.token() is None:
         raise ValueError("auth: ESTUNE_AUTH=all needs ESTUNE_API_TOKEN")
     app.add_middleware(RequestGuard, cors_origins=list(settings.cors_origins), auth=auth,
                        token=settings.token())
+    build = app.openapi
+
+    def openapi() -> dict[str, Any]:
+        return document(build(), auth, settings.token() is not None)
+
+    app.openapi = openapi

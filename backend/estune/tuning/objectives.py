@@ -41,7 +41,8 @@ ObjectiveName = Literal["armse", "residual_rmse", "nis", "whiteness", "smoothnes
 
 
 class ObjectiveSpec(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    #: strict: ``soc0: false`` or ``armse_last: true`` is an error, not 0.0 / 1
+    model_config = ConfigDict(extra="forbid", strict=True)
     kind: ObjectiveName = "armse"
     #: variables scored by ``armse`` (states, derived names or outputs); empty = all states
     variables: list[str] = Field(default_factory=list)

@@ -2229,7 +2229,8 @@ export interface components {
          * TuningStart
          * @description A study from the Tune page's settings. ``base`` is the estimator card's config (its
          *     sliders); every numeric entry of it is searched log-uniformly within ``base / spread ..
-         *     base · spread`` unless ``overrides`` fixes or narrows it.
+         *     base · spread`` unless ``overrides`` fixes or narrows it. Values are taken as typed
+         *     (strict): ``false`` is not a count, ``"100"`` not a number.
          */
         TuningStart: {
             /**
@@ -2786,6 +2787,15 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["ExportCheck"];
+                };
+            };
+            /** @description a valid bearer token is required (ESTUNE_API_TOKEN) */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
             /** @description validation error (message names the field) */

@@ -10,7 +10,7 @@ from __future__ import annotations
 from typing import Any
 
 from fastapi import APIRouter, Depends, Path, Response
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, StrictBool
 
 from ..deps import require_token
 from ..errors import ApiError, not_found
@@ -28,7 +28,7 @@ class ModelFileIn(BaseModel):
 
     text: str = Field(max_length=MAX_TEXT, description="the model file (YAML or JSON)")
     #: replace a user model of the same name
-    overwrite: bool = False
+    overwrite: StrictBool = False
 
 
 class ModelTextIn(BaseModel):

@@ -11,7 +11,7 @@ from __future__ import annotations
 from typing import Any
 
 from fastapi import APIRouter, Depends
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, StrictBool
 
 from ..deps import Service, require_token, service
 from ..errors import ApiError
@@ -34,7 +34,7 @@ class SimulationIn(BaseModel):
                                    description="a model declaration to simulate unsaved")
     save_as: str | None = Field(default=None, pattern=r"^[a-z0-9][a-z0-9._-]{0,63}$",
                                 description="store the result as this dataset")
-    overwrite: bool = False
+    overwrite: StrictBool = False
     width: int = Field(default=1000, ge=2, le=20_000, description="preview points")
 
 

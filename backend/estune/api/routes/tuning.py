@@ -36,9 +36,10 @@ STUDY = Path(pattern=STUDY_NAME, description="study name (the job's name)")
 class TuningStart(BaseModel):
     """A study from the Tune page's settings. ``base`` is the estimator card's config (its
     sliders); every numeric entry of it is searched log-uniformly within ``base / spread ..
-    base · spread`` unless ``overrides`` fixes or narrows it."""
+    base · spread`` unless ``overrides`` fixes or narrows it. Values are taken as typed
+    (strict): ``false`` is not a count, ``"100"`` not a number."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", strict=True)
 
     #: a registered dataset's name, or a simulated dataset as job files give it
     dataset: str | DatasetSpec = Field(examples=["battery-soc-sim"])

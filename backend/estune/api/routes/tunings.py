@@ -6,7 +6,7 @@ import uuid
 from typing import Annotated, Any
 
 from fastapi import APIRouter, Depends, Path, Query
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, StrictBool, ValidationError
 from sqlalchemy import select
 
 from ..deps import Service, require_token, service
@@ -30,7 +30,7 @@ class TuningIn(BaseModel):
     metrics: dict[str, Any] | None = None
     notes: str = Field(default="", max_length=10_000)
     #: replace a tuning of the same name
-    overwrite: bool = False
+    overwrite: StrictBool = False
 
 
 def _public(t: Any) -> dict[str, Any]:
