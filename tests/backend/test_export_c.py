@@ -130,7 +130,11 @@ def test_stored_run_resolves_with_its_job_model(tmp_path: Path) -> None:
         s.flush()
         s.add(Run(id="run-1", job_id="a" * 32, run_id="r1", estimator="ekf", model="battery",
                   dataset="battery-soc-sim", config=EKF, status="ok",
-                  record={"metrics": {"rmse": {"SOC": 3e-3}}}))
+                  record={"schema_version": 2, "metrics": {"rmse": {"SOC": 3e-3}}}))
+        # a run stored before schema 2: its rmse was the thesis's time mean of RMSE(t)
+        s.add(Run(id="run-v1", job_id="a" * 32, run_id="r0", estimator="ekf", model="battery",
+                  dataset="battery-soc-sim", config=EKF, status="ok",
+                  record={"metrics": {"rmse": {"SOC": 4e-3}}}))
     db.dispose()
     from estune.api.export_sources import resolve as resolve_stored
 
@@ -138,6 +142,7 @@ def test_stored_run_resolves_with_its_job_model(tmp_path: Path) -> None:
     assert (req.model, req.Ts, req.model_params) == ("battery", 10.0, {"eta": 0.98})
     assert req.metrics == {"rmse": {"SOC": 3e-3}} and req.origin == "run:run-1"
     assert prepare(req).model.p.eta == 0.98
+    assert resolve_stored("run-v1", database_url=url).metrics == {"rmse_thesis": {"SOC": 4e-3}}
 
 
 def test_stored_run_on_simulated_data_regenerates_its_realisation(tmp_path: Path) -> None:
