@@ -171,6 +171,45 @@ def test_job_limits_and_bad_values_are_422_at_submit(client: Any, text: str, fie
     assert client.get("/api/jobs").json() == []  # nothing was stored
 
 
+CONTROL_JOB = """
+job: control-abuse
+kind: control
+model: {name: quarter_car, Ts: 0.01}
+dataset: {simulate: quarter-car-slip}
+options:
+  scenario: quarter_car
+  duration: 1.0
+  controllers: [{label: NMPC, kind: nmpc}]
+"""
+
+
+@pytest.mark.parametrize("text, field, says", [
+    (CONTROL_JOB.replace("scenario: quarter_car", "scenario: nope"), "options.scenario",
+     "unknown scenario 'nope'; known: ["),
+    (CONTROL_JOB.replace("{label: NMPC, kind: nmpc}", "{label: NMPC, kind: pid}"),
+     "options.controllers[0].kind", ""),
+    (CONTROL_JOB.replace("duration: 1.0", "duration: 1.0\n  bogus: 1"), "options.bogus",
+     "Extra inputs"),
+    (TUNING_JOB.replace("base: EKF", "base: NOPE"), "options.tune.base",
+     "no estimators entry labelled 'NOPE'"),
+    (BASE_JOB.replace("job: burst-abuse", "job: ws-abuse\nkind: window_sweep")
+     + "options: {windows: [5], arrival_scales: [-1.0]}\n", "options.arrival_scales",
+     "positive"),
+    (BASE_JOB.replace("job: burst-abuse", "job: obs-abuse\nkind: observability")
+     + "options: {rtol: 2.0}\n", "options.rtol", ""),
+    (BASE_JOB + "options: {scenario: x}\n", "options.scenario", "Extra inputs"),
+    (BASE_JOB.replace("job: burst-abuse", "job: kind-abuse\nkind: nope"), "kind",
+     "unknown job kind 'nope'"),
+])
+def test_bad_options_of_each_kind_are_422_at_submit_naming_the_field(
+        client: Any, text: str, field: str, says: str) -> None:
+    r, _ = _post(client, text)
+    assert r.status_code == 422, r.text
+    detail = r.json()["detail"]
+    assert detail.startswith(f"{field}: ") and says in detail, detail
+    assert client.get("/api/jobs").json() == []
+
+
 def test_numbers_with_an_exponent_are_stored_and_echoed_as_numbers(client: Any) -> None:
     r, _ = _post(client, BASE_JOB)  # R: [1.0e-05] written as 1e-05 below
     assert r.status_code == 201, r.text

@@ -52,6 +52,6 @@ def test_bad_scenario_registrations_are_refused(name: str, entry: type, runner: 
 
 
 def test_an_unknown_scenario_names_the_field() -> None:
-    with pytest.raises(ValueError, match="(?s)scenario.*'nope' is not a scenario"):
+    with pytest.raises(ValueError, match="(?s)scenario.*unknown scenario 'nope'; known: "):
         control_job.ControlOptions.model_validate({"scenario": "nope",
                                                    "controllers": [{"label": "a"}]})

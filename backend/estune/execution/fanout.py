@@ -1,9 +1,9 @@
-"""Jobs spread over several workers: a job kind's module that defines ``fan_out(job, context)
--> [part]``, ``run_part(job, part) -> result`` and ``combine(job, out_dir, [result]) ->
-records`` (e.g. experiments/tuning_job.py: one part per worker, each running trials of the
-same Optuna study) is run by the manager as one unit per part plus a final combine unit, all
-with the usual retry, cancel and time-limit handling. A new kind only defines the three
-functions; the manager needs no change.
+"""Jobs spread over several workers: a job kind with ``fans_out`` (experiments/kinds.py) and
+``fan_out(job, context) -> [part]``, ``run_part(job, part) -> result`` and ``combine(job,
+out_dir, [result]) -> records`` (e.g. experiments/tuning_job.py: one part per worker, each
+running trials of the same Optuna study) is run by the manager as one unit per part plus a
+final combine unit, all with the usual retry, cancel and time-limit handling. A new kind only
+defines the three methods; the manager needs no change.
 
 ``fan_out`` runs in the manager's thread (keep it cheap: database work, no estimator runs);
 parts and combine run on the executor. A lost worker's part is submitted again as it was:
@@ -51,13 +51,13 @@ class FanOut:
 def start(spec: Any, run_id: str, context: dict[str, Any]) -> FanOut | str | None:
     """The parts of a job whose kind fans out; None if it does not (runs as one unit), or a
     message when ``fan_out`` fails (bad options, storage unreachable)."""
-    from .tasks import fan_out_hooks
+    from estune.experiments.kinds import job_kind
 
-    mod = fan_out_hooks(spec.kind)
-    if mod is None:
+    kind = job_kind(spec.kind)
+    if not kind.fans_out:
         return None
     try:
-        parts = list(mod.fan_out(spec, context))
+        parts = list(kind.fan_out(spec, context))
     except Exception as exc:  # reported on the job, never kills the manager loop
         return f"fan_out: {exc}"
     if not parts:

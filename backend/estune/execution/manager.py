@@ -7,16 +7,19 @@ thread moves their runs through pending -> running -> succeeded/failed/cancelled
   final) in the same transaction as its log line, so a late duplicate changes nothing.
 * A run whose worker dies is retried up to ``run_attempts`` times, then failed with the reason.
 * Cancel and job time limits stop queued and running tasks.
-* Job kinds: "estimation" jobs are expanded into runs (experiments.runner.expand); any other
-  registered kind runs as one unit through its JOB_KINDS handler, so new kinds need no change
-  here.
+* Job kinds (experiments/kinds.py): a job is expanded into runs by its kind's ``expand``
+  (estimation), scheduled in units of a Monte Carlo group; a kind that expands to nothing
+  runs as one unit (its ``run``, or its fanned-out parts, execution/fanout.py). New kinds need
+  no change here.
+
+Scheduling lives here; storing results, the results document and the outputs of a finished
+job in execution/persistence.py.
 """
 
 from __future__ import annotations
 
 import itertools
 import logging
-import re
 import threading
 import time
 import uuid
@@ -26,10 +29,9 @@ from dataclasses import dataclass, field
 from datetime import UTC, datetime, timedelta
 from typing import Any
 
-from sqlalchemy import func, select, update
+from sqlalchemy import select, update
 
 import estune
-from estune.experiments.results import SCHEMA_VERSION, read_record, read_stored_summary
 from estune.files import is_disk_full
 from estune.settings import Settings
 from estune.store import ArtifactStore, Database
@@ -37,12 +39,19 @@ from estune.store.tables import JOB_ACTIVE, RUN_FINAL, Job, JobLog, Run, utcnow
 
 from .base import Executor, WorkerLostError
 from .fanout import FanOut
+from .persistence import (
+    WHOLE_JOB,
+    ResultPersistence,
+    _dataset_label,
+    _noise_label,
+    _rowcount,
+    write_result_trace,
+)
 
 log = logging.getLogger("estune.jobs")
 
 #: runs per unit of work (runs of a unit share data and are batched through CasADi map)
 UNIT_SIZE = 8
-WHOLE_JOB = "job"
 
 
 class JobRejectedError(ValueError):
@@ -73,6 +82,11 @@ class _JobPlan:
     runs: dict[str, Any] = field(default_factory=dict)  # run_id -> RunSpec
 
 
+def _whole(runs: list[Run]) -> bool:
+    """The job's one row: a kind that runs as one unit (not expanded into runs)."""
+    return bool(runs) and runs[0].run_id == WHOLE_JOB
+
+
 def _aware(dt: datetime | None) -> datetime | None:
     # SQLite returns naive datetimes for timezone-aware columns
     if dt is not None and dt.tzinfo is None:
@@ -80,7 +94,7 @@ def _aware(dt: datetime | None) -> datetime | None:
     return dt
 
 
-class JobManager:
+class JobManager(ResultPersistence):
     def __init__(self, settings: Settings, db: Database, artifacts: ArtifactStore,
                  publish: Callable[[str, dict[str, Any]], None] | None = None,
                  executor_factory: Callable[[], Executor] | None = None) -> None:
@@ -162,7 +176,8 @@ class JobManager:
         """Validate and store a job; it runs in the background. Raises JobRejectedError."""
         from pydantic import ValidationError
 
-        from estune.experiments.runner import _read_source, expand, load_job
+        from estune.experiments.kinds import job_kind
+        from estune.experiments.runner import _read_source, load_job
         from estune.experiments.spec import JobError, JobSpec, format_validation_error
 
         try:
@@ -176,7 +191,7 @@ class JobManager:
         except ValueError as exc:
             raise JobRejectedError(str(exc)) from None
         self._check_limits(job)
-        runs = expand(job) if job.kind == "estimation" else []
+        runs = job_kind(job.kind).expand(job)
         limit = min(time_limit_s or self.settings.job_time_limit_s,
                     self.settings.job_time_limit_s)
         job_id = uuid.uuid4().hex
@@ -206,8 +221,8 @@ class JobManager:
 
     def _server_limits(self, job: Any) -> Any:
         """Limits a job file cannot raise, checked from counts (nothing expanded): the
-        realisations, runs (noise x seeds x estimators), samples per run and, for tuning
-        jobs, trials (as POST /api/tuning) and a storage the server chooses. Returns the job
+        realisations, samples per run and what the kind counts (``server_limits``: runs of an
+        estimation job, trials and the study's storage of a tuning job). Returns the job
         with its ``limits`` lowered to the server's (the workers enforce those)."""
         st = self.settings
         n_mc = job.n_seeds
@@ -221,35 +236,12 @@ class JobManager:
             # carries) is lowered to the server's below
             if v > cap and v != fields[key].default:
                 raise JobRejectedError(f"limits.{key}: {v} is over the server's limit of {cap}")
-        if job.kind == "estimation":
-            n_runs = len(job.noise) * n_mc * len(job.estimators)
-            if n_runs > st.max_runs_per_job:
-                raise JobRejectedError(f"limits.max_runs: the job expands to {n_runs} runs, "
-                                       f"over the server's limit of {st.max_runs_per_job}")
-        if job.kind == "tuning":
-            self._tuning_limits(job)
+        from estune.experiments.kinds import job_kind
+
+        job_kind(job.kind).server_limits(job, st)  # JobError naming the field
         lowered = {"max_samples": min(job.limits.max_samples, st.max_job_samples),
                    "max_runs": min(job.limits.max_runs, st.max_runs_per_job)}
         return job.model_copy(update={"limits": job.limits.model_copy(update=lowered)})
-
-    def _tuning_limits(self, job: Any) -> None:
-        st = self.settings
-        tune = job.options.get("tune")
-        if isinstance(tune, dict) and "storage" in tune:
-            # the server opens the storage: a URL from a job would be any database or host
-            raise JobRejectedError("options.tune.storage: the server chooses where studies "
-                                   "are stored; a job may name its study "
-                                   "(options.tune.study_name), never a storage URL")
-        from estune.experiments.tuning_job import _options
-
-        opts, cfg = _options(job)  # JobError naming the field
-        if cfg.n_trials > st.max_runs_per_job:
-            raise JobRejectedError(f"options.tune.n_trials: {cfg.n_trials} trials, over the "
-                                   f"server's limit of {st.max_runs_per_job}")
-        if opts.eval_realisations > st.max_monte_carlo:
-            raise JobRejectedError(f"options.eval_realisations: {opts.eval_realisations} "
-                                   f"realisations, over the server's limit of "
-                                   f"{st.max_monte_carlo}")
 
     def _check_limits(self, job: Any) -> None:
         st = self.settings
@@ -276,14 +268,6 @@ class JobManager:
         self._wake.set()
         return True
 
-    def _log(self, s: Any, entry: JobLog) -> None:
-        """Add a log line to the session and push it to live clients."""
-        s.add(entry)
-        self.publish(entry.job_id, {"type": "log", "level": entry.level or "info",
-                                    "message": entry.message})
-
-    def wake(self) -> None:
-        self._wake.set()
 
     # ---- the loop ----------------------------------------------------------------------------
     def _loop(self) -> None:
@@ -312,10 +296,11 @@ class JobManager:
     def _plan(self, job: Job) -> _JobPlan:
         plan = self._plans.get(job.id)
         if plan is None:
-            from estune.experiments.runner import expand, load_job
+            from estune.experiments.kinds import job_kind
+            from estune.experiments.runner import load_job
 
             spec = load_job(job.spec)
-            runs = expand(spec) if spec.kind == "estimation" else []
+            runs = job_kind(spec.kind).expand(spec)
             plan = self._plans[job.id] = _JobPlan(spec, {r.run_id: r for r in runs})
         return plan
 
@@ -348,7 +333,7 @@ class JobManager:
                 free -= 1
 
     def _units_of(self, plan: _JobPlan, pending: list[Run]) -> list[list[Run]]:
-        if plan.spec.kind != "estimation":
+        if _whole(pending):
             return [pending]
         from estune.experiments.runner import group_runs
 
@@ -367,7 +352,8 @@ class JobManager:
     def _start_unit(self, job_id: str, plan: _JobPlan, runs: list[Run]) -> None:
         from .tasks import call, run_estimation_units, run_whole_job
 
-        if plan.spec.kind != "estimation" and self._start_fan_out(job_id, plan, runs):
+        whole = _whole(runs)
+        if whole and self._start_fan_out(job_id, plan, runs):
             return
         key = f"{job_id[:8]}-{next(self._counter)}"
         data_dir = str(self.settings.data_dir)
@@ -375,11 +361,11 @@ class JobManager:
         self._mark_started(job_id, ids)
         payload: tuple[Any, tuple[Any, ...], dict[str, Any]]
         live_dir = str(self.live.job_dir(job_id))
-        if plan.spec.kind == "estimation":
-            payload = (run_estimation_units, ([plan.runs[r.run_id] for r in runs],),
+        if whole:
+            payload = (run_whole_job, (plan.spec.model_dump(mode="json"),),
                        {"data_dir": data_dir, "live_dir": live_dir})
         else:
-            payload = (run_whole_job, (plan.spec.model_dump(mode="json"),),
+            payload = (run_estimation_units, ([plan.runs[r.run_id] for r in runs],),
                        {"data_dir": data_dir, "live_dir": live_dir})
         try:
             fut = self.executor.submit(key, call, payload)
@@ -472,108 +458,12 @@ class JobManager:
 
     def _store_results(self, unit: _Unit, results: Any) -> None:
         if unit.run_ids and unit.run_ids[0].endswith(f":{WHOLE_JOB}"):
-            self._store_whole_job(unit, results)
+            self._store_whole_job(unit.job_id, unit.run_ids[0], results)
             return
         for res, checksum in list(results)[unit.stored:]:
             self.store_result(unit.job_id, res, checksum)  # raises on a full disk
             unit.stored += 1
 
-    def store_result(self, job_id: str, res: Any, checksum: str | None) -> bool:
-        """Write one run's result exactly once (trace artifact first, then the row)."""
-        rid = f"{job_id}:{res.run_id}"
-        record = res.record()
-        ok = res.status == "ok"
-        error = None if ok else redact_urls(res.reason or "failed")
-        trace_rel = None
-        if ok and getattr(res, "t", None) is not None:
-            try:
-                trace_rel = self.write_trace(self.artifacts,
-                                             f"jobs/{job_id}/runs/{res.run_id}.parquet", res)
-            except Exception as exc:
-                if is_disk_full(exc):  # kept by _collect and stored again once space returns
-                    raise
-                # any other failure: the run fails, the store stays whole
-                ok, error = False, f"artifact: cannot write the trace: {exc}"
-                record = {**record, "status": "failed", "reason": error}
-        record["software_version"] = estune.__version__
-        record["dataset_checksum"] = checksum
-        status = "succeeded" if ok else "failed"
-        with self.db.session() as s:
-            done = s.execute(update(Run).where(Run.id == rid, Run.status.not_in(RUN_FINAL))
-                          .values(status=status, record=record, error=error,
-                                  dataset_checksum=checksum, trace_path=trace_rel,
-                                  software_version=estune.__version__,
-                                  finished_at=utcnow()))
-            n = _rowcount(done)
-            if n == 1:
-                label = f"{res.run.estimator.label} noise={res.run.noise:g} seed={res.run.seed}"
-                self._log(s, JobLog(job_id=job_id, level="info" if ok else "error",
-                             message=f"run {res.run_id} ({label}): {status}"
-                             + (f": {error}" if error else "")))
-        if n != 1:
-            log.info("result of %s arrived after the run was final; ignored", rid)
-            return False
-        self.publish(job_id, {"type": "run", "run_id": res.run_id, "status": status,
-                              "label": res.run.estimator.label, "seed": res.run.seed,
-                              "noise": res.run.noise, "metrics": record.get("metrics"),
-                              "error": error, "partial": _partial_trace(res)})
-        return True
-
-    def _store_whole_job(self, unit: _Unit, result: Any) -> None:
-        from .outputs import store_files
-
-        rid = unit.run_ids[0]
-        # tasks.run_whole_job answers {"records", "files"}; a bare list is records only
-        records = result.get("records", []) if isinstance(result, dict) else list(result)
-        files = result.get("files", {}) if isinstance(result, dict) else {}
-        try:
-            stored = store_files(self.artifacts, unit.job_id, files)
-        except OSError as exc:
-            if is_disk_full(exc):  # kept by _collect and stored again once space returns
-                raise
-            stored = []  # anything else: the results still count, the files do not
-            with self.db.session() as s:
-                self._log(s, JobLog(job_id=unit.job_id, level="warning",
-                                    message=f"artifact: cannot store the job's outputs: {exc}"))
-        with self.db.session() as s:
-            done = s.execute(update(Run).where(Run.id == rid, Run.status.not_in(RUN_FINAL))
-                             .values(status="succeeded", record={"results": records},
-                                     software_version=estune.__version__,
-                                     finished_at=utcnow()))
-            if _rowcount(done) == 1:
-                self._add_trajectory_runs(s, unit.job_id, records, set(stored))
-            self._log(s, JobLog(job_id=unit.job_id, message=f"{len(records)} results"))
-
-    def _add_trajectory_runs(self, s: Any, job_id: str, records: list[dict[str, Any]],
-                             stored: set[str]) -> None:
-        """A record naming a stored ``trajectory`` file (control runs) becomes a run of its
-        own with that file as its trace (``t`` and ``x:<state>`` columns), so the 3-D view
-        can replay it (POST /api/scenes {run_id: "<job id>:<run id>"})."""
-        from .outputs import output_dir
-
-        job = s.get(Job, job_id)
-        for rec in records:
-            name, run_id = rec.get("trajectory"), str(rec.get("run_id", ""))
-            rel = f"{output_dir(job_id)}/{name}"
-            if not name or rel not in stored or not run_id or run_id == WHOLE_JOB:
-                continue
-            s.add(Run(id=f"{job_id}:{run_id}", job_id=job_id, run_id=run_id,
-                      estimator=str(rec.get("controller") or rec.get("estimator") or "control"),
-                      label=str(rec.get("label", run_id)),
-                      model=job.spec.get("model", {}).get("name", "") if job else "",
-                      dataset="closed loop", seed=rec.get("seed"), noise="0",
-                      status="succeeded" if rec.get("status") == "ok" else "failed",
-                      error=rec.get("reason"), record=rec, trace_path=rel,
-                      software_version=estune.__version__, started_at=utcnow(),
-                      finished_at=utcnow()))
-
-    def _fail_runs(self, job_id: str, ids: list[str], why: str) -> None:
-        why = redact_urls(why)  # e.g. a storage driver's message: never a URL or password
-        with self.db.session() as s:
-            s.execute(update(Run).where(Run.id.in_(ids), Run.status.not_in(RUN_FINAL))
-                      .values(status="failed", error=why, finished_at=utcnow()))
-            self._log(s, JobLog(job_id=job_id, level="error",
-                                message=f"{len(ids)} runs failed: {why}"))
 
     def _police(self) -> None:
         now = datetime.now(UTC)
@@ -654,58 +544,8 @@ class JobManager:
             self.publish(job_id, {"type": "status", "status": "succeeded" if ok else "failed",
                                   "progress": counts})
 
-    def _summarise(self, job_id: str, status: str | None = None) -> None:
-        """Summary rows (experiments.runner.summarise), results.json, report.md and figures
-        of a finished job (``status``: its final status when not yet stored)."""
-        from estune.experiments.runner import load_job, summarise
 
-        doc = self.results(job_id)
-        if status is not None:
-            doc["status"] = status
-        try:
-            spec = load_job(doc["spec"])
-            summary = summarise(spec, doc["runs"]) if spec.kind == "estimation" else []
-        except Exception as exc:
-            log.warning("cannot summarise job %s: %s", job_id, exc)
-            summary = []
-        with self.db.session() as s:
-            job = s.get(Job, job_id)
-            if job is not None:
-                job.summary = summary
-        doc["summary"] = summary
-        try:
-            from estune.serialize import dumps
-
-            self.artifacts.write_bytes(f"jobs/{job_id}/results.json", dumps(doc))
-        except OSError as exc:
-            if is_disk_full(exc):  # the job is finished on a later tick, with its file
-                raise
-            log.warning("cannot write results.json of %s: %s", job_id, exc)
-        if doc.get("kind") == "estimation":
-            self._write_estimation_outputs(job_id, doc)
-
-    def _write_estimation_outputs(self, job_id: str, doc: dict[str, Any]) -> None:
-        """report.md and figures, as ``estune run`` writes them (execution/outputs.py)."""
-        from estune.experiments.runner import load_job
-
-        from .outputs import write_estimation_outputs
-
-        with self.db.session() as s:
-            rows = list(s.scalars(select(Run).where(Run.job_id == job_id,
-                                                    Run.status == "succeeded",
-                                                    Run.trace_path.is_not(None))
-                                  .order_by(Run.created_at, Run.id)))
-        try:
-            traces = [(r, self.artifacts.path(str(r.trace_path))) for r in rows
-                      if self.artifacts.exists(r.trace_path)]
-            write_estimation_outputs(self.artifacts, job_id, load_job(doc["spec"]), doc, traces)
-        except Exception as exc:  # outputs are extras: a failure is logged, the job stands
-            log.warning("cannot write the report of %s: %s", job_id, exc)
-            with self.db.session() as s:
-                self._log(s, JobLog(job_id=job_id, level="warning",
-                                    message=f"report: cannot write report.md/figures: {exc}"))
-
-    # ---- fanned-out jobs (a kind module with fan_out/run_part/combine; execution/fanout.py) -
+    # ---- fanned-out jobs (a kind with fan_out/run_part/combine; execution/fanout.py) -------
     def _start_fan_out(self, job_id: str, plan: _JobPlan, runs: list[Run]) -> bool:
         """Start the parts of a job whose kind spreads over workers; False if it does not."""
         from .fanout import start
@@ -794,7 +634,8 @@ class JobManager:
             self._fail_runs(unit.job_id, [fo.run_id], f"worker: {exc}")
             return
         if unit.stage == "combine":
-            self._store_whole_job(unit, fut.result())  # a full disk raises: retried as is
+            # a full disk raises: retried as is
+            self._store_whole_job(unit.job_id, fo.run_id, fut.result())
             self._fanouts.pop(unit.job_id, None)
             return
         fo.results[unit.part] = fut.result()
@@ -804,102 +645,3 @@ class JobManager:
         if len(fo.results) == len(fo.parts):
             self._submit_stage(unit.job_id, fo, "combine")
 
-    # ---- queries -----------------------------------------------------------------------------
-    def progress(self, job_id: str) -> dict[str, int]:
-        with self.db.session() as s:
-            rows = s.execute(select(Run.status, func.count()).where(Run.job_id == job_id)
-                             .group_by(Run.status)).all()
-        out = {k: 0 for k in ("pending", "running", "succeeded", "failed", "cancelled")}
-        for status, n in rows:
-            out[status] = int(n)
-        out["total"] = sum(out.values())
-        return out
-
-    def results(self, job_id: str) -> dict[str, Any]:
-        """The results.json document of a job from the store (runs so far, summary if done)."""
-        with self.db.session() as s:
-            job = s.get(Job, job_id)
-            if job is None:
-                raise KeyError(job_id)
-            runs = list(s.scalars(select(Run).where(Run.job_id == job_id)
-                                  .order_by(Run.created_at, Run.id)))
-        # a handler-run job's results sit in its "job" run; its trajectory runs repeat them
-        # (rows written before results schema 2 are read under the new metric names)
-        records = [read_record(r.record) for r in runs if r.record is not None
-                   and (job.kind == "estimation" or r.run_id == WHOLE_JOB)]
-        return {"schema_version": SCHEMA_VERSION, "job": job.name, "kind": job.kind,
-                "id": job.id, "status": job.status,
-                "estune_version": job.software_version, "spec": job.spec,
-                "runs": records, "summary": read_stored_summary(job.summary or [])}
-
-    def _progress(self, job_id: str) -> None:
-        self.publish(job_id, {"type": "progress", "progress": self.progress(job_id)})
-
-
-_URL = re.compile(r"\b[A-Za-z][A-Za-z0-9+.-]*://[^\s'\"<>]+")
-
-
-def redact_urls(text: str) -> str:
-    """``text`` with every URL (``scheme://...``, credentials included) replaced by <url>."""
-    return _URL.sub("<url>", text)
-
-
-def _rowcount(result: Any) -> int:
-    """Rows matched by an UPDATE (CursorResult.rowcount; typed loosely by SQLAlchemy)."""
-    return int(result.rowcount or 0)
-
-
-def _dataset_label(spec: Any) -> str:
-    if getattr(spec, "name", None):
-        return str(spec.name)
-    return f"sim:{spec.simulate}"
-
-
-def _noise_label(noise: float) -> str:
-    return f"{noise:g}"
-
-
-def write_result_trace(store: ArtifactStore, rel: str, res: Any) -> str:
-    """A job run's arrays (time, truth, estimate, σ, innovations) as a Parquet artifact."""
-    import json
-
-    import numpy as np
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
-    cols: dict[str, Any] = {"t": np.asarray(res.t, dtype=float)}
-    for j, v in enumerate(res.variables):
-        if res.truth is not None:
-            cols[f"x:{v}"] = res.truth[:, j]
-        if res.estimate is not None:
-            cols[f"xhat:{v}"] = res.estimate[:, j]
-        if res.std is not None:
-            cols[f"xstd:{v}"] = res.std[:, j]
-    if res.innovations is not None:
-        for j, n in enumerate(res.output_names[: res.innovations.shape[1]]):
-            cols[f"innov:{n}"] = res.innovations[:, j]
-    meta = {"estimator": res.run.estimator.estimator, "label": res.run.estimator.label,
-            "dataset": _dataset_label(res.run.dataset), "units": {},
-            "state_names": list(res.variables), "truth_names": list(res.variables)
-            if res.truth is not None else [], "output_names": list(res.output_names),
-            "input_names": []}
-    table = pa.table(cols).replace_schema_metadata({"estune-trace": json.dumps(meta)})
-    return store.write_with(rel, lambda tmp: pq.write_table(table, tmp, compression="zstd"))
-
-
-def _partial_trace(res: Any, width: int = 200) -> dict[str, Any] | None:
-    """A small downsampled view of a finished run (estimate vs truth) for live plots."""
-    if getattr(res, "t", None) is None or res.estimate is None:
-        return None
-    from estune.downsample import minmax
-    from estune.serialize import finite_list
-
-    t, mean, _lo, _hi = minmax(res.t, res.estimate, width)
-    out: dict[str, Any] = {"t": finite_list(t, 10), "estimate": {}, "truth": {}}
-    for j, v in enumerate(res.variables):
-        out["estimate"][v] = finite_list(mean[:, j])
-    if res.truth is not None:
-        _t, tm, _l, _h = minmax(res.t, res.truth, width)
-        for j, v in enumerate(res.variables):
-            out["truth"][v] = finite_list(tm[:, j])
-    return out

@@ -62,10 +62,11 @@ MAX_OUTPUT_BYTES = 200_000_000
 
 def run_whole_job(spec: dict[str, Any], data_dir: str | None = None,
                   live_dir: str | None = None) -> dict[str, Any]:
-    """A job kind without per-run expansion: its JOB_KINDS handler runs as one unit with a
+    """A job kind without per-run expansion: its ``run`` (experiments/kinds.py) as one unit with a
     scratch out_dir. Returns ``{"records": [...], "files": {relative name: bytes}}``: the
     results as JSON records and what the handler wrote (report, figures, trajectories), which
     the API stores as the job's artifacts (a Dask worker may not share the API's disk)."""
+    from estune.experiments.kinds import job_kind
     from estune.experiments.runner import load_job
 
     from .live_worker import streaming
@@ -73,54 +74,29 @@ def run_whole_job(spec: dict[str, Any], data_dir: str | None = None,
     _use_data_dir(data_dir)
     job = load_job(spec)
     with streaming(live_dir, "job"):  # what its estimators report streams as the run "job"
-        return _with_outputs(job, lambda out_dir: _kind_function(job.kind)(job, out_dir,
-                                                                            None, None))
-
-
-def _kind_module(kind: str) -> Any:
-    import importlib
-
-    from estune.experiments.runner import JOB_KINDS
-
-    return importlib.import_module(JOB_KINDS[kind].split(":")[0])
-
-
-def _kind_function(kind: str) -> Any:
-    from estune.experiments.runner import JOB_KINDS
-
-    return getattr(_kind_module(kind), JOB_KINDS[kind].split(":")[1])
-
-
-def fan_out_hooks(kind: str) -> Any | None:
-    """The kind's module when it spreads one job over workers: it has ``fan_out(job, context)
-    -> [part]``, ``run_part(job, part) -> result`` and ``combine(job, out_dir, [result])
-    -> records`` (e.g. experiments/tuning_job.py); None otherwise."""
-    if kind == "estimation":
-        return None
-    mod = _kind_module(kind)
-    return mod if all(callable(getattr(mod, f, None)) for f in ("fan_out", "run_part",
-                                                                  "combine")) else None
+        return _with_outputs(job, lambda out_dir: job_kind(job.kind).run(job, out_dir))
 
 
 def run_job_part(spec: dict[str, Any], part: Any, data_dir: str | None = None) -> Any:
-    """One part of a fanned-out job (``run_part`` of its kind's module)."""
+    """One part of a fanned-out job (``run_part`` of its kind)."""
+    from estune.experiments.kinds import job_kind
     from estune.experiments.runner import load_job
 
     _use_data_dir(data_dir)
     job = load_job(spec)
-    return _kind_module(job.kind).run_part(job, part)
+    return job_kind(job.kind).run_part(job, part)
 
 
 def run_job_combine(spec: dict[str, Any], results: list[Any], data_dir: str | None = None
                     ) -> dict[str, Any]:
-    """The last step of a fanned-out job (``combine`` of its kind's module) with a scratch
-    out_dir; answers like :func:`run_whole_job`."""
+    """The last step of a fanned-out job (``combine`` of its kind) with a scratch out_dir;
+    answers like :func:`run_whole_job`."""
+    from estune.experiments.kinds import job_kind
     from estune.experiments.runner import load_job
 
     _use_data_dir(data_dir)
     job = load_job(spec)
-    return _with_outputs(job, lambda out_dir: _kind_module(job.kind).combine(job, out_dir,
-                                                                             results))
+    return _with_outputs(job, lambda out_dir: job_kind(job.kind).combine(job, out_dir, results))
 
 
 def _with_outputs(job: Any, handler: Any) -> dict[str, Any]:

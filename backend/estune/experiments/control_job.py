@@ -47,6 +47,7 @@ from .control_common import (
     write_results,
     write_trajectory,
 )
+from .kinds import Progress, WholeJobKind
 from .spec import JobError, JobSpec, format_validation_error
 
 
@@ -162,8 +163,27 @@ class ControlOptions(_Strict):
     @classmethod
     def _known(cls, v: str) -> str:
         if v not in SCENARIOS:
-            raise ValueError(f"{v!r} is not a scenario ({', '.join(SCENARIOS)})")
+            raise ValueError(f"unknown scenario {v!r}; known: {sorted(SCENARIOS)}")
         return v
+
+
+class ControlKind(WholeJobKind):
+    name = "control"
+    Options = ControlOptions
+
+    def options(self, job: JobSpec) -> BaseModel:
+        return _options(job)
+
+    def run(self, job: JobSpec, out_dir: Path | None, progress: Progress | None = None,
+            executor: Any = None) -> list[Any]:
+        return run_control_job(job, out_dir, progress, executor)
+
+    def extra_runs(self, records: list[dict[str, Any]], stored: set[str]) -> list[dict[str, Any]]:
+        """Every controller whose ``trajectory`` file was stored becomes a run of its own with
+        that file as its trace (``t`` and ``x:<state>`` columns), so the 3-D view can replay
+        it (POST /api/scenes {run_id: "<job id>:<run id>"})."""
+        return [{**rec, "trace": rec["trajectory"]} for rec in records
+                if rec.get("trajectory") in stored and rec.get("run_id")]
 
 
 def _options(job: JobSpec) -> ControlOptions:

@@ -35,9 +35,10 @@ from pathlib import Path, PurePosixPath
 from typing import Any
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from .spec import JobError, JobSpec
+from .kinds import Progress, WholeJobKind, validate_options
+from .spec import JobError, JobSpec, format_validation_error
 
 #: thesis Table 9.4 (NASA data, MATLAB, i7 2.6 GHz): neurons -> (s/sample, RMSE, R²)
 PUBLISHED_T94: dict[int, tuple[float, float, float]] = {
@@ -78,6 +79,40 @@ class NNMHEOptions(BaseModel):
     timing_repeats: int = Field(5, ge=1, le=100)
     #: free text for the report (what was tried and why the settings are what they are)
     notes: str = ""
+
+    @model_validator(mode="after")
+    def _configs(self) -> NNMHEOptions:
+        from estune.estimators import nnmhe
+
+        try:
+            self.mhe_config()
+        except ValidationError as exc:
+            raise ValueError(f"mhe: {format_validation_error(exc)}") from None
+        for where, train in [("train", self.train)] + [
+                (f"variants[{i}].train", v.train) for i, v in enumerate(self.variants)]:
+            try:
+                nnmhe.TrainConfig(N=self.N, **{**self.train_options(), **train})
+            except ValidationError as exc:
+                raise ValueError(f"{where}: {format_validation_error(exc)}") from None
+        return self
+
+    def mhe_config(self) -> Any:
+        """The teacher MHE's config (window ``N``)."""
+        from estune.estimators import mhe
+
+        return mhe.Config.model_validate({**self.mhe, "N": self.N, "estimator": "mhe"})
+
+    def train_options(self) -> dict[str, Any]:
+        return {**DEFAULT_TRAIN, **self.train}
+
+
+class NNMHEKind(WholeJobKind):
+    name = "nnmhe"
+    Options = NNMHEOptions
+
+    def run(self, job: JobSpec, out_dir: Path | None, progress: Progress | None = None,
+            executor: Any = None) -> list[Any]:
+        return run_nnmhe_job(job, out_dir, progress, executor)
 
 
 def shared_datasets_dir() -> Path:
@@ -129,14 +164,8 @@ def run_nnmhe_job(job: JobSpec, out_dir: Path | None, progress: Any = None,
 
     from .runner import _clean, atomic_write_text, build_dataset, build_model, draw_x0
 
-    try:
-        opts = NNMHEOptions.model_validate(job.options)
-        mcfg = mhe.Config.model_validate({**opts.mhe, "N": opts.N, "estimator": "mhe"})
-        train_opts = {**DEFAULT_TRAIN, **opts.train}
-        for v in [opts.train] + [v.train for v in opts.variants]:
-            nnmhe.TrainConfig(N=opts.N, **{**train_opts, **v})
-    except Exception as exc:
-        raise JobError(f"options: {str(exc).splitlines()[-1]}") from None
+    opts = validate_options(NNMHEOptions, job)
+    mcfg, train_opts = opts.mhe_config(), opts.train_options()
     torch.set_num_threads(opts.torch_threads)
     ensure_dataset(job, opts.source)
     noise = job.noise[0] if job.noise else 0.0
@@ -288,7 +317,11 @@ def report_from_results(job: JobSpec, doc: dict[str, Any]) -> str:
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     lines += [_fmt_row(r) for r in rows]
     lines += ["", f"MHE teacher on the same machine: {m['time_per_sample_s']:.2e} s/sample "
-              "(compiled Gauss–Newton, one call for the whole record).", ""]
+              "(compiled Gauss–Newton, one call for the whole record).", "",
+              "Timing: wall-clock (`time.perf_counter`) on the shared 2-core machine while other "
+              "jobs ran; network times are the best of 5 repeats after a warm-up, torch with its "
+              "default threads, divided by the vectors (or samples) of the call; the teacher's "
+              "is one call over the record divided by its samples, setup excluded.", ""]
     lines += _comparison(rows, std["val"])
     notes = str(job.options.get("notes", "")).strip()
     if notes:

@@ -22,6 +22,7 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from .kinds import Progress, WholeJobKind, validate_options
 from .spec import JobError, JobSpec
 
 
@@ -35,12 +36,13 @@ class ObservabilityOptions(BaseModel):
     segments_window: int | None = None
 
 
-def _options(job: JobSpec) -> ObservabilityOptions:
-    try:
-        return ObservabilityOptions.model_validate(job.options)
-    except Exception as exc:  # pydantic ValidationError -> one line naming the field
-        raise JobError(f"options: {exc}".splitlines()[0] + " " + str(exc).splitlines()[-1]) \
-            from None
+class ObservabilityKind(WholeJobKind):
+    name = "observability"
+    Options = ObservabilityOptions
+
+    def run(self, job: JobSpec, out_dir: Path | None, progress: Progress | None = None,
+            executor: Any = None) -> list[Any]:
+        return run_observability_job(job, out_dir, progress, executor)
 
 
 def run_observability_job(job: JobSpec, out_dir: Path | None, progress: Any = None,
@@ -50,7 +52,7 @@ def run_observability_job(job: JobSpec, out_dir: Path | None, progress: Any = No
 
     from .runner import _clean, atomic_write_text, build_dataset, build_model
 
-    opts = _options(job)
+    opts = validate_options(ObservabilityOptions, job)
     noise = job.noise[0] if job.noise else 0.0
     ds = build_dataset(job.dataset, noise, job.base_seed, job.limits.max_samples)
     model = build_model(job.model, ds)

@@ -5,14 +5,14 @@ pure function of its picklable :class:`RunSpec` (no globals; the only I/O is loa
 dataset). A run never raises for numerical trouble: a run that fails entirely comes back with
 ``status = "failed"`` and the reason.
 
-Other job kinds (observability, window sweeps, identification, tuning, control) register a
-handler in :data:`JOB_KINDS`; the service and the CLI dispatch through :func:`run_job`.
+Job kinds (this one, ``estimation``, as :class:`EstimationKind`; observability, window sweeps,
+identification, tuning, control) are registered in ``kinds.KINDS``; the CLI dispatches through
+:func:`run_job`, the service through the same kind objects.
 """
 
 from __future__ import annotations
 
 import hashlib
-import importlib
 import json
 import math
 import time
@@ -28,6 +28,7 @@ from estune.analysis import metrics as M  # noqa: N812
 from estune.analysis.scoring import score
 from estune.files import atomic_write_text
 
+from .kinds import NoOptions, validate_options
 from .results import SCHEMA_VERSION, read_record
 from .spec import (
     DatasetSpec,
@@ -39,18 +40,6 @@ from .spec import (
     X0Spec,
     format_validation_error,
 )
-
-#: job kind -> "module:function" handling it as ``fn(job, out_dir, progress, executor)``
-#: returning a list of RunResult-like objects; "estimation" is built in.
-JOB_KINDS: dict[str, str] = {
-    "estimation": "estune.experiments.runner:run_estimation_job",
-    "identification": "estune.experiments.identification:run_identification_job",
-    "observability": "estune.experiments.observability_job:run_observability_job",
-    "nnmhe": "estune.experiments.nnmhe_job:run_nnmhe_job",
-    "window_sweep": "estune.experiments.window_sweep_job:run_window_sweep_job",
-    "control": "estune.experiments.control_job:run_control_job",
-    "tuning": "estune.experiments.tuning_job:run_tuning_job",
-}
 
 Progress = Callable[[int, int, "RunResult"], None]
 
@@ -137,8 +126,9 @@ def validate_job(job: JobSpec) -> None:
         if n is not None and n > job.limits.max_samples:
             raise JobError(f"limits.max_samples: the simulated dataset has {n} samples, more "
                            f"than {job.limits.max_samples}; shorten dataset.options.duration")
-    if job.kind not in JOB_KINDS:
-        raise JobError(f"kind: unknown job kind {job.kind!r}; known: {sorted(JOB_KINDS)}")
+    from .kinds import job_kind
+
+    job_kind(job.kind).options(job)  # JobError naming the kind or the option
     if job.kind == "estimation" and not job.estimators:
         raise JobError("estimators: give at least one estimator")
     for i, entry in enumerate(job.estimators):
@@ -646,6 +636,50 @@ def _published(job: JobSpec, est: str, label: str, var: str, metric: str,
 
 
 # ---- whole jobs --------------------------------------------------------------------------------
+class EstimationKind:
+    """Job kind ``estimation``: expanded into runs (:func:`expand`) that the service schedules
+    in units of a Monte Carlo group, stores one by one and summarises (:func:`summarise`)."""
+
+    name = "estimation"
+    Options: type[BaseModel] = NoOptions
+    fans_out = False
+
+    def options(self, job: JobSpec) -> BaseModel:
+        return validate_options(NoOptions, job)
+
+    def server_limits(self, job: JobSpec, settings: Any) -> None:
+        n_runs = len(job.noise) * job.n_seeds * len(job.estimators)  # counted, not expanded
+        if n_runs > settings.max_runs_per_job:
+            raise JobError(f"limits.max_runs: the job expands to {n_runs} runs, over the "
+                           f"server's limit of {settings.max_runs_per_job}")
+
+    def expand(self, job: JobSpec) -> list[Any]:
+        return expand(job)
+
+    def run(self, job: JobSpec, out_dir: Path | None, progress: Progress | None = None,
+            executor: Executor | None = None) -> list[Any]:
+        return run_estimation_job(job, out_dir, progress, executor)
+
+    def write_outputs(self, job: JobSpec, results: list[Any], out_dir: Path,
+                      command: str = "") -> None:
+        write_outputs(job, results, out_dir, command=command)
+
+    def fan_out(self, job: JobSpec, context: dict[str, Any]) -> list[Any]:
+        raise NotImplementedError("estimation jobs are expanded into runs")
+
+    def run_part(self, job: JobSpec, part: Any) -> Any:
+        raise NotImplementedError("estimation jobs are expanded into runs")
+
+    def combine(self, job: JobSpec, out_dir: Path | None, results: list[Any]) -> list[Any]:
+        raise NotImplementedError("estimation jobs are expanded into runs")
+
+    def summarise(self, job: JobSpec, records: list[dict[str, Any]]) -> list[dict[str, Any]]:
+        return summarise(job, records)
+
+    def extra_runs(self, records: list[dict[str, Any]], stored: set[str]) -> list[dict[str, Any]]:
+        return []
+
+
 def run_estimation_job(job: JobSpec, out_dir: Path | None, progress: Progress | None = None,
                        executor: Executor | None = None) -> list[RunResult]:
     """Expand, execute (grouped for Monte Carlo batching), in the order of ``expand``."""
@@ -670,15 +704,16 @@ def run_job(job: JobSpec | str | Path | dict[str, Any], out_dir: str | Path | No
 
     ``executor`` is any object with ``map(fn, iterable)`` (a process pool, a Dask client
     wrapper); default serial in this process."""
+    from .kinds import job_kind
+
     spec = load_job(job)
     if quick:
         spec = spec.quick_version()
-    module, fn = JOB_KINDS[spec.kind].split(":")
-    handler = getattr(importlib.import_module(module), fn)
     out = Path(out_dir) if out_dir is not None else None
-    results: list[Any] = handler(spec, out, progress, executor)
-    if out is not None and spec.kind == "estimation":
-        write_outputs(spec, results, out, command=command)
+    kind = job_kind(spec.kind)
+    results: list[Any] = kind.run(spec, out, progress, executor)
+    if out is not None:
+        kind.write_outputs(spec, results, out, command=command)
     return results
 
 

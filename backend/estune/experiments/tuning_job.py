@@ -26,47 +26,89 @@ import math
 from pathlib import Path
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator
 
+from estune.tuning.study import TuneConfig
+
+from .kinds import Progress, WholeJobKind, validate_options
 from .results import SCHEMA_VERSION
-from .spec import JobError, JobSpec, format_validation_error
+from .spec import JobError, JobSpec
 
 
 class TuningOptions(BaseModel):
     model_config = ConfigDict(extra="forbid")
-    tune: dict[str, Any]
+    tune: TuneConfig
     eval_realisations: int = Field(default=0, ge=0, le=1000)
     fresh: bool = False
     #: the command line that ran the job, for the report (set by ``estune tune``)
     command: str | None = None
 
+    @field_validator("tune", mode="before")
+    @classmethod
+    def _job_defaults(cls, v: Any, info: ValidationInfo) -> Any:
+        """``base`` may name a hand tuning (an ``estimators`` label of the job in the
+        validation context); the objective's variables, ARMSE window and the study name
+        default to the job's."""
+        job = (info.context or {}).get("job")
+        if not isinstance(v, dict) or job is None:
+            return v
+        raw = dict(v)
+        base = raw.get("base")
+        if isinstance(base, str):
+            entry = next((e for e in job.estimators if e.label == base), None)
+            if entry is None:
+                raise ValueError(f"base: no estimators entry labelled {base!r}")
+            raw["base"] = dict(entry.config)
+            raw.setdefault("estimator", entry.estimator)
+        obj = dict(raw.get("objective") or {})
+        if obj.get("kind", "armse") == "armse":
+            obj.setdefault("variables", list(job.metrics.variables))
+        obj.setdefault("armse_last", job.metrics.armse_last)
+        raw["objective"] = obj
+        raw.setdefault("study_name", job.job)
+        return raw
 
-def _options(job: JobSpec) -> tuple[TuningOptions, Any]:
-    from estune.tuning import TuneConfig
 
-    try:
-        opts = TuningOptions.model_validate(job.options)
-    except ValidationError as exc:
-        raise JobError(format_validation_error(exc, "options")) from None
-    raw = dict(opts.tune)
-    base = raw.get("base")
-    if isinstance(base, str):
-        entry = next((e for e in job.estimators if e.label == base), None)
-        if entry is None:
-            raise JobError(f"options.tune.base: no estimators entry labelled {base!r}")
-        raw["base"] = dict(entry.config)
-        raw.setdefault("estimator", entry.estimator)
-    obj = dict(raw.get("objective") or {})
-    if obj.get("kind", "armse") == "armse":
-        obj.setdefault("variables", list(job.metrics.variables))
-    obj.setdefault("armse_last", job.metrics.armse_last)
-    raw["objective"] = obj
-    raw.setdefault("study_name", job.job)
-    try:
-        tune = TuneConfig.model_validate(raw)
-    except ValidationError as exc:
-        raise JobError(format_validation_error(exc, "options.tune")) from None
-    return opts, tune
+class TuningKind(WholeJobKind):
+    name = "tuning"
+    Options = TuningOptions
+    fans_out = True
+
+    def server_limits(self, job: JobSpec, settings: Any) -> None:
+        """A server chooses the study's storage; trials and held-out realisations are
+        bounded as the runs and realisations of an estimation job."""
+        tune = job.options.get("tune")
+        if isinstance(tune, dict) and "storage" in tune:
+            # the server opens the storage: a URL from a job would be any database or host
+            raise JobError("options.tune.storage: the server chooses where studies are "
+                           "stored; a job may name its study (options.tune.study_name), "
+                           "never a storage URL")
+        opts, cfg = _options(job)
+        if cfg.n_trials > settings.max_runs_per_job:
+            raise JobError(f"options.tune.n_trials: {cfg.n_trials} trials, over the "
+                           f"server's limit of {settings.max_runs_per_job}")
+        if opts.eval_realisations > settings.max_monte_carlo:
+            raise JobError(f"options.eval_realisations: {opts.eval_realisations} "
+                           f"realisations, over the server's limit of "
+                           f"{settings.max_monte_carlo}")
+
+    def run(self, job: JobSpec, out_dir: Path | None, progress: Progress | None = None,
+            executor: Any = None) -> list[Any]:
+        return run_tuning_job(job, out_dir, progress, executor)
+
+    def fan_out(self, job: JobSpec, context: dict[str, Any]) -> list[Any]:
+        return fan_out(job, context)
+
+    def run_part(self, job: JobSpec, part: Any) -> Any:
+        return run_part(job, part)
+
+    def combine(self, job: JobSpec, out_dir: Path | None, results: list[Any]) -> list[Any]:
+        return combine(job, out_dir, results)
+
+
+def _options(job: JobSpec) -> tuple[TuningOptions, TuneConfig]:
+    opts = validate_options(TuningOptions, job)
+    return opts, opts.tune
 
 
 def build_problem(job: JobSpec, estimator: str, seeds: list[int]) -> Any:
@@ -403,7 +445,11 @@ def _report(job: JobSpec, tune: Any, study: Any, comparison: list[dict[str, Any]
         lines.append(f"| {r['set']} | {r['label']} | {_fmt(r['score'])} | "
                      + " | ".join(_fmt(raw.get(v)) for v in variables)
                      + f" | {_fmt(r['time_per_sample_s'])} |")
-    lines += ["", "Score 1 = the base config's error on the tuning realisations.", ""]
+    lines += ["", "Score 1 = the base config's error on the tuning realisations.", "",
+              "Timing: time/sample is the wall-clock time (`time.perf_counter`, setup excluded) "
+              "of one batched `run_batch` call over the set's realisations divided by "
+              "realisations × samples (compiled EKF/UKF map on 2 threads: can flatter one run's "
+              "latency by up to 2×), on the shared 2-core machine while other jobs ran.", ""]
     windows = by_window(study.trials)
     if windows:
         lines += ["## Best score by window N", "",

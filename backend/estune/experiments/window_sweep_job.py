@@ -22,17 +22,51 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from .kinds import Progress, WholeJobKind, validate_options
 from .results import SCHEMA_VERSION
-from .spec import JobError, JobSpec
+from .spec import JobSpec, format_validation_error
 
 
 class WindowSweepOptions(BaseModel):
     model_config = ConfigDict(extra="forbid")
     windows: list[int] = Field(default_factory=lambda: [2, 5, 10, 20])
     arrival_scales: list[float] = Field(default_factory=lambda: [1.0])
+    #: an MHE config (``N`` set per window)
     mhe: dict[str, Any] = Field(default_factory=dict)
+
+    @field_validator("arrival_scales")
+    @classmethod
+    def _positive(cls, v: list[float]) -> list[float]:
+        if any(s <= 0 for s in v):
+            raise ValueError("factors must be positive")
+        return v
+
+    @model_validator(mode="after")
+    def _mhe_configs(self) -> WindowSweepOptions:
+        for N in self.windows:
+            try:
+                self.config(N)
+            except ValidationError as exc:
+                raise ValueError(f"mhe: with N = {N}: {format_validation_error(exc)}") \
+                    from None
+        return self
+
+    def config(self, N: int, scale: float = 1.0) -> Any:
+        """The MHE config of window ``N`` with the arrival weight scaled by ``scale``."""
+        from estune.estimators import mhe
+
+        return mhe.Config.model_validate({**_scaled(self.mhe, scale), "N": N})
+
+
+class WindowSweepKind(WholeJobKind):
+    name = "window_sweep"
+    Options = WindowSweepOptions
+
+    def run(self, job: JobSpec, out_dir: Path | None, progress: Progress | None = None,
+            executor: Any = None) -> list[Any]:
+        return run_window_sweep_job(job, out_dir, progress, executor)
 
 
 def _scaled(cfg: dict[str, Any], factor: float) -> dict[str, Any]:
@@ -54,14 +88,7 @@ def run_window_sweep_job(job: JobSpec, out_dir: Path | None, progress: Any = Non
 
     from .runner import _clean, atomic_write_text, build_dataset, build_model, draw_x0
 
-    try:
-        opts = WindowSweepOptions.model_validate(job.options)
-        for N in opts.windows:
-            mhe.Config.model_validate({**opts.mhe, "N": N})
-    except Exception as exc:
-        raise JobError(f"options: {str(exc).splitlines()[-1]}") from None
-    if any(s <= 0 for s in opts.arrival_scales):
-        raise JobError("options.arrival_scales: factors must be positive")
+    opts = validate_options(WindowSweepOptions, job)
     variables = job.metrics.variables
     records: list[dict[str, Any]] = []
     total = len(job.noise) * len(opts.windows) * len(opts.arrival_scales)
@@ -76,7 +103,7 @@ def run_window_sweep_job(job: JobSpec, out_dir: Path | None, progress: Any = Non
         x0s = [draw_x0(job.x0, model, d, s) for d, s in zip(data, job.seed_list, strict=True)]
         for scale in opts.arrival_scales:
             for N in opts.windows:
-                cfg = mhe.Config.model_validate({**_scaled(opts.mhe, scale), "N": N})
+                cfg = opts.config(N, scale)
                 traces = mhe.run_batch(model, data, cfg, x0s)
                 E = np.stack([np.column_stack([estimate_series(model, d, tr, v, b)
                                                for v in variables]) - t
@@ -163,5 +190,8 @@ def _report(job: JobSpec, records: list[dict[str, Any]], variables: list[str],
                      + " | ".join(f"{th[v]:.3e}" for v in variables)
                      + f" | {r['metrics']['time_per_sample_s']:.3e} | "
                      f"{r['metrics']['failed_samples']} |")
-    lines += ["", f"![window sweep]({fig})", ""]
+    lines += ["", "Timing: time/sample is the wall-clock time (`time.perf_counter`, setup "
+              "excluded) of one `mhe.run_batch` call over the realisations (a serial map of the "
+              "compiled step) divided by realisations × samples, on the shared 2-core machine "
+              "while other jobs ran.", "", f"![window sweep]({fig})", ""]
     return "\n".join(lines)
