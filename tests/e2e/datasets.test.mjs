@@ -1,8 +1,8 @@
 // Datasets end to end: a CSV with a text cell in a measured column is refused and the message
 // appears beside that column of the mapping; a good CSV imports, previews and deletes.
 import assert from "node:assert/strict";
-import { after, before, test } from "node:test";
-import { screenshot, startBrowser, startServer } from "./harness.mjs";
+import { test } from "node:test";
+import { screenshot, serverAndBrowser } from "./harness.mjs";
 
 function csv(bad) {
   const lines = ["t,current,U_t"];
@@ -13,25 +13,14 @@ function csv(bad) {
   return Buffer.from(lines.join("\n") + "\n");
 }
 
-let server;
-let browser;
-
-before(async () => {
-  server = await startServer();
-  browser = await startBrowser({ width: 1366, height: 900 });
-});
-
-after(async () => {
-  await browser?.close();
-  await server?.stop();
-});
+const suite = serverAndBrowser({ width: 1366, height: 900 });
 
 test("Datasets: a bad CSV shows the error beside the column; a good one imports and deletes", async () => {
-  const { page, problems } = await browser.newPage();
+  const { page, problems } = await suite.browser.newPage();
   // the refused upload answers 400: that failed request is expected, not a page error
   const expected = (p) => !/Failed to load resource: the server responded with a status of (400|409)/.test(p);
   try {
-    await page.goto(`${server.url}/#/datasets`);
+    await page.goto(`${suite.server.url}/#/datasets`);
     await page.locator("#ds-file").setInputFiles({ name: "bad-cell.csv", mimeType: "text/csv", buffer: csv(true) });
     const mapping = page.locator('[data-testid="column-mapping"]');
     await mapping.waitFor();
@@ -80,7 +69,7 @@ test("Datasets: a bad CSV shows the error beside the column; a good one imports 
     await detail.getByRole("button", { name: "Delete…" }).click();
     await detail.getByRole("button", { name: "Delete", exact: true }).click();
     await page.locator('[data-testid="dataset-detail"]').waitFor({ state: "detached" });
-    const rows = await (await fetch(`${server.url}/api/datasets`)).json();
+    const rows = await (await fetch(`${suite.server.url}/api/datasets`)).json();
     assert.ok(!rows.some((r) => r.name === "good-cell"), "deleted on the server");
     assert.deepEqual(problems.filter(expected), [], "no console errors");
   } finally {

@@ -153,6 +153,23 @@ export async function batteryDataset(server) {
   return { name, note: `no bundled battery dataset in datasets/ yet: using simulate('battery-soc', seed=0, noise=0.0003) as ${name}` };
 }
 
+/** One server and one Chromium for a test file: `before`/`after` hooks start and stop both
+ * (then `setup(suite)`, if given, in the same hook); read `suite.server` and `suite.browser`
+ * inside tests (they are set once `before` has run). */
+export function serverAndBrowser({ width = 1366, height = 900, env, setup } = {}) {
+  const suite = { server: undefined, browser: undefined };
+  before(async () => {
+    suite.server = await startServer({ env });
+    suite.browser = await startBrowser({ width, height });
+    if (setup) await setup(suite);
+  });
+  after(async () => {
+    await suite.browser?.close();
+    await suite.server?.stop();
+  });
+  return suite;
+}
+
 /**
  * The shared setup of the Tune-page test files: registers the calling file's node:test hooks
  * that start one `estune serve`, one Chromium window of the given size and the battery dataset
@@ -161,25 +178,13 @@ export async function batteryDataset(server) {
  * `openTune(page)` opens the Tune page on that dataset.
  */
 export function batteryTuneSuite({ width = 1366, height = 900 } = {}) {
-  const suite = {
-    server: undefined,
-    browser: undefined,
-    dataset: undefined,
+  const suite = Object.assign(serverAndBrowser({ width, height, setup: async (s) => { s.dataset = await batteryDataset(s.server); } }), {
     /** Open the Tune page on the dataset and wait for its first quick run's metrics (the first
      * run also compiles the filter: seconds). */
     async openTune(page) {
       await page.goto(`${suite.server.url}/#/tune?dataset=${suite.dataset.name}&model=battery`);
       await page.waitForSelector('[data-testid="metrics-table"]', { timeout: 180_000 });
     },
-  };
-  before(async () => {
-    suite.server = await startServer();
-    suite.browser = await startBrowser({ width, height });
-    suite.dataset = await batteryDataset(suite.server);
-  });
-  after(async () => {
-    await suite.browser?.close();
-    await suite.server?.stop();
   });
   return suite;
 }

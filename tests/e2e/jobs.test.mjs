@@ -3,8 +3,8 @@
 // recording in the embedded Rerun viewer, compare its runs and export one as C.
 import assert from "node:assert/strict";
 import { readFileSync } from "node:fs";
-import { after, before, test } from "node:test";
-import { screenshot, startBrowser, startServer } from "./harness.mjs";
+import { test } from "node:test";
+import { screenshot, serverAndBrowser } from "./harness.mjs";
 
 // small enough to finish in seconds: 60 samples, 2 realisations, EKF and MHE (N = 5)
 const TINY_MHE_JOB = `job: e2e-tiny-mhe
@@ -29,23 +29,12 @@ metrics:
   armse_last: 10
 `;
 
-let server;
-let browser;
-
-before(async () => {
-  server = await startServer();
-  browser = await startBrowser({ width: 1366, height: 900 });
-});
-
-after(async () => {
-  await browser?.close();
-  await server?.stop();
-});
+const suite = serverAndBrowser({ width: 1366, height: 900 });
 
 test("Jobs: submit an MHE job, watch it finish, open a run's recording, compare its runs", async () => {
-  const { page, problems } = await browser.newPage();
+  const { page, problems } = await suite.browser.newPage();
   try {
-    await page.goto(`${server.url}/#/jobs`);
+    await page.goto(`${suite.server.url}/#/jobs`);
     await page.locator("textarea.code").fill(TINY_MHE_JOB);
     await page.getByRole("button", { name: "Submit job" }).click();
     const detail = page.locator('[data-testid="job-detail"]');
@@ -139,7 +128,7 @@ test("Jobs: submit an MHE job, watch it finish, open a run's recording, compare 
     assert.match(page.url(), /run=/);
 
     // the finished job's runs are in the comparison store: table, scatter, RMSE(t) overlay
-    await page.goto(`${server.url}/#/compare?metric=armse&variable=SOC`);
+    await page.goto(`${suite.server.url}/#/compare?metric=armse&variable=SOC`);
     const table = page.locator('[data-testid="compare-table"]');
     await table.waitFor({ timeout: 30_000 });
     const labels = await table.locator("tbody tr:not(.group-row)").allTextContents();
@@ -155,7 +144,7 @@ test("Jobs: submit an MHE job, watch it finish, open a run's recording, compare 
     const bestMean = Number.parseFloat((await bestRows.locator('[data-testid="compare-mean"]').textContent()) ?? "");
     assert.equal(bestMean, Math.min(...means.map((m) => Number.parseFloat(m))), "the best row has the lowest ARMSE, never the worst");
     // units from the model: U_t in volts
-    await page.goto(`${server.url}/#/compare?metric=armse&variable=U_t`);
+    await page.goto(`${suite.server.url}/#/compare?metric=armse&variable=U_t`);
     await page.locator('[data-testid="compare-group"][data-variable="U_t"]').waitFor({ timeout: 30_000 });
     assert.match((await page.locator('[data-testid="compare-group"]').textContent()) ?? "", /^U_t \[V\]/);
     assert.match((await page.locator('[data-testid="compare-mean"]').first().textContent()) ?? "", / V$/);
@@ -164,7 +153,7 @@ test("Jobs: submit an MHE job, watch it finish, open a run's recording, compare 
     await page.locator('[data-testid="scatter-point"]').first().hover();
     await page.locator('[data-testid="scatter-label"]').waitFor();
     await screenshot(page, "jobs-compare-units");
-    await page.goto(`${server.url}/#/compare?metric=armse&variable=SOC`);
+    await page.goto(`${suite.server.url}/#/compare?metric=armse&variable=SOC`);
     await table.waitFor({ timeout: 30_000 });
     await table.locator("tbody tr input[type=checkbox]").first().check();
     await page.locator('[data-testid="compare-rmse"] canvas').waitFor({ timeout: 60_000 });
@@ -177,7 +166,7 @@ test("Jobs: submit an MHE job, watch it finish, open a run's recording, compare 
       { name: "e2e EKF", model: "battery", dataset: "battery-soc-sim", config: { estimator: "ekf", P0: [1e-3, 1e-4, 1e-3, 1e-3, 1e6], Q: [1e-5, 1e-9, 1e-8, 1e-8, 10], R: [1e-3] } },
       { name: "e2e MHE ipopt", model: "battery", dataset: "battery-soc-sim", config: { estimator: "mhe", N: 5, solver: "ipopt" } },
     ]) {
-      const r = await fetch(`${server.url}/api/tunings`, { method: "POST", headers: { "Content-Type": "application/json" }, body: JSON.stringify(t) });
+      const r = await fetch(`${suite.server.url}/api/tunings`, { method: "POST", headers: { "Content-Type": "application/json" }, body: JSON.stringify(t) });
       assert.equal(r.status, 201, await r.text());
     }
     await page.reload();

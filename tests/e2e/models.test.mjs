@@ -6,8 +6,8 @@
 // value is refused beside it) and carried by the stored dataset.
 import assert from "node:assert/strict";
 import { readFileSync } from "node:fs";
-import { after, before, test } from "node:test";
-import { screenshot, startBrowser, startServer, waitPlotVersion } from "./harness.mjs";
+import { test } from "node:test";
+import { screenshot, serverAndBrowser, waitPlotVersion } from "./harness.mjs";
 
 // the issue's example (frontend/src/models/example.ts fills the same text via "New from example")
 const MODEL = `name: mass_spring
@@ -42,23 +42,12 @@ function zipNames(buf) {
   return names;
 }
 
-let server;
-let browser;
-
-before(async () => {
-  server = await startServer();
-  browser = await startBrowser({ width: 1440, height: 900 });
-});
-
-after(async () => {
-  await browser?.close();
-  await server?.stop();
-});
+const suite = serverAndBrowser({ width: 1440, height: 900 });
 
 test("Models: paste, validate as you type, save, simulate, save as dataset, tune an EKF on it, export C", async () => {
-  const { page, problems } = await browser.newPage();
+  const { page, problems } = await suite.browser.newPage();
   try {
-    await page.goto(`${server.url}/#/models`);
+    await page.goto(`${suite.server.url}/#/models`);
     await page.locator('[data-testid="model-list"]').getByText("battery", { exact: true }).waitFor();
     const editor = page.locator("#model-text");
 
@@ -85,7 +74,7 @@ test("Models: paste, validate as you type, save, simulate, save as dataset, tune
     // save: stored as a user model
     await page.getByRole("button", { name: "Save", exact: true }).click();
     await page.locator('[data-testid="model-saved"]').waitFor({ timeout: 30_000 });
-    const listed = await (await fetch(`${server.url}/api/models`)).json();
+    const listed = await (await fetch(`${suite.server.url}/api/models`)).json();
     const ms = listed.find((m) => m.name === "mass_spring");
     assert.equal(ms?.source, "user");
     await page.waitForFunction(() => location.hash.includes("name=mass_spring"));
@@ -115,7 +104,7 @@ test("Models: paste, validate as you type, save, simulate, save as dataset, tune
     await sim.getByRole("button", { name: "Save as dataset" }).click();
     const saved = sim.locator('[data-testid="sim-saved"]');
     await saved.waitFor({ timeout: 120_000 });
-    const ds = await (await fetch(`${server.url}/api/datasets/ms-e2e`)).json();
+    const ds = await (await fetch(`${suite.server.url}/api/datasets/ms-e2e`)).json();
     assert.equal(ds.samples, 801);
     assert.deepEqual(ds.outputs.map((o) => o.name), ["x_meas"]);
     assert.deepEqual(ds.inputs.map((o) => o.name), ["F"]);
@@ -168,11 +157,11 @@ function batteryCsv() {
 }
 
 test("Datasets: model-first import guesses roles from the model and carries a parameter", async () => {
-  const { page, problems } = await browser.newPage();
+  const { page, problems } = await suite.browser.newPage();
   // the refused parameter answers 4xx once: that failed request is expected
   const expected = (p) => !/Failed to load resource: the server responded with a status of 4\d\d/.test(p);
   try {
-    await page.goto(`${server.url}/#/datasets`);
+    await page.goto(`${suite.server.url}/#/datasets`);
     await page.locator("#ds-model option", { hasText: "battery" }).first().waitFor({ state: "attached" });
     await page.locator("#ds-model").selectOption("battery");
     await page.locator("#ds-file").setInputFiles({ name: "cell-b.csv", mimeType: "text/csv", buffer: batteryCsv() });
@@ -205,7 +194,7 @@ test("Datasets: model-first import guesses roles from the model and carries a pa
     const detail = page.locator('[data-testid="dataset-detail"]');
     await detail.waitFor({ timeout: 30_000 });
     assert.match((await detail.textContent()) ?? "", /cell-b/);
-    const ds = await (await fetch(`${server.url}/api/datasets/cell-b`)).json();
+    const ds = await (await fetch(`${suite.server.url}/api/datasets/cell-b`)).json();
     assert.deepEqual(ds.model_params?.battery, { C_n: 2.3 }, `model_params ${JSON.stringify(ds.model_params)}`);
     assert.deepEqual(ds.inputs.map((c) => c.name), ["i"]);
     assert.deepEqual(ds.outputs.map((c) => c.name), ["U_t"]);

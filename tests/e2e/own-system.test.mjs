@@ -8,34 +8,23 @@ import assert from "node:assert/strict";
 import { readFileSync } from "node:fs";
 import { dirname, join } from "node:path";
 import { fileURLToPath } from "node:url";
-import { after, before, test } from "node:test";
-import { screenshot, startBrowser, startServer } from "./harness.mjs";
+import { test } from "node:test";
+import { screenshot, serverAndBrowser } from "./harness.mjs";
 
 const EXAMPLE = join(dirname(fileURLToPath(import.meta.url)), "..", "..", "docs", "examples", "own-system");
 const MODEL = readFileSync(join(EXAMPLE, "two_tank.yaml"), "utf8");
 const CSV = readFileSync(join(EXAMPLE, "tanks.csv"));
 const A2_END = 1.5e-4; // the outlet area after the clog (make_tanks_csv.py)
 
-let server;
-let browser;
-
-before(async () => {
-  server = await startServer();
-  browser = await startBrowser({ width: 1440, height: 900 });
-});
-
-after(async () => {
-  await browser?.close();
-  await server?.stop();
-});
+const suite = serverAndBrowser({ width: 1440, height: 900 });
 
 const number = async (loc) => Number(((await loc.textContent()) ?? "").trim());
 
 test("own system: model file and logger CSV to EKF/UKF/MHE estimates in the browser", async () => {
-  const { page, problems } = await browser.newPage();
+  const { page, problems } = await suite.browser.newPage();
   try {
     // 1. the model file, pasted and saved
-    await page.goto(`${server.url}/#/models`);
+    await page.goto(`${suite.server.url}/#/models`);
     await page.locator('[data-testid="model-list"]').getByText("battery", { exact: true }).waitFor();
     await page.locator("#model-text").fill(MODEL);
     await page.locator('[data-testid="model-valid"]').waitFor({ timeout: 30_000 });
@@ -43,7 +32,7 @@ test("own system: model file and logger CSV to EKF/UKF/MHE estimates in the brow
     await page.locator('[data-testid="model-saved"]').waitFor({ timeout: 30_000 });
 
     // 2. the CSV, model first; the logger's names become the model's channels
-    await page.goto(`${server.url}/#/datasets`);
+    await page.goto(`${suite.server.url}/#/datasets`);
     await page.locator("#ds-model option", { hasText: "two_tank" }).first().waitFor({ state: "attached", timeout: 30_000 });
     await page.locator("#ds-model").selectOption("two_tank");
     await page.locator("#ds-file").setInputFiles({ name: "tanks.csv", mimeType: "text/csv", buffer: CSV });
@@ -65,14 +54,14 @@ test("own system: model file and logger CSV to EKF/UKF/MHE estimates in the brow
     await screenshot(page, "own-system-import");
     await page.getByRole("button", { name: "Import" }).click();
     await page.locator('[data-testid="dataset-detail"]').waitFor({ timeout: 60_000 });
-    const ds = await (await fetch(`${server.url}/api/datasets/tanks`)).json();
+    const ds = await (await fetch(`${suite.server.url}/api/datasets/tanks`)).json();
     assert.equal(ds.samples, 2400);
     assert.equal(ds.dt, 1);
     assert.deepEqual(ds.model_params, { two_tank: { A1: 0.04 } });
     assert.deepEqual(ds.states.map((s) => s.name).sort(), ["a2", "h1", "h2"]);
 
     // 3. the Tune page: EKF, then a UKF card, both find the clogged outlet
-    await page.goto(`${server.url}/#/tune?dataset=tanks&model=two_tank`);
+    await page.goto(`${suite.server.url}/#/tune?dataset=tanks&model=two_tank`);
     const table = page.locator('[data-testid="metrics-table"]');
     await table.waitFor({ timeout: 180_000 });
     assert.equal(await page.locator("#tune-model").inputValue(), "two_tank");

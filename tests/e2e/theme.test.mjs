@@ -2,30 +2,19 @@
 // it and the choice survives a reload; "?" lists the shortcuts, number keys change pages, and
 // single keys never fire while typing in a field.
 import assert from "node:assert/strict";
-import { after, before, test } from "node:test";
-import { screenshot, startBrowser, startServer } from "./harness.mjs";
+import { test } from "node:test";
+import { screenshot, serverAndBrowser } from "./harness.mjs";
 
-let server;
-let browser;
-
-before(async () => {
-  server = await startServer();
-  browser = await startBrowser({ width: 1440, height: 900 });
-});
-
-after(async () => {
-  await browser?.close();
-  await server?.stop();
-});
+const suite = serverAndBrowser({ width: 1440, height: 900 });
 
 const bodyColour = (page) => page.evaluate(() => getComputedStyle(document.documentElement).backgroundColor);
 const theme = (page) => page.evaluate(() => document.documentElement.dataset.theme);
 
 test("dark mode follows the system, the toggle overrides it and is kept; shortcuts", async () => {
-  const { page, problems } = await browser.newPage();
+  const { page, problems } = await suite.browser.newPage();
   try {
     await page.emulateMedia({ colorScheme: "dark" });
-    await page.goto(`${server.url}/#/jobs`);
+    await page.goto(`${suite.server.url}/#/jobs`);
     await page.locator("textarea.code").waitFor();
     assert.equal(await theme(page), "dark", "follows prefers-color-scheme: dark");
     assert.equal(await bodyColour(page), "rgb(17, 21, 28)");
@@ -57,7 +46,7 @@ test("dark mode follows the system, the toggle overrides it and is kept; shortcu
     await page.keyboard.press("3");
     await page.waitForFunction(() => location.hash.startsWith("#/compare"));
     // typing in a field is never taken over
-    await page.goto(`${server.url}/#/jobs`);
+    await page.goto(`${suite.server.url}/#/jobs`);
     const editor = page.locator("textarea.code");
     await editor.fill("");
     await editor.type("d?3");

@@ -18,8 +18,8 @@ import assert from "node:assert/strict";
 import { existsSync, mkdirSync, readFileSync, writeFileSync } from "node:fs";
 import { createRequire } from "node:module";
 import path from "node:path";
-import { after, before, test } from "node:test";
-import { ARTIFACTS, ROOT, startBrowser, startServer } from "./harness.mjs";
+import { test } from "node:test";
+import { ARTIFACTS, ROOT, serverAndBrowser } from "./harness.mjs";
 
 const BASELINES = path.join(ROOT, "tests/e2e/baselines");
 const UPDATE = process.env.ESTUNE_UPDATE_BASELINES === "1";
@@ -40,24 +40,13 @@ const PAGES = [
   { name: "jobs-dark", hash: "#/jobs", dark: true, ready: 'section[aria-label="Submit a job"]', waitFn: () => !document.querySelector("#job-example option")?.textContent?.includes("loading") },
 ];
 
-let server;
-let browser;
-
-before(async () => {
-  server = await startServer();
-  browser = await startBrowser({ width: 1440, height: 900 });
-});
-
-after(async () => {
-  await browser?.close();
-  await server?.stop();
-});
+const suite = serverAndBrowser({ width: 1440, height: 900 });
 
 /** Open a page in a deterministic state and wait until it has settled. */
 async function openPage(page, p) {
   await page.emulateMedia({ colorScheme: p.dark ? "dark" : "light", reducedMotion: "reduce" });
   await page.clock.setFixedTime(new Date("2026-01-01T12:00:00Z"));
-  await page.goto(`${server.url}/${p.hash}`);
+  await page.goto(`${suite.server.url}/${p.hash}`);
   await page.locator(p.ready).first().waitFor({ timeout: p.timeout ?? 60_000 });
   if (p.settle) await page.locator(p.settle).first().waitFor({ timeout: 60_000 });
   if (p.waitFn) await page.waitForFunction(p.waitFn, null, { timeout: 30_000 });
@@ -133,7 +122,7 @@ async function accessibility(page) {
 
 for (const p of PAGES) {
   test(`visual + accessibility: ${p.name}`, async (t) => {
-    const { page, problems } = await browser.newPage();
+    const { page, problems } = await suite.browser.newPage();
     try {
       await openPage(page, p);
       const full = await page.screenshot({ animations: "disabled", caret: "hide", mask: (p.mask ?? []).map((m) => page.locator(m)), maskColor: "#888888" });
