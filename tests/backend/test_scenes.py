@@ -209,3 +209,51 @@ def test_play_steps_the_slider_to_the_end_and_pause_stops_it() -> None:
         assert p.frames_from(float(h.motion.t[-1]))[0] == 0
     finally:
         server.stop()
+
+
+#: a declared vehicle: straight-line speed, two axles' wheel speeds, and a scene for them
+CART = """
+name: cart
+title: Cart
+default_Ts: 0.1
+states:
+  - {name: v, unit: m/s, nominal: 10}
+  - {name: w_front, unit: rad/s}
+  - {name: w_rear, unit: rad/s}
+inputs: [{name: a, unit: m/s2}]
+outputs: [{name: v_meas, unit: m/s}]
+rhs: {v: a, w_front: a / 0.3, w_rear: 1.1 * a / 0.3}
+output: {v_meas: v}
+scene: {speed: v, wheels: [w_front, w_rear]}
+"""
+
+
+def test_a_declared_model_with_a_scene_is_a_scene_model_and_its_dataset_has_a_scene(
+        client: Any) -> None:
+    from estune.data.registry import save_dataset
+    from estune.data.schema import Dataset
+    from estune.models import get_model
+    from estune.viz.scene import scene_models
+
+    r = client.post("/api/models", json={"text": CART})
+    assert r.status_code == 201, r.text
+    assert r.json()["scene"]["wheels"] == ["w_front", "w_rear"]
+    assert "cart" in scene_models() and "ev_longitudinal" in scene_models()
+    listed = {m["name"]: m["scene"] for m in client.get("/api/models").json()}
+    assert listed["cart"]["speed"] == "v" and listed["battery"] is None
+    T = 50
+    U = np.full((T, 1), 0.5)
+    X = get_model("cart").simulate(np.array([5.0, 5.0 / 0.3, 5.0 / 0.3]), U)
+    save_dataset(Dataset("cart-run", np.arange(T) * 0.1, U, X[:, :1].copy(), ["a"], ["v_meas"],
+                         X=X, state_names=["v", "w_front", "w_rear"],
+                         provenance={"model": "cart"}))
+    sc = client.post("/api/scenes", json={"dataset": "cart-run"})
+    assert sc.status_code == 201, sc.text
+    assert client.delete(f"/api/scenes/{sc.json()['id']}").status_code == 204
+
+
+def test_a_scene_naming_an_unknown_signal_is_refused_naming_the_field(client: Any) -> None:
+    r = client.post("/api/models", json={"text": CART.replace("wheels: [w_front, w_rear]",
+                                                              "wheels: [w_front, nope]")})
+    assert r.status_code == 422, r.text
+    assert "scene.wheels" in r.text and "'nope' is not a state or output" in r.text

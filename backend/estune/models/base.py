@@ -17,7 +17,7 @@ from typing import Any, ClassVar
 
 import casadi as ca
 import numpy as np
-from pydantic import BaseModel, ConfigDict
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 
 @dataclass(frozen=True)
@@ -40,6 +40,40 @@ class Var:
             "nominal": self.nominal,
             "description": self.description,
         }
+
+
+class Scene(BaseModel):
+    """How the 3-D view (``viz/scene.py``) draws a run of a vehicle model, by signal name (a
+    state, else an output of the run): a box moving along the path with its wheels coloured
+    by their longitudinal slip (ω r − v) / max(|ω r|, |v|)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    speed: str = Field(description="longitudinal speed [m/s]; integrated along a straight "
+                       "line when the model gives no position")
+    wheels: tuple[str, ...] = Field(min_length=2, max_length=4, description=(
+        "wheel angular speeds [rad/s]: four (front left, front right, rear left, rear right) "
+        "or two (front axle, rear axle)"))
+    x: str | None = Field(default=None, description="world position X [m] (with y)")
+    y: str | None = Field(default=None, description="world position Y [m] (with x)")
+    heading: str | None = Field(default=None, description="yaw angle [rad]; default 0")
+    steer: tuple[str, ...] = Field(default=(), max_length=2, description=(
+        "steering angles [rad] of the front (and rear) axle; default 0"))
+    wheel_radius: float = Field(default=0.3, gt=0, description="wheel radius [m]")
+    length: float = Field(default=4.5, gt=0, description="body length [m]")
+    width: float = Field(default=1.8, gt=0, description="body width [m]")
+
+    @model_validator(mode="after")
+    def _shape(self) -> Scene:
+        if len(self.wheels) == 3:
+            raise ValueError("wheels: give four wheels or two axles")
+        if (self.x is None) != (self.y is None):
+            raise ValueError("x: give both x and y, or neither")
+        return self
+
+    def signals(self) -> list[str]:
+        """Every signal name the scene reads."""
+        named = [self.speed, *self.wheels, self.x, self.y, self.heading, *self.steer]
+        return [n for n in named if n is not None]
 
 
 class ModelParams(BaseModel):
@@ -80,6 +114,8 @@ class Model:
     default_Ts: ClassVar[float] = 0.01
     #: default RK4 sub-steps per sample (stiff models need more)
     default_substeps: ClassVar[int] = 1
+    #: how the 3-D view draws a run of this model; None: no 3-D view
+    scene: ClassVar[Scene | None] = None
 
     def __init__(self, params: ModelParams | dict[str, Any] | None = None, *,
                  Ts: float | None = None, substeps: int | None = None) -> None:
@@ -247,6 +283,7 @@ class Model:
             "inputs": [v.to_dict() for v in self.inputs],
             "outputs": [v.to_dict() for v in self.outputs],
             "derived": self.derived_names,
+            "scene": self.scene.model_dump(mode="json") if self.scene is not None else None,
             "params": self.p.model_dump(),
             "params_schema": self.Params.model_json_schema(),
             "source": self._registry_source(),

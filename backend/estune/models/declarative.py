@@ -33,7 +33,7 @@ from pydantic import (
 )
 
 from . import expressions
-from .base import Model, ModelParams, Var
+from .base import Model, ModelParams, Scene, Var
 
 MAX_BYTES = 64 * 1024
 MAX_NESTING = 20
@@ -122,6 +122,9 @@ class ModelDecl(_Strict):
     step: dict[str, Expr] | None = None
     output: dict[str, Expr]
     derived: dict[str, Expr] = Field(default_factory=dict, max_length=MAX_ITEMS)
+    #: how the 3-D view draws a run (a vehicle): signal names of its speed, wheel speeds and,
+    #: optionally, position, heading and steering (``models.base.Scene``)
+    scene: Scene | None = None
 
 
 # ---- reading YAML safely, with line numbers ----------------------------------------------
@@ -258,6 +261,14 @@ def _names_errors(d: ModelDecl, lines: dict[Path_, int]) -> list[ModelFileError]
             path = ("params", n, "value")
             errs.append(ModelFileError(_line(lines, path), _field(path),
                                        f"value {p.value:g} outside its bounds"))
+    if d.scene is not None:
+        signals = {v.name for v in d.states} | {v.name for v in d.outputs}
+        for key, value in d.scene.model_dump().items():
+            for n in value if isinstance(value, tuple | list) else [value]:
+                if isinstance(n, str) and n not in signals:
+                    path = ("scene", key)
+                    errs.append(ModelFileError(_line(lines, path), _field(path),
+                                               f"{n!r} is not a state or output"))
     return errs
 
 
@@ -362,7 +373,8 @@ def _params_class(decl: ModelDecl) -> type[ModelParams]:
 
 def digest_of(decl: ModelDecl) -> str:
     """SHA-256 of the declaration's content (comments and layout do not count)."""
-    blob = json.dumps(decl.model_dump(mode="json"), sort_keys=True).encode()
+    # the scene only says how to draw a run: never part of the compiled code's identity
+    blob = json.dumps(decl.model_dump(mode="json", exclude={"scene"}), sort_keys=True).encode()
     return hashlib.sha256(blob).hexdigest()
 
 
@@ -376,6 +388,7 @@ def _build_class(decl: ModelDecl, text: str) -> type[DeclaredModel]:
         "default_Ts": decl.default_Ts, "default_substeps": decl.default_substeps,
         "declaration": decl, "text": text, "digest": digest_of(decl),
         "estimated": tuple(v.name for v in decl.states if v.estimated),
+        "scene": decl.scene,
     }
     cls = type(f"Declared_{decl.name}", (DeclaredModel,), attrs)
     return cls

@@ -24,7 +24,7 @@ from __future__ import annotations
 import casadi as ca
 from pydantic import Field
 
-from .base import Model, ModelParams, Var
+from .base import Model, ModelParams, Scene, Var
 from .tyres import EVShapeParams, SlipGuard, ev_shape, slip
 
 _N_WHEELS = 4
@@ -56,6 +56,8 @@ class EVLongitudinal(Model):
     description = ("Bucknell-style EV with rear in-wheel motors (thesis §8.3). Inputs are motor "
                    "currents, outputs vehicle speed and the four wheel speeds; μp has zero "
                    "dynamics and is estimated.")
+    #: the 3-D view: a straight line (position = ∫v), four wheels
+    scene = Scene(speed="v", wheels=("omega1", "omega2", "omega3", "omega4"))
     states = (
         Var("v", "m/s", 0.01, 70.0, 10.0, "longitudinal vehicle speed"),
         *(Var(f"omega{i}", "rad/s", 0.0, 250.0, 30.0, f"angular speed of wheel {i}")

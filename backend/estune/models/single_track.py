@@ -32,7 +32,7 @@ from typing import Any, Literal
 import casadi as ca
 from pydantic import Field
 
-from .base import Model, ModelParams, Var
+from .base import Model, ModelParams, Scene, Var
 from .tyres import (
     LateralTyreParams,
     LookupTableTyre,
@@ -79,6 +79,9 @@ class SingleTrack(Model):
     title = "Single-track vehicle, independent traction and steering"
     description = ("Bicycle model (thesis §3.4): chassis, wheel spin and steering dynamics "
                    "per axle, global pose; Magic Formula or lookup-table tyres, drag.")
+    #: the 3-D view: the global pose, an axle's two wheels share its slip and steering
+    scene = Scene(speed="vx", wheels=("omega1", "omega2"), x="X", y="Y", heading="psi",
+                  steer=("delta1", "delta2"))
     states = (
         Var("vx", "m/s", 0.0, 70.0, 10.0, "longitudinal speed (body frame)"),
         Var("vy", "m/s", -20.0, 20.0, 1.0, "lateral speed (body frame)"),

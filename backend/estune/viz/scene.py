@@ -2,12 +2,11 @@
 longitudinal slip, the travelled path as a line, a time slider that moves the vehicle and a
 Play/Pause button that steps the slider through the run.
 
-Two kinds of run have a scene:
-
-- ``ev_longitudinal`` (states v, omega1..4, mu_p): a straight line; the position is the
-  integral of v, the slip of wheel i is (ω_i r − v) / max(|ω_i r|, |v|).
-- ``single_track`` (states include X, Y, psi, vx, omega1, delta1, omega2, delta2): the path and
-  heading come from the states; the two wheels of an axle share that axle's slip and steering.
+A model has a scene when it declares one (``Model.scene``, ``models/base.py`` ``Scene``; a
+model file's ``scene:`` key): which signals give the speed, the wheel speeds and, optionally,
+the position, heading and steering. Without a position the vehicle runs along a straight line
+(the integral of the speed); with two wheel signals the two wheels of an axle share that
+axle's slip and steering. The slip of a wheel is (ω r − v) / max(|ω r|, |v|).
 
 ``motion_from_columns`` turns named columns (a dataset's truth or a stored trace) into a
 ``VehicleMotion``; ``build_scene`` draws it on a running ``viser.ViserServer``. viser is
@@ -22,13 +21,10 @@ from typing import Any
 
 import numpy as np
 
-#: models with a 3-D scene; anything else is refused with a clear message
-SCENE_MODELS = ("ev_longitudinal", "single_track")
 #: the slider has at most this many frames, so a 10 000-sample run stays responsive
 MAX_FRAMES = 1000
 #: |slip| at which a wheel is fully red
 SLIP_RED = 0.2
-_WHEEL_R = 0.3  # both vehicle models' default wheel radius [m]
 
 
 class SceneError(ValueError):
@@ -60,12 +56,26 @@ def _integrate(t: np.ndarray, v: np.ndarray) -> np.ndarray:
     return np.concatenate([[0.0], np.cumsum(steps)])
 
 
-def motion_from_columns(model: str, t: np.ndarray, cols: Mapping[str, np.ndarray],
-                        wheel_radius: float = _WHEEL_R) -> VehicleMotion:
-    """The motion of a vehicle run from its state columns (name → (T,) array)."""
-    if model not in SCENE_MODELS:
+def scene_models() -> list[str]:
+    """Registered models that declare a scene."""
+    from estune.models import model_class, model_names
+
+    return [n for n in model_names() if model_class(n).scene is not None]
+
+
+def motion_from_columns(model: str, t: np.ndarray, cols: Mapping[str, np.ndarray]
+                        ) -> VehicleMotion:
+    """The motion of a run of ``model`` from its signal columns (name → (T,) array), drawn as
+    the model's ``scene`` declares."""
+    from estune.models import model_class
+
+    try:
+        scene = model_class(model).scene
+    except KeyError:
+        scene = None
+    if scene is None:
         raise SceneError(f"model: {model or 'unknown'!r} has no 3-D scene "
-                         f"(scenes exist for {', '.join(SCENE_MODELS)})")
+                         f"(scenes exist for {', '.join(scene_models())})")
     t = np.asarray(t, dtype=float)
 
     def col(name: str) -> np.ndarray:
@@ -86,16 +96,20 @@ def motion_from_columns(model: str, t: np.ndarray, cols: Mapping[str, np.ndarray
         return a
 
     T = len(t)
-    if model == "ev_longitudinal":
-        v = col("v")
-        slip = np.column_stack([_slip(col(f"omega{i}"), v, wheel_radius) for i in range(1, 5)])
-        return VehicleMotion(model, t, _integrate(t, v), np.zeros(T), np.zeros(T), slip,
-                             np.zeros((T, 2)), length=4.5, width=1.8)
-    vx = col("vx")
-    front, rear = _slip(col("omega1"), vx, wheel_radius), _slip(col("omega2"), vx, wheel_radius)
-    steer = np.column_stack([col("delta1"), col("delta2")])
-    return VehicleMotion(model, t, col("X"), col("Y"), col("psi"),
-                         np.column_stack([front, front, rear, rear]), steer)
+    v = col(scene.speed)
+    slip = np.column_stack([_slip(col(w), v, scene.wheel_radius) for w in scene.wheels])
+    if slip.shape[1] == 2:  # axles: both wheels of an axle share its slip
+        slip = slip[:, [0, 0, 1, 1]]
+    if scene.x is not None and scene.y is not None:
+        x, y = col(scene.x), col(scene.y)
+    else:
+        x, y = _integrate(t, v), np.zeros(T)
+    psi = col(scene.heading) if scene.heading is not None else np.zeros(T)
+    steer = np.zeros((T, 2))
+    for j, name in enumerate(scene.steer):
+        steer[:, j] = col(name)
+    return VehicleMotion(model, t, x, y, psi, slip, steer, length=scene.length,
+                         width=scene.width)
 
 
 def decimate(m: VehicleMotion, max_frames: int = MAX_FRAMES) -> VehicleMotion:

@@ -6,6 +6,8 @@ from typing import Any, Literal
 
 from pydantic import Field
 
+from estune.models.base import Scene
+
 from .common import ApiModel, Json, Series, TimeAxis
 
 
@@ -37,6 +39,8 @@ class ModelInfo(ApiModel):
     outputs: list[VarInfo]
     #: quantities such as wheel slip that metrics treat like states
     derived: list[str]
+    scene: Scene | None = Field(default=None, description=(
+        "how the 3-D view draws a run of this model (signal names); null: no 3-D view"))
     params: Json = Field(description="current physical constants (model-specific)")
     params_schema: Json = Field(description="JSON schema of params")
     source: Literal["builtin", "plugin", "user"] = Field(
