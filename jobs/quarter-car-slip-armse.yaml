@@ -5,9 +5,43 @@ job: quarter-car-slip-armse
 title: "Quarter-car slip ARMSE, x0 ~ U[0, 1], five noise levels (thesis Tables 7.2, 7.3)"
 description: >-
   Same plant as quarter-car-slip. Each realisation draws the initial estimate of v and ω from
-  U[0, 1] (the truth starts at v = 1 m/s, ω = 3.33 rad/s) and its own noise. The truth has no
-  process noise, so a filter that trusts the model more (large R) converges closer; R is
-  noise-matched with a floor of 1e-6.
+  U[0, 1] (the truth starts at the simulator's default, v = 1 m/s rolling freely) and its own
+  noise. The truth has no process noise, so a filter that trusts the model more (large R)
+  converges closer; R is noise-matched with a floor of {{spec=estimators.0.noise_floor}}.
+
+
+  **EKF and UKF tie** in slip ARMSE at every noise level (at noise {{spec=noise.2}}:
+  {{label=EKF; variable=slip; metric=armse_thesis; noise=0.01}} vs
+  {{label=UKF; variable=slip; metric=armse_thesis; noise=0.01}}): over the ARMSE window the
+  transition is linear across the filters' errors to a tiny fraction of each step's change (measured in
+  quarter-car-slip, row linearisation_error_tail), so the unscented transform and the Jacobian
+  propagate the same moments. The Table 7.2 EKF failure does not appear here; with one RK4 step
+  per sample and identity covariances it does, together with a UKF failure (quarter-car-slip-coarse).
+
+
+  **Why MHSE's v ARMSE is worse than the EKF's** (noise {{spec=noise.2}}:
+  {{label=MHSE; variable=v; metric=armse_thesis; noise=0.01}} vs
+  {{label=EKF; variable=v; metric=armse_thesis; noise=0.01}}; noise {{spec=noise.4}}:
+  {{label=MHSE; variable=v; metric=armse_thesis; noise=0.1}} vs
+  {{label=EKF; variable=v; metric=armse_thesis; noise=0.1}}): v is not measured, and once the slip
+  settles v ≈ ωr/(1 + λ) with λ almost constant, so each window's v is an average of its
+  N + 1 = {{spec=estimators.2.config.N}} + 1 noisy ω samples; the fixed, weak arrival weight carries
+  almost nothing from earlier windows, whereas the EKF (Q on v {{spec=estimators.0.config.Q.0}})
+  accumulates the whole record. Measured: the error grows in proportion to the noise
+  ({{label=MHSE; variable=v; metric=armse_thesis; noise=0.001}} at {{spec=noise.1}},
+  {{label=MHSE; variable=v; metric=armse_thesis; noise=0.01}} at {{spec=noise.2}}); a window of
+  N = {{spec=estimators.4.config.N}} cuts it to
+  {{label=MHSE N=40; variable=v; metric=armse_thesis; noise=0.01}} (averaging alone predicts a factor
+  √(41/11)); and an arrival cost updated by the EKF recursion, which carries the earlier windows,
+  to {{label=MHSE EKF arrival; variable=v; metric=armse_thesis; noise=0.01}}. MHSE's own posterior
+  std of v (its Q ≈ 1/σ² at noise {{spec=noise.2}}) is
+  {{label=MHSE; variable=v; metric=posterior_std; noise=0.01}}, against the EKF's
+  {{label=EKF; variable=v; metric=posterior_std; noise=0.01}}: a Gaussian error of that std
+  has a mean |e| of √(2/π) of it, which is MHSE's v ARMSE. The slip, which the window does
+  determine, is unaffected: the MHSE rows have the lowest slip ARMSE at every noise level
+  ({{label=MHSE; variable=slip; metric=armse_thesis; noise=0.01}} and
+  {{label=MHSE EKF arrival; variable=slip; metric=armse_thesis; noise=0.01}} at
+  {{spec=noise.2}}).
 reproduces: [T7.2, T7.3]
 model:
   name: quarter_car
@@ -46,6 +80,10 @@ estimators:
     label: MHSE EKF arrival
     config: {N: 10, rho: [1.0, 0.1], Q: [0.5], solver: gn, arrival: ekf,
              arrival_Q: [1.0e-8, 1.0e-4]}
+  # issue 18 #2: the window length against MHSE's v error (averaging over N + 1 samples)
+  - estimator: mhe
+    label: MHSE N=40
+    config: {N: 40, rho: [1.0, 0.1], Q: [0.5], solver: gn}
 metrics:
   variables: [slip, v]
   armse_last: 200

@@ -60,7 +60,7 @@ class Score:
 
 def score(model: Any, dataset: Any, trace: Any, variables: Iterable[str], armse_last: int, *,
           steps: Iterable[str] = (), post_step_s: float = 1.0,
-          consistency: bool = False) -> Score:
+          consistency: bool = False, linearisation: bool = False) -> Score:
     """Metrics of one trace: for each of ``variables`` with truth the :data:`ERROR_METRICS`,
     ``truth_std``, ``initial_abs_error``, the estimator's ``posterior_std`` and
     ``coverage_2sigma`` (where it gives σ) and, for ``steps``, :func:`step_metrics`; with
@@ -120,6 +120,9 @@ def score(model: Any, dataset: Any, trace: Any, variables: Iterable[str], armse_
             out.metrics["coverage_2sigma"] = cover
     if consistency:
         out.metrics.update(consistency_metrics(model, trace))
+    if linearisation and bound.X is not None and len(bound.truth_states) == model.nx:
+        out.metrics.update(linearisation_error(model, bound.X, np.asarray(trace.x_hat, float),
+                                               bound.U, armse_last))
     if truth_cols:
         out.truth = np.column_stack(truth_cols)
         out.estimate = np.column_stack(est_cols)
@@ -197,4 +200,61 @@ def step_metrics(t: np.ndarray, xt: np.ndarray, xe: np.ndarray,
     window = (t >= t[k1]) & (t < t[k1] + post_s)
     if window.any():
         out["post_step_abs_e"] = float(np.mean(e[window]))
+    return out
+
+
+_TRANSITIONS: dict[str, Any] = {}
+
+
+def _transition_functions(model: Any) -> tuple[Any, Any]:
+    """``F(x, u)`` and ``(F, ∂F/∂x)`` of ``model``, built once per model settings (AD of
+    the RK4 transition takes seconds to build for many sub-steps)."""
+    import json
+
+    import casadi as ca
+
+    key = json.dumps({"model": model.name, "class": type(model).__qualname__,
+                      "params": model.p.model_dump(mode="json"), "Ts": model.Ts,
+                      "substeps": getattr(model, "substeps", None)}, sort_keys=True, default=str)
+    if key not in _TRANSITIONS:
+        xs, us = model.symbols
+        Fx = model.F(xs, us)
+        _TRANSITIONS.clear()  # one model at a time is the common case; keep memory flat
+        _TRANSITIONS[key] = (ca.Function("F", [xs, us], [Fx]),
+                             ca.Function("F_jac", [xs, us], [Fx, ca.jacobian(Fx, xs)]))
+    return _TRANSITIONS[key]  # type: ignore[no-any-return]
+
+
+def linearisation_error(model: Any, X: np.ndarray, X_hat: np.ndarray, U: np.ndarray,
+                        last: int) -> dict[str, dict[str, float]]:
+    """How linear the transition is at the scale of the estimator's actual errors (issue 18
+    #2: why the EKF and the UKF agree). For every sample k, with δ = x_k − x̂_k (truth minus
+    estimate) the step's true change ΔF = F(x_k, u_k) − F(x̂_k, u_k) and its first-order part
+    J(x̂_k, u_k) δ (J = ∂F/∂x, what an EKF propagates): per state,
+    ``linearisation_error`` = ‖ΔF − J δ‖ / ‖ΔF‖ (2-norms over the samples) over the whole run
+    and ``linearisation_error_tail`` over the last ``last`` + 1 samples (the ARMSE window).
+    Near 0: the model is linear across the errors, so an unscented transform sees what the
+    Jacobian sees; near 1: the first-order prediction misses the change."""
+    T = min(len(X), len(X_hat)) - 1
+    ok = np.all(np.isfinite(X[:T]), axis=1) & np.all(np.isfinite(X_hat[:T]), axis=1)
+    if T < 1 or not ok.any():
+        return {}
+    Xt, Xe, Uk = X[:T][ok], X_hat[:T][ok], np.asarray(U, float)[:T][ok]
+    n = len(Xt)
+    f_only, f_jac = _transition_functions(model)
+    F_true = np.asarray(f_only.map(n)(Xt.T, Uk.T)).T
+    F_est, J = f_jac.map(n)(Xe.T, Uk.T)
+    F_est = np.asarray(F_est).T
+    J = np.asarray(J).reshape(model.nx, n, model.nx).transpose(1, 0, 2)  # n × nx × nx
+    dF = F_true - F_est
+    lin = np.einsum("kij,kj->ki", J, Xt - Xe)
+    res = dF - lin
+    tail = slice(max(0, n - (last + 1)), n)
+    out: dict[str, dict[str, float]] = {"linearisation_error": {},
+                                        "linearisation_error_tail": {}}
+    for i, name in enumerate(model.state_names()):
+        for key, sl in (("linearisation_error", slice(0, n)),
+                        ("linearisation_error_tail", tail)):
+            den = float(np.linalg.norm(dF[sl, i]))
+            out[key][name] = float(np.linalg.norm(res[sl, i]) / den) if den > 0 else math.nan
     return out

@@ -200,8 +200,13 @@ def _n_samples(duration: float, Ts: float) -> int:
 def quarter_car_slip(seed: int = 0, noise: float = 0.0, *, duration: float = 10.0,
                      Ts: float = 0.01, substeps: int = 50, v_ref: float = 20.0,
                      k_p: float = 80.0, x0: Sequence[float] | None = None,
-                     params: dict[str, Any] | None = None) -> Dataset:
+                     params: dict[str, Any] | None = None,
+                     noise_scale: str = "rms") -> Dataset:
     """Quarter car driven by ``T = k_p (v_ref - v)`` from the true speed; output ω only.
+
+    ``noise_scale``: the std of the ω noise is ``noise`` × rms(ω) (``"rms"``, as every
+    simulator), ``noise`` rad/s (``"absolute"``: the thesis's "standard deviation of 1 %" read
+    as 0.01 rad/s).
 
     Default start: v = 1 m/s with the wheel rolling freely (ω = v / r). The first torque
     (k_p · 19 m/s = 1520 N m) is above the ≈ 1300 N m the tyre can transmit, so the wheel spins up
@@ -210,8 +215,11 @@ def quarter_car_slip(seed: int = 0, noise: float = 0.0, *, duration: float = 10.
     from estune.models import get_model
 
     model = get_model("quarter_car", params or {}, Ts=Ts, substeps=substeps)
+    if noise_scale not in ("rms", "absolute"):
+        raise ValueError(f"noise_scale: 'rms' or 'absolute', got {noise_scale!r}")
     options = {"duration": duration, "Ts": Ts, "substeps": model.substeps, "v_ref": v_ref,
-               "k_p": k_p, "x0": None if x0 is None else list(x0), "params": params or {}}
+               "k_p": k_p, "x0": None if x0 is None else list(x0), "params": params or {},
+               **({"noise_scale": noise_scale} if noise_scale != "rms" else {})}
     T = _n_samples(duration, Ts)
     r = float(model.p.r)  # type: ignore[attr-defined]
     xs = np.asarray(x0 if x0 is not None else [1.0, 1.0 / r], dtype=float)
@@ -236,7 +244,11 @@ def quarter_car_slip(seed: int = 0, noise: float = 0.0, *, duration: float = 10.
     t = np.arange(T) * Ts
     Z_clean = _outputs(model, X, U)
     rng = np.random.default_rng(seed)
-    Z, stds = add_noise(Z_clean, model.output_names(), noise, rng)
+    if noise_scale == "absolute":
+        Z, stds = add_noise_std(Z_clean, model.output_names(),
+                                {n: noise for n in model.output_names()}, rng)
+    else:
+        Z, stds = add_noise(Z_clean, model.output_names(), noise, rng)
     prov = _provenance("quarter-car-slip", seed, noise, options, stds, model)
     return _dataset(f"quarter-car-slip-s{seed}-n{noise:g}", model, t, U, X, Z, prov,
                     {"controller": {"type": "P", "k_p": k_p, "v_ref": v_ref}})

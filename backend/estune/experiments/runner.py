@@ -437,6 +437,8 @@ def _finish(run: RunSpec, model: Any, dataset: Any, trace: Any, wall_s: float) -
         "run_s": float(trace.time_per_sample_s) * T,
         # measured around the estimator call (a batch's share), setup included
         "wall_s": float(wall_s),
+        # samples the estimator flagged (kept the prediction): a summary row prose can cite
+        "failed_samples": int(trace.failed_samples),
     }
     extra = getattr(trace, "extra", None) or {}
     # how time_per_sample_s was measured: realisations in the call (1 = a single run; > 1 =
@@ -451,7 +453,7 @@ def _finish(run: RunSpec, model: Any, dataset: Any, trace: Any, wall_s: float) -
                          metrics=metrics, samples=T, failed_samples=int(trace.failed_samples))
     sc = score(model, dataset, trace, run.metrics.variables, run.metrics.armse_last,
                steps=run.metrics.steps, post_step_s=run.metrics.post_step_s,
-               consistency=run.metrics.consistency)
+               consistency=run.metrics.consistency, linearisation=run.metrics.linearisation)
     metrics.update(sc.metrics)
     return RunResult(
         run=run, status="ok", metrics=metrics, failed_samples=int(trace.failed_samples),

@@ -133,6 +133,9 @@ class MetricsSpec(_Strict):
     #: change) and ``post_step_abs_e`` (mean |e| over ``post_step_s`` after the truth settles)
     steps: list[str] = Field(default_factory=list)
     post_step_s: float = Field(default=1.0, gt=0)
+    #: per state, how far the transition is from its linearisation at the actual estimation
+    #: error (``linearisation_error``, ``_tail``; analysis/scoring.linearisation_error)
+    linearisation: bool = False
     #: time one realisation alone once per tuning (``time_per_sample_single_s``) beside the
     #: batched Monte Carlo call's share
     single_timing: bool = True
