@@ -56,13 +56,13 @@ options:
     estimates as priors) integrates its own errors and drifts to a bound (the "no prior noise"
     row); one training copy with priors perturbed by 0.1 training standard deviations per
     state teaches the network how weakly the MHE trusts the prior and keeps the closed loop
-    at R² ≥ 0.98. Tried and not kept (scratch runs on this extract, 10 neurons): float64
+    near the teacher-forced R² (table, "R² val closed loop"). Tried and not kept (scratch runs on this extract, 10 neurons): float64
     instead of float32 gave the same RMSE to four digits; L-BFGS instead of Adam the same
     accuracy; patience 200 instead of 100 no change; two DAgger-style closed-loop training
     rounds (closed_loop_rounds: 2) a worse closed loop than the perturbed priors at three
     times the training time; perturbations of 0.05 (closed loop still drifts) or 0.2–0.3
-    (teacher-forced R² drops to ≈0.996). Inputs were already standardised per column (the
+    (teacher-forced R² drops; scratch runs, not stored). Inputs were already standardised per column (the
     current and voltage scales do not matter). What limits us now: the MHE's own window
-    corrections (≈2e-3 RMS in SOC against the propagated prior), its EKF arrival weight, which
+    corrections against the propagated prior (scratch measurement, not stored), its EKF arrival weight, which
     the information vector does not contain, and the flagged samples that keep the model
     prediction: the MHE estimate is not a function of I_v alone.

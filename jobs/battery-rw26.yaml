@@ -11,22 +11,29 @@ job: battery-rw26
 title: "Battery SOC on the NASA RW26 cell (9 h extract), EKF and MHE"
 description: >-
   Real cell, no simulated truth: SOC is scored against the Coulomb-counting reference.
-  MHE flagged windows (issue 3 note: 222 of 3241 not converged with 6 Gauss–Newton
-  iterations). Causes, measured on this record: (1) the gn convergence test used the step
-  before the projection onto the bounds; the record starts at full charge (SOC = 1, its upper
-  bound), where the projected window is stationary but the unprojected step never shrinks
-  (fixed in the code: 222 → 167); (2) the growing first windows hold too few samples to fix
-  all five states (O9: rank deficient at small N; C_p prior weight 1e-6), so GN takes
-  near-singular steps of order one; (3) high-current samples (mean |i| of the flagged ones
-  2.9 A against 0.6 A overall) make the OCV/RC response more nonlinear and GN needs more
-  than 6 iterations (iteration limit). With max_iter 10 and Levenberg–Marquardt damping 1e-6
-  only the first 20 samples (the growing window) stay flagged (they fall back to the model
-  prediction). Converging those windows does not lower the SOC error against the reference
-  (mean |e| 0.0063 with 167 fallbacks, 0.0090 with 20): a fallback is the model prediction,
-  i.e. Coulomb counting, the reference itself, while a converged window follows the OCV fit
-  stored with the extract, whose error on this cell limits SOC. The Kalman-consistent
-  'ekf_filtered' arrival (same weights, 20 iterations) gives mean |e| 0.0051 with 35 flagged
-  windows.
+  MHE windows were flagged (not converged) at the time of issue 3. Causes, found on this record:
+  (1) the gn convergence test used the step before the projection onto the bounds; the record
+  starts at full charge (SOC = 1, its upper bound), where the projected window is stationary but
+  the unprojected step never shrinks (fixed in the code); (2) the growing first windows hold too
+  few samples to fix all five states (O9: rank deficient at small N; C_p prior weight
+  {{spec=estimators.1.config.P.4}}), so GN takes near-singular steps of order one; (3)
+  high-current samples make the OCV/RC response more nonlinear and GN needs more iterations than
+  the limit. Measured here, flagged samples (row failed_samples) and SOC mean |e|: with
+  {{spec=estimators.2.config.max_iter}} iterations and no damping (row MHSE max_iter 6)
+  {{label=MHSE max_iter 6; variable=; metric=failed_samples | mean}} flagged, mean |e|
+  {{label=MHSE max_iter 6; variable=SOC; metric=rmse_thesis}}; with max_iter
+  {{spec=estimators.1.config.max_iter}} and Levenberg–Marquardt damping
+  {{spec=estimators.1.config.gn_damping}} (row MHSE EKF arrival)
+  {{label=MHSE EKF arrival; variable=; metric=failed_samples | mean}} flagged, all in the
+  growing window of N = {{spec=estimators.1.config.N}} (they fall back to the model prediction),
+  mean |e| {{label=MHSE EKF arrival; variable=SOC; metric=rmse_thesis}}. Converging those windows
+  does not lower the SOC error against the reference: a fallback is the model prediction, i.e.
+  Coulomb counting, the reference itself, while a converged window follows the OCV fit stored
+  with the extract, whose error on this cell limits SOC. The Kalman-consistent 'ekf_filtered'
+  arrival (same weights, {{spec=estimators.3.config.max_iter}} iterations) gives mean |e|
+  {{label=MHSE ekf_filtered; variable=SOC; metric=rmse_thesis}} with
+  {{label=MHSE ekf_filtered; variable=; metric=failed_samples | mean}} flagged windows; the EKF
+  {{label=EKF; variable=SOC; metric=rmse_thesis}}.
 model:
   name: battery
   Ts: 10.0
@@ -46,6 +53,18 @@ estimators:
     config: {N: 20, P: [1.0e+4, 1.0e+2, 1.0e+3, 1.0e+3, 1.0e-6], Q: [1.0e+5], solver: gn,
              max_iter: 10, gn_damping: 1.0e-6,
              arrival: ekf, arrival_Q: [1.0e-8, 1.0e-10, 1.0e-9, 1.0e-9, 1.0e-2]}
+  # the settings before the fix of issue 3's flagged windows (iteration limit, no damping) and
+  # the Kalman-consistent arrival: rows the description cites
+  - estimator: mhe
+    label: MHSE max_iter 6
+    config: {N: 20, P: [1.0e+4, 1.0e+2, 1.0e+3, 1.0e+3, 1.0e-6], Q: [1.0e+5], solver: gn,
+             max_iter: 6,
+             arrival: ekf, arrival_Q: [1.0e-8, 1.0e-10, 1.0e-9, 1.0e-9, 1.0e-2]}
+  - estimator: mhe
+    label: MHSE ekf_filtered
+    config: {N: 20, P: [1.0e+4, 1.0e+2, 1.0e+3, 1.0e+3, 1.0e-6], Q: [1.0e+5], solver: gn,
+             max_iter: 20, gn_damping: 1.0e-6,
+             arrival: ekf_filtered, arrival_Q: [1.0e-8, 1.0e-10, 1.0e-9, 1.0e-9, 1.0e-2]}
 metrics:
   variables: [SOC]
   consistency: true

@@ -14,7 +14,7 @@ def test_battery_rw26_job_runs_ekf_and_mhe(shared_datasets):
                 format="nasa-rw", mapping={"preset": "thesis-9h"})
     job = load_job(REPO / "jobs" / "battery-rw26.yaml")
     results = {r.estimator.label: execute_run(r) for r in expand(job)}
-    assert set(results) == {"EKF", "MHSE EKF arrival"}
+    assert set(results) == {"EKF", "MHSE EKF arrival", "MHSE max_iter 6", "MHSE ekf_filtered"}
     for label, res in results.items():
         assert res.status == "ok", (label, res.reason)
         assert res.samples == 3241
