@@ -1445,6 +1445,8 @@ export interface components {
             params_schema: {
                 [key: string]: unknown;
             };
+            /** @description how the 3-D view draws a run of this model (signal names); null: no 3-D view */
+            scene?: components["schemas"]["Scene"] | null;
             /**
              * Source
              * @description built into estune, a Python plugin, or a user model file
@@ -1743,6 +1745,63 @@ export interface components {
              * @description doubtful model settings that still ran, one line each (a battery OCV that is not monotonic on [0, 1])
              */
             warnings?: string[];
+        };
+        /**
+         * Scene
+         * @description How the 3-D view (``viz/scene.py``) draws a run of a vehicle model, by signal name (a
+         *     state, else an output of the run): a box moving along the path with its wheels coloured
+         *     by their longitudinal slip (ω r − v) / max(|ω r|, |v|).
+         */
+        Scene: {
+            /**
+             * Heading
+             * @description yaw angle [rad]; default 0
+             */
+            heading?: string | null;
+            /**
+             * Length
+             * @description body length [m]
+             * @default 4.5
+             */
+            length?: number;
+            /**
+             * Speed
+             * @description longitudinal speed [m/s]; integrated along a straight line when the model gives no position
+             */
+            speed: string;
+            /**
+             * Steer
+             * @description steering angles [rad] of the front (and rear) axle; default 0
+             * @default []
+             */
+            steer?: string[];
+            /**
+             * Wheel Radius
+             * @description wheel radius [m]
+             * @default 0.3
+             */
+            wheel_radius?: number;
+            /**
+             * Wheels
+             * @description wheel angular speeds [rad/s]: four (front left, front right, rear left, rear right) or two (front axle, rear axle)
+             */
+            wheels: string[];
+            /**
+             * Width
+             * @description body width [m]
+             * @default 1.8
+             */
+            width?: number;
+            /**
+             * X
+             * @description world position X [m] (with y)
+             */
+            x?: string | null;
+            /**
+             * Y
+             * @description world position Y [m] (with x)
+             */
+            y?: string | null;
         };
         /** SceneOut */
         SceneOut: {

@@ -6,6 +6,7 @@ import { api } from "../api/client";
 import { ErrorBox, Loading, errorText } from "../components/status";
 import { DataTable } from "../components/DataTable";
 import { fmt } from "../forms/logscale";
+import { useSceneModels } from "../models/sceneModels";
 import { TimeSeriesPlot } from "../plots/TimeSeriesPlot";
 import { JobOutputs } from "./JobOutputs";
 import { LiveRecordingLinks, LiveRecordingViewer } from "./LiveRecording";
@@ -16,8 +17,6 @@ import { useJobResults, useJobRuns, usePlotRuns } from "./useJobData";
 import { FINAL, type JobLive, type JobRow, type LogLine, type RunEvent } from "./useJobEvents";
 
 export const PALETTE = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf"];
-// models the 3-D view can replay (backend viz/scene.py SCENE_MODELS)
-const SCENE_MODELS = ["ev_longitudinal", "single_track"];
 // live plots of running runs shown at once (the others still count in the progress)
 const MAX_LIVE = 4;
 
@@ -129,6 +128,7 @@ export function FinishedRuns({ runs }: { runs: RunEvent[] }) {
 }
 
 export function RunsTable({ rows, loading }: { rows: RunRow[] | undefined; loading: boolean }) {
+  const sceneModels = useSceneModels();
   if (!rows?.length) return <p className="muted">{loading ? "loading runs…" : "No runs stored yet."}</p>;
   return (
     <DataTable testId="job-runs" columns={["label", "seed", "noise", "status", "time per sample [s]", "recording"]}>
@@ -141,7 +141,7 @@ export function RunsTable({ rows, loading }: { rows: RunRow[] | undefined; loadi
           <td>{fmt(r.metrics?.time_per_sample_s as number | undefined)}</td>
           <td>
             {r.status === "succeeded" && !(r.record as { trajectory?: string } | null)?.trajectory ? <a href={`#/recording?run=${encodeURIComponent(r.id)}`} aria-label={`open the recording of ${r.label} seed ${r.seed ?? "–"}`}>open</a> : null}
-            {r.has_trace && SCENE_MODELS.includes(r.model ?? "") ? <> <a href={`#/scene?run=${encodeURIComponent(r.id)}`} aria-label={`3-D view of ${r.label} seed ${r.seed ?? "–"}`}>3-D</a></> : null}
+            {r.has_trace && sceneModels.has(r.model ?? "") ? <> <a href={`#/scene?run=${encodeURIComponent(r.id)}`} aria-label={`3-D view of ${r.label} seed ${r.seed ?? "–"}`}>3-D</a></> : null}
             {r.status !== "succeeded" ? "—" : null}
           </td>
         </tr>

@@ -5,22 +5,20 @@ import { useEffect, useRef, useState } from "react";
 import { api, getToken } from "../api/client";
 import type { DatasetRow, StoredRun } from "../api/views";
 import { Empty, ErrorBox, Loading } from "../components/status";
+import { useSceneModels } from "../models/sceneModels";
 import { useQueryState } from "../router";
 import { useAsync } from "../useAsync";
 
-/** The models the server can draw in 3-D (estune.viz.scene.SCENE_MODELS). */
-export const SCENE_MODELS = ["ev_longitudinal", "single_track"] as const;
-
-/** The datasets whose generating model has a 3-D scene, by name. */
-export function sceneDatasets(rows: DatasetRow[]): DatasetRow[] {
+/** The datasets whose generating model has a 3-D scene (`models`: sceneModels.ts), by name. */
+export function sceneDatasets(rows: DatasetRow[], models: Set<string>): DatasetRow[] {
   return rows
-    .filter((r) => !r.error && (SCENE_MODELS as readonly string[]).includes(String(r.provenance?.model ?? "")))
+    .filter((r) => !r.error && models.has(String(r.provenance?.model ?? "")))
     .sort((a, b) => a.name.localeCompare(b.name));
 }
 
 /** Stored runs with a trace of a model that has a 3-D scene, newest first as the API lists them. */
-export function sceneRuns(rows: StoredRun[]): StoredRun[] {
-  return rows.filter((r) => r.status === "succeeded" && r.has_trace && (SCENE_MODELS as readonly string[]).includes(r.model));
+export function sceneRuns(rows: StoredRun[], models: Set<string>): StoredRun[] {
+  return rows.filter((r) => r.status === "succeeded" && r.has_trace && models.has(r.model));
 }
 
 interface Scene {
@@ -44,9 +42,10 @@ function stopScene(id: string, onLeave = false): void {
 
 export default function ScenePage() {
   const list = useAsync((signal) => api.get("/api/datasets", { signal }), []);
-  const choices = sceneDatasets(list.data ?? []);
+  const sceneModels = useSceneModels();
+  const choices = sceneDatasets(list.data ?? [], sceneModels);
   const runs = useAsync((signal) => api.get("/api/runs", { query: { limit: 500, status: "succeeded" }, signal }) as Promise<StoredRun[]>, []);
-  const runChoices = sceneRuns(runs.data ?? []);
+  const runChoices = sceneRuns(runs.data ?? [], sceneModels);
   // #/scene?run=<id> or ?dataset=<name> (links from other pages) pre-select the source
   const [q] = useQueryState("scene");
   const [source, setSource] = useState<"dataset" | "run">(q.get("run") ? "run" : "dataset");
