@@ -48,12 +48,7 @@ def _register() -> None:
         return
     _registered.append(True)
     for module, attr, group in _GROUPS:
-        try:
-            sub = getattr(importlib.import_module(module), attr)
-        except ModuleNotFoundError as exc:
-            if exc.name and exc.name.startswith("estune."):
-                continue  # that area has not landed yet
-            raise
+        sub = getattr(importlib.import_module(module), attr)
         if group:
             app.add_typer(sub, name=group)
         else:
