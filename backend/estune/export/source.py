@@ -162,10 +162,10 @@ def read_file(path: Path, label: str | None = None) -> ExportRequest:
         if path.suffix.lower() == ".json":
             data = json.loads(text)
         else:
-            import yaml
+            from estune.yamlio import load
 
-            data = yaml.safe_load(text)
-    except Exception as exc:  # json.JSONDecodeError, yaml.YAMLError
+            data = load(text, path.name)
+    except Exception as exc:  # json.JSONDecodeError, yamlio.YamlError
         raise ExportError(f"{path}: not valid JSON/YAML ({str(exc).splitlines()[0]})") from None
     if isinstance(data, dict) and "job" in data and "estimators" in data:
         return from_job(data, f"file:{path}", label)
