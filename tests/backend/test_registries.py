@@ -1,11 +1,11 @@
-"""Public registries (loaders, control scenarios) refuse a bad entry loudly and dispatch by
+"""Public registries (loaders, control scenarios, job kinds) refuse a bad entry loudly and dispatch by
 their table alone (export writers: test_export_targets.py)."""
 
 from __future__ import annotations
 
 import pytest
 from estune.data import loaders
-from estune.experiments import control_job
+from estune.experiments import control_job, kinds
 from pydantic import BaseModel
 
 
@@ -55,3 +55,20 @@ def test_an_unknown_scenario_names_the_field() -> None:
     with pytest.raises(ValueError, match="(?s)scenario.*unknown scenario 'nope'; known: "):
         control_job.ControlOptions.model_validate({"scenario": "nope",
                                                    "controllers": [{"label": "a"}]})
+
+
+def test_every_job_kind_resolves_to_a_job_kind_of_its_name_with_options() -> None:
+    for name in kinds.KINDS:
+        kind = kinds.job_kind(name)
+        assert isinstance(kind, kinds.JobKind) and kind.name == name
+        assert issubclass(kind.Options, BaseModel)
+
+
+@pytest.mark.parametrize(("name", "entry", "match"), [
+    ("Bad Name", "m:C", "kind: 'Bad Name'"),
+    ("new_kind", "m.C", "module:Class"),
+    ("control", "estune.experiments.control_job:ControlKind", "registered already"),
+])
+def test_bad_kind_registrations_are_refused(name: str, entry: str, match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        kinds.register_kind(name, entry)
