@@ -19,13 +19,13 @@ an estimator built by the runner uses the same model (its parameter states aside
 
 from __future__ import annotations
 
-import importlib
 import math
 from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
 
+from ..entries import resolve
 from .schema import Dataset
 
 #: simulator name -> "module:function"
@@ -42,8 +42,7 @@ SIMULATORS: dict[str, str] = {
 def simulator(name: str) -> Callable[..., Dataset]:
     if name not in SIMULATORS:
         raise KeyError(f"unknown simulator {name!r}; known: {sorted(SIMULATORS)}")
-    module, fn = SIMULATORS[name].split(":")
-    return getattr(importlib.import_module(module), fn)  # type: ignore[no-any-return]
+    return resolve(SIMULATORS[name], f"simulator {name!r}")  # type: ignore[no-any-return]
 
 
 def simulate(name: str, seed: int = 0, noise: float = 0.0, **options: Any) -> Dataset:

@@ -7,13 +7,13 @@ others call ``register_estimator``."""
 
 from __future__ import annotations
 
-import importlib
 import re
 from types import ModuleType
 from typing import Any
 
 import numpy as np
 
+from ..entries import resolve
 from .base import EstimatorConfig, KalmanConfig, Status, Trace
 from .capabilities import DEFAULT, Capabilities
 
@@ -34,11 +34,7 @@ _NAME_RE = re.compile(r"^[a-z][a-z0-9_]*$")
 def _import(name: str, target: str | ModuleType) -> ModuleType:
     if isinstance(target, ModuleType):
         return target
-    try:
-        return importlib.import_module(target)
-    except ImportError as exc:
-        # a broken entry must be loud: a typo never makes an estimator disappear
-        raise ImportError(f"estimator {name!r}: cannot import {target!r}: {exc}") from exc
+    return resolve(target, f"estimator {name!r}")  # type: ignore[no-any-return]
 
 
 def _module(name: str) -> ModuleType:

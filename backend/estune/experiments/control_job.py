@@ -25,7 +25,6 @@ per controller.
 
 from __future__ import annotations
 
-import importlib
 import os
 import re
 from dataclasses import dataclass
@@ -39,6 +38,7 @@ from estune.control.hmpc import QuarterCarHMPCConfig
 from estune.control.nmpc import NMPCConfig
 from estune.control.pid import PIDConfig
 
+from ..entries import is_entry, resolve
 from .control_common import (
     plant_and_controller_models,
     slug,
@@ -124,7 +124,6 @@ class Scenario:
 #: scenario name -> Scenario; ``register_scenario`` adds one
 SCENARIOS: dict[str, Scenario] = {}
 _NAME = re.compile(r"^[a-z][a-z0-9_]*$")
-_RUNNER = re.compile(r"^[A-Za-z_][\w.]*:[A-Za-z_]\w*$")
 
 
 def register_scenario(name: str, entry: type[BaseModel], runner: str, *,
@@ -135,7 +134,7 @@ def register_scenario(name: str, entry: type[BaseModel], runner: str, *,
         raise ValueError(f"scenario: {name!r} must match {_NAME.pattern}")
     if not (isinstance(entry, type) and issubclass(entry, BaseModel)):
         raise ValueError(f"scenario {name}: entry must be a pydantic model class")
-    if not isinstance(runner, str) or not _RUNNER.match(runner):
+    if not is_entry(runner):
         raise ValueError(f"scenario {name}: runner {runner!r} must be 'module:function'")
     if name in SCENARIOS and not replace:
         raise ValueError(f"scenario: {name!r} is registered already")
@@ -215,8 +214,7 @@ def run_control_job(job: JobSpec, out_dir: Path | None, progress: Any = None,
                     executor: Any = None) -> list[dict[str, Any]]:
 
     opts = _options(job)
-    module, _, func = SCENARIOS[opts.scenario].runner.partition(":")
-    run = getattr(importlib.import_module(module), func)
+    run = resolve(SCENARIOS[opts.scenario].runner, f"runner of scenario {opts.scenario!r}")
     return run(job, opts, out_dir, progress)  # type: ignore[no-any-return]
 
 

@@ -11,7 +11,6 @@ runs that the service schedules, stores and summarises one by one.
 from __future__ import annotations
 
 import functools
-import importlib
 import re
 from collections.abc import Callable
 from pathlib import Path
@@ -19,6 +18,7 @@ from typing import Any, ClassVar, Protocol, TypeVar, runtime_checkable
 
 from pydantic import BaseModel, ConfigDict, ValidationError
 
+from ..entries import is_entry, resolve
 from .spec import JobError, JobSpec, format_validation_error
 
 #: kind name -> "module:Class"; :func:`register_kind` adds one
@@ -32,7 +32,6 @@ KINDS: dict[str, str] = {
     "tuning": "estune.experiments.tuning_job:TuningKind",
 }
 _NAME = re.compile(r"^[a-z][a-z0-9_]*$")
-_ENTRY = re.compile(r"^[A-Za-z_][\w.]*:[A-Za-z_]\w*$")
 
 Progress = Callable[[int, int, Any], None]
 O = TypeVar("O", bound=BaseModel)
@@ -150,7 +149,7 @@ def register_kind(name: str, entry: str, *, replace: bool = False) -> None:
     name taken (without ``replace``) raises ``ValueError``."""
     if not isinstance(name, str) or not _NAME.match(name):
         raise ValueError(f"kind: {name!r} must match {_NAME.pattern}")
-    if not isinstance(entry, str) or not _ENTRY.match(entry):
+    if not is_entry(entry):
         raise ValueError(f"kind {name}: entry {entry!r} must be 'module:Class'")
     if name in KINDS and not replace:
         raise ValueError(f"kind: {name!r} is registered already")
@@ -161,11 +160,10 @@ def register_kind(name: str, entry: str, *, replace: bool = False) -> None:
 @functools.cache
 def job_kind(name: str) -> JobKind:
     """The registered kind ``name``; ``JobError`` naming ``kind`` when there is none, and a
-    loud ``ImportError``/``AttributeError`` when its entry does not resolve."""
+    loud ``ImportError`` naming the entry when it does not resolve."""
     if name not in KINDS:
         raise JobError(f"kind: unknown job kind {name!r}; known: {sorted(KINDS)}")
-    module, _, cls = KINDS[name].partition(":")
-    kind = getattr(importlib.import_module(module), cls)()
+    kind = resolve(KINDS[name], f"job kind {name!r}")()
     if not isinstance(kind, JobKind) or kind.name != name:
         raise TypeError(f"kind {name}: {KINDS[name]} is not a JobKind named {name!r}")
     return kind  # type: ignore[no-any-return]

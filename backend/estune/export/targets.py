@@ -8,14 +8,11 @@ first use. Which estimator may go to which target is its ``Capabilities.export_t
 
 from __future__ import annotations
 
-import importlib
-import re
 from pathlib import Path
 from typing import Any
 
+from ..entries import is_entry, resolve
 from .source import TARGETS, ExportRequest, check_exportable
-
-_TARGET = re.compile(r"^[A-Za-z_][\w.]*:[A-Za-z_]\w*$")
 
 #: (target, estimator) -> "module:function"
 _WRITERS: dict[tuple[str, str], str] = {}
@@ -27,7 +24,7 @@ def register_writer(target: str, estimator: str, writer: str, *, replace: bool =
     ``ValueError``."""
     if target not in TARGETS:
         raise ValueError(f"target: {target!r} is not an export target ({', '.join(TARGETS)})")
-    if not isinstance(writer, str) or not _TARGET.match(writer):
+    if not is_entry(writer):
         raise ValueError(f"writer: {writer!r} for {estimator} -> {target} must be "
                          "'module:function'")
     if (target, estimator) in _WRITERS and not replace:
@@ -48,9 +45,7 @@ def export(req: ExportRequest, out_dir: str | Path, target: str = "c",
     path to that target, before anything is written."""
     estimator = str(req.config.get("estimator", ""))
     check_exportable(estimator, req.config, target)
-    entry = _WRITERS[(target, estimator)]
-    module, _, func = entry.partition(":")
-    writer = getattr(importlib.import_module(module), func)
+    writer = resolve(_WRITERS[(target, estimator)], f"writer of {estimator} -> {target}")
     return writer(req, out_dir, measure=measure)  # type: ignore[no-any-return]
 
 

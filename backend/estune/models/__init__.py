@@ -24,6 +24,7 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any, Literal
 
+from ..entries import resolve
 from .base import Model, ModelParams, Var
 
 Source = Literal["builtin", "plugin", "user"]
@@ -46,15 +47,6 @@ _LOCK = threading.RLock()
 _state = {"plugins": False}
 
 
-def _import_target(target: str) -> type[Model]:
-    module, _, attr = target.partition(":")
-    try:
-        obj = getattr(importlib.import_module(module), attr)
-    except (ImportError, AttributeError) as exc:
-        raise ImportError(f"model entry {target!r}: {type(exc).__name__}: {exc}") from exc
-    return obj  # type: ignore[no-any-return]
-
-
 def _check_class(cls: Any, where: str) -> type[Model]:
     if not (isinstance(cls, type) and issubclass(cls, Model)):
         raise TypeError(f"{where}: {cls!r} is not a Model subclass")
@@ -71,7 +63,8 @@ def register_model(target: type[Model] | str, *, source: Source = "plugin",
     if source not in ("builtin", "plugin", "user"):
         raise ValueError(f"source: must be builtin, plugin or user, not {source!r}")
     where = target if isinstance(target, str) else getattr(target, "__qualname__", str(target))
-    cls = _check_class(_import_target(target) if isinstance(target, str) else target, where)
+    cls = _check_class(resolve(target, "model entry") if isinstance(target, str) else target,
+                       where)
     name = str(cls.name)
     if not NAME_RE.match(name):
         raise ValueError(f"name: model name {name!r} must match {NAME_RE.pattern}")
@@ -115,7 +108,7 @@ def model_class(name: str) -> type[Model]:
             raise KeyError(f"unknown model {name!r}; known: {sorted(_REGISTRY)}")
         target = _REGISTRY[name]
     if isinstance(target, str):
-        return _check_class(_import_target(target), f"model {name!r}")
+        return _check_class(resolve(target, "model entry"), f"model {name!r}")
     return target
 
 

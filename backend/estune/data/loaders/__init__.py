@@ -8,15 +8,15 @@ none of them. ``register_loader`` adds one and refuses a bad entry loudly.
 
 from __future__ import annotations
 
-import importlib
 import re
 from collections.abc import Callable
 from typing import Any
 
+from ...entries import is_entry, resolve
+
 Loader = Callable[..., Any]
 
 _FORMAT = re.compile(r"^[a-z][a-z0-9-]*$")
-_TARGET = re.compile(r"^[A-Za-z_][\w.]*:[A-Za-z_]\w*$")
 
 #: format -> "module:function", in the order formats are listed to users
 _LOADERS: dict[str, str] = {}
@@ -27,7 +27,7 @@ def register_loader(fmt: str, target: str, *, replace: bool = False) -> None:
     target, or a format already registered (without ``replace``), raises ``ValueError``."""
     if not isinstance(fmt, str) or not _FORMAT.match(fmt):
         raise ValueError(f"format: {fmt!r} must match {_FORMAT.pattern}")
-    if not isinstance(target, str) or not _TARGET.match(target):
+    if not is_entry(target):
         raise ValueError(f"loader: {target!r} for format {fmt!r} must be 'module:function'")
     if fmt in _LOADERS and not replace:
         raise ValueError(f"format: {fmt!r} has a loader already ({_LOADERS[fmt]})")
@@ -42,13 +42,7 @@ def formats() -> tuple[str, ...]:
 def loader(fmt: str) -> Loader:
     """The loader of ``fmt``; ``KeyError`` for an unknown format, ``ImportError`` naming the
     entry when it does not import or lacks the function (never silently skipped)."""
-    target = _LOADERS[fmt]
-    module, _, func = target.partition(":")
-    try:
-        fn = getattr(importlib.import_module(module), func)
-    except (ImportError, AttributeError) as exc:
-        raise ImportError(f"loader of format {fmt!r} ({target}): {exc}") from exc
-    return fn  # type: ignore[no-any-return]
+    return resolve(_LOADERS[fmt], f"loader of format {fmt!r}")  # type: ignore[no-any-return]
 
 
 for _fmt, _target in (("nasa-rw", "estune.data.loaders.nasa_rw:load_extract"),
