@@ -54,10 +54,7 @@ def test_conventional_armse_last_s_plus_one() -> None:
         m.armse(e, -1)
 
 
-def test_armse_per_realisation_and_mean_std() -> None:
-    e = np.array([[9.0, 1.0, -3.0], [9.0, 2.0, 2.0]])
-    per = m.armse_per_realisation(e, 1)
-    np.testing.assert_allclose(per, [2.0, 2.0])
+def test_mean_std() -> None:
     mean, std, n = m.mean_std([1.0, 3.0, float("nan")])
     assert (mean, n) == (2.0, 2)
     assert std == pytest.approx(math.sqrt(2.0))  # sample std of (1, 3)

@@ -95,14 +95,6 @@ def mean_std(values: np.ndarray | list[float]) -> tuple[float, float, int]:
     return float(np.mean(v)), std, n
 
 
-def armse_per_realisation(errors: np.ndarray, S: int) -> np.ndarray:
-    """The thesis's ARMSE of each realisation on its own (its RMSE(t) is ``||e_k||``), shape
-    (R,). The thesis's tables give the mean and standard deviation of these across runs."""
-    e = _as_rtn(errors)
-    norms = np.sqrt(np.sum(e**2, axis=2))  # (R, T)
-    return np.array([armse_thesis(row, S) for row in norms])
-
-
 def r2(x: np.ndarray, x_hat: np.ndarray) -> tuple[float, float]:
     """Coefficient of determination ``1 - sum ||e||^2 / sum ||x - mean(x)||^2`` (eq. 4-48).
 
@@ -147,10 +139,6 @@ class NISStats:
     #: 95 % band of the time mean of T independent NIS values: chi2(T*dof)/T
     mean_band: tuple[float, float]
     samples: int
-
-    @property
-    def mean_consistent(self) -> bool:
-        return self.mean_band[0] <= self.mean <= self.mean_band[1]
 
 
 def nis_stats(nis: np.ndarray, dof: int, confidence: float = 0.95) -> NISStats:
