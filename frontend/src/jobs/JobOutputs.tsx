@@ -31,7 +31,7 @@ interface Outputs {
 }
 
 export async function loadOutputs(jobId: string, signal: AbortSignal): Promise<Outputs> {
-  const figures = (await api.get("/api/jobs/{job_id}/figures", { path: { job_id: jobId }, signal })) as unknown as Figure[];
+  const figures = (await api.get("/api/jobs/{job_id}/figures", { path: { job_id: jobId }, signal }));
   let report: string | null = null;
   try {
     report = (await api.get("/api/jobs/{job_id}/report", { path: { job_id: jobId }, signal })) as unknown as string;

@@ -3,7 +3,7 @@
 // opened. The presentational parts (JobDetail.tsx) only render what these return.
 import { useEffect, useState } from "react";
 import { api } from "../api/client";
-import type { JobResults, StoredRun, Traces } from "../api/views";
+import type { JobResults, StoredRun } from "../api/views";
 import { useAsync, type AsyncState } from "../useAsync";
 import { mergeRuns, type RunRow } from "./jobStatus";
 import type { JobLive, RunEvent } from "./useJobEvents";
@@ -39,7 +39,7 @@ export function usePlotRuns(live: JobLive, rows: RunRow[] | undefined): RunEvent
     const ok = rows.filter((r) => r.status === "succeeded").slice(0, 8);
     return Promise.all(
       ok.map(async (r) => {
-        const tr = (await api.get("/api/runs/{run_id}/trace", { path: { run_id: r.id }, query: { width: 300 }, signal })) as unknown as Traces;
+        const tr = (await api.get("/api/runs/{run_id}/trace", { path: { run_id: r.id }, query: { width: 300 }, signal }));
         const pick = (role: string) => Object.fromEntries(tr.channels.filter((c) => c.role === role).map((c) => [c.variable, c.y]));
         return { run_id: r.run_id, status: r.status, label: r.label, seed: r.seed, noise: Number(r.noise), partial: { t: tr.t ?? [], estimate: pick("estimate"), truth: pick("truth") } };
       }),

@@ -154,8 +154,8 @@ export function useJobEvents(jobId: string | null): JobLive {
     const poll = async () => {
       if (closed) return;
       try {
-        const job = (await api.get("/api/jobs/{job_id}", { path: { job_id: jobId } })) as unknown as JobRow;
-        const logs = (await api.get("/api/jobs/{job_id}/logs", { path: { job_id: jobId }, query: { after: lastLog } })) as unknown as LogLine[];
+        const job = (await api.get("/api/jobs/{job_id}", { path: { job_id: jobId } }));
+        const logs = (await api.get("/api/jobs/{job_id}/logs", { path: { job_id: jobId }, query: { after: lastLog } }));
         if (closed) return;
         if (lastLog === 0) dispatch({ type: "snapshot", job, logs });
         else {

@@ -4,11 +4,11 @@
 // tuning, and the whole view in the URL (copy it to share).
 import { useMemo, useRef, useState } from "react";
 import { api } from "../api/client";
-import type { EstimatorInfo, ModelInfo, Traces, Tuning } from "../api/views";
+import type { ModelInfo, Traces } from "../api/views";
 import { ExportButton } from "../export/ExportButton";
 import { DataTable } from "../components/DataTable";
 import { Empty, ErrorBox, Loading } from "../components/status";
-import { SORTABLE, applyView, joinRows, toCsv, type ComparisonRow, type StoredRunLite, type View } from "../compare/table";
+import { SORTABLE, applyView, joinRows, toCsv, type View } from "../compare/table";
 import { Scatter, download, svgToPng, type Point } from "../compare/Scatter";
 import { bestDefinition, bestKeys, datasetLabel, groupByVariable, unitOf, unitTable, withUnit } from "../compare/groups";
 import { METRIC_DEFINITIONS, metricLabel as labelOf } from "../compare/metricNames";
@@ -49,7 +49,7 @@ export function exportBlocker(estimators: { name: string; exportable?: boolean |
 
 /** Saved tunings ("Save tuning" on the Tune page), each exportable as C. */
 function SavedTunings({ blocker }: { blocker: (estimator: string) => string | null }) {
-  const tunings = useAsync((signal) => api.get("/api/tunings", { signal }) as unknown as Promise<Tuning[]>, []);
+  const tunings = useAsync((signal) => api.get("/api/tunings", { signal }), []);
   return (
     <section className="panel" aria-label="Saved tunings">
       <h2>Saved tunings</h2>
@@ -94,11 +94,11 @@ export default function ComparePage() {
 
   const comparisons = useAsync(
     (signal) =>
-      api.get("/api/comparisons", { query: { metrics: ["rmse", "armse", "rmse_thesis", "armse_thesis", "r2"], best_by: view.metric === "r2" ? "armse" : view.metric }, signal }) as unknown as Promise<{ rows: ComparisonRow[]; best: ComparisonRow[]; runs: number }>,
+      api.get("/api/comparisons", { query: { metrics: ["rmse", "armse", "rmse_thesis", "armse_thesis", "r2"], best_by: view.metric === "r2" ? "armse" : view.metric }, signal }),
     [view.metric],
   );
-  const runs = useAsync((signal) => api.get("/api/runs", { query: { limit: 1000, status: "succeeded" }, signal }) as unknown as Promise<StoredRunLite[]>, []);
-  const estimators = useAsync((signal) => api.get("/api/estimators", { signal }) as unknown as Promise<EstimatorInfo[]>, []);
+  const runs = useAsync((signal) => api.get("/api/runs", { query: { limit: 1000, status: "succeeded" }, signal }), []);
+  const estimators = useAsync((signal) => api.get("/api/estimators", { signal }), []);
   // units of each row's variable come from its model's description
   const models = useAsync((signal) => api.get("/api/models", { signal }) as Promise<ModelInfo[]>, []);
   const units = useMemo(() => unitTable(models.data), [models.data]);
@@ -139,7 +139,7 @@ export default function ComparePage() {
       for (const r of selRows) {
         const ids = r.runIds.slice(0, MAX_OVERLAY_RUNS);
         const traces = await Promise.all(
-          ids.map((id) => api.get("/api/runs/{run_id}/trace", { path: { run_id: id }, query: { width: 400, variables: [r.variable] }, signal }) as unknown as Promise<Traces>),
+          ids.map((id) => api.get("/api/runs/{run_id}/trace", { path: { run_id: id }, query: { width: 400, variables: [r.variable] }, signal })),
         );
         const c = rmseCurve(traces, r.variable);
         if (c) curves.push({ row: r, ...c, runs: ids.length });

@@ -4,7 +4,7 @@
 // and counts: the list row and the detail both read them (jobs/jobStatus.ts).
 import { useEffect, useState } from "react";
 import { api } from "../api/client";
-import type { ExampleJob, JobRow } from "../api/views";
+import type { JobRow } from "../api/views";
 import { Empty, ErrorBox, Loading, errorText } from "../components/status";
 import { JobDetail } from "../jobs/JobDetail";
 import { anyActive, jobCounts, withLiveRow } from "../jobs/jobStatus";
@@ -13,7 +13,7 @@ import { useQueryState } from "../router";
 import { useAsync } from "../useAsync";
 
 function SubmitPanel({ onSubmitted }: { onSubmitted: (id: string) => void }) {
-  const examples = useAsync((signal) => api.get("/api/examples/jobs", { signal }) as unknown as Promise<ExampleJob[]>, []);
+  const examples = useAsync((signal) => api.get("/api/examples/jobs", { signal }), []);
   const [pick, setPick] = useState("");
   const [text, setText] = useState("");
   const [error, setError] = useState<unknown>(null);

@@ -62,7 +62,7 @@ export function MonteCarloButton({ model, columns, examples, dataset }: { model:
     setError(null);
     try {
       const stamp = new Date().toISOString().replace(/[-:T]/g, "").slice(0, 14);
-      const job = (await api.post("/api/jobs", { body: { spec: monteCarloSpec(base, columns, stamp) } })) as unknown as { id: string };
+      const job = (await api.post("/api/jobs", { body: { spec: monteCarloSpec(base, columns, stamp) } }));
       window.location.hash = `#/jobs?job=${job.id}`;
     } catch (e) {
       setError(e);

@@ -4,7 +4,7 @@
 // the plots' width) then goes to the page like a quick run's answer and replaces the live plot.
 import { useEffect, useState } from "react";
 import { api } from "../api/client";
-import type { QuickRunResult, RunMetrics, Traces } from "../api/views";
+import type { QuickRunResult, RunMetrics } from "../api/views";
 import { errorText } from "../components/status";
 import { LiveTracePlot } from "../jobs/LiveTracePlot";
 import { FINAL, useJobEvents } from "../jobs/useJobEvents";
@@ -59,7 +59,7 @@ export function SlowRun({ model, dataset, estimator, config, width, variables, o
       const runs = (await api.get("/api/jobs/{job_id}/runs", { path: { job_id: jobId }, signal: ctl.signal })) as unknown as StoredRun[];
       const run = runs.find((r) => r.status === "succeeded");
       if (!run) throw new Error("job: the run did not succeed");
-      const traces = (await api.get("/api/runs/{run_id}/trace", { path: { run_id: run.id }, query: { width }, signal: ctl.signal })) as unknown as Traces;
+      const traces = (await api.get("/api/runs/{run_id}/trace", { path: { run_id: run.id }, query: { width }, signal: ctl.signal }));
       const m = run.metrics ?? {};
       onResult({
         model, dataset, estimator, config: run.config, samples: traces.samples, dataset_checksum: "",
@@ -83,7 +83,7 @@ export function SlowRun({ model, dataset, estimator, config, width, variables, o
     setHandedOver(false);
     try {
       const stamp = new Date().toISOString().replace(/[-:.TZ]/g, "").slice(0, 17);
-      const job = (await api.post("/api/jobs", { body: { spec: singleRunJob(model, dataset, estimator, config, stamp, variables) } })) as unknown as { id: string };
+      const job = (await api.post("/api/jobs", { body: { spec: singleRunJob(model, dataset, estimator, config, stamp, variables) } }));
       setJobId(job.id);
     } catch (e) {
       setError(e);
