@@ -164,6 +164,23 @@ def downsampled(ds: Any, trace: Any, width: int, method: str,
     return out
 
 
+def _prefetch_windows(svc: Service, name: str, model: Any, cfg: Any, n: int,
+                      lock: Any) -> None:
+    """After a live MHE (Gauss–Newton) run: compile the neighbouring window lengths in the
+    background, so the N slider's next move is answered by compiled code, not the VM
+    (``mhe_gn.prefetch_neighbours``; only lengths that are quick runs here)."""
+    if name != "mhe" or getattr(cfg, "solver", None) != "gn":
+        return
+    from estune.estimators.mhe import Weights
+    from estune.estimators.mhe_gn import prefetch_neighbours
+
+    def allowed(length: int) -> bool:
+        return length <= svc.settings.max_horizon and quick_estimate(
+            name, model, cfg.model_copy(update={"N": length}), n)[0]
+
+    prefetch_neighbours(model, cfg, Weights.resolve(model, cfg), lock=lock, allowed=allowed)
+
+
 def quick_run(svc: Service, req: QuickRunRequest, keep_trace: bool = False) -> dict[str, Any]:
     """Run, score and downsample; errors name the request field."""
     from estune import estimators
@@ -207,6 +224,7 @@ def quick_run(svc: Service, req: QuickRunRequest, keep_trace: bool = False) -> d
     # on the one background worker: no request waits for a compiler (compiled.py)
     with model_lock((key, name)), compiled.background(True):
         trace = estimators.run(model, ds, cfg)
+    _prefetch_windows(svc, name, model, cfg, n, model_lock((key, name)))
     metrics = score(model, ds, trace, req.armse_last)
     # the model's channels first, so residual/innovation j is labelled with its output
     view = in_model_order(model, ds)

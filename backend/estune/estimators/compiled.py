@@ -21,7 +21,9 @@ temporary name and renamed, and a library that another process pruned is built a
 Background compilation (``background(True)``, or ``ESTUNE_JIT_BACKGROUND=1``) runs gcc on one
 worker thread with a short queue: a miss is answered by the VM at once, and when the queue is
 full the VM keeps answering without compiling, so a burst of new variants never queues gcc
-runs without bound.
+runs without bound. ``prefetch`` queues a variant nobody asked for yet (the neighbouring MHE
+window lengths of a live N slider) on the same worker, only while the queue has more than one
+free slot, so a miss the user waits for always finds room.
 """
 
 from __future__ import annotations
@@ -71,8 +73,9 @@ _MEMORY: OrderedDict[str, tuple[ca.Function, str, str]] = OrderedDict()
 _PENDING: dict[str, tuple[threading.Event, Path, str]] = {}
 #: background gcc jobs waiting for the worker (beyond this, misses are served by the VM only)
 _QUEUE_SIZE = 2
-_JOBS: queue.Queue[tuple[str, Path, Path, threading.Event, tuple[str, ...]]] = queue.Queue(
-    _QUEUE_SIZE)
+#: (compiler, C source or a generator of it into a folder, library, done, flags)
+_JOBS: queue.Queue[tuple[str, Path | Callable[[Path], Path], Path, threading.Event,
+                         tuple[str, ...]]] = queue.Queue(_QUEUE_SIZE)
 _WORKER: list[threading.Thread] = []
 _BACKGROUND: ContextVar[bool | None] = ContextVar("estune_jit_background", default=None)
 _CASADI_VERSION = str(ca.CasadiMeta.version())
@@ -238,8 +241,7 @@ def get_compiled(memory_key: dict[str, Any], build: Callable[[str], ca.Function]
     t0 = time.perf_counter()
     cc = compiler() if jit else None
     flags = cflags()
-    mkey = describe_key({**memory_key, "jit": cc is not None, "casadi": _CASADI_VERSION,
-                         **({"cflags": flags} if flags != CFLAGS else {})})
+    mkey = _memory_key(memory_key, cc, flags)
     fam = family(memory_key)
     with _LOCK:
         pending = _PENDING.get(mkey)
@@ -248,6 +250,7 @@ def get_compiled(memory_key: dict[str, Any], build: Callable[[str], ca.Function]
             done = _load(pending[2], pending[1])  # the background compilation finished
             if done is not None:
                 _remember(mkey, fam, done, "gcc")
+            pending = None
         hit = _MEMORY.get(mkey)
         if hit is not None:
             _MEMORY.move_to_end(mkey)
@@ -257,12 +260,13 @@ def get_compiled(memory_key: dict[str, Any], build: Callable[[str], ca.Function]
     src = sources_digest(files) if files else None
     backend, cache = ("gcc" if cc else "vm"), "new"
     if cc is not None and src is not None:
-        digest = describe_key({'key': mkey, 'sources': src, 'cc': cc, 'flags': flags})
-        name = f"estune_{fam}_{digest}"
-        lib = cache_dir() / f"{name}.so"
+        name, lib = _library(mkey, fam, src, cc, flags)
         loaded = _load(name, lib) if lib.exists() else None
         if loaded is not None:
             fn, cache = loaded, "disk"
+        elif pending is not None:  # queued or compiling already (a prefetch): the VM answers
+            fn = build(name)
+            backend, cache = "vm", "compiling"
         elif background_compilation():
             fn = build(name)
             event = _compile_in_background(fn, cc, lib, fam)
@@ -283,6 +287,64 @@ def get_compiled(memory_key: dict[str, Any], build: Callable[[str], ca.Function]
     with _LOCK:
         _remember(mkey, fam, fn, backend)
     return Compiled(fn, time.perf_counter() - t0, backend, cache)
+
+
+def _memory_key(memory_key: dict[str, Any], cc: str | None, flags: tuple[str, ...]) -> str:
+    return describe_key({**memory_key, "jit": cc is not None, "casadi": _CASADI_VERSION,
+                         **({"cflags": flags} if flags != CFLAGS else {})})
+
+
+def _library(mkey: str, fam: str, src: str, cc: str, flags: tuple[str, ...]) -> tuple[str, Path]:
+    """The function name and the disk-cache path of a variant whose sources are known."""
+    digest = describe_key({'key': mkey, 'sources': src, 'cc': cc, 'flags': flags})
+    name = f"estune_{fam}_{digest}"
+    return name, cache_dir() / f"{name}.so"
+
+
+def prefetch(memory_key: dict[str, Any], build: Callable[[str], ca.Function],
+             sources: Callable[[], list[Path] | None],
+             lock: contextlib.AbstractContextManager[Any] | None = None) -> bool:
+    """Compile a variant in the background before anyone asks for it (as ``get_compiled``
+    would build it: same key, same library). Nothing happens (False) without a compiler or
+    known sources, when the variant is in memory, pending or on disk already, or when the
+    worker's queue has no more than one free slot (that one is kept for a miss a user waits
+    for), and with ``ESTUNE_JIT_PREFETCH=0``. ``build`` then runs on the worker, inside
+    ``lock`` (the model's lock: its CasADi functions are not used from two threads at once),
+    followed by gcc; True when queued."""
+    cc = compiler()
+    off = os.environ.get("ESTUNE_JIT_PREFETCH", "1").strip().lower() in ("0", "false", "no")
+    if cc is None or off:
+        return False
+    flags = cflags()
+    mkey = _memory_key(memory_key, cc, flags)
+    fam = family(memory_key)
+    with _LOCK:
+        if mkey in _MEMORY or mkey in _PENDING or _JOBS.qsize() >= _QUEUE_SIZE - 1:
+            return False
+    files = sources()
+    src = sources_digest(files) if files else None
+    if src is None:
+        return False
+    name, lib = _library(mkey, fam, src, cc, flags)
+    if lib.exists():
+        return False
+    lib.parent.mkdir(parents=True, exist_ok=True)
+
+    def generate(folder: Path) -> Path:
+        with lock if lock is not None else contextlib.nullcontext():
+            return _generate(build(name), folder)
+
+    event = threading.Event()
+    with _LOCK:
+        if mkey in _PENDING or _JOBS.qsize() >= _QUEUE_SIZE - 1:
+            return False
+        try:
+            _JOBS.put_nowait((cc, generate, lib, event, flags))
+        except queue.Full:
+            return False
+        _PENDING[mkey] = (event, lib, name)
+        _start_worker()
+    return True
 
 
 def _generate(fn: ca.Function, out_dir: Path) -> Path:
@@ -341,23 +403,36 @@ def _compile_in_background(fn: ca.Function, cc: str, lib: Path,
         shutil.rmtree(tmp, ignore_errors=True)
         return None
     with _LOCK:
-        if not _WORKER or not _WORKER[0].is_alive():
-            _WORKER[:] = [threading.Thread(target=_background_worker, name="estune-gcc",
-                                           daemon=True)]
-            _WORKER[0].start()
+        _start_worker()
     return event
+
+
+def _start_worker() -> None:
+    """The one background gcc thread, started on first use (callers hold ``_LOCK``)."""
+    if not _WORKER or not _WORKER[0].is_alive():
+        _WORKER[:] = [threading.Thread(target=_background_worker, name="estune-gcc",
+                                       daemon=True)]
+        _WORKER[0].start()
 
 
 def _background_worker() -> None:
     while True:
-        cc, src, lib, event, flags = _JOBS.get()
+        cc, job, lib, event, flags = _JOBS.get()
+        folder: Path | None = None
         try:
-            _gcc(cc, src, lib, flags)
-            prune_disk(family_of_library(lib), keep=lib)
-        except (RuntimeError, OSError):
-            pass  # the VM keeps serving; the next foreground miss reports the error
+            if isinstance(job, Path):  # a miss: its C code was generated by the caller
+                src, folder = job, job.parent
+            else:  # a prefetch: generate the C code here first
+                folder = Path(tempfile.mkdtemp(dir=lib.parent, prefix=".build-"))
+                src = lib if lib.exists() else job(folder)
+            if src != lib:
+                _gcc(cc, src, lib, flags)
+                prune_disk(family_of_library(lib), keep=lib)
+        except Exception:  # noqa: BLE001 - the VM keeps serving; a foreground miss reports it
+            pass
         finally:
-            shutil.rmtree(src.parent, ignore_errors=True)
+            if folder is not None:
+                shutil.rmtree(folder, ignore_errors=True)
             event.set()
             _JOBS.task_done()
 

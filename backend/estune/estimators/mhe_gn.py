@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import threading
 import time
+from collections.abc import Callable
+from contextlib import AbstractContextManager
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -404,3 +406,35 @@ def run_gn_batch(model: Model, data: list[tuple[np.ndarray, np.ndarray]], cfg: C
     for tr in traces:  # how the time was measured: a serial map's wall time over R runs
         tr.extra["batch"] = R
     return traces
+
+
+#: window lengths pre-compiled around a live N slider's setting, nearest first
+NEIGHBOURS = (1, -1, 2, -2)
+
+
+def prefetch_neighbours(model: Model, cfg: Config, w: Weights,
+                        lock: AbstractContextManager[Any] | None = None,
+                        allowed: Callable[[int], bool] | None = None) -> list[int]:
+    """Queue background compilations of the step for the window lengths next to ``cfg.N``
+    (``NEIGHBOURS``), so that the next move of an N slider finds compiled code instead of the
+    CasADi VM. Bounded by the one gcc worker's queue (``compiled.prefetch`` keeps a slot for
+    a foreground miss) and the per-model variant cap; ``allowed(N)`` filters the lengths (the
+    quick-run rule). Returns the lengths queued."""
+    from .compiled import prefetch
+
+    if not cfg.jit:
+        return []
+    queued = []
+    for d in NEIGHBOURS:
+        n = cfg.N + d
+        if n < 1 or (allowed is not None and not allowed(n)):
+            continue
+        other = cfg.model_copy(update={"N": n})
+
+        def build(name: str, other: Config = other) -> ca.Function:
+            f = build_step(ModelFunctions(model), other, w)
+            return ca.Function(name, f.mx_in(), f.call(f.mx_in()), f.name_in(), f.name_out())
+
+        if prefetch(_cache_key(model, other), build, lambda: _sources(model), lock):
+            queued.append(n)
+    return queued
