@@ -262,11 +262,12 @@ def test_deeply_nested_json_body_is_422_not_a_500(client: Any, depth: int) -> No
     spec = '{"job": "x", "options": {"deep": ' + "[" * depth + "]" * depth + "}}"
     r = client.post("/api/jobs", content='{"spec": ' + spec + "}",
                     headers={"content-type": "application/json"})
-    # FastAPI's own parser answers 400 for JSON nested past the interpreter's recursion
-    # limit; within it, the job reader refuses more than yamlio.MAX_DEPTH levels
-    assert r.status_code == (422 if depth < 1000 else 400), r.text
+    # FastAPI's own parser gives up on JSON nested past the interpreter's recursion limit (its
+    # 400 becomes our 422 naming the body); within it, the job reader refuses more than
+    # yamlio.MAX_DEPTH levels
+    assert r.status_code == 422, r.text
     detail = r.json()["detail"]
-    assert ("nested deeper" in detail) if depth < 1000 else ("parsing the body" in detail)
+    assert ("nested deeper" in detail) if depth < 1000 else detail.startswith("body: could not")
 
 
 def test_yamlio_reads_exponents_as_floats_and_keeps_yaml_1_1_otherwise() -> None:

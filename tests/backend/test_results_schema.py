@@ -21,7 +21,9 @@ from estune.experiments.results import (
 )
 
 REPO = Path(__file__).resolve().parents[2]
-V1_DOC = REPO / "docs" / "results" / "quarter-car-slip" / "results.json"
+# docs/results/quarter-car-slip/results.json as stored before schema 2 (commit 0e0674b), cut to
+# the first realisation of each tuning and noise level; the reports in docs/results are now v2
+V1_DOC = Path(__file__).with_name("fixtures") / "results-v1-quarter-car-slip.json"
 
 
 @pytest.fixture

@@ -109,7 +109,8 @@ def install(app: FastAPI) -> None:
         if exc.status_code == 400 and exc.detail == _UNPARSABLE_BODY:
             # FastAPI's answer to a body it cannot decode (not UTF-8, broken multipart): the
             # same 422 as a body that is not JSON, naming the body like every other error
-            msg = "body: could not be parsed (JSON must be UTF-8, a form well-formed multipart)"
+            msg = ("body: could not be parsed (JSON must be UTF-8 and nested at most a few hundred "
+                   "levels deep, a form well-formed multipart)")
             return _response(422, [{"field": "body", "message": msg}], detail=msg)
         if exc.status_code == 405:
             allow = allowed_methods(request)
