@@ -33,7 +33,7 @@ describe("Markdown renderer", () => {
     const figs = new Set(["estimate_noise0.0003.png", "rmse_db_noise0.0003.png"]);
     const out = html(armseReport, (url) => (figs.has(url) ? `/api/jobs/abc/figures/${url}` : null));
     expect(out).toMatch(/^<div class="markdown"><h3>Battery SOC ARMSE/);
-    expect(out).toContain("<h4>RMSE (time mean of RMSE(t), per run): <code>SOC</code></h4>");
+    expect(out).toContain("<h4>RMSE sqrt(mean e²), per run: <code>SOC</code></h4>");
     expect(out).toContain("<li>job: <code>battery-soc-sim-armse</code> (reproduces T9.3)</li>");
     expect((out.match(/<table/g) ?? []).length).toBe((armseReport.match(/^\|---/gm) ?? []).length);
     // numeric columns right-aligned (header too), label columns left

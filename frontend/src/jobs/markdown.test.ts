@@ -107,10 +107,12 @@ describe("real reports", () => {
     expect(h2.length).toBeGreaterThanOrEqual(tables.length);
     // columns: noise + one per estimator tuning; ARMSE cells carry the published value and ratio
     expect(tables[0].header.map(inlineText)[0]).toBe("noise");
-    const armse = tables.find((_, k) => k >= 6)!;
+    // the published values sit beside the thesis's ARMSE (the definition they were measured with)
+    const at = bs.findIndex((b) => b.kind === "heading" && /^thesis ARMSE/.test(inlineText(b.children)));
+    const armse = bs.slice(at).find((b): b is Extract<Block, { kind: "table" }> => b.kind === "table")!;
     expect(armse.rows[0].some((c) => /\[[^\]]+; [^\]]+\]/.test(inlineText(c)))).toBe(true);
     expect(armse.rows[0]).toHaveLength(armse.header.length);
-    expect(imageSources(bs)).toEqual(["estimate_noise0.0003.png", "rmse_db_noise0.0003.png"]);
+    expect(imageSources(bs)).toEqual(["estimate_noise0.png", "rmse_db_noise0.png", "estimate_noise0.0003.png", "rmse_db_noise0.0003.png"]);
   });
 
   it("tuning report keeps its JSON config as a code block", () => {
