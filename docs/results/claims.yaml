@@ -32,11 +32,21 @@
     MHSE best, yes: slip RMSE MHSE {{label=MHSE; variable=slip; metric=rmse_thesis}},
     EKF {{label=EKF; variable=slip; metric=rmse_thesis}}, UKF
     {{label=UKF; variable=slip; metric=rmse_thesis}}; EKF failure and UKF > EKF: no.
-  ours: "Same tunings (the thesis prints no covariances for this chapter)."
+  ours: >-
+    Same tunings (the thesis prints no covariances for this chapter); with the covariance
+    patterns it prints elsewhere the failure is the UKF's: every covariance the identity, slip
+    RMSE UKF {{label=UKF P=Q=R=I; variable=slip; metric=rmse_thesis}} vs EKF
+    {{label=EKF P=Q=R=I; variable=slip; metric=rmse_thesis}}.
   reason: >-
-    Not yet measured (issue 18 #2 left open): our EKF and UKF tie in ARMSE
-    ({{label=EKF; variable=slip; metric=armse_thesis}} vs
-    {{label=UKF; variable=slip; metric=armse_thesis}}).
+    Measured along the run (‖F(x) − F(x̂) − J δ‖ / ‖F(x) − F(x̂)‖, ω): over the ARMSE window the
+    transition is linear across the errors to {{label=EKF; variable=omega;
+    metric=linearisation_error_tail}}, so EKF and UKF tie ({{label=EKF; variable=slip;
+    metric=armse_thesis}} vs {{label=UKF; variable=slip; metric=armse_thesis}}); a UKF with a
+    posterior σ_v of {{label=UKF P=Q=R=I; variable=v; metric=posterior_std}} m/s spreads its sigma
+    points to the low speeds where λ = ωr/v − 1 is singular (linearisation error
+    {{label=UKF P=Q=R=I; variable=omega; metric=linearisation_error}}). The EKF fails only with one
+    RK4 step per sample and identity covariances, and the UKF with it (quarter-car-slip-coarse);
+    absolute noise changes nothing (quarter-car-slip-abs-noise).
 - claim: Noise-free the EKF has the best μp; with speed noise MHSE is best
   source: "§8.4.1, Table 8.3"
   job: ev-friction-sim
@@ -95,3 +105,63 @@
     metric=armse_thesis; noise=0}}; the strong SOC prior is worst
     ({{label=MHSE strong SOC prior; variable=SOC; metric=armse_thesis; noise=0}}).
   reason: A strong SOC arrival weight holds a wrong initial SOC (report of the job).
+- claim: The augmented battery model is observable only over long windows (rank 1 for N = 1, rank 5 for N = 20 over most of the run)
+  source: "§9, observability (O9)"
+  job: battery-observability
+  thesis: >-
+    Yes: median rank {{label=L = 1; metric=rank_median}} for a one-sample window (L = 1),
+    {{label=L = 21; metric=rank_median}} for L = 21 (N = 20), full rank in
+    {{label=L = 21; metric=full_rank_fraction | mean*100}} % of the windows.
+  ours: "No tuning involved: a property of the model along the simulated record."
+  reason: >-
+    Counting: with N = 1 as two samples (L = 2) our rank is {{label=L = 2; metric=rank_median}},
+    the thesis's rank 1 is our L = 1. Rank stays at {{label=L = 21; metric=rank_min}} in
+    constant-current stretches (report, deficient segments).
+- claim: NNMHE with 10 neurons emulates the MHE (R² 0.98466 against it) at a fraction of its time
+  source: "§9.4.2, Table 9.4"
+  job: battery-nnmhe-rw
+  thesis: >-
+    Yes on RW26: 10 neurons R² {{label=NNMHE 10 neurons; metric=r2_val}} (published
+    {{label=NNMHE 10 neurons; metric=r2_val | published}}), RMSE
+    {{label=NNMHE 10 neurons; metric=rmse_val}} (published
+    {{label=NNMHE 10 neurons; metric=rmse_val | published}}); batched
+    {{label=NNMHE 10 neurons; metric=time_batched_s}} s/sample against the MHE teacher's
+    {{label=MHSE; metric=time_per_sample_s}} s.
+  ours: >-
+    In closed loop (its own estimates as priors) R²
+    {{label=NNMHE 10 neurons; metric=r2_val_closed_loop}} at
+    {{label=NNMHE 10 neurons; metric=time_closed_loop_s}} s/sample.
+  reason: >-
+    Widths order differently (RMSE val {{order: labels=NNMHE 10 neurons, NNMHE 20 neurons,
+    NNMHE 30 neurons, NNMHE 40 neurons, NNMHE 50 neurons; metric=rmse_val}}): our cell and
+    teacher are not the thesis's (report, "Published RMSE against R²").
+- claim: NMPC and HMPC track alike, slip stays in the stable branch (λmax = 0.1481), HMPC computes within the 0.01 s sample and NMPC does not
+  source: "§10, Figs. 10.5–10.9"
+  job: hmpc-quarter-car
+  thesis: >-
+    Yes: v tracking RMSE NMPC
+    {{label=NMPC (ipopt); variable=v; metric=tracking_rmse}}, HMPC
+    {{label=HMPC; variable=v; metric=tracking_rmse}} m/s; slip {{label=HMPC; metric=slip_min}}
+    to {{label=HMPC; metric=slip_max}} (HMPC); compute/step p50 NMPC
+    {{label=NMPC (ipopt); variable=p50; metric=compute_s}} s (over the sample in
+    {{label=NMPC (ipopt); metric=steps_over_sample_time | mean*100}} % of steps), HMPC
+    {{label=HMPC; variable=p50; metric=compute_s}} s ({{label=HMPC; metric=steps_over_sample_time
+    | mean*100}} %).
+  ours: "The job's controllers only (report of the job)."
+  reason: >-
+    Our NMPC's median step ({{label=NMPC (ipopt); variable=p50; metric=compute_s}} s) sits near
+    the sample, so its share over the sample follows the machine's load (wall clock on the shared
+    machine; CPU p50 {{label=NMPC (ipopt); variable=p50; metric=compute_cpu_s}} s); the HMPC stays
+    far below. The PID-only HMPC leaves the stable branch
+    (slip {{label=HMPC, PID only; metric=slip_min}}).
+- claim: The hierarchical controller follows the double lane change with a small path error; the NMPC layer costs far more than the PID but runs every 50 plant samples
+  source: "§10, Figs. 10.10–10.14"
+  job: hmpc-double-lane-change
+  thesis: >-
+    Yes: path error RMS {{label=HMPC; metric=path_error_rms_m}} m, max
+    {{label=HMPC; metric=path_error_max_m}} m, smallest cone-lane margin
+    {{label=HMPC; variable=min_margin_m; metric=lane_margin_m}} m; MPC solve / low-level step
+    (p50) {{label=HMPC; metric=mpc_over_low_level_p50}}, the MPC every
+    {{label=HMPC; metric=mpc_every_samples}} samples.
+  ours: "The job's controller only (report of the job)."
+  reason: "Reproduced."

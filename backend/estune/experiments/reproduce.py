@@ -12,6 +12,7 @@ import os
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 from .results import read_results
 from .runner import load_job, run_job
@@ -89,7 +90,7 @@ def claims_section(results_dir: Path) -> str:
     problems: list[str] = []
     for c in claims if isinstance(claims, list) else []:
         f = results_dir / str(c.get("job", "")) / "results.json"
-        doc = read_results(json.loads(f.read_text())) if f.is_file() else {}
+        doc = claim_rows(read_results(json.loads(f.read_text()))) if f.is_file() else {}
 
         def cell(key: str, doc: dict = doc) -> str:  # type: ignore[type-arg]
             return " ".join(fill(str(c.get(key, "")), doc, problems).split()).replace("|", "\\|")
@@ -101,6 +102,42 @@ def claims_section(results_dir: Path) -> str:
     if problems:
         lines += ["Unfilled: " + "; ".join(dict.fromkeys(problems)), ""]
     return "\n".join(lines) + "\n"
+
+
+def claim_rows(doc: dict[str, Any]) -> dict[str, Any]:
+    """``doc`` with ``summary`` rows a claim's placeholders can match. Estimation and
+    identification jobs store them; the other job kinds (observability, nnmhe, control) store
+    per-run ``metrics`` (and the nnmhe job its ``table``), turned here into rows of one value
+    each: a scalar metric is a row with variable "", a mapping one row per key (``compute_s``
+    → variable ``p50``, ...); an nnmhe table row's published Table 9.4 values ride on
+    ``rmse_val``/``r2_val``/``time_batched_s``."""
+    if doc.get("summary"):
+        return doc
+    rows: list[dict[str, Any]] = []
+
+    def add(base: dict[str, Any], metric: str, var: str, x: Any, pub: Any = None) -> None:
+        if isinstance(x, bool) or not isinstance(x, int | float):
+            return
+        rows.append({**base, "variable": var, "metric": metric, "mean": float(x),
+                     "std": None, "n": 1, "published": pub})
+
+    for run in doc.get("runs") or []:
+        if not isinstance(run, dict) or run.get("status", "ok") != "ok":
+            continue
+        base = {"estimator": run.get("estimator", ""), "label": run.get("label", ""),
+                "noise": run.get("noise", 0.0)}
+        for metric, val in (run.get("metrics") or {}).items():
+            for var, x in (val.items() if isinstance(val, dict) else [("", val)]):
+                add(base, metric, str(var), x)
+    published_of = {"rmse_val": "rmse", "r2_val": "r2", "time_batched_s": "time_per_sample_s"}
+    for row in doc.get("table") or []:
+        if not isinstance(row, dict):
+            continue
+        base = {"estimator": "nnmhe", "label": row.get("label", ""), "noise": None}
+        pub = row.get("published") or {}
+        for key, x in row.items():
+            add(base, key, "", x, pub.get(published_of.get(key, ""), None))
+    return {**doc, "summary": rows}
 
 
 def write_index(results_dir: Path) -> Path:
