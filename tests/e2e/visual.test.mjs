@@ -12,8 +12,8 @@
 // Update the baselines after an intended change (then look at them and commit them):
 //   ESTUNE_UPDATE_BASELINES=1 node --test tests/e2e/visual.test.mjs
 //
-// Every page is also checked with axe-core (WCAG 2 A/AA rules): any violation fails, except
-// colour contrast, which is reported (counted) but does not fail yet.
+// Every page is also checked with axe-core (WCAG 2 A/AA rules): any violation fails, colour
+// contrast included (the Tune page in both themes: card colours are swatches, not text colours).
 import assert from "node:assert/strict";
 import { existsSync, mkdirSync, readFileSync, writeFileSync } from "node:fs";
 import { createRequire } from "node:module";
@@ -37,6 +37,7 @@ const PAGES = [
   { name: "models", hash: "#/models", ready: "main h1, main h2" },
   { name: "recording", hash: "#/recording", ready: "main .state-empty" },
   { name: "scene", hash: "#/scene", ready: "main .state-empty" },
+  { name: "tune-dark", hash: "#/tune?dataset=battery-soc-sim&model=battery", dark: true, ready: '[data-testid="metrics-table"]', mask: ['[data-testid="metrics-table"]', ".timing", '[data-testid$="-timing"]'], timeout: 240_000 },
   { name: "jobs-dark", hash: "#/jobs", dark: true, ready: 'section[aria-label="Submit a job"]', waitFn: () => !document.querySelector("#job-example option")?.textContent?.includes("loading") },
 ];
 
@@ -111,7 +112,7 @@ async function compare(page, actual, expected, tol) {
   );
 }
 
-/** axe-core on the page: violations by rule, colour contrast apart. */
+/** axe-core on the page: violations by rule. */
 async function accessibility(page) {
   await page.addScriptTag({ path: AXE });
   return page.evaluate(async () => {
@@ -144,10 +145,7 @@ for (const p of PAGES) {
         );
       }
       const violations = await accessibility(page);
-      const contrast = violations.filter((v) => v.id === "color-contrast");
-      if (contrast.length) t.diagnostic(`${p.name}: colour contrast too low on ${contrast[0].count} element(s), e.g. ${contrast[0].nodes.join(", ")}`);
-      const others = violations.filter((v) => v.id !== "color-contrast");
-      assert.deepEqual(others.map((v) => `${v.id} (${v.impact}): ${v.help} — ${v.count}× e.g. ${v.nodes.join(" | ")}`), [], `${p.name}: accessibility violations`);
+      assert.deepEqual(violations.map((v) => `${v.id} (${v.impact}): ${v.help} — ${v.count}× e.g. ${v.nodes.join(" | ")}`), [], `${p.name}: accessibility violations`);
       assert.deepEqual(problems, [], `${p.name}: no console errors`);
     } finally {
       await page.close();

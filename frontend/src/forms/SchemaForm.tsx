@@ -1,5 +1,5 @@
 // The settings form of one estimator, generated from its config's JSON schema (see schema.ts).
-import { useId, useState } from "react";
+import { memo, useCallback, useId, useRef, useState } from "react";
 import { LogSlider } from "./LogSlider";
 import { fmt, parseNumber } from "./logscale";
 import {
@@ -296,13 +296,20 @@ function NumberInput({ label, unit, value, onChange, integer, min, max, range, l
   );
 }
 
-function Field({ f, value, onChange, dims, estimator }: {
+interface FieldProps {
   f: FieldDescriptor;
   value: unknown;
+  /** sets this field in the form's latest value (so a field re-renders only when its own value
+   * changes: a slider step re-renders one field, not the whole form) */
   onChange: (v: unknown) => void;
   dims: ModelDims;
   estimator: string;
-}) {
+}
+
+const Field = memo(FieldView, (a: FieldProps, b: FieldProps) =>
+  a.f === b.f && a.value === b.value && a.dims === b.dims && a.estimator === b.estimator);
+
+function FieldView({ f, value, onChange, dims, estimator }: FieldProps) {
   const id = useId();
   switch (f.kind) {
     case "matrix":
@@ -359,7 +366,10 @@ function Field({ f, value, onChange, dims, estimator }: {
 }
 
 export function SchemaForm({ estimator, fields, value, onChange, dims, errors }: SchemaFormProps) {
-  const set = (name: string, v: unknown) => onChange({ ...value, [name]: v });
+  // the latest value and handler, so a field's onChange never merges into a stale value
+  const latest = useRef({ value, onChange });
+  latest.current = { value, onChange };
+  const set = useCallback((name: string, v: unknown) => latest.current.onChange({ ...latest.current.value, [name]: v }), []);
   const basic = fields.filter((f) => !f.advanced);
   const advanced = fields.filter((f) => f.advanced);
   const render = (f: FieldDescriptor) => (

@@ -1,7 +1,7 @@
 // The Tune page: a dataset, a model and one to four estimators side by side; every settings
 // change re-runs the quick estimators and updates the plots and the metrics table in place.
 // The whole page is a session (tune/session.ts) kept in the URL hash and in local storage.
-import { useCallback, useEffect, useMemo, useRef, useState } from "react";
+import { memo, useCallback, useEffect, useMemo, useRef, useState } from "react";
 import { api } from "../api/client";
 import type { DatasetRow, EstimatorInfo, ExampleJob, ModelInfo, Tuning } from "../api/views";
 import { Empty, ErrorBox, Loading, errorText } from "../components/status";
@@ -41,6 +41,8 @@ import { useAsync } from "../useAsync";
 
 const COLORS = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd"];
 const MAX_COLUMNS = 4;
+/** a replaced history entry (a slider moving) is written this long after the last move */
+const HASH_REST_MS = 200;
 
 /** The model a dataset was made for: its provenance says so, else the channel names match. */
 export function guessModel(ds: DatasetRow | undefined, models: ModelInfo[]): string | undefined {
@@ -62,15 +64,26 @@ function useStableArray<T>(arr: T[]): T[] {
   return ref.current;
 }
 
-function Plot({ title, yLabel, views, compute, testId, height, prefs }: {
+interface PlotProps {
   title: string;
   yLabel: string;
   views: RunView[];
+  /** a fresh closure on every render: what it computes is named by testId (its variable) */
   compute: (views: RunView[]) => PlotData | null;
   testId: string;
   height?: number;
   prefs: PlotPrefs;
-}) {
+}
+
+/** Props equal but for the compute closure, which is a function of testId and views only. */
+function samePlot(a: PlotProps, b: PlotProps): boolean {
+  return a.title === b.title && a.yLabel === b.yLabel && a.views === b.views && a.testId === b.testId &&
+    a.height === b.height && a.prefs === b.prefs;
+}
+
+/** One Tune plot; memoised, so a render that changes no run (a busy flag, a slider of a card
+ * whose answer is pending) leaves the plots alone. */
+const Plot = memo(function Plot({ title, yLabel, views, compute, testId, height, prefs }: PlotProps) {
   const bands = prefs.bands !== false;
   // recompute only when the runs or the plot choices change, so a re-render never pushes the
   // same data again
@@ -108,7 +121,7 @@ function Plot({ title, yLabel, views, compute, testId, height, prefs }: {
       {pd.note ? <p className="muted small plot-note">{pd.note}</p> : null}
     </div>
   );
-}
+}, samePlot);
 
 let nextId = 1;
 
@@ -143,7 +156,11 @@ export function TunePage() {
   const model = models.data?.find((m) => m.name === modelName);
   // only the estimators the server says this model supports (e.g. LS/RLS need a regressor)
   const supported = (model as { estimators?: string[] } | undefined)?.estimators;
-  const ests = (estimators.data ?? []).filter((e) => !supported || supported.includes(e.name));
+  const supportedKey = supported?.join(",");
+  const ests = useMemo(
+    () => (estimators.data ?? []).filter((e) => !supported || supported.includes(e.name)),
+    [estimators.data, supportedKey], // eslint-disable-line react-hooks/exhaustive-deps
+  );
   const tunings = useAsync(
     (signal) => (modelName ? (api.get("/api/tunings", { query: { model: modelName }, signal }) as unknown as Promise<Tuning[]>) : Promise.resolve([])),
     [modelName],
@@ -166,6 +183,7 @@ export function TunePage() {
   const lastSession = useRef<Session | null>(null);
   const lastWriteAt = useRef(0);
   const replaceNext = useRef(false);
+  const writeTimer = useRef<{ id: ReturnType<typeof setTimeout>; write: () => void } | null>(null);
   const restored = useRef(false);
   const sParam = q.get("s");
   useEffect(() => {
@@ -222,18 +240,31 @@ export function TunePage() {
     const enc = encodeSession(sess);
     if (enc === lastWritten.current && window.location.hash.includes(enc)) return;
     const now = performance.now();
-    const push = lastSession.current !== null && !replaceNext.current && shouldPush(lastSession.current, sess, now - lastWriteAt.current);
+    const first = lastSession.current === null;
+    const push = !first && !replaceNext.current && shouldPush(lastSession.current!, sess, now - lastWriteAt.current);
     replaceNext.current = false;
     lastWritten.current = enc;
     lastSession.current = sess;
     lastWriteAt.current = now;
-    writeHash(sessionHash(sess), push);
-    try {
-      globalThis.localStorage?.setItem(STORAGE_KEY, enc);
-    } catch (e) {
-      setSessionError(`session: not kept in this browser's storage (${e instanceof Error ? e.message : String(e)}); the link still holds it`);
-    }
+    const write = () => {
+      writeTimer.current = null;
+      writeHash(sessionHash(sess), push);
+      try {
+        globalThis.localStorage?.setItem(STORAGE_KEY, enc);
+      } catch (e) {
+        setSessionError(`session: not kept in this browser's storage (${e instanceof Error ? e.message : String(e)}); the link still holds it`);
+      }
+    };
+    if (writeTimer.current) clearTimeout(writeTimer.current.id);
+    writeTimer.current = null;
+    // the first and every new entry are written at once; a replaced one (a slider moving) once
+    // the slider rests: replaceState of the long session URL and the storage write cost ≈ 15 ms
+    // a step
+    if (push || first) write();
+    else writeTimer.current = { id: setTimeout(write, HASH_REST_MS), write };
   }, [datasetName, modelName, columns, prefs, pending]);
+  // leaving the page writes a pending replacement at once
+  useEffect(() => () => writeTimer.current?.write(), []);
 
   /** Another dataset or model: a history step; a model change starts its cards afresh. */
   const navigate = (dataset: string, nextModel: string | null) => {
@@ -258,13 +289,18 @@ export function TunePage() {
     document.querySelector(`[data-card-id="${id}"]`)?.scrollIntoView({ block: "nearest", behavior: "smooth" });
   }, [columns]);
 
-  // the plots' width decides how many points the API sends back
+  // the plots' pixel width decides how many points the API sends back: one per pixel of the
+  // two-column plots (the `.plots.two` grid of styles.css from 1300 px on), so a slider step
+  // parses and draws half the points it did with the whole column's width
   const [mainEl, setMainEl] = useState<HTMLDivElement | null>(null);
   const [width, setWidth] = useState(0);
   useEffect(() => {
     const el = mainEl;
     if (!el) return;
-    const measure = () => setWidth(Math.min(2000, Math.max(200, Math.round(el.clientWidth / 50) * 50)));
+    const measure = () => {
+      const cols = globalThis.matchMedia?.("(min-width: 1300px)").matches ? 2 : 1;
+      setWidth(Math.min(2000, Math.max(200, Math.round(el.clientWidth / cols / 50) * 50)));
+    };
     measure();
     const ro = new ResizeObserver(measure);
     ro.observe(el);
@@ -298,6 +334,26 @@ export function TunePage() {
       return next;
     });
   }, []);
+
+  // the cards' callbacks are stable (the cards are memoised): they read the latest state here
+  const runsRef = useRef(runs);
+  runsRef.current = runs;
+  const columnsRef = useRef(columns);
+  columnsRef.current = columns;
+  const onCardChange = useCallback((nc: Column) => {
+    const old = columnsRef.current.find((x) => x.id === nc.id);
+    // another estimator type starts afresh: no stale result, no "change" against it
+    if (old && nc.estimator !== old.estimator) setRuns((r) => ({ ...r, [nc.id]: { busy: false } }));
+    setColumns((cs) => cs.map((x) => (x.id === nc.id ? nc : x)));
+  }, []);
+  const onCardPin = useCallback((id: string) => {
+    const r = runsRef.current[id]?.result;
+    if (!r) return;
+    setColumns((cs) => cs.map((c) => (c.id === id
+      ? { ...c, baseline: { metrics: r.metrics as unknown as Record<string, unknown>, pinned: true, at: new Date().toISOString() } }
+      : c)));
+  }, []);
+  const onCardRemove = useCallback((id: string) => setColumns((cs) => cs.filter((x) => x.id !== id)), []);
 
   const shownResults = useStableArray(
     columns.map((c) => {
@@ -405,7 +461,8 @@ export function TunePage() {
         ) : null}
         <section className="panel picker">
           <label htmlFor="tune-dataset">Dataset</label>
-          <select id="tune-dataset" value={datasetName} onChange={(e) => navigate(e.target.value, null)}>
+          <select id="tune-dataset" value={datasetName} onChange={(e) => navigate(e.target.value, null)}
+            title={ds ? `${ds.name} (${ds.source}${ds.samples ? `, ${ds.samples} samples` : ""})` : undefined}>
             {dsList.map((d) => (
               <option key={d.name} value={d.name} disabled={Boolean(d.error)}>
                 {d.name} ({d.source}{d.samples ? `, ${d.samples} samples` : ""})
@@ -413,7 +470,7 @@ export function TunePage() {
             ))}
           </select>
           <label htmlFor="tune-model">Model</label>
-          <select id="tune-model" value={modelName} onChange={(e) => navigate(datasetName, e.target.value)}>
+          <select id="tune-model" value={modelName} onChange={(e) => navigate(datasetName, e.target.value)} title={model ? model.title || model.name : undefined}>
             {!modelName ? <option value="">choose a model…</option> : null}
             {(models.data ?? []).map((m) => (
               <option key={m.name} value={m.name}>
@@ -441,16 +498,9 @@ export function TunePage() {
                 state={runs[c.id]}
                 onRunState={onRunState}
                 onProgress={onProgress}
-                onPin={() => {
-                  const r = runs[c.id]?.result;
-                  if (r) setCol({ ...c, baseline: { metrics: r.metrics as unknown as Record<string, unknown>, pinned: true, at: new Date().toISOString() } });
-                }}
-                onChange={(nc) => {
-                  // another estimator type starts afresh: no stale result, no "change" against it
-                  if (nc.estimator !== c.estimator) setRuns((r) => ({ ...r, [nc.id]: { busy: false } }));
-                  setCol(nc);
-                }}
-                onRemove={() => setColumns((cs) => cs.filter((x) => x.id !== c.id))}
+                onPin={onCardPin}
+                onChange={onCardChange}
+                onRemove={onCardRemove}
               />
             ))}
             <TuningPanel columns={columns} model={model} dataset={datasetName} hasTruth={Boolean(ds?.has_truth)} onApply={setCol} />
@@ -480,8 +530,9 @@ export function TunePage() {
         {model && views.length ? (
           <div className="plot-choices small" role="group" aria-label="Plot choices">
             {columns.map((c, i) => (
-              <label key={c.id} className="check" style={{ color: c.color }}>
-                <input type="checkbox" checked={!c.hidden} onChange={(e) => setCol({ ...c, hidden: !e.target.checked })} /> {i + 1} {c.estimator.toUpperCase()}
+              <label key={c.id} className="check">
+                <input type="checkbox" checked={!c.hidden} onChange={(e) => setCol({ ...c, hidden: !e.target.checked })} />{" "}
+                <span className="swatch" style={{ background: c.color }} aria-hidden="true" />{i + 1} {c.estimator.toUpperCase()}
               </label>
             ))}
             <label className="check">

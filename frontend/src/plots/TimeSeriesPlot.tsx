@@ -45,6 +45,9 @@ export interface TimeSeriesPlotProps {
   downloads?: boolean;
 }
 
+/** how long a plot scrolled out of view waits before it draws new data [ms] */
+const OFFSCREEN_DELAY_MS = 250;
+
 // x zoom shared by the plots of one sync key: the zoomed range (null = whole record) and
 // the plots that follow it
 const zoomGroups = new Map<string, { range: { min: number; max: number } | null; plots: Set<uPlot> }>();
@@ -272,14 +275,19 @@ export function TimeSeriesPlot(props: TimeSeriesPlotProps) {
     };
   }, [key]);
 
-  // everything else is an in-place data update
+  // everything else is an in-place data update: at once for a plot on screen (or near it), a
+  // moment later for one scrolled away, so a slider step draws what the user sees first
   const fig = useRef<HTMLElement>(null);
   const version = useRef(0);
-  useEffect(() => {
+  const onScreen = useRef(true);
+  const pending = useRef<{ data: TimeSeriesPlotProps["data"]; timer: ReturnType<typeof setTimeout> } | null>(null);
+  const apply = (data: TimeSeriesPlotProps["data"]) => {
+    if (pending.current) clearTimeout(pending.current.timer);
+    pending.current = null;
     if (!plot.current) return;
-    plot.current.setData(props.data as uPlot.AlignedData);
+    plot.current.setData(data as uPlot.AlignedData);
     // new data resets the x scale: keep the group's zoom
-    const g = props.syncKey ? zoomGroups.get(props.syncKey) : undefined;
+    const g = latest.current.syncKey ? zoomGroups.get(latest.current.syncKey) : undefined;
     if (g?.range) {
       propagating = true;
       try {
@@ -291,7 +299,33 @@ export function TimeSeriesPlot(props: TimeSeriesPlotProps) {
     // a counter the browser tests and the benchmark watch for "the plot has new data"
     version.current += 1;
     fig.current?.setAttribute("data-version", String(version.current));
-  }, [props.data]);
+  };
+  const applyRef = useRef(apply);
+  applyRef.current = apply;
+  useEffect(() => {
+    const el = fig.current;
+    if (!el || typeof IntersectionObserver === "undefined") return;
+    const io = new IntersectionObserver(
+      (entries) => {
+        onScreen.current = entries[entries.length - 1].isIntersecting;
+        if (onScreen.current && pending.current) applyRef.current(pending.current.data);
+      },
+      { rootMargin: "200px 0px" },
+    );
+    io.observe(el);
+    return () => {
+      io.disconnect();
+      if (pending.current) clearTimeout(pending.current.timer);
+      pending.current = null;
+    };
+  }, []);
+  useEffect(() => {
+    if (!plot.current) return;
+    if (onScreen.current) return apply(props.data);
+    // off screen: the newest data, drawn within OFFSCREEN_DELAY_MS (or when scrolled into view)
+    const timer = pending.current?.timer ?? setTimeout(() => pending.current && applyRef.current(pending.current.data), OFFSCREEN_DELAY_MS);
+    pending.current = { data: props.data, timer };
+  }, [props.data]); // eslint-disable-line react-hooks/exhaustive-deps
 
   const [downloadError, setDownloadError] = useState<string | null>(null);
   const png = () => {

@@ -1,6 +1,6 @@
 // One estimator column of the Tune page: its type, preset, generated settings form, and the
 // quick run behind it (debounced; a newer setting aborts the request in flight).
-import { useEffect, useMemo, useRef } from "react";
+import { memo, useEffect, useMemo, useRef } from "react";
 import { ApiError, api } from "../api/client";
 import type { EstimatorInfo, ModelInfo, QuickRunResult } from "../api/views";
 import { SchemaForm, type ConfigValue, type ModelDims } from "../forms/SchemaForm";
@@ -74,12 +74,14 @@ interface Props {
   /** the last result of this column (saved with a tuning) */
   onSaved: () => void;
   canRemove: boolean;
+  /** the card's new column (every callback here is stable: the card is memoised, so a run of
+   * another card or a slider of this one re-renders only this card) */
   onChange: (c: Column) => void;
-  onRemove: () => void;
+  onRemove: (id: string) => void;
   onRunState: (id: string, s: Partial<RunState> & { result?: QuickRunResult }) => void;
   state: RunState | undefined;
   /** pin the card's current result as its baseline */
-  onPin: () => void;
+  onPin: (id: string) => void;
   /** a slow run's progress line for the page's status bar (null when none) */
   onProgress?: (id: string, text: string | null) => void;
 }
@@ -99,7 +101,8 @@ export function firstPresetId(est: EstimatorInfo, model: ModelInfo, extra: Prese
   return presetsFor(model.name, est.name, extra)[0]?.id ?? "";
 }
 
-export function EstimatorCard(p: Props) {
+/** One card; memoised (see Props.onChange). */
+export const EstimatorCard = memo(function EstimatorCard(p: Props) {
   const { column, estimators, model, dataset, width } = p;
   const info = estimators.find((e) => e.name === column.estimator);
   const fields = useMemo(() => (info ? describeForm(info.schema) : []), [info]);
@@ -168,9 +171,16 @@ export function EstimatorCard(p: Props) {
   return (
     <section className="panel est-card" style={{ ["--swatch" as string]: column.color }} aria-label={`Estimator ${p.index + 1}`} data-card-id={column.id}>
       <header>
-        <span className="badge" style={{ background: column.color, color: "#fff" }} aria-hidden="true">
+        {/* a run in flight rings the badge: nothing in the sidebar moves (a line inserted here
+            shifted every card below it and repainted the whole sidebar, twice per slider step) */}
+        <span className={`badge${p.state?.busy ? " badge-busy" : ""}`} style={{ background: column.color, color: "#fff" }} aria-hidden="true">
           {p.index + 1}
         </span>
+        {p.state?.busy ? (
+          <span className="visually-hidden" role="status" data-testid={`card-busy-${p.index + 1}`}>
+            running {column.estimator.toUpperCase()}…
+          </span>
+        ) : null}
         <h3>
           <label>
             <span className="visually-hidden">Estimator type</span>
@@ -193,24 +203,21 @@ export function EstimatorCard(p: Props) {
           </label>
         </h3>
         {p.canRemove ? (
-          <button type="button" className="link small" onClick={p.onRemove} aria-label={`Remove estimator ${p.index + 1}`}>
+          <button type="button" className="link small" onClick={() => p.onRemove(column.id)} aria-label={`Remove estimator ${p.index + 1}`}>
             Remove
           </button>
         ) : null}
       </header>
       {info?.doc ? <p className="quick-note">{info.doc.split("\n")[0]}</p> : null}
-      {p.state?.busy ? (
-        <p className="small card-busy" role="status" data-testid={`card-busy-${p.index + 1}`}>
-          <span className="spinner" aria-hidden="true" /> running {column.estimator.toUpperCase()}…
-        </p>
-      ) : null}
-      <div className="numfield">
+      {/* presets have long names (estimator — job (thesis sections)): the picker spans the card,
+          the options wrap in their own line below it, and the box's tooltip names it in full */}
+      <div className="numfield preset-field">
         <label htmlFor={`${column.id}-preset`}>Preset</label>
         <select
           id={`${column.id}-preset`}
           value={presetId}
           data-modified={modified ? "true" : "false"}
-          title={modified ? "values of this preset were changed" : undefined}
+          title={`${preset?.title ?? (presetId === "__default" ? "neutral defaults" : "no preset")}${modified ? " — values of this preset were changed" : ""}`}
           onChange={(e) => {
             const id = e.target.value;
             if (id === "__default" && info) {
@@ -231,6 +238,7 @@ export function EstimatorCard(p: Props) {
           <option value="__default">neutral defaults (from the model's nominal scales)</option>
         </select>
       </div>
+      {preset ? <p className="small muted preset-name" data-testid={`preset-name-${p.index + 1}`}>{preset.title}</p> : null}
       {modified ? <p className="small muted" data-testid={`preset-modified-${p.index + 1}`}>modified from the preset</p> : null}
       {!info ? (
         <p className="field-error">Unknown estimator {column.estimator}.</p>
@@ -250,7 +258,7 @@ export function EstimatorCard(p: Props) {
       {info ? (
         <div className="toolbar">
           <button type="button" className="secondary small" disabled={!result || p.state?.busy}
-            onClick={p.onPin} data-testid={`pin-${p.index + 1}`}
+            onClick={() => p.onPin(column.id)} data-testid={`pin-${p.index + 1}`}
             title="Measure the metrics table's changes against this run">
             {column.baseline?.pinned ? "Re-pin baseline" : "Pin as baseline"}
           </button>
@@ -296,4 +304,4 @@ export function EstimatorCard(p: Props) {
       ) : null}
     </section>
   );
-}
+});

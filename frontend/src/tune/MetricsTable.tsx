@@ -26,7 +26,9 @@ export function MetricsTable({ columns, runs, views, units }: {
             {shown.map((c) => {
               const v = views.find((x) => x.id === c.id)!;
               return (
-                <th scope="col" key={c.id} colSpan={2} style={{ color: c.color }} title={baselineTitle(c.baseline)}>
+                <th scope="col" key={c.id} colSpan={2} title={baselineTitle(c.baseline)}>
+                  {/* the card's colour as a swatch: text in it fails WCAG contrast on the panel */}
+                  <span className="swatch" style={{ background: c.color }} aria-hidden="true" />
                   {v.label}
                   <span className="muted small baseline-kind" data-testid={`baseline-kind-${c.id}`}> {c.baseline?.pinned ? "vs pinned" : "vs first run"}</span>
                 </th>
