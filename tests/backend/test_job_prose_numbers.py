@@ -12,7 +12,6 @@ import re
 from pathlib import Path
 
 import pytest
-
 from estune import yamlio
 from estune.experiments.prose import typed_numbers
 
@@ -92,7 +91,7 @@ def test_references_are_not_numbers() -> None:
 @pytest.mark.parametrize("path", JOB_FILES, ids=lambda p: p.name)
 def test_no_hand_typed_results(path: Path) -> None:
     allowed = ALLOWED.get(path.name, {})
-    typed = sorted(set(n for n in _numbers(path) if n not in allowed))
+    typed = sorted({n for n in _numbers(path) if n not in allowed})
     assert not typed, (f"{path.name}: numbers typed into prose {typed}: fill results from a "
                        "placeholder ({{label=...; metric=... | mean}}, {{spec=...}}), or, for a "
                        "setting or input, add it to ALLOWED with the reason")

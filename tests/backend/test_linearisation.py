@@ -2,7 +2,6 @@
 per state is second order in the error, and the job metric carries it."""
 
 import numpy as np
-
 from estune.analysis.scoring import linearisation_error
 from estune.data.simulate import simulate
 from estune.models import get_model

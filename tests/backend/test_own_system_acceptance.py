@@ -35,7 +35,7 @@ def _make_csv_module():  # type: ignore[no-untyped-def]
 
 def _estune(env: dict[str, str], *args: str) -> subprocess.CompletedProcess[str]:
     res = subprocess.run([str(ESTUNE), *args], env=env, cwd=EXAMPLE, capture_output=True,
-                         text=True, timeout=600)
+                         text=True, timeout=600, check=False)
     assert res.returncode == 0, f"estune {' '.join(args)}: {res.stdout[-2000:]}{res.stderr[-2000:]}"
     return res
 

@@ -4,7 +4,6 @@ posterior std/coverage rows and the timing disclosure."""
 from pathlib import Path
 
 import pytest
-
 from estune.experiments.prose import MISSING, check, fill, typed_numbers
 from estune.experiments.runner import load_job, summarise
 
@@ -94,7 +93,6 @@ def test_defaults_apply_to_the_placeholders_that_follow():
 
 def test_step_metrics_lag_and_settling():
     import numpy as np
-
     from estune.analysis.scoring import step_metrics
 
     t = np.arange(0, 10, 0.01)

@@ -187,7 +187,7 @@ def build_nlp(fns: ModelFunctions, cfg: Config, w: Weights) -> NLP:
                ubg=np.concatenate(ubg) if ubg else np.zeros(0))
 
 
-def gauss_newton_hessian(x: ca.SX, p: ca.SX, g: ca.SX, scale: ca.SX,
+def gauss_newton_hessian(x: ca.SX, p: ca.SX, g: ca.SX, scale: ca.SX | float,
                          terms: list[tuple[ca.SX, Any]], triangle: bool) -> ca.Function:
     """The Gauss–Newton Lagrangian Hessian of ``f = scale/2 · Σ rᵢᵀ Wᵢ rᵢ``:
     ``σ · scale · Σ Jᵢᵀ Wᵢ Jᵢ`` (``Jᵢ = ∂rᵢ/∂x``), as nlpsol's ``hess_lag`` Function

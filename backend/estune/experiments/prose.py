@@ -9,17 +9,19 @@ placeholders that are replaced by stored values when the report is written:
 Before ``|``: ``key=value`` filters, separated by ``;``, over the rows of the results document
 (``summary`` and, for identification jobs, ``sweep``); numbers compare as numbers, so
 ``noise=0.01`` matches 0.01 whatever its spelling; ``fixed.dt=5e-05`` looks into a nested
-mapping, ``fixed=`` matches rows without one, and a list value matches its comma-joined items. Exactly one row must match. After ``|`` (default
+mapping, ``fixed=`` matches rows without one, and a list value matches its comma-joined
+items. Exactly one row must match. After ``|`` (default
 ``mean``): ``mean``, ``std``, ``n``, ``published``, ``ratio``, ``pm`` (mean ± std), ``min``,
 ``max`` and ``range`` (the per-realisation extremes, from the ``<metric>_min``/``<metric>_max``
 rows that ``metrics.ranges`` asks for) and ``maxabs`` (the largest |mean| of all matching rows,
 the one field that accepts several) and ``implied_std`` (published RMSE / √(1 − published R²) of
-the row and its ``metric=r2`` twin: the spread of the truth that pair implies), each optionally scaled with ``*100`` (a fraction shown
-in %). ``spec=path`` prints a value of the validated job file (a dotted path, list indices as
-numbers). ``{{defaults: noise=0.01}}`` prints nothing and adds its filters to the placeholders
-that follow (``{{defaults:}}`` clears them). ``{{order: labels=A,B,C; metric=...; variable=...
-| mean}}`` prints the labels sorted by that value, smallest first, with their values. A placeholder that cannot be filled prints ``‹?›`` and is listed in the report's
-warnings, so a stale or mistyped reference is seen, never a stale number.
+the row and its ``metric=r2`` twin: the spread of the truth that pair implies), each optionally
+scaled with ``*100`` (a fraction shown in %). ``spec=path`` prints a value of the validated
+job file (a dotted path, list indices as numbers). ``{{defaults: noise=0.01}}`` prints nothing
+and adds its filters to the placeholders that follow (``{{defaults:}}`` clears them).
+``{{order: labels=A,B,C; metric=...; variable=... | mean}}`` prints the labels sorted by that value, smallest first, with their values. A
+placeholder that cannot be filled prints ``‹?›`` and is listed in the report's warnings, so a
+stale or mistyped reference is seen, never a stale number.
 """
 
 from __future__ import annotations
@@ -29,8 +31,8 @@ import re
 from typing import Any
 
 PLACEHOLDER = re.compile(r"\{\{(.*?)\}\}", re.S)
-FIELDS = ("mean", "std", "n", "published", "published_std", "ratio", "pm", "min", "max", "range", "maxabs",
-          "implied_std")
+FIELDS = ("mean", "std", "n", "published", "published_std", "ratio", "pm", "min", "max", "range",
+          "maxabs", "implied_std")
 #: what an unfilled placeholder prints
 MISSING = "‹?›"
 

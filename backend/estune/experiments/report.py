@@ -165,15 +165,17 @@ def timing_note(runs: list[dict[str, Any]]) -> list[str]:
             "compiled Gauss–Newton MHE: one serial map of the whole run over the "
             "realisations); `time_per_sample_s` is that call's wall time divided by "
             f"realisations × samples, which can flatter one run's latency by up to "
-            f"{MC_THREADS}× for the threaded maps. `time_per_sample_single_s` is the first realisation run "
-            "again alone, in the same process, once per tuning and noise level (n = 1 in its "
-            "row); `cpu_per_sample_s` is process CPU time (all threads) per sample, where the "
-            "estimator reports it.")
+            f"{MC_THREADS}× for the threaded maps. `time_per_sample_single_s` is the first "
+            "realisation run again alone, in the same process, once per tuning and noise "
+            "level (n = 1 in its row); `cpu_per_sample_s` is process CPU time (all threads) "
+            "per sample, where the estimator reports it.")
     elif batches == [0]:
         lines[-1] += "(Stored before the timing method was recorded: batch size unknown.)"
     else:
-        lines[-1] += "Every run was timed alone (no batching): `time_per_sample_s` is a "                      "single-run figure."
-    lines[-1] += f" Realisations per timed call: {', '.join(str(b) for b in batches if b)}"                  f"; runs with a single-run figure: {singles}."
+        lines[-1] += ("Every run was timed alone (no batching): `time_per_sample_s` is a "
+                      "single-run figure.")
+    lines[-1] += (f" Realisations per timed call: {', '.join(str(b) for b in batches if b)}"
+                  f"; runs with a single-run figure: {singles}.")
     return [*lines, ""]
 
 

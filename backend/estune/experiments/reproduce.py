@@ -92,7 +92,7 @@ def claims_section(results_dir: Path) -> str:
         f = results_dir / str(c.get("job", "")) / "results.json"
         doc = claim_rows(read_results(json.loads(f.read_text()))) if f.is_file() else {}
 
-        def cell(key: str, doc: dict = doc) -> str:  # type: ignore[type-arg]
+        def cell(key: str, doc: dict = doc, c: dict = c) -> str:  # type: ignore[type-arg]
             return " ".join(fill(str(c.get(key, "")), doc, problems).split()).replace("|", "\\|")
 
         lines.append(f"| {cell('claim')} ({c.get('source', '')}; [{c.get('job')}]"

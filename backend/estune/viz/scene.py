@@ -15,6 +15,7 @@ imported lazily (inside ``start_server``) so importing this module stays cheap.
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -204,10 +205,8 @@ class Player:
                     return
                 finally:
                     self._playing.clear()
-                    try:
+                    with contextlib.suppress(Exception):  # the scene stopped: no label to set
                         self._label()
-                    except Exception:
-                        pass
 
             self._thread = threading.Thread(target=loop, name="scene-play", daemon=True)
             self._thread.start()
