@@ -19,7 +19,8 @@ the row and its ``metric=r2`` twin: the spread of the truth that pair implies), 
 scaled with ``*100`` (a fraction shown in %). ``spec=path`` prints a value of the validated
 job file (a dotted path, list indices as numbers). ``{{defaults: noise=0.01}}`` prints nothing
 and adds its filters to the placeholders that follow (``{{defaults:}}`` clears them).
-``{{order: labels=A,B,C; metric=...; variable=... | mean}}`` prints the labels sorted by that value, smallest first, with their values. A
+``{{order: labels=A,B,C; metric=...; variable=... | mean}}`` prints the labels sorted by that
+value, smallest first, with their values. A
 placeholder that cannot be filled prints ``‹?›`` and is listed in the report's warnings, so a
 stale or mistyped reference is seen, never a stale number.
 """
