@@ -8,7 +8,15 @@
 // card is whatever "Add estimator" offers) — the same EKF R step with every plot holding four
 // runs, and the MHE card's N slider: N and N+1 alternately (both compiled after the warm-up;
 // a never-seen N is answered by CasADi's VM while gcc compiles it, reported apart).
-//   node tests/e2e/bench-slider.mjs [--samples N] [--width 1366] [--markdown] [--cards-samples N]
+// The watched residual plot is scrolled into view first (plots off screen draw a moment later,
+// TimeSeriesPlot). The server gets its own compile cache holding every library of the shared
+// one except the battery MHE steps (symbolic links), so the MHE window lengths are never seen
+// before; the first move to N+1 comes after `--settle` seconds at N (the server pre-compiles
+// the neighbouring lengths after a live MHE run).
+//   node tests/e2e/bench-slider.mjs [--samples N] [--width 1366] [--markdown] [--cards-samples N] [--settle 30]
+import { mkdirSync, mkdtempSync, readdirSync, rmSync, symlinkSync } from "node:fs";
+import { homedir, tmpdir } from "node:os";
+import path from "node:path";
 import { batteryDataset, startBrowser, startServer, waitPlotVersion } from "./harness.mjs";
 
 const args = process.argv.slice(2);
@@ -21,6 +29,25 @@ const WIDTH = Number(opt("width", 1366));
 const PLOT = "plot-residual-U_t";
 const DRAGS = Number(opt("drags", 5));
 const CARD_SAMPLES = Number(opt("cards-samples", 8));
+const SETTLE_S = Number(opt("settle", 30));
+
+/** A compile cache with the shared one's libraries but no battery MHE step. */
+function isolatedCache() {
+  const dir = mkdtempSync(path.join(tmpdir(), "estune-bench-cache-"));
+  const shared = path.join(process.env.ESTUNE_CACHE_DIR ?? path.join(homedir(), ".cache/estune"), "casadi");
+  mkdirSync(path.join(dir, "casadi"));
+  let n = 0;
+  try {
+    for (const f of readdirSync(shared)) {
+      if (!f.endsWith(".so") || f.startsWith("estune_mhe_gn_step_battery_")) continue;
+      symlinkSync(path.join(shared, f), path.join(dir, "casadi", f));
+      n++;
+    }
+  } catch {
+    /* no shared cache yet: everything compiles */
+  }
+  return { dir, n };
+}
 
 /** One slider step (an input event) to the plot's next data version plus two frames [ms]. */
 async function stepTime(page, sliderSel, plot, dir) {
@@ -55,7 +82,9 @@ function quantile(xs, q) {
   return s[lo] + (s[hi] - s[lo]) * (pos - lo);
 }
 
-const server = await startServer();
+const cache = isolatedCache();
+const server = await startServer({ env: { ESTUNE_CACHE_DIR: cache.dir, ...(process.env.ESTUNE_BENCH_DIST ? { ESTUNE_FRONTEND_DIST: process.env.ESTUNE_BENCH_DIST } : {}),
+  ...(process.env.ESTUNE_JIT_PREFETCH ? { ESTUNE_JIT_PREFETCH: process.env.ESTUNE_JIT_PREFETCH } : {}) } });
 const browser = await startBrowser({ width: WIDTH, height: 900 });
 let out;
 try {
@@ -64,6 +93,7 @@ try {
   await page.goto(`${server.url}/#/tune?dataset=${ds.name}&model=battery`);
   await page.waitForSelector('[data-testid="metrics-table"]', { timeout: 180_000 });
   let version = await waitPlotVersion(page, PLOT, 0);
+  await page.locator(`[data-testid="${PLOT}"]`).scrollIntoViewIfNeeded();
   // warm-up step (not counted)
   const total = [];
   const answer = [];
@@ -158,14 +188,17 @@ try {
   await page.waitForFunction(() => document.querySelectorAll('[data-testid="metrics-table"] thead th[colspan]').length >= 3, null, { timeout: 600_000 });
   await idle();
   const cardsShown = await page.locator('[data-testid="metrics-table"] thead th[colspan]').allTextContents();
+  await page.locator(`[data-testid="${PLOT}"]`).scrollIntoViewIfNeeded();
   const four = [];
   for (let i = -1; i < CARD_SAMPLES; i++) {
     const ms = await stepTime(page, '[data-testid="ekf-R-0"] input[type="range"]', PLOT, i % 2 === 0 ? -1 : 1);
     if (i >= 0) four.push(ms);
     await page.waitForTimeout(150);
   }
-  // the MHE N slider: first move to a new N (VM while gcc compiles), then N+1 / N alternately
+  // the MHE N slider: first move to a new N after a while at N (compiled in the background by
+  // then, or the VM while gcc compiles), then N+1 / N alternately
   const nSel = 'section[aria-label="Estimator 3"] input[type="range"][aria-label^="N slider"]';
+  await page.waitForTimeout(SETTLE_S * 1000);
   const nFirst = await stepTime(page, nSel, PLOT, 1);
   const nFirstBack = await stepTime(page, nSel, PLOT, -1);
   // wait until both variants are compiled (the background gcc): a few alternations
@@ -202,10 +235,13 @@ try {
     drag_max_ms: Math.max(...drags),
     drags: drags.length,
     console_errors: problems.length,
+    settle_s: SETTLE_S,
+    cache_links: cache.n,
   };
 } finally {
   await browser.close();
   await server.stop();
+  rmSync(cache.dir, { recursive: true, force: true });
 }
 
 if (args.includes("--markdown")) {
@@ -234,7 +270,9 @@ redrawn — median **${f(out.four_median_ms)} ms**, max ${f(out.four_max_ms)} ms
 (target ≤ 150 ms). The MHE (Gauss–Newton) card's N slider, N and N+1 alternately once both are
 compiled: median **${f(out.n_median_ms)} ms**, max ${f(out.n_max_ms)} ms over ${out.n_n} steps (target
 ≤ 600 ms); the first move to a never-seen N took ${out.n_first_ms.map(f).join(" / ")} ms (CasADi's
-VM answers while gcc compiles that window length in the background).
+VM answers while gcc compiles that window length in the background; the server pre-compiles
+N±1, N±2 after a live MHE run; the first move comes ${out.settle_s} s after the card settled at N,
+with no battery MHE step in the server's compile cache at its start).
 
 Command: \`node tests/e2e/bench-slider.mjs --samples ${out.n} --markdown\`.`);
 } else {
