@@ -5,7 +5,7 @@ import assert from "node:assert/strict";
 import { mkdirSync, readFileSync } from "node:fs";
 import path from "node:path";
 import { test } from "node:test";
-import { ARTIFACTS, batteryTuneSuite, screenshot } from "./harness.mjs";
+import { ARTIFACTS, batteryTuneSuite, quickRunRefusals, screenshot, withoutRefusals } from "./harness.mjs";
 
 /** The settings column scrolls on its own: photograph an element (and what is around it). */
 async function shotOf(locator, name) {
@@ -29,6 +29,7 @@ test("Tune: Export C of the EKF card downloads a zip with manifest.json", async 
   const { browser, dataset } = suite;
   t.diagnostic(dataset.note);
   const { page, problems } = await browser.newPage();
+  const quickRefused = quickRunRefusals(page);
   const dialogs = [];
   page.on("dialog", (d) => {
     dialogs.push(d.message());
@@ -74,10 +75,9 @@ test("Tune: Export C of the EKF card downloads a zip with manifest.json", async 
     }
     await shotOf(page.locator('[data-testid="export-c-1"]'), "export-tune-mhe-refused");
     assert.deepEqual(dialogs, [], "no alert dialogs");
-    // the refused export answers 422: that one failed request is expected, not a page error
-    const refused = /Failed to load resource: the server responded with a status of 422/;
-    assert.equal(problems.filter((p) => refused.test(p)).length, refusals);
-    assert.deepEqual(problems.filter((p) => !refused.test(p)), [], "no console errors");
+    // the refused export answers 422, and so does the IPOPT MHE's quick run (over the cost
+    // budget: the card offers a job instead): those failed requests are expected
+    assert.deepEqual(withoutRefusals(problems, refusals + quickRefused.length), [], "no console errors");
   } finally {
     await screenshot(page, "export-tune");
     await page.close();

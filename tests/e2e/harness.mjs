@@ -1,5 +1,6 @@
 // Shared helpers of the browser tests: a real `estune serve` on a free loopback port with an
 // isolated ESTUNE_DATA_DIR, and Debian's chromium driven by playwright-core.
+import assert from "node:assert/strict";
 import { spawn } from "node:child_process";
 import { mkdtempSync, mkdirSync, rmSync } from "node:fs";
 import { createRequire } from "node:module";
@@ -187,6 +188,26 @@ export function batteryTuneSuite({ width = 1366, height = 900 } = {}) {
     },
   });
   return suite;
+}
+
+/** Record the quick runs (`POST /api/runs`) the server refuses with 422: an estimator whose
+ * estimated cost is over the quick-run budget (e.g. MHE with IPOPT) is refused by design and
+ * the card offers "Run as a job"; the browser logs each refusal as a failed resource, so the
+ * tests discount exactly those. */
+export function quickRunRefusals(page) {
+  const refused = [];
+  page.on("response", (r) => {
+    if (r.status() === 422 && r.request().method() === "POST" && new URL(r.url()).pathname === "/api/runs") refused.push(r.url());
+  });
+  return refused;
+}
+
+/** Console problems other than `n` failed-resource 422 lines (the expected refusals). */
+export function withoutRefusals(problems, n) {
+  const is422 = (p) => /Failed to load resource: the server responded with a status of 422/.test(p);
+  const refusals = problems.filter(is422);
+  assert.equal(refusals.length, n, `422s in the console: ${refusals.length}, expected ${n}`);
+  return problems.filter((p) => !is422(p));
 }
 
 /** Wait until a plot's data-version attribute passes `after`; returns the new version. */

@@ -6,7 +6,7 @@ import assert from "node:assert/strict";
 import { test } from "node:test";
 import { mkdirSync } from "node:fs";
 import path from "node:path";
-import { ARTIFACTS, batteryTuneSuite, screenshot } from "./harness.mjs";
+import { ARTIFACTS, batteryTuneSuite, quickRunRefusals, screenshot, withoutRefusals } from "./harness.mjs";
 
 const suite = batteryTuneSuite();
 
@@ -23,6 +23,7 @@ test("Tune: an IPOPT MHE job's plot grows while it runs, then the result replace
   const { server, browser, dataset } = suite;
   t.diagnostic(dataset.note);
   const { page, problems } = await browser.newPage();
+  const refused = quickRunRefusals(page);
   const jobsView = await browser.newPage();
   try {
     await suite.openTune(page);
@@ -99,7 +100,9 @@ test("Tune: an IPOPT MHE job's plot grows while it runs, then the result replace
     await page.locator(LIVE).waitFor({ state: "detached", timeout: 60_000 });
     await page.locator('[data-testid="metrics-table"]').getByText("1 MHE").waitFor({ timeout: 60_000 });
     await screenshot(page, "live-tune-mhe-final");
-    assert.deepEqual(problems, [], "no console errors on the Tune page");
+    // the IPOPT MHE is refused as a quick run (over the cost budget): the card ran it as a job
+    assert.ok(refused.length >= 1, "the IPOPT MHE was refused as a quick run");
+    assert.deepEqual(withoutRefusals(problems, refused.length), [], "no console errors on the Tune page");
     assert.deepEqual(jobsView.problems, [], "no console errors on the Jobs page");
   } finally {
     await screenshot(page, "live-tune");
