@@ -90,6 +90,11 @@ test("own system: model file and logger CSV to EKF/UKF/MHE estimates in the brow
     }, null, { timeout: 300_000 });
     assert.ok(Number.isFinite(await number(a2.nth(2))), "MHE a2 ARMSE is a number");
 
+    // leaving the Tune page by the nav bar stays left (its session writer once sent it back)
+    await page.getByRole("link", { name: "Datasets", exact: true }).first().click();
+    await page.waitForTimeout(3000);
+    assert.match(new URL(page.url()).hash, /^#\/datasets/, "the Datasets page stays open");
+
     assert.deepEqual(problems.filter((p) => !/status of 4\d\d/.test(p)), [], "no console errors");
   } finally {
     await screenshot(page, "own-system-final");

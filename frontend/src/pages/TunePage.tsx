@@ -7,7 +7,7 @@ import type { DatasetRow, EstimatorInfo, ExampleJob, ModelInfo, Tuning } from ".
 import { Empty, ErrorBox, Loading, errorText } from "../components/status";
 import { TimeSeriesPlot } from "../plots/TimeSeriesPlot";
 import { downloadText, fileName } from "../plots/download";
-import { useRoute } from "../router";
+import { parseHash, useRoute } from "../router";
 import { pushTiming } from "../tune/changes";
 import { EstimatorCard, configFor, firstPresetId, type Column, type RunState } from "../tune/EstimatorCard";
 import { MetricsTable } from "../tune/MetricsTable";
@@ -137,6 +137,9 @@ function sessionOf(dataset: string, model: string, columns: Column[], plots: Plo
  */
 function writeHash(hash: string, push: boolean, tellRouter = push) {
   if (hash === window.location.hash) return;
+  // the user went to another page: a write from this page's last render (or its pending
+  // slider write) must not take them back
+  if (parseHash(window.location.hash).page !== "tune") return;
   if (push) window.history.pushState(null, "", hash);
   else window.history.replaceState(null, "", hash);
   if (tellRouter) window.dispatchEvent(new HashChangeEvent("hashchange"));
