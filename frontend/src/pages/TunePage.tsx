@@ -3,7 +3,7 @@
 // The whole page is a session (tune/session.ts) kept in the URL hash and in local storage.
 import { memo, useCallback, useEffect, useMemo, useRef, useState } from "react";
 import { api } from "../api/client";
-import type { DatasetRow, EstimatorInfo, ExampleJob, ModelInfo, Tuning } from "../api/views";
+import type { DatasetRow, ModelInfo } from "../api/views";
 import { Empty, ErrorBox, Loading, errorText } from "../components/status";
 import { TimeSeriesPlot } from "../plots/TimeSeriesPlot";
 import { downloadText, fileName } from "../plots/download";
@@ -147,25 +147,25 @@ function writeHash(hash: string, push: boolean, tellRouter = push) {
 
 export function TunePage() {
   const q = useRoute().params;
-  const datasets = useAsync((signal) => api.get("/api/datasets", { signal }) as unknown as Promise<DatasetRow[]>, []);
-  const models = useAsync((signal) => api.get("/api/models", { signal }) as unknown as Promise<ModelInfo[]>, []);
-  const estimators = useAsync((signal) => api.get("/api/estimators", { signal }) as unknown as Promise<EstimatorInfo[]>, []);
+  const datasets = useAsync((signal) => api.get("/api/datasets", { signal }), []);
+  const models = useAsync((signal) => api.get("/api/models", { signal }), []);
+  const estimators = useAsync((signal) => api.get("/api/estimators", { signal }), []);
 
-  const examples = useAsync((signal) => api.get("/api/examples/jobs", { signal }) as unknown as Promise<ExampleJob[]>, []);
+  const examples = useAsync((signal) => api.get("/api/examples/jobs", { signal }), []);
   const dsList = datasets.data ?? [];
   const datasetName = q.get("dataset") ?? dsList.find((d) => !d.error)?.name ?? "";
   const ds = dsList.find((d) => d.name === datasetName);
   const modelName = q.get("model") ?? guessModel(ds, models.data ?? []) ?? "";
   const model = models.data?.find((m) => m.name === modelName);
   // only the estimators the server says this model supports (e.g. LS/RLS need a regressor)
-  const supported = (model as { estimators?: string[] } | undefined)?.estimators;
+  const supported = model?.estimators;
   const supportedKey = supported?.join(",");
   const ests = useMemo(
     () => (estimators.data ?? []).filter((e) => !supported || supported.includes(e.name)),
     [estimators.data, supportedKey], // eslint-disable-line react-hooks/exhaustive-deps
   );
   const tunings = useAsync(
-    (signal) => (modelName ? (api.get("/api/tunings", { query: { model: modelName }, signal }) as unknown as Promise<Tuning[]>) : Promise.resolve([])),
+    (signal) => (modelName ? api.get("/api/tunings", { query: { model: modelName }, signal }) : Promise.resolve([])),
     [modelName],
   );
   const presets = useMemo(
@@ -324,7 +324,7 @@ export function TunePage() {
     if (s.result) {
       const r = s.result;
       setColumns((cs) => cs.map((c) => (c.id === id && !c.baseline && r.estimator === c.estimator
-        ? { ...c, baseline: { metrics: r.metrics as unknown as Record<string, unknown>, pinned: false, at: new Date().toISOString() } }
+        ? { ...c, baseline: { metrics: r.metrics, pinned: false, at: new Date().toISOString() } }
         : c)));
     }
   }, []);
@@ -353,7 +353,7 @@ export function TunePage() {
     const r = runsRef.current[id]?.result;
     if (!r) return;
     setColumns((cs) => cs.map((c) => (c.id === id
-      ? { ...c, baseline: { metrics: r.metrics as unknown as Record<string, unknown>, pinned: true, at: new Date().toISOString() } }
+      ? { ...c, baseline: { metrics: r.metrics, pinned: true, at: new Date().toISOString() } }
       : c)));
   }, []);
   const onCardRemove = useCallback((id: string) => setColumns((cs) => cs.filter((x) => x.id !== id)), []);
