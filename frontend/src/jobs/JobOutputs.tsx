@@ -34,7 +34,7 @@ export async function loadOutputs(jobId: string, signal: AbortSignal): Promise<O
   const figures = (await api.get("/api/jobs/{job_id}/figures", { path: { job_id: jobId }, signal }));
   let report: string | null = null;
   try {
-    report = (await api.get("/api/jobs/{job_id}/report", { path: { job_id: jobId }, signal })) as unknown as string;
+    report = await api.get("/api/jobs/{job_id}/report", { path: { job_id: jobId }, signal });
   } catch (e) {
     // 404: the job left no report (e.g. it failed before writing one)
     if (!(e instanceof ApiError) || e.status !== 404) throw e;

@@ -1,5 +1,5 @@
 import { describe, expect, it } from "vitest";
-import type { JobRow } from "./useJobEvents";
+import { parseRunEvent, type JobRow } from "./useJobEvents";
 import { replayJobEvents } from "./fixtures/replayJobEvents";
 
 const job: JobRow = {
@@ -45,5 +45,22 @@ describe("job events", () => {
     expect(replayJobEvents([{ type: "snapshot", job: queued, logs: [] }, chunk]).job?.status).toBe("running");
     // a final status is never overwritten by a late event
     expect(replayJobEvents([{ type: "snapshot", job: queued, logs: [] }, { type: "status", status: "cancelled" }, { type: "progress", progress: { running: 1 } }]).job?.status).toBe("cancelled");
+  });
+});
+
+describe("run events", () => {
+  const run = { type: "run", run_id: "r1", status: "succeeded", label: "EKF", seed: 3, noise: 0.01, metrics: { rmse: { SOC: 0.01 } }, error: null };
+  it("keeps a finished run's fields and its downsampled trace", () => {
+    const partial = { t: [0, 1], estimate: { SOC: [0.9, null] }, truth: { SOC: [0.91, 0.9] } };
+    expect(parseRunEvent({ ...run, partial })).toEqual({ run_id: "r1", status: "succeeded", label: "EKF", seed: 3, noise: 0.01, metrics: { rmse: { SOC: 0.01 } }, error: null, partial });
+  });
+
+  it("drops an event without run id or status and a malformed trace", () => {
+    expect(parseRunEvent({ ...run, run_id: 7 })).toBeNull();
+    expect(parseRunEvent({ ...run, status: undefined })).toBeNull();
+    expect(parseRunEvent({ ...run, partial: { t: [0, "1"], estimate: { SOC: [1, 2] }, truth: {} } })?.partial).toBeNull();
+    expect(parseRunEvent({ ...run, partial: { t: [0, 1], estimate: { SOC: ["x", 2] }, truth: {} } })?.partial).toBeNull();
+    expect(parseRunEvent({ ...run, metrics: "none", seed: "0" })).toMatchObject({ metrics: null, seed: null });
+    expect(replayJobEvents([{ type: "snapshot", job, logs: [] }, { ...run, run_id: "" }]).runs).toEqual([]);
   });
 });

@@ -105,6 +105,44 @@ export function reduceJob(s: JobLive, a: Action): JobLive {
   }
 }
 
+const isObject = (v: unknown): v is Record<string, unknown> => typeof v === "object" && v !== null && !Array.isArray(v);
+const isSeries = (v: unknown): v is (number | null)[] => Array.isArray(v) && v.every((x) => x === null || typeof x === "number");
+const isNumbers = (v: unknown): v is number[] => Array.isArray(v) && v.every((x) => typeof x === "number");
+
+function seriesByName(v: unknown): Record<string, (number | null)[]> | null {
+  if (!isObject(v)) return null;
+  const out: Record<string, (number | null)[]> = {};
+  for (const [k, y] of Object.entries(v)) {
+    if (!isSeries(y)) return null;
+    out[k] = y;
+  }
+  return out;
+}
+
+function parsePartial(v: unknown): PartialTrace | null {
+  if (!isObject(v) || !isNumbers(v.t)) return null;
+  const estimate = seriesByName(v.estimate);
+  const truth = seriesByName(v.truth ?? {});
+  return estimate && truth ? { t: v.t, estimate, truth } : null;
+}
+
+/** A "run" event (a run finished) read field by field; null without a run id and status. */
+export function parseRunEvent(msg: Record<string, unknown>): RunEvent | null {
+  const { run_id, status, label, seed, noise, metrics, error, partial } = msg;
+  if (typeof run_id !== "string" || !run_id || typeof status !== "string") return null;
+  return {
+    run_id,
+    status,
+    label: typeof label === "string" ? label : "",
+    seed: typeof seed === "number" ? seed : null,
+    noise: typeof noise === "number" ? noise : null,
+    metrics: isObject(metrics) ? metrics : null,
+    error: typeof error === "string" ? error : null,
+    // a malformed trace only costs the plot its line
+    partial: parsePartial(partial),
+  };
+}
+
 /** Parse one WebSocket message into an action (unknown types are ignored). */
 export function eventToAction(msg: Record<string, unknown>): Action | null {
   switch (msg.type) {
@@ -132,8 +170,10 @@ export function eventToAction(msg: Record<string, unknown>): Action | null {
     case "log":
       // live log events carry no time stamp: stamp them on arrival
       return { type: "log", line: { ts: String(msg.ts ?? new Date().toISOString()), level: String(msg.level ?? "info"), message: String(msg.message ?? "") } };
-    case "run":
-      return { type: "run", run: msg as unknown as RunEvent };
+    case "run": {
+      const run = parseRunEvent(msg);
+      return run ? { type: "run", run } : null;
+    }
     case "error":
       return { type: "error", detail: String(msg.detail ?? "error") };
     default:

@@ -198,7 +198,7 @@ export function seriesRange(
 
 /** y range of the lines inside the visible x window (a zoom rescales y), from yFrom on. */
 function dataRange(u: uPlot, series: SeriesSpec[], yFrom?: number): [number, number] {
-  const data = u.data as unknown as (number | null)[][];
+  const data = u.data;
   const min = u.scales.x?.min;
   const max = u.scales.x?.max;
   const from = Math.max(min ?? -Infinity, yFrom ?? -Infinity);

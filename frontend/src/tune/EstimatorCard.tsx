@@ -37,11 +37,10 @@ export interface RunArgs {
 export const DEBOUNCE_MS = 80;
 
 export async function quickRun(args: RunArgs, signal: AbortSignal): Promise<QuickRunResult> {
-  const res = await api.post("/api/runs", {
+  return api.post("/api/runs", {
     body: { dataset: args.dataset, model: args.model, config: args.config, width: args.width },
     signal,
   });
-  return res as unknown as QuickRunResult;
 }
 
 export interface RunState {
@@ -278,7 +277,7 @@ export const EstimatorCard = memo(function EstimatorCard(p: Props) {
                 dataset: dataset || null,
                 config: column.config as Record<string, unknown>,
                 // the last finished run's metrics go into the manifest (none while a newer run is in flight)
-                metrics: !p.state?.busy && p.state?.result && !invalid ? (p.state.result.metrics as unknown as Record<string, unknown>) : null,
+                metrics: !p.state?.busy && p.state?.result && !invalid ? p.state.result.metrics : null,
               },
             })}
           />

@@ -4,10 +4,11 @@
 // the plots' width) then goes to the page like a quick run's answer and replaces the live plot.
 import { useEffect, useState } from "react";
 import { api } from "../api/client";
-import type { QuickRunResult, RunMetrics } from "../api/views";
+import type { QuickRunResult } from "../api/views";
 import { errorText } from "../components/status";
 import { LiveTracePlot } from "../jobs/LiveTracePlot";
 import { FINAL, useJobEvents } from "../jobs/useJobEvents";
+import { storedRunMetrics } from "./storedMetrics";
 
 export function singleRunJob(model: string, dataset: string, estimator: string, config: Record<string, unknown>, stamp: string, variables: string[]) {
   return {
@@ -21,15 +22,6 @@ export function singleRunJob(model: string, dataset: string, estimator: string, 
     // the stored trace keeps the scored variables: all states, so every plot can show them
     metrics: { variables },
   };
-}
-
-interface StoredRun {
-  id: string;
-  status: string;
-  estimator: string;
-  config: Record<string, unknown>;
-  metrics: Partial<RunMetrics> | null;
-  error: string | null;
 }
 
 export function SlowRun({ model, dataset, estimator, config, width, variables, onResult, onProgress }: {
@@ -56,18 +48,13 @@ export function SlowRun({ model, dataset, estimator, config, width, variables, o
     if (!jobId || status !== "succeeded") return;
     const ctl = new AbortController();
     (async () => {
-      const runs = (await api.get("/api/jobs/{job_id}/runs", { path: { job_id: jobId }, signal: ctl.signal })) as unknown as StoredRun[];
+      const runs = await api.get("/api/jobs/{job_id}/runs", { path: { job_id: jobId }, signal: ctl.signal });
       const run = runs.find((r) => r.status === "succeeded");
       if (!run) throw new Error("job: the run did not succeed");
-      const traces = (await api.get("/api/runs/{run_id}/trace", { path: { run_id: run.id }, query: { width }, signal: ctl.signal }));
-      const m = run.metrics ?? {};
+      const traces = await api.get("/api/runs/{run_id}/trace", { path: { run_id: run.id }, query: { width }, signal: ctl.signal });
       onResult({
-        model, dataset, estimator, config: run.config, samples: traces.samples, dataset_checksum: "",
-        metrics: {
-          rmse: m.rmse ?? {}, armse: m.armse ?? {}, rmse_thesis: m.rmse_thesis ?? {}, armse_thesis: m.armse_thesis ?? {},
-          r2: m.r2 ?? {}, r2_raw: (m as { r2_raw?: Record<string, number | null> }).r2_raw ?? {}, residual_rmse: m.residual_rmse ?? {},
-          time_per_sample_s: m.time_per_sample_s ?? null, setup_s: m.setup_s ?? null, failed_samples: m.failed_samples ?? 0,
-        },
+        model, dataset, estimator, config: run.config ?? config, samples: traces.samples, dataset_checksum: "",
+        metrics: storedRunMetrics(run.metrics),
         status_counts: {}, traces, elapsed_s: 0, id: run.id,
       });
       setHandedOver(true);
