@@ -357,3 +357,64 @@ def test_websocket_client_leaving_unsubscribes(client: Any) -> None:
         assert not svc.events._subs.get(job["id"])
     finally:
         JobManager._dispatch = original
+
+
+class DrawsLater(Inline):
+    """Runs tasks at once, except the drawing of a report: held until ``release()``, as a
+    local pool's worker draws it while the manager's loop goes on."""
+
+    draws_locally = True
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.held: list[tuple[str, Any, Any, Future[Any]]] = []
+
+    def submit(self, key: str, fn: Any, arg: Any) -> Future[Any]:
+        if not key.endswith(":outputs"):
+            return super().submit(key, fn, arg)
+        f: Future[Any] = Future()
+        f.set_running_or_notify_cancel()
+        self.held.append((key, fn, arg, f))
+        return f
+
+    def release(self, fail: bool = False) -> None:
+        for _key, fn, arg, f in self.held:
+            if fail:
+                f.set_exception(RuntimeError("the drawing worker died"))
+            else:
+                f.set_result(fn(arg))
+        self.held.clear()
+
+
+def test_report_is_drawn_by_the_pool_and_the_job_is_final_only_after(tmp_path: Path) -> None:
+    from estune.store.tables import Job
+
+    ex = DrawsLater()
+    m = manager(tmp_path, ex)
+    job_id = m.submit(JOB_YAML)
+    for _ in range(20):
+        m.tick()
+    assert [k for k, *_ in ex.held] == [f"{job_id}:outputs"], "drawn once, by the executor"
+    with m.db.session() as s:
+        assert s.get(Job, job_id).status == "running", "not final before its report exists"
+    assert not m.artifacts.exists(f"jobs/{job_id}/output/report.md")
+    ex.release()
+    assert run_until_done(m, job_id, ticks=3) == "succeeded"
+    assert m.artifacts.exists(f"jobs/{job_id}/output/report.md")
+    assert any(p.suffix == ".png" for p in m.artifacts.path(f"jobs/{job_id}/output").iterdir())
+
+
+def test_a_failed_drawing_is_logged_and_the_job_stands(tmp_path: Path) -> None:
+    ex = DrawsLater()
+    m = manager(tmp_path, ex)
+    job_id = m.submit(JOB_YAML)
+    for _ in range(20):
+        m.tick()
+    ex.release(fail=True)
+    assert run_until_done(m, job_id, ticks=3) == "succeeded"
+    from estune.store.tables import JobLog
+    from sqlalchemy import select
+
+    with m.db.session() as s:
+        lines = [x.message for x in s.scalars(select(JobLog).where(JobLog.job_id == job_id))]
+    assert "report: cannot write report.md/figures: the drawing worker died" in lines

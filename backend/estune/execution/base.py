@@ -14,6 +14,8 @@ class WorkerLostError(RuntimeError):
 class Executor(Protocol):
     #: how many tasks it runs at once (the manager keeps about this many in flight)
     capacity: int
+    # optional ``draws_locally = True``: its workers share this machine's artifact store, so
+    # the manager hands them the drawing of reports and figures (LocalPool; not Dask)
 
     def submit(self, key: str, fn: Callable[[Any], Any], arg: Any) -> Future[Any]:
         """Run ``fn(arg)`` somewhere; the future fails with WorkerLostError if the worker dies."""

@@ -51,6 +51,10 @@ class _Worker:
 
 
 class LocalPool:
+    #: its workers run on this machine and see the artifact store: the job manager has them
+    #: draw reports and figures
+    draws_locally = True
+
     def __init__(self, workers: int) -> None:
         self.capacity = max(1, workers)
         self._ctx = mp.get_context("spawn")

@@ -39,6 +39,7 @@ from estune.store.tables import JOB_ACTIVE, RUN_FINAL, Job, JobLog, Run, utcnow
 
 from .base import Executor, WorkerLostError
 from .fanout import FanOut
+from .outputs import OutputsTask
 from .persistence import (
     WHOLE_JOB,
     ResultPersistence,
@@ -108,6 +109,7 @@ class JobManager(ResultPersistence):
         self._units: dict[str, _Unit] = {}
         self._plans: dict[str, _JobPlan] = {}
         self._fanouts: dict[str, FanOut] = {}  # job id -> parts of a fanned-out job
+        self._outputs: dict[str, Future[Any]] = {}  # job id -> its report being drawn
         self._counter = itertools.count()
         self._wake = threading.Event()
         self._stop = threading.Event()
@@ -479,6 +481,7 @@ class JobManager(ResultPersistence):
 
     def _stop_job(self, job_id: str, status: str, error: str | None, run_status: str) -> None:
         self._fanouts.pop(job_id, None)
+        self._outputs.pop(job_id, None)  # drawn again below, with the final status
         for unit in [u for u in self._units.values() if u.job_id == job_id]:
             unit.cancelled = True
             self.executor.cancel(unit.key)
@@ -519,13 +522,7 @@ class JobManager(ResultPersistence):
             if counts["pending"] or counts["running"] or not counts["total"]:
                 continue  # never final while a run is open
             ok = counts["succeeded"] > 0
-            # results.json, report and figures exist before the job reads as final
-            try:
-                self._summarise(job_id, "succeeded" if ok else "failed")
-            except Exception as exc:
-                if not is_disk_full(exc):
-                    raise
-                self._note_disk_full(exc)  # finished on a later tick, once space returns
+            if not self._outputs_written(job_id, "succeeded" if ok else "failed"):
                 continue
             with self.db.session() as s:
                 job = s.get(Job, job_id)
@@ -544,6 +541,51 @@ class JobManager(ResultPersistence):
             self.publish(job_id, {"type": "status", "status": "succeeded" if ok else "failed",
                                   "progress": counts})
 
+
+    def _outputs_written(self, job_id: str, status: str) -> bool:
+        """Whether results.json, report.md and the figures exist, so that the job may read as
+        final. The report and figures are drawn by a worker of a local pool (its processes
+        share this machine's artifact store) while the loop goes on; matplotlib in the loop
+        thread held the GIL for ~0.2 s a job, and the soak's quick runs waited behind it."""
+        pending = self._outputs.pop(job_id, None)
+        if pending is None:
+            try:
+                task = self._summarise(job_id, status, draw=False)
+            except Exception as exc:
+                if not is_disk_full(exc):
+                    raise
+                self._note_disk_full(exc)  # finished on a later tick, once space returns
+                return False
+            if task is None:
+                return True
+            pending = self._draw_outputs(task)
+        if not pending.done():
+            self._outputs[job_id] = pending
+            return False
+        failure = pending.exception()
+        if failure is not None:
+            self._outputs_failed(job_id, failure)
+        return True
+
+    def _draw_outputs(self, task: OutputsTask) -> Future[Any]:
+        """Hand ``task`` to the executor when its workers share this machine's files
+        (``draws_locally``), else draw it here; either way a future, done when drawn."""
+        from .outputs import write_outputs_task
+
+        ex = self.executor
+        if getattr(ex, "draws_locally", False):
+            try:
+                fut = ex.submit(f"{task.job_id}:outputs", write_outputs_task, task)
+                fut.add_done_callback(lambda _f: self._wake.set())
+                return fut
+            except Exception as exc:  # a closed or broken pool: draw here
+                log.warning("drawing the report of %s here: %s", task.job_id, exc)
+        done: Future[Any] = Future()
+        try:
+            done.set_result(write_outputs_task(task))
+        except Exception as exc:
+            done.set_exception(exc)
+        return done
 
     # ---- fanned-out jobs (a kind with fan_out/run_part/combine; execution/fanout.py) -------
     def _start_fan_out(self, job_id: str, plan: _JobPlan, runs: list[Run]) -> bool:

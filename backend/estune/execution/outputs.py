@@ -10,7 +10,7 @@ from __future__ import annotations
 import tempfile
 from pathlib import Path
 from types import SimpleNamespace
-from typing import Any
+from typing import Any, NamedTuple
 
 from estune.store import ArtifactStore
 
@@ -35,6 +35,32 @@ def store_files(artifacts: ArtifactStore, job_id: str, files: dict[str, bytes]) 
         except ArtifactError:
             continue
     return stored
+
+
+class StoredRunLabel(NamedTuple):
+    """What a figure needs of a stored run's row."""
+    label: str
+    noise: float
+    seed: int | None
+
+
+class OutputsTask(NamedTuple):
+    """The drawing of a finished job's report and figures, picklable: the job manager hands
+    it to a local worker process so that matplotlib does not hold the server's GIL (the
+    soak's quick runs waited behind it), or draws it itself."""
+    artifacts_root: str
+    job_id: str
+    doc: dict[str, Any]
+    traces: list[tuple[StoredRunLabel, str]]
+
+
+def write_outputs_task(task: OutputsTask) -> list[str]:
+    """Draw and store report.md and the figures of ``task`` (in any process on this machine)."""
+    from estune.experiments.runner import load_job
+
+    traces = [(row, Path(path)) for row, path in task.traces]
+    return write_estimation_outputs(ArtifactStore(Path(task.artifacts_root)), task.job_id,
+                                    load_job(task.doc["spec"]), task.doc, traces)
 
 
 def stored_results(traces: list[tuple[Any, Path]]) -> list[Any]:

@@ -22,6 +22,8 @@ from estune.files import is_disk_full
 from estune.store import ArtifactStore, Database
 from estune.store.tables import RUN_FINAL, Job, JobLog, Run, utcnow
 
+from .outputs import OutputsTask, StoredRunLabel, write_outputs_task
+
 log = logging.getLogger("estune.jobs")
 
 #: run id of the one store row of a job that runs as one unit (not expanded into runs)
@@ -173,10 +175,13 @@ class ResultPersistence:
                 "estune_version": job.software_version, "spec": job.spec,
                 "runs": records, "summary": read_stored_summary(job.summary or [])}
 
-    def _summarise(self, job_id: str, status: str | None = None) -> None:
+    def _summarise(self, job_id: str, status: str | None = None,
+                   draw: bool = True) -> OutputsTask | None:
         """Summary rows (the kind's ``summarise``), results.json and, for a job expanded into
         runs, report.md and figures of a finished job (``status``: its final status when not
-        yet stored; a whole-job unit wrote its own)."""
+        yet stored; a whole-job unit wrote its own). ``draw=False`` leaves report and figures
+        to the caller: it returns what :func:`~estune.execution.outputs.write_outputs_task`
+        needs to draw them (None: nothing to draw)."""
         from estune.experiments.kinds import job_kind
         from estune.experiments.runner import load_job
 
@@ -204,29 +209,36 @@ class ResultPersistence:
             log.warning("cannot write results.json of %s: %s", job_id, exc)
         with self.db.session() as s:
             whole = s.get(Run, f"{job_id}:{WHOLE_JOB}") is not None
-        if not whole:
-            self._write_run_outputs(job_id, doc)
+        if whole:
+            return None
+        task = self._outputs_task(job_id, doc)
+        if not draw:
+            return task
+        try:
+            write_outputs_task(task)
+        except Exception as exc:
+            self._outputs_failed(job_id, exc)
+        return None
 
-    def _write_run_outputs(self, job_id: str, doc: dict[str, Any]) -> None:
-        """report.md and figures, as ``estune run`` writes them (execution/outputs.py)."""
-        from estune.experiments.runner import load_job
-
-        from .outputs import write_estimation_outputs
-
+    def _outputs_task(self, job_id: str, doc: dict[str, Any]) -> OutputsTask:
+        """What drawing report.md and figures needs, as plain picklable values (it may run
+        in a worker process): the stored traces of the job's succeeded runs."""
         with self.db.session() as s:
             rows = list(s.scalars(select(Run).where(Run.job_id == job_id,
                                                     Run.status == "succeeded",
                                                     Run.trace_path.is_not(None))
                                   .order_by(Run.created_at, Run.id)))
-        try:
-            traces = [(r, self.artifacts.path(str(r.trace_path))) for r in rows
-                      if self.artifacts.exists(r.trace_path)]
-            write_estimation_outputs(self.artifacts, job_id, load_job(doc["spec"]), doc, traces)
-        except Exception as exc:  # outputs are extras: a failure is logged, the job stands
-            log.warning("cannot write the report of %s: %s", job_id, exc)
-            with self.db.session() as s:
-                self._log(s, JobLog(job_id=job_id, level="warning",
-                                    message=f"report: cannot write report.md/figures: {exc}"))
+        traces = [(StoredRunLabel(r.label, float(r.noise or 0.0), r.seed),
+                   str(self.artifacts.path(str(r.trace_path))))
+                  for r in rows if self.artifacts.exists(r.trace_path)]
+        return OutputsTask(str(self.artifacts.root), job_id, doc, traces)
+
+    def _outputs_failed(self, job_id: str, exc: BaseException) -> None:
+        """Outputs are extras: a failure is logged on the job, the job stands."""
+        log.warning("cannot write the report of %s: %s", job_id, exc)
+        with self.db.session() as s:
+            self._log(s, JobLog(job_id=job_id, level="warning",
+                                message=f"report: cannot write report.md/figures: {exc}"))
 
     def _progress(self, job_id: str) -> None:
         self.publish(job_id, {"type": "progress", "progress": self.progress(job_id)})
