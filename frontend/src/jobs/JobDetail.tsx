@@ -1,28 +1,29 @@
-// The Jobs page's detail of one job: presentational parts (header, progress, live runs, log,
-// finished-runs plot, runs table, report) fed by the data hooks of useJobData.ts and by the
-// job's live events, which the page holds (the job list reads the same events).
+// The Jobs page's detail of one job: useJobDetail (useJobDetail.ts) fetches, re-reads and
+// reshapes the job's data; the parts below (header, progress, live runs, log, finished-runs
+// plot, runs table, report) only draw their props. The job's live events come from the page,
+// which holds them (the job list reads the same events).
 import { useMemo, useState } from "react";
-import { api } from "../api/client";
+import type { JobResults } from "../api/views";
 import { ErrorBox, Loading, errorText } from "../components/status";
 import { DataTable } from "../components/DataTable";
 import { fmt } from "../forms/logscale";
-import { useSceneModels } from "../models/sceneModels";
 import { TimeSeriesPlot } from "../plots/TimeSeriesPlot";
+import type { AsyncState } from "../useAsync";
 import { JobOutputs } from "./JobOutputs";
 import { LiveRecordingLinks, LiveRecordingViewer } from "./LiveRecording";
 import { LiveTracePlot } from "./LiveTracePlot";
-import { ReportTable, type SummaryRow } from "./ReportTable";
-import { finishedRunsPlot, jobCounts, progressText, type RunRow } from "./jobStatus";
-import { useJobResults, useJobRuns, usePlotRuns } from "./useJobData";
+import type { LiveTrace } from "./liveTrace";
+import { ReportTable } from "./ReportTable";
+import { finishedRunsPlot, jobCounts, progressText } from "./jobStatus";
+import { useJobDetail, type RunsTableRow } from "./useJobDetail";
 import { FINAL, type JobLive, type JobRow, type LogLine, type RunEvent } from "./useJobEvents";
 
-export const PALETTE = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf"];
+const PALETTE = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf"];
 // live plots of running runs shown at once (the others still count in the progress)
 const MAX_LIVE = 4;
 
-function JobHeader({ job, jobId, connected }: { job: JobRow; jobId: string; connected: boolean }) {
+function JobHeader({ job, jobId, connected, onCancel, cancelError }: { job: JobRow; jobId: string; connected: boolean; onCancel: () => void; cancelError: unknown }) {
   const final = FINAL.includes(job.status);
-  const [cancelError, setCancelError] = useState<unknown>(null);
   return (
     <>
       <div className="toolbar">
@@ -30,19 +31,7 @@ function JobHeader({ job, jobId, connected }: { job: JobRow; jobId: string; conn
         <span className={`badge ${job.status}`} data-testid="job-status">{job.status}</span>
         <span className="muted small">{connected ? "live" : final ? "" : "reconnecting / polling"}</span>
         {!final ? (
-          <button
-            type="button"
-            className="danger"
-            disabled={job.cancel_requested}
-            onClick={async () => {
-              setCancelError(null);
-              try {
-                await api.post("/api/jobs/{job_id}/cancel", { path: { job_id: jobId } });
-              } catch (e) {
-                setCancelError(e);
-              }
-            }}
-          >
+          <button type="button" className="danger" disabled={job.cancel_requested} onClick={onCancel}>
             {job.cancel_requested ? "Cancelling…" : "Cancel job"}
           </button>
         ) : null}
@@ -54,7 +43,7 @@ function JobHeader({ job, jobId, connected }: { job: JobRow; jobId: string; conn
   );
 }
 
-export function JobProgressBar({ job }: { job: JobRow }) {
+function JobProgressBar({ job }: { job: JobRow }) {
   const { done, all } = jobCounts(job.progress);
   return (
     <label className="stack small" data-testid="job-progress" data-done={done} data-total={all}>
@@ -64,8 +53,7 @@ export function JobProgressBar({ job }: { job: JobRow }) {
   );
 }
 
-function RunningRuns({ live, jobId }: { live: JobLive; jobId: string }) {
-  const running = Object.values(live.traces).filter((t) => !t.finished);
+function RunningRuns({ running, jobId }: { running: LiveTrace[]; jobId: string }) {
   const [recording, setRecording] = useState<string | null>(null);
   const recordingRun = running.find((t) => t.run_id === recording);
   if (!running.length) return null;
@@ -100,7 +88,7 @@ function JobLog({ logs }: { logs: LogLine[] }) {
   );
 }
 
-export function FinishedRuns({ runs }: { runs: RunEvent[] }) {
+function FinishedRuns({ runs }: { runs: RunEvent[] }) {
   const variables = useMemo(() => {
     const first = runs.find((r) => r.partial);
     return first?.partial ? Object.keys(first.partial.estimate) : [];
@@ -127,8 +115,7 @@ export function FinishedRuns({ runs }: { runs: RunEvent[] }) {
   );
 }
 
-export function RunsTable({ rows, loading }: { rows: RunRow[] | undefined; loading: boolean }) {
-  const sceneModels = useSceneModels();
+function RunsTable({ rows, loading }: { rows: RunsTableRow[] | undefined; loading: boolean }) {
   if (!rows?.length) return <p className="muted">{loading ? "loading runs…" : "No runs stored yet."}</p>;
   return (
     <DataTable testId="job-runs" columns={["label", "seed", "noise", "status", "time per sample [s]", "recording"]}>
@@ -138,10 +125,10 @@ export function RunsTable({ rows, loading }: { rows: RunRow[] | undefined; loadi
           <td>{r.seed ?? "—"}</td>
           <td>{fmt(r.noise)}</td>
           <td><span className={`badge ${r.status}`}>{r.status}</span>{r.error ? <span className="field-error"> {r.error}</span> : null}</td>
-          <td>{fmt(r.metrics?.time_per_sample_s as number | undefined)}</td>
+          <td>{fmt(r.timePerSample)}</td>
           <td>
-            {r.status === "succeeded" && !(r.record as { trajectory?: string } | null)?.trajectory ? <a href={`#/recording?run=${encodeURIComponent(r.id)}`} aria-label={`open the recording of ${r.label} seed ${r.seed ?? "–"}`}>open</a> : null}
-            {r.has_trace && sceneModels.has(r.model ?? "") ? <> <a href={`#/scene?run=${encodeURIComponent(r.id)}`} aria-label={`3-D view of ${r.label} seed ${r.seed ?? "–"}`}>3-D</a></> : null}
+            {r.recording ? <a href={`#/recording?run=${encodeURIComponent(r.id)}`} aria-label={`open the recording of ${r.label} seed ${r.seed ?? "–"}`}>open</a> : null}
+            {r.scene ? <> <a href={`#/scene?run=${encodeURIComponent(r.id)}`} aria-label={`3-D view of ${r.label} seed ${r.seed ?? "–"}`}>3-D</a></> : null}
             {r.status !== "succeeded" ? "—" : null}
           </td>
         </tr>
@@ -150,38 +137,33 @@ export function RunsTable({ rows, loading }: { rows: RunRow[] | undefined; loadi
   );
 }
 
+function JobReport({ final, results }: { final: boolean; results: AsyncState<JobResults | null> }) {
+  if (!final) return <p className="muted">The summary with the published values appears when the job has finished.</p>;
+  if (results.error) return <ErrorBox error={results.error} retry={results.reload} />;
+  if (!results.data) return <Loading what="the report" />;
+  return <ReportTable rows={results.data.summary} />;
+}
+
 /** One job: its live state comes from the page (`live`), which also feeds the job list. */
 export function JobDetail({ jobId, live }: { jobId: string; live: JobLive }) {
-  const job = live.job;
-  const final = job ? FINAL.includes(job.status) : false;
-  const runs = useJobRuns(jobId, live);
-  const results = useJobResults(jobId, final);
-  const plotRuns = usePlotRuns(live, runs.rows);
-
+  const d = useJobDetail(jobId, live);
+  const job = d.job;
   if (live.error && !job) return <ErrorBox error={new Error(live.error)} />;
   if (!job) return <Loading what="the job" />;
   return (
     <section className="panel job-detail" aria-label={`Job ${job.name}`} data-testid="job-detail" data-status={job.status}>
-      <JobHeader job={job} jobId={jobId} connected={live.connected} />
+      <JobHeader job={job} jobId={jobId} connected={live.connected} onCancel={d.cancel} cancelError={d.cancelError} />
       <JobProgressBar job={job} />
-      {!final ? <RunningRuns live={live} jobId={jobId} /> : null}
+      {!d.final ? <RunningRuns running={d.running} jobId={jobId} /> : null}
       <div className="grid2">
         <JobLog logs={live.logs} />
-        <FinishedRuns runs={plotRuns} />
+        <FinishedRuns runs={d.plotRuns} />
       </div>
       <h3>Runs</h3>
-      <RunsTable rows={runs.rows} loading={runs.loading} />
+      <RunsTable rows={d.runs} loading={d.runsLoading} />
       <h3>Report</h3>
-      {!final ? (
-        <p className="muted">The summary with the published values appears when the job has finished.</p>
-      ) : results.error ? (
-        <ErrorBox error={results.error} retry={results.reload} />
-      ) : results.data ? (
-        <ReportTable rows={(results.data.summary ?? []) as unknown as SummaryRow[]} />
-      ) : (
-        <Loading what="the report" />
-      )}
-      {final ? (
+      <JobReport final={d.final} results={d.results} />
+      {d.final ? (
         <>
           <h3>Report file and figures</h3>
           <JobOutputs jobId={jobId} />

@@ -1,12 +1,24 @@
 import { describe, expect, it } from "vitest";
 import { monteCarloSpec, armseJob } from "../tune/MonteCarlo";
-import { publishedValue, ratio } from "./ReportTable";
+import { createElement } from "react";
+import { renderToStaticMarkup } from "react-dom/server";
+import type { SummaryRow } from "../api/views";
+import { ReportTable, ratio } from "./ReportTable";
 
 describe("report values", () => {
-  it("reads a published value given as a number or an object", () => {
-    expect(publishedValue(1.5e-4)).toEqual({ value: 1.5e-4 });
-    expect(publishedValue({ value: 2, source: "Table 9.2" })).toEqual({ value: 2, source: "Table 9.2" });
-    expect(publishedValue(null)).toEqual({ value: null });
+  it("shows ours beside the published value and its source, and the ratio", () => {
+    const rows: SummaryRow[] = [
+      { estimator: "ekf", label: "EKF", variable: "SOC", metric: "armse_thesis", noise: 0.01, mean: 2e-3, std: 1e-4, n: 10, published: 4e-3, source: "Table 9.3" },
+      { estimator: "ukf", label: "UKF", variable: "SOC", metric: "armse_thesis", noise: 0.01, mean: 3e-3, std: null, n: 1 },
+      { estimator: "ekf", label: "EKF", variable: "SOC", metric: "armse", noise: 0.01, mean: 5e-3, std: 2e-4, n: 10, published: null, source: "" },
+    ];
+    const html = renderToStaticMarkup(createElement(ReportTable, { rows }));
+    // opens on the metric with published values: the armse row is not shown
+    expect(html).toContain("2 of 3 rows");
+    expect(html).toContain('<td title="Table 9.3">4.000e-3');
+    expect(html).toContain("(Table 9.3)");
+    expect(html).toContain("<td>0.5</td>"); // ours / published of the EKF row
+    expect(html).toContain("<td>—</td>"); // no published value for UKF: no ratio
   });
 
   it("gives ours/published only when both are usable", () => {

@@ -1,31 +1,9 @@
 // A job's summary rows (results.json "summary") with the published value beside ours.
 import { useState } from "react";
+import type { SummaryRow } from "../api/views";
 import { METRIC_DEFINITIONS, metricLabel } from "../compare/metricNames";
 import { fmt } from "../forms/logscale";
 import { defaultReportMetric } from "./jobStatus";
-
-export interface SummaryRow {
-  estimator: string;
-  label: string;
-  variable: string;
-  metric: string;
-  noise: number | null;
-  mean: number | null;
-  std: number | null;
-  n: number;
-  published: number | null | { value?: number; source?: string };
-  published_std?: number | null;
-  /** where the published value comes from (e.g. "Table 9.2") */
-  source?: string | null;
-  /** ours / published, as the server computed it */
-  ratio?: number | null;
-}
-
-export function publishedValue(p: SummaryRow["published"]): { value: number | null; source?: string } {
-  if (p === null || p === undefined) return { value: null };
-  if (typeof p === "number") return { value: p };
-  return { value: typeof p.value === "number" ? p.value : null, source: p.source };
-}
 
 /** ours / published, when both are finite and the published value is not zero. */
 export function ratio(ours: number | null, published: number | null): number | null {
@@ -34,12 +12,12 @@ export function ratio(ours: number | null, published: number | null): number | n
 }
 
 export function ReportTable({ rows: all }: { rows: SummaryRow[] }) {
-  const metrics = [...new Set(all.map((r) => r.metric))];
+  const metrics = [...new Set(all.map((r) => r.metric).filter((m): m is string => Boolean(m)))];
   // open on the metric that has published values (the thesis's definitions), else ARMSE
   const [metric, setMetric] = useState(() => defaultReportMetric(all));
   const [onlyPublished, setOnlyPublished] = useState(false);
   if (!all.length) return <p className="muted">This job has no summary rows.</p>;
-  const rows = all.filter((r) => (!metric || r.metric === metric) && (!onlyPublished || publishedValue(r.published).value !== null));
+  const rows = all.filter((r) => (!metric || r.metric === metric) && (!onlyPublished || typeof r.published === "number"));
   return (
     <div className="table-scroll">
       <div className="toolbar">
@@ -70,21 +48,21 @@ export function ReportTable({ rows: all }: { rows: SummaryRow[] }) {
         </thead>
         <tbody>
           {rows.map((r, i) => {
-            const pub = publishedValue(r.published);
-            const q = r.ratio ?? ratio(r.mean, pub.value);
-            const source = r.source ?? pub.source;
+            const pub = r.published ?? null;
+            const q = r.ratio ?? ratio(r.mean ?? null, pub);
+            const source = r.source || undefined;
             return (
               <tr key={i}>
                 <td>{r.label || r.estimator}</td>
                 <td>{r.variable}</td>
-                <td title={r.metric}>{metricLabel(r.metric)}</td>
+                <td title={r.metric ?? undefined}>{metricLabel(r.metric ?? "")}</td>
                 <td>{fmt(r.noise)}</td>
                 <td>
                   {fmt(r.mean, 4)}
-                  {r.std !== null && r.n > 1 ? ` ± ${fmt(r.std, 2)}` : ""} <span className="muted">({r.n})</span>
+                  {r.std != null && (r.n ?? 0) > 1 ? ` ± ${fmt(r.std, 2)}` : ""} <span className="muted">({r.n})</span>
                 </td>
-                <td title={source ?? undefined}>
-                  {fmt(pub.value, 4)}
+                <td title={source}>
+                  {fmt(pub, 4)}
                   {r.published_std ? ` ± ${fmt(r.published_std, 2)}` : ""}
                   {source ? <span className="muted small"> ({source})</span> : null}
                 </td>

@@ -49,7 +49,7 @@ describe("report metric", () => {
     const rows = [
       { metric: "armse", published: null },
       { metric: "armse_thesis", published: 1.2e-3 },
-      { metric: "rmse_thesis", published: { value: 2e-3, source: "Table 9.2" } },
+      { metric: "rmse_thesis", published: 2e-3, source: "Table 9.2" },
       { metric: "rmse_thesis", published: 3e-3 },
     ];
     expect(defaultReportMetric(rows)).toBe("rmse_thesis");

@@ -2,7 +2,7 @@
 // (useJobEvents). The job list, the progress bar and the runs table all read through these pure
 // functions, so the list can never say 0/30 while the detail says 8/30, and a run whose "run"
 // event has arrived never reads "running" because the store has not caught up yet.
-import type { JobProgress, JobRow, StoredRun } from "../api/views";
+import type { JobProgress, JobRow, StoredRun, SummaryRow } from "../api/views";
 import type { PartialTrace, RunEvent } from "./useJobEvents";
 
 export const FINAL_STATUSES = ["succeeded", "failed", "cancelled"];
@@ -65,13 +65,10 @@ export function countRuns(rows: { status: string }[]): { done: number; all: numb
  * The metric the report opens on: the one with the most published values (the thesis's
  * definitions), else the conventional ARMSE, else the first.
  */
-export function defaultReportMetric(rows: { metric?: string | null; published?: unknown }[]): string {
+export function defaultReportMetric(rows: Pick<SummaryRow, "metric" | "published">[]): string {
   const published = new Map<string, number>();
   for (const r of rows) {
-    if (!r.metric) continue;
-    const p = r.published;
-    const has = typeof p === "number" || (p !== null && typeof p === "object" && typeof (p as { value?: unknown }).value === "number");
-    if (has) published.set(r.metric, (published.get(r.metric) ?? 0) + 1);
+    if (r.metric && typeof r.published === "number") published.set(r.metric, (published.get(r.metric) ?? 0) + 1);
   }
   const best = [...published.entries()].sort((a, b) => b[1] - a[1])[0];
   if (best) return best[0];
