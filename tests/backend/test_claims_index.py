@@ -34,3 +34,21 @@ def test_every_claim_fills_from_the_stored_results() -> None:
     assert len(rows) > 10
     assert "Unfilled" not in text, text[text.find("Unfilled"):][:2000]
     assert not [r for r in rows if "‹?›" in r]
+
+
+def test_far_cells_lists_published_cells_off_by_more_than_the_factor() -> None:
+    from estune.experiments.reproduce import far_cells
+
+    def row(label: str, mean: float | None, pub: float | None) -> dict:
+        return {"label": label, "variable": "x", "metric": "m", "noise": 0.0, "mean": mean,
+                "published": pub}
+
+    doc = {"summary": [row("high", 20.0, 1.0), row("low", 0.05, 1.0), row("near", 2.0, 1.0),
+                       row("zero", 0.0, 1e-15), row("unpublished", 5e3, None),
+                       row("no value", None, 1.0), row("negative", -30.0, 1.0),
+                       row("edge", 10.0, 1.0)]}
+    far = far_cells(doc)
+    assert [r["label"] for r in far] == ["high", "low", "zero", "negative"]
+    assert far[0]["ratio"] == 20.0 and far[3]["ratio"] == -30.0
+    assert [r["label"] for r in far_cells(doc, factor=1.5)] == [
+        "high", "low", "near", "zero", "negative", "edge"]

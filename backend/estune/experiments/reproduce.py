@@ -2,6 +2,10 @@
 ``docs/results/<job>/`` and rewrite the index ``docs/results/README.md``.
 
     .venv/bin/python -m estune.experiments.reproduce [--quick] [JOB ...]
+    .venv/bin/python -m estune.experiments.reproduce --far [FACTOR]   (runs nothing)
+
+``--far`` lists, from the stored results, every published cell our value misses by more than
+FACTOR (default 10) either way: the cells issue 18 asks a report to explain.
 """
 
 from __future__ import annotations
@@ -28,7 +32,9 @@ jobs/<job>.yaml --out docs/results/<job>`.
 
 Metric names: a `results.json` without `schema_version` is version 1 (its `rmse`/`armse` are the
 thesis's `rmse_thesis`/`armse_thesis`, its `rmse_total` is `rmse`); estune reads it through
-`estune.experiments.results.read_results`, which upgrades it (column "schema").
+`estune.experiments.results.read_results`, which upgrades it (column "schema"). The stored
+cells more than 10× from their published value: `.venv/bin/python -m
+estune.experiments.reproduce --far` (runs nothing).
 
 | job | reproduces | runs | failed | wall time [s] | schema | report |
 |---|---|---|---|---|---|---|
@@ -140,6 +146,44 @@ def claim_rows(doc: dict[str, Any]) -> dict[str, Any]:
     return {**doc, "summary": rows}
 
 
+def far_cells(doc: dict[str, Any], factor: float = 10.0) -> list[dict[str, Any]]:
+    """Summary rows (``claim_rows``) with a published value whose ratio ours / published is
+    above ``factor`` or below ``1 / factor`` (a zero of ours against a non-zero published value
+    counts; a missing or non-finite value of ours does not)."""
+    out = []
+    for r in claim_rows(doc).get("summary") or []:
+        pub, mean = r.get("published"), r.get("mean")
+        if not isinstance(pub, int | float) or not isinstance(mean, int | float) or pub == 0:
+            continue
+        ratio = abs(mean / pub)
+        if ratio == ratio and (ratio > factor or ratio < 1 / factor):
+            out.append({**r, "ratio": mean / pub})
+    return out
+
+
+def far_report(root: Path, results_dir: Path, factor: float = 10.0) -> str:
+    """``far_cells`` of every reproduction job's stored results, as text (one line a cell)."""
+    from .prose import fmt
+
+    lines = []
+    for p in reproduction_jobs(root / "jobs"):
+        job = load_job(p)
+        f = results_dir / job.job / "results.json"
+        if not f.is_file():
+            lines.append(f"{job.job}: no stored results")
+            continue
+        doc = read_results(json.loads(f.read_text()))
+        far = far_cells(doc, factor)
+        n = sum(1 for r in claim_rows(doc).get("summary") or []
+                if r.get("published") is not None)
+        lines.append(f"{job.job} ({', '.join(job.reproduces)}): {len(far)} of {n} published "
+                     f"cells beyond {fmt(factor)}x")
+        lines += [f"  {r.get('source') or '-'} | {r['label']} | {r.get('variable') or '-'} | "
+                  f"{r['metric']} | noise {fmt(r.get('noise'))} | ours {fmt(r['mean'])} | "
+                  f"published {fmt(r['published'])} | ratio {fmt(r['ratio'])}" for r in far]
+    return "\n".join(lines)
+
+
 def write_index(results_dir: Path) -> Path:
     dirs = [d for d in sorted(results_dir.iterdir()) if d.is_dir()]
     rows = [r for d in dirs for r in [_index_row(d)] if r]
@@ -161,9 +205,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("jobs", nargs="*", help="job names or files (default: all reproductions)")
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--out", type=Path, default=None, help="default docs/results")
+    ap.add_argument("--far", type=float, nargs="?", const=10.0, default=None, metavar="FACTOR",
+                    help="list the stored published cells off by more than FACTOR (run nothing)")
     args = ap.parse_args(argv)
     root = repo_root()
     results_dir = args.out or root / "docs" / "results"
+    if args.far is not None:
+        print(far_report(root, results_dir, args.far))
+        return 0
     if args.jobs:
         paths = [Path(j) if j.endswith(".yaml") else root / "jobs" / f"{j}.yaml"
                  for j in args.jobs]
