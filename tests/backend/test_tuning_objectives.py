@@ -61,12 +61,13 @@ def test_coulomb_soc_objective_ranks_tunings_and_needs_soc0(problem: Any) -> Non
     assert math.isnan(missing.value) and "objective.soc0" in missing.details["error"]
 
 
-def test_coulomb_soc_needs_a_battery() -> None:
+def test_coulomb_soc_needs_the_models_declaration() -> None:
     from estune.models import get_model
 
     model = get_model("ev_longitudinal", Ts=0.002)
     ds = SimpleNamespace(U=np.zeros((3, model.nu)), t=np.arange(3) * 0.002, T=3)
-    with pytest.raises(ValueError, match="coulomb_soc.*battery"):
+    with pytest.raises(ValueError, match=r"^objective\.kind: 'coulomb_soc' .*supported: "
+                       r"\['armse', 'residual_rmse', 'nis', 'whiteness', 'smoothness'\]"):
         coulomb_reference(model, ds, 0.5)
 
 

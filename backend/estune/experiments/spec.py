@@ -276,8 +276,9 @@ def format_validation_error(exc: ValidationError, prefix: str = "") -> str:
         if msg.startswith(pre):
             msg = msg[len(pre):]
     path = ".".join(p for p in (prefix, loc) if p)
-    # messages of our own validators already start with a field name ("stop: must be ...")
-    named = re.match(r"^([A-Za-z_][A-Za-z0-9_]*): ", msg)
+    # messages of our own validators already start with a field name ("stop: must be ...",
+    # "objective.kind: ...")
+    named = re.match(r"^([A-Za-z_][A-Za-z0-9_]*(?:\.[A-Za-z_][A-Za-z0-9_]*)*): ", msg)
     if named and path:
         last = str(err.get("loc", ("",))[-1]) if loc else ""
         if named.group(1) == last:

@@ -61,12 +61,23 @@ class TuningOptions(BaseModel):
             raw["base"] = dict(entry.config)
             raw.setdefault("estimator", entry.estimator)
         obj = dict(raw.get("objective") or {})
+        _check_objective(job, obj)
         if obj.get("kind", "armse") == "armse":
             obj.setdefault("variables", list(job.metrics.variables))
         obj.setdefault("armse_last", job.metrics.armse_last)
         raw["objective"] = obj
         raw.setdefault("study_name", job.job)
         return raw
+
+
+def _check_objective(job: JobSpec, objective: dict[str, Any]) -> None:
+    """A model-specific objective kind on a model that declares it (``objective.kind``)."""
+    from estune.models import model_class, model_names
+    from estune.tuning.catalogue import KINDS, check_kind
+
+    kind = objective.get("kind", "armse")
+    if isinstance(kind, str) and kind in KINDS and job.model.name in model_names():
+        check_kind(model_class(job.model.name), kind)  # ValueError("objective.kind: ...")
 
 
 class TuningKind(WholeJobKind):

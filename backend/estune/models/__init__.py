@@ -53,6 +53,10 @@ def _check_class(cls: Any, where: str) -> type[Model]:
     for attr in ("name", "title", "states", "outputs"):
         if not hasattr(cls, attr):
             raise TypeError(f"{where}: model class {cls.__qualname__} has no {attr!r}")
+    from .tuning_decl import class_problems
+
+    for field, message in class_problems(cls)[:1]:  # a tuning objective naming no channel
+        raise TypeError(f"{where}: {field}: {message}")
     return cls
 
 

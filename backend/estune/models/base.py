@@ -19,6 +19,8 @@ import casadi as ca
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from .tuning_decl import TuningDecl
+
 
 @dataclass(frozen=True)
 class Var:
@@ -116,6 +118,8 @@ class Model:
     default_substeps: ClassVar[int] = 1
     #: how the 3-D view draws a run of this model; None: no 3-D view
     scene: ClassVar[Scene | None] = None
+    #: default ARMSE variables and model-specific tuning objectives (``tuning_decl.py``)
+    tuning: ClassVar[TuningDecl] = TuningDecl()
 
     def __init__(self, params: ModelParams | dict[str, Any] | None = None, *,
                  Ts: float | None = None, substeps: int | None = None) -> None:
@@ -284,6 +288,7 @@ class Model:
             "outputs": [v.to_dict() for v in self.outputs],
             "derived": self.derived_names,
             "scene": self.scene.model_dump(mode="json") if self.scene is not None else None,
+            "tuning": self.tuning.model_dump(mode="json"),
             "params": self.p.model_dump(),
             "params_schema": self.Params.model_json_schema(),
             "source": self._registry_source(),

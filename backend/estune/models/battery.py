@@ -26,6 +26,7 @@ from pydantic import Field, field_validator
 
 from . import ocv_curve
 from .base import Model, ModelParams, Var
+from .tuning_decl import CoulombSOC, TuningDecl
 
 # Fitted by backend/estune/models/fit_default_ocv.py on the NASA RW26 cell (14 pulsed-load
 # tests, 187 rest-end voltages vs Coulomb-counted SOC, monotone least squares, order 9;
@@ -165,6 +166,11 @@ class BatteryThevenin(Model):
     continuous = False
     default_Ts = 10.0
     default_substeps = 1
+    #: ARMSE over every state and the terminal voltage (the published tunings); real cells
+    #: have a Coulomb count of the current for truth
+    tuning = TuningDecl(variables=("U_p", "SOC", "R_s", "R_p", "C_p", "U_t"),
+                        coulomb_soc=CoulombSOC(state="SOC", current="i", capacity="C_n",
+                                               efficiency="eta"))
 
     p: BatteryParams
 

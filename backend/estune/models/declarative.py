@@ -34,6 +34,7 @@ from pydantic import (
 
 from . import expressions
 from .base import Model, ModelParams, Scene, Var
+from .tuning_decl import TuningDecl
 
 MAX_BYTES = 64 * 1024
 MAX_NESTING = 20
@@ -125,6 +126,9 @@ class ModelDecl(_Strict):
     #: how the 3-D view draws a run (a vehicle): signal names of its speed, wheel speeds and,
     #: optionally, position, heading and steering (``models.base.Scene``)
     scene: Scene | None = None
+    #: default ARMSE variables and model-specific tuning objectives with their channels
+    #: (``models.tuning_decl``), e.g. ``{coulomb_soc: {state, current, capacity}}``
+    tuning: TuningDecl | None = None
 
 
 # ---- reading YAML safely, with line numbers ----------------------------------------------
@@ -269,6 +273,13 @@ def _names_errors(d: ModelDecl, lines: dict[Path_, int]) -> list[ModelFileError]
                     path = ("scene", key)
                     errs.append(ModelFileError(_line(lines, path), _field(path),
                                                f"{n!r} is not a state or output"))
+    if d.tuning is not None:
+        for field, message in d.tuning.problems(
+                states=[v.name for v in d.states], inputs=[v.name for v in d.inputs],
+                outputs=[v.name for v in d.outputs], params=list(d.params),
+                derived=list(d.derived)):
+            path = tuple(int(p) if p.isdigit() else p for p in field.split("."))
+            errs.append(ModelFileError(_line(lines, path), field, message))
     return errs
 
 
@@ -373,8 +384,9 @@ def _params_class(decl: ModelDecl) -> type[ModelParams]:
 
 def digest_of(decl: ModelDecl) -> str:
     """SHA-256 of the declaration's content (comments and layout do not count)."""
-    # the scene only says how to draw a run: never part of the compiled code's identity
-    blob = json.dumps(decl.model_dump(mode="json", exclude={"scene"}), sort_keys=True).encode()
+    # the scene and tuning say how to draw and score a run: never the compiled code's identity
+    blob = json.dumps(decl.model_dump(mode="json", exclude={"scene", "tuning"}),
+                      sort_keys=True).encode()
     return hashlib.sha256(blob).hexdigest()
 
 
@@ -388,7 +400,7 @@ def _build_class(decl: ModelDecl, text: str) -> type[DeclaredModel]:
         "default_Ts": decl.default_Ts, "default_substeps": decl.default_substeps,
         "declaration": decl, "text": text, "digest": digest_of(decl),
         "estimated": tuple(v.name for v in decl.states if v.estimated),
-        "scene": decl.scene,
+        "scene": decl.scene, "tuning": decl.tuning or TuningDecl(),
     }
     cls = type(f"Declared_{decl.name}", (DeclaredModel,), attrs)
     return cls

@@ -25,6 +25,7 @@ import casadi as ca
 from pydantic import Field
 
 from .base import Model, ModelParams, Scene, Var
+from .tuning_decl import TuningDecl
 from .tyres import EVShapeParams, SlipGuard, ev_shape, slip
 
 _N_WHEELS = 4
@@ -75,6 +76,8 @@ class EVLongitudinal(Model):
     continuous = True
     default_Ts = 0.002
     default_substeps = 5
+    #: the model is for the road friction: ARMSE of μp by default (the published tunings)
+    tuning = TuningDecl(variables=("mu_p",))
 
     p: EVParams
 

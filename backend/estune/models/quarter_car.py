@@ -29,6 +29,7 @@ import casadi as ca
 from pydantic import Field
 
 from .base import Model, ModelParams, Var
+from .tuning_decl import TuningDecl
 from .tyres import (
     BurckhardtParams,
     MagicFormulaParams,
@@ -84,6 +85,8 @@ class QuarterCar(Model):
     continuous = True
     default_Ts = 0.01
     default_substeps = 20
+    #: the model is for the wheel slip: ARMSE of slip, v and ω by default (the slip jobs)
+    tuning = TuningDecl(variables=("slip", "v", "omega"))
 
     p: QuarterCarParams
 

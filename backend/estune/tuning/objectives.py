@@ -11,11 +11,14 @@ by size. Without truth: the output-residual RMSE (relative in the same way), NIS
 (distance of the fraction of NIS samples inside the 95 % chi-square band from 0.95),
 innovation whiteness (1 − fraction of autocorrelation lags inside the white band),
 smoothness of parameter estimates (mean squared first difference of each chosen estimated
-variable over its nominal value, relative to the reference config's) or, for batteries, the
-RMSE of the estimated SOC against Coulomb counting of the dataset's current from a known
-initial SOC (relative like ARMSE). ``smoothness_weight`` w adds the smoothness of
-``smooth_variables`` to any relative objective: value · smoothness^w (both ratios to the
-reference), so a fit that buys accuracy with jittery parameters pays for it.
+variable over its nominal value, relative to the reference config's) or, for models that
+declare it (``Model.tuning.coulomb_soc``: a battery's SOC state, current input and capacity
+parameter), the RMSE of the estimated SOC against Coulomb counting of the dataset's current
+from a known initial SOC (relative like ARMSE). Which kinds a model is offered and the
+default ARMSE variables come from its declaration (``catalogue.py``). ``smoothness_weight``
+w adds the smoothness of ``smooth_variables`` to any relative objective: value ·
+smoothness^w (both ratios to the reference), so a fit that buys accuracy with jittery
+parameters pays for it.
 
 The Coulomb reference is what real cells have for truth (the NASA extracts' SOC column is a
 Coulomb count too). It rewards following the current exactly: started from the true SOC, a
@@ -36,15 +39,15 @@ from pydantic import BaseModel, ConfigDict, Field
 from estune.analysis import metrics as M  # noqa: N812
 from estune.analysis import scoring
 
-ObjectiveName = Literal["armse", "residual_rmse", "nis", "whiteness", "smoothness",
-                        "coulomb_soc"]
+from .catalogue import ObjectiveName, declaration, default_variables
 
 
 class ObjectiveSpec(BaseModel):
     #: strict: ``soc0: false`` or ``armse_last: true`` is an error, not 0.0 / 1
     model_config = ConfigDict(extra="forbid", strict=True)
     kind: ObjectiveName = "armse"
-    #: variables scored by ``armse`` (states, derived names or outputs); empty = all states
+    #: variables scored by ``armse`` (states, derived names or outputs); empty = the model's
+    #: declared ``tuning.variables`` with truth (``catalogue.default_variables``)
     variables: list[str] = Field(default_factory=list)
     #: ARMSE over the last S + 1 samples
     armse_last: int = Field(default=100, ge=0)
@@ -58,7 +61,8 @@ class ObjectiveSpec(BaseModel):
     smooth_variables: list[str] = Field(default_factory=list)
     #: exponent of the smoothness ratio multiplied into a relative objective (0 = off)
     smoothness_weight: float = Field(default=0.0, ge=0.0)
-    #: coulomb_soc: the known initial SOC; None = the dataset's SOC truth at its first sample
+    #: coulomb_soc: the known initial SOC; None = the dataset's truth of the declared SOC
+    #: state at its first sample
     soc0: float | None = Field(default=None, ge=0.0, le=1.0)
 
 
@@ -128,7 +132,7 @@ def raw_scores(problem: Problem, spec: ObjectiveSpec, traces: list[Any],
 def _raw_scores(problem: Problem, spec: ObjectiveSpec, traces: list[Any],
                 idx: list[int]) -> dict[str, float]:
     if spec.kind == "armse":
-        names = spec.variables or problem.model.state_names()
+        names = spec.variables or _default_variables(problem)
         out = {}
         for var in names:
             errs = []
@@ -150,9 +154,20 @@ def _raw_scores(problem: Problem, spec: ObjectiveSpec, traces: list[Any],
     if spec.kind == "smoothness":
         return smoothness(problem, _smooth_names(problem, spec), traces, idx)
     if spec.kind == "coulomb_soc":
-        return {"SOC": coulomb_soc_rmse(problem, spec, traces, idx)}
+        soc = declaration(problem.model, "coulomb_soc").state
+        return {soc: coulomb_soc_rmse(problem, spec, traces, idx)}
     w = [float(np.nanmean(M.whiteness(np.asarray(tr.innovations)))) for tr in traces]
     return {"score": 1.0 - float(np.mean(w)), "whiteness": float(np.mean(w))}
+
+
+def _default_variables(problem: Problem) -> list[str]:
+    if "default_variables" not in problem.cache:
+        from estune.data.binding import bind
+
+        truth = bind(problem.model, problem.datasets[0]).truth_states if problem.datasets \
+            else None
+        problem.cache["default_variables"] = default_variables(problem.model, truth)
+    return list(problem.cache["default_variables"])
 
 
 def _armse(E: np.ndarray, spec: ObjectiveSpec) -> float:
@@ -203,20 +218,19 @@ def smoothness(problem: Problem, names: list[str], traces: list[Any],
 
 
 def coulomb_reference(model: Any, dataset: Any, soc0: float) -> np.ndarray:
-    """SOC by Coulomb counting of the dataset's current from ``soc0``, with the model's
-    capacity C_n [Ah] and efficiency η (a dataset's fitted C_n is in the model's params):
-    SOC[k] = soc0 − η Ts / (3600 C_n) Σ_{j<k} i[j], the battery model's own SOC update and
+    """SOC by Coulomb counting of the dataset's current from ``soc0`` with the channels the
+    model declares (``tuning.coulomb_soc``: current input i, capacity C [Ah], efficiency η,
+    a dataset's fitted capacity being in the model's params):
+    SOC[k] = soc0 − η Ts / (3600 C) Σ_{j<k} i[j], the battery model's own SOC update and
     the estimators' time convention (u[k−1] moves the state from k−1 to k)."""
-    if "SOC" not in model.state_names() or "i" not in model.input_names():
-        raise ValueError("objective.kind: 'coulomb_soc' needs a battery model (state SOC, "
-                         f"input i); model {model.name!r} has neither")
     from estune.data.binding import bind
 
-    i = bind(model, dataset).U[:, model.input_names().index("i")]  # by name, model order
+    decl = declaration(model, "coulomb_soc")
+    i = bind(model, dataset).U[:, model.input_names().index(decl.current)]  # model order
     dt = float(dataset.t[1] - dataset.t[0]) if dataset.T > 1 else 0.0
-    p = model.p
+    eta = float(getattr(model.p, decl.efficiency)) if decl.efficiency else 1.0
     charge = np.concatenate([[0.0], np.cumsum(i[:-1])]) * dt / 3600.0
-    return np.asarray(soc0 - float(getattr(p, "eta", 1.0)) * charge / float(p.C_n))
+    return np.asarray(soc0 - eta * charge / float(getattr(model.p, decl.capacity)))
 
 
 def coulomb_soc_rmse(problem: Problem, spec: ObjectiveSpec, traces: list[Any],
@@ -224,6 +238,7 @@ def coulomb_soc_rmse(problem: Problem, spec: ObjectiveSpec, traces: list[Any],
     """RMSE of the estimated SOC against :func:`coulomb_reference` over every sample of the
     realisations ``idx``."""
     model = problem.model
+    soc = declaration(model, "coulomb_soc").state
     errs = []
     for tr, i in zip(traces, idx, strict=True):
         ds = problem.datasets[i]
@@ -232,12 +247,12 @@ def coulomb_soc_rmse(problem: Problem, spec: ObjectiveSpec, traces: list[Any],
             from estune.data.binding import bind
 
             b = bind(model, ds)
-            if "SOC" not in b.truth_states:
-                raise ValueError("objective.soc0: the dataset has no SOC truth to start the "
-                                 "Coulomb count from; give the initial SOC")
-            soc0 = float(b.X[0, model.state_index("SOC")])  # type: ignore[index]
+            if soc not in b.truth_states:
+                raise ValueError(f"objective.soc0: the dataset has no {soc} truth to start "
+                                 "the Coulomb count from; give the initial SOC")
+            soc0 = float(b.X[0, model.state_index(soc)])  # type: ignore[index]
         ref = coulomb_reference(model, ds, soc0)
-        est = np.asarray(tr.x_hat, dtype=float)[:, model.state_names().index("SOC")]
+        est = np.asarray(tr.x_hat, dtype=float)[:, model.state_index(soc)]
         errs.append(est - ref)
     E = np.concatenate(errs)
     return float(np.sqrt(np.mean(E ** 2))) if np.all(np.isfinite(E)) else math.nan

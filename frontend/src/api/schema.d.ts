@@ -847,6 +847,33 @@ export interface components {
             /** Variable */
             variable: string;
         };
+        /**
+         * CoulombSOC
+         * @description Objective ``coulomb_soc``: the estimated state of charge against Coulomb counting of
+         *     the current, SOC[k] = SOC[0] − η Ts / (3600 C) Σ_{j<k} i[j].
+         */
+        CoulombSOC: {
+            /**
+             * Capacity
+             * @description parameter: charge capacity [Ah]
+             */
+            capacity: string;
+            /**
+             * Current
+             * @description input: cell current [A], discharge > 0
+             */
+            current: string;
+            /**
+             * Efficiency
+             * @description parameter: coulombic efficiency [-]; none = 1
+             */
+            efficiency?: string | null;
+            /**
+             * State
+             * @description state of charge state (fraction, 0..1)
+             */
+            state: string;
+        };
         /** DatasetDetail */
         DatasetDetail: {
             /** Capacity Ah */
@@ -1429,6 +1456,11 @@ export interface components {
             inputs: components["schemas"]["VarInfo"][];
             /** Name */
             name: string;
+            /**
+             * Objectives
+             * @description the tuning objective kinds this model is offered (generic ones and those its tuning declaration adds)
+             */
+            objectives?: components["schemas"]["ObjectiveInfo"][];
             /** Outputs */
             outputs: components["schemas"]["VarInfo"][];
             /**
@@ -1464,6 +1496,8 @@ export interface components {
             text?: string | null;
             /** Title */
             title: string;
+            /** @description the model's tuning declaration: default ARMSE variables, model-specific objectives */
+            tuning?: components["schemas"]["TuningDecl"];
         };
         /** ModelSpec */
         ModelSpec: {
@@ -1497,6 +1531,37 @@ export interface components {
             model: components["schemas"]["ModelInfo"] | null;
             /** Ok */
             ok: boolean;
+        };
+        /**
+         * ObjectiveInfo
+         * @description A tuning objective kind a model is offered (``tuning/catalogue.py``).
+         */
+        ObjectiveInfo: {
+            /**
+             * Channels
+             * @description the model's channels a model-specific kind uses (e.g. state, current, capacity); empty for the generic kinds
+             */
+            channels: {
+                [key: string]: string;
+            };
+            /**
+             * Kind
+             * @description the value of a study's objective.kind
+             * @enum {string}
+             */
+            kind: "armse" | "residual_rmse" | "nis" | "whiteness" | "smoothness" | "coulomb_soc";
+            /**
+             * Score
+             * @description what the objective's value is (an axis label)
+             */
+            score: string;
+            /** Title */
+            title: string;
+            /**
+             * Truth
+             * @description needs ground truth in the dataset
+             */
+            truth: boolean;
         };
         /** ObjectiveSpec */
         ObjectiveSpec: {
@@ -2220,6 +2285,21 @@ export interface components {
              * @description the objective (lower is better); null if none
              */
             value: number | null;
+        };
+        /**
+         * TuningDecl
+         * @description A model's tuning declaration; the default (nothing declared) offers the generic
+         *     objectives with ARMSE over every state.
+         */
+        TuningDecl: {
+            /** @description the Coulomb-counting SOC objective and its channels */
+            coulomb_soc?: components["schemas"]["CoulombSOC"] | null;
+            /**
+             * Variables
+             * @description states, derived names or outputs ARMSE scores by default; empty = every state
+             * @default []
+             */
+            variables?: string[];
         };
         /** TuningIn */
         TuningIn: {

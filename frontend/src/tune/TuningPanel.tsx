@@ -13,14 +13,15 @@ import { fmtTick } from "../plots/TimeSeriesPlot";
 import type { Column } from "./EstimatorCard";
 import {
   FINAL_STATES,
-  OBJECTIVES,
   applyBest,
   cancelJob,
   fetchStudy,
   historySeries,
   importanceBars,
   objectivesFor,
+  pickObjective,
   progressText,
+  scoreLabel,
   startBody,
   startStudy,
   tunableEntries,
@@ -107,9 +108,10 @@ function HistoryPlot({ view, yLabel }: { view: StudyView; yLabel: string }) {
 export function TuningPanel({ columns, model, dataset, hasTruth, onApply }: Props) {
   const [columnId, setColumnId] = useState(columns[0]?.id ?? "");
   const column = columns.find((c) => c.id === columnId) ?? columns[0];
-  const objectives = objectivesFor(hasTruth, model.name);
+  // what the model declares (GET /api/models `objectives`), less those needing truth the data lacks
+  const objectives = objectivesFor(hasTruth, model.objectives);
   const [objective, setObjective] = useState<ObjectiveKind>(hasTruth ? "armse" : "residual_rmse");
-  const kind = objectives.some((o) => o.kind === objective) ? objective : objectives[0].kind;
+  const kind = pickObjective(objectives, objective);
   const [nTrials, setNTrials] = useState(30);
   const [spread, setSpread] = useState(100);
   const [pareto, setPareto] = useState(false);
@@ -133,7 +135,7 @@ export function TuningPanel({ columns, model, dataset, hasTruth, onApply }: Prop
 
   const running = Boolean(view?.job && !FINAL_STATES.has(view.job.status)) || (study !== null && !view);
   const target = view?.n_trials_target ?? nTrials;
-  const axis = OBJECTIVES.find((o) => o.kind === (view?.objective?.kind ?? kind))?.axis ?? "objective [–]";
+  const axis = scoreLabel(model.objectives, view?.objective?.kind ?? kind);
   const studyCard = columns.find((c) => c.id === studyColumn);
 
   const start = async () => {
@@ -141,6 +143,7 @@ export function TuningPanel({ columns, model, dataset, hasTruth, onApply }: Prop
     setStartError(null);
     setApplied(null);
     try {
+      if (!kind) return;
       const body = startBody({ columnId: column.id, objective: kind, nTrials, spread, pareto, fixed }, column, dataset, model.name, entries);
       const res = await startStudy(body);
       setStudyColumn(column.id);
@@ -180,9 +183,9 @@ export function TuningPanel({ columns, model, dataset, hasTruth, onApply }: Prop
           </>
         ) : null}
         <label htmlFor="tune-auto-objective">Objective</label>
-        <select id="tune-auto-objective" value={kind} onChange={(e) => setObjective(e.target.value as ObjectiveKind)}>
+        <select id="tune-auto-objective" value={kind ?? ""} onChange={(e) => setObjective(e.target.value as ObjectiveKind)}>
           {objectives.map((o) => (
-            <option key={o.kind} value={o.kind}>{o.label}</option>
+            <option key={o.kind} value={o.kind}>{o.title}</option>
           ))}
         </select>
         <label htmlFor="tune-auto-trials">Trials</label>
@@ -211,7 +214,7 @@ export function TuningPanel({ columns, model, dataset, hasTruth, onApply }: Prop
         </div>
       </details>
       <div className="tuning-actions">
-        <button type="button" onClick={() => void start()} disabled={busy || running || !dataset}>
+        <button type="button" onClick={() => void start()} disabled={busy || running || !dataset || !kind}>
           {busy ? "Starting…" : `Auto-tune card ${columns.indexOf(column) + 1}`}
         </button>
         {running && view?.job ? (

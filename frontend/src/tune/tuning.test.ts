@@ -1,6 +1,6 @@
 import { describe, expect, it } from "vitest";
 import type { Column } from "./EstimatorCard";
-import { applyBest, historySeries, importanceBars, objectivesFor, progressText, runningBest, startBody, tunableEntries, type StudyView, type TrialRow } from "./tuning";
+import { applyBest, historySeries, importanceBars, progressText, runningBest, startBody, tunableEntries, type StudyView, type TrialRow } from "./tuning";
 
 const names = { states: ["U_p", "SOC", "R_s", "R_p", "C_p"], outputs: ["U_t"] };
 const card: Column = {
@@ -92,11 +92,4 @@ describe("applying the best config", () => {
 it("says how many trials are done and which failed", () => {
   const view = { finished: 7, n_trials_target: 10, counts: { COMPLETE: 5, FAIL: 2, RUNNING: 1 }, trials: [] } as unknown as StudyView;
   expect(progressText(view)).toBe("7 / 10 trials (2 failed)");
-});
-
-it("offers ARMSE only with truth and Coulomb counting only for a cell", () => {
-  expect(objectivesFor(true, "battery").map((o) => o.kind)).toContain("armse");
-  expect(objectivesFor(false, "battery").map((o) => o.kind)).not.toContain("armse");
-  expect(objectivesFor(false, "battery").map((o) => o.kind)).toContain("coulomb_soc");
-  expect(objectivesFor(true, "ev").map((o) => o.kind)).not.toContain("coulomb_soc");
 });

@@ -4,8 +4,6 @@ import { api, type Schema } from "../api/client";
 import type { ConfigValue } from "../forms/SchemaForm";
 import type { Column } from "./EstimatorCard";
 
-export type ObjectiveKind = "armse" | "residual_rmse" | "nis" | "whiteness" | "smoothness" | "coulomb_soc";
-
 // the answers' shapes come from the API's OpenAPI document (api/routes/tuning.py)
 export type TrialRow = Schema<"TrialOut">;
 export type HistoryPoint = Schema<"HistoryPoint">;
@@ -13,6 +11,9 @@ export type ImportanceRow = Schema<"Importance">;
 export type StudyView = Schema<"StudyView">;
 export type StudyJob = Schema<"JobRow">;
 export type StartRequest = Schema<"TuningStart">;
+/** An objective a model offers: GET /api/models `objectives` (the backend reads the model's tuning declaration). */
+export type ObjectiveOption = Schema<"ObjectiveInfo">;
+export type ObjectiveKind = ObjectiveOption["kind"];
 
 export interface StartForm {
   columnId: string;
@@ -24,18 +25,19 @@ export interface StartForm {
   fixed: string[];
 }
 
-export const OBJECTIVES: { kind: ObjectiveKind; label: string; truth: boolean; axis: string; models?: string[] }[] = [
-  { kind: "armse", label: "ARMSE against the truth", truth: true, axis: "ARMSE ÷ start's [–]" },
-  { kind: "residual_rmse", label: "output residual RMSE", truth: false, axis: "residual RMSE ÷ start's [–]" },
-  { kind: "nis", label: "NIS consistency (χ² band)", truth: false, axis: "|in χ² band − 95 %| [–]" },
-  { kind: "whiteness", label: "innovation whiteness", truth: false, axis: "1 − white lags [–]" },
-  { kind: "smoothness", label: "smooth parameter estimates", truth: false, axis: "parameter jitter ÷ start's [–]" },
-  { kind: "coulomb_soc", label: "SOC against Coulomb counting", truth: false, axis: "SOC error ÷ start's [–]", models: ["battery"] },
-];
+/** The model's objectives the dataset allows (a truth-based one needs truth), in the server's order. */
+export function objectivesFor(hasTruth: boolean, offered: readonly ObjectiveOption[] | undefined): ObjectiveOption[] {
+  return (offered ?? []).filter((o) => hasTruth || !o.truth);
+}
 
-/** The objectives a dataset and model allow (ARMSE needs truth; Coulomb counting a cell). */
-export function objectivesFor(hasTruth: boolean, model: string): typeof OBJECTIVES {
-  return OBJECTIVES.filter((o) => (hasTruth || !o.truth) && (!o.models || o.models.includes(model)));
+/** `wanted` when it is offered, else the first offered kind; null when none is. */
+export function pickObjective(options: readonly ObjectiveOption[], wanted: ObjectiveKind): ObjectiveKind | null {
+  return options.some((o) => o.kind === wanted) ? wanted : (options[0]?.kind ?? null);
+}
+
+/** The axis label of an objective's value (the server's `score`). */
+export function scoreLabel(offered: readonly ObjectiveOption[] | undefined, kind: unknown): string {
+  return offered?.find((o) => o.kind === kind)?.score ?? "objective [–]";
 }
 
 export const FINAL_STATES = new Set(["succeeded", "failed", "cancelled"]);

@@ -38,12 +38,19 @@ class ModelTextIn(BaseModel):
 
 
 def _describe(name: str) -> dict[str, Any]:
-    from estune.estimators import estimators_for
     from estune.models import get_model
 
-    model = get_model(name)
+    return _info(get_model(name))
+
+
+def _info(model: Any) -> dict[str, Any]:
+    """describe() plus what the Tune page offers for the model: estimators, objectives."""
+    from estune.estimators import estimators_for
+    from estune.tuning.catalogue import objectives_for
+
     info: dict[str, Any] = model.describe()
-    info["estimators"] = estimators_for(model)  # what the Tune page offers for it
+    info["estimators"] = estimators_for(model)
+    info["objectives"] = objectives_for(model)
     return info
 
 
@@ -88,7 +95,7 @@ def validate_model(body: ModelTextIn) -> dict[str, Any]:
 
     cls, errs = validate_model_text(body.text)
     return {"ok": cls is not None, "errors": [e.to_dict() for e in errs],
-            "model": cls().describe() if cls is not None else None}
+            "model": _info(cls()) if cls is not None else None}
 
 
 @router.get("/{name}", response_model=ModelInfo, responses=errors(404, 422))

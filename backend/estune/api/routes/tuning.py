@@ -53,8 +53,9 @@ class TuningStart(BaseModel):
     overrides: dict[str, Override] = Field(default_factory=dict,
                                            examples=[{"Q[1]": {"fixed": 1e-12}}])
     spread: float = Field(default=100.0, gt=1.0, le=1e12)
-    #: armse (needs truth), residual_rmse, nis or whiteness; ``time_per_sample: true`` adds
-    #: time per sample as a second objective (a Pareto front)
+    #: armse (needs truth), residual_rmse, nis, whiteness, smoothness or a kind the model
+    #: declares (``GET /api/models``: ``objectives``); ``time_per_sample: true`` adds time per
+    #: sample as a second objective (a Pareto front)
     objective: ObjectiveSpec = Field(default_factory=ObjectiveSpec)
     #: the study's total number of trials (at most the server's ESTUNE_MAX_RUNS_PER_JOB)
     n_trials: int = Field(default=50, ge=1)
@@ -169,16 +170,18 @@ def _dataset_spec(body: TuningStart) -> DatasetSpec:
 
 def _check_dataset(body: TuningStart, ds_spec: DatasetSpec, model: ModelSpec) -> list[str]:
     """A registered dataset: it exists, has the model's channels, truth for ``armse``, and is
-    one recording (no Monte Carlo over it). Returns the states with truth (the default
-    ``armse`` variables: real data may have truth for some states only)."""
+    one recording (no Monte Carlo over it). Returns the default ``armse`` variables: the
+    model's declared ones with truth (real data may have truth for some states only)."""
+    from estune.models import get_model
+    from estune.tuning.catalogue import default_variables
+
+    m = get_model(model.name)
     if ds_spec.name is None:
-        return []
+        return default_variables(m)
     from estune.data.binding import bind
     from estune.data.registry import load_dataset
-    from estune.models import get_model
 
     ds = load_dataset(ds_spec.name)  # DatasetNotFoundError -> 404 naming the dataset
-    m = get_model(model.name)
     try:
         b = bind(m, ds)  # channels by name, units where both declare them
     except ValueError as exc:
@@ -190,7 +193,7 @@ def _check_dataset(body: TuningStart, ds_spec: DatasetSpec, model: ModelSpec) ->
         raise ApiError(422, "realisations: a registered dataset is one recording; Monte Carlo "
                        "realisations, noise and held-out sets need a simulated dataset",
                        field="realisations")
-    return list(b.truth_states)
+    return default_variables(m, b.truth_states) if b.truth_states else []
 
 
 def build_job(body: TuningStart, svc: Service) -> dict[str, Any]:
@@ -215,11 +218,12 @@ def build_job(body: TuningStart, svc: Service) -> dict[str, Any]:
     if body.n_trials > limit:
         raise ApiError(422, f"n_trials: {body.n_trials} trials, over the server's limit of "
                        f"{limit}", field="n_trials")
+    _check_objective(body, model)
     ds_spec = _dataset_spec(body)
-    with_truth = _check_dataset(body, ds_spec, model)
+    variables = _check_dataset(body, ds_spec, model)
     objective = body.objective.model_dump()
-    if objective["kind"] == "armse" and not objective["variables"] and with_truth:
-        objective["variables"] = with_truth
+    if objective["kind"] == "armse" and not objective["variables"] and variables:
+        objective["variables"] = variables
     tune = {"estimator": body.estimator, "base": "base", "spread": body.spread,
             "overrides": {k: v.model_dump(exclude_none=True) for k, v in body.overrides.items()},
             "objective": objective, "n_trials": body.n_trials, "sampler": body.sampler,
@@ -247,6 +251,18 @@ def build_job(body: TuningStart, svc: Service) -> dict[str, Any]:
                     "armse_last": body.objective.armse_last},
         "options": {"tune": tune, "eval_realisations": body.eval_realisations},
     }
+
+
+def _check_objective(body: TuningStart, model: ModelSpec) -> None:
+    """The objective's kind is one the model offers (a model-specific kind such as
+    ``coulomb_soc`` needs the model's ``tuning`` declaration)."""
+    from estune.models import model_class
+    from estune.tuning.catalogue import check_kind
+
+    try:
+        check_kind(model_class(model.name), body.objective.kind)
+    except ValueError as exc:
+        raise ApiError(422, str(exc), field="objective.kind") from None
 
 
 def _tune_error(exc: ValidationError) -> ApiError:

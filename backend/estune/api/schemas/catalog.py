@@ -7,6 +7,8 @@ from typing import Any, Literal
 from pydantic import Field
 
 from estune.models.base import Scene
+from estune.models.tuning_decl import TuningDecl
+from estune.tuning.catalogue import ObjectiveName
 
 from .common import ApiModel, Json, Series, TimeAxis
 
@@ -25,6 +27,18 @@ class VarInfo(ApiModel):
     upper: float | None = Field(description="upper bound; null = unbounded")
     nominal: float
     description: str
+
+
+class ObjectiveInfo(ApiModel):
+    """A tuning objective kind a model is offered (``tuning/catalogue.py``)."""
+
+    kind: ObjectiveName = Field(description="the value of a study's objective.kind")
+    title: str
+    truth: bool = Field(description="needs ground truth in the dataset")
+    score: str = Field(description="what the objective's value is (an axis label)")
+    channels: dict[str, str] = Field(description=(
+        "the model's channels a model-specific kind uses (e.g. state, current, capacity); "
+        "empty for the generic kinds"))
 
 
 class ModelInfo(ApiModel):
@@ -49,6 +63,11 @@ class ModelInfo(ApiModel):
     estimators: list[str] = Field(default_factory=list, description=(
         "registered estimators this model supports (their Capabilities.requires, e.g. LS/RLS "
         "a regressor, against the model's features)"))
+    tuning: TuningDecl = Field(default_factory=TuningDecl, description=(
+        "the model's tuning declaration: default ARMSE variables, model-specific objectives"))
+    objectives: list[ObjectiveInfo] = Field(default_factory=list, description=(
+        "the tuning objective kinds this model is offered (generic ones and those its "
+        "tuning declaration adds)"))
 
 
 class ModelFileProblem(ApiModel):
