@@ -31,6 +31,11 @@ test("Tune: auto-tune an EKF card, watch the trials, apply the best config", asy
     const metricBefore = await metric.textContent();
 
     const panel = page.getByTestId("tuning-panel");
+    // the objectives are the model's own answer (its tuning declaration), all of them with truth
+    const offered = await panel.getByLabel("Objective").locator("option").evaluateAll((os) => os.map((o) => o.value));
+    const battery = await (await fetch(`${server.url}/api/models/battery`)).json();
+    assert.deepEqual(offered, battery.objectives.map((o) => o.kind));
+    assert.ok(offered.includes("coulomb_soc"), `the cell's Coulomb objective is offered (${offered})`);
     await panel.getByLabel("Objective").selectOption("armse");
     await panel.getByLabel("Trials").fill(String(N_TRIALS));
     await panel.getByRole("button", { name: /^Auto-tune card 1/ }).click();
