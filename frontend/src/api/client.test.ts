@@ -34,29 +34,29 @@ describe("api calls", () => {
   });
 
   it("GETs JSON with path and query parameters", async () => {
-    const fetchMock = vi.fn(async () => jsonResponse({ name: "battery-sample" }));
+    const fetchMock = vi.fn<typeof fetch>(async () => jsonResponse({ name: "battery-sample" }));
     vi.stubGlobal("fetch", fetchMock);
     const out = await api.get("/api/datasets/{name}", { path: { name: "battery-sample" }, query: { width: 300 } });
     expect(out).toEqual({ name: "battery-sample" });
-    const [url, init] = fetchMock.mock.calls[0] as unknown as [string, RequestInit];
+    const [url, init] = fetchMock.mock.calls[0];
     expect(url).toBe("/api/datasets/battery-sample?width=300");
-    expect(init.method).toBe("GET");
-    expect((init.headers as Record<string, string>).Authorization).toBeUndefined();
+    expect(init?.method).toBe("GET");
+    expect(new Headers(init?.headers).has("Authorization")).toBe(false);
   });
 
   it("POSTs a JSON body with the bearer token when one is set, and passes the abort signal", async () => {
-    const fetchMock = vi.fn(async () => jsonResponse({ estimator: "ekf" }));
+    const fetchMock = vi.fn<typeof fetch>(async () => jsonResponse({ estimator: "ekf" }));
     vi.stubGlobal("fetch", fetchMock);
     setToken("s3cret");
     const ctl = new AbortController();
     await api.post("/api/runs", { body: { dataset: "d", model: "battery", config: { estimator: "ekf" }, width: 640 }, signal: ctl.signal });
-    const [, init] = fetchMock.mock.calls[0] as unknown as [string, RequestInit];
-    expect(init.method).toBe("POST");
-    expect(JSON.parse(init.body as string)).toEqual({ dataset: "d", model: "battery", config: { estimator: "ekf" }, width: 640 });
-    const h = init.headers as Record<string, string>;
-    expect(h["Content-Type"]).toBe("application/json");
-    expect(h.Authorization).toBe("Bearer s3cret");
-    expect(init.signal).toBe(ctl.signal);
+    const [, init] = fetchMock.mock.calls[0];
+    expect(init?.method).toBe("POST");
+    expect(JSON.parse(String(init?.body))).toEqual({ dataset: "d", model: "battery", config: { estimator: "ekf" }, width: 640 });
+    const h = new Headers(init?.headers);
+    expect(h.get("Content-Type")).toBe("application/json");
+    expect(h.get("Authorization")).toBe("Bearer s3cret");
+    expect(init?.signal).toBe(ctl.signal);
   });
 
   it("turns the API's error body into an ApiError with per-field messages", async () => {

@@ -18,16 +18,16 @@ describe("Export C request", () => {
 
   it("posts the body with the token and returns the zip bytes untouched", async () => {
     const bytes = new Uint8Array([0x50, 0x4b, 0x03, 0x04, 0xff, 0x00, 0x80]);
-    const fetchMock = vi.fn(async () => new Response(bytes, { status: 200, headers: { "content-type": "application/zip", "content-disposition": 'attachment; filename="estune-ekf-battery.zip"' } }));
+    const fetchMock = vi.fn<typeof fetch>(async () => new Response(bytes, { status: 200, headers: { "content-type": "application/zip", "content-disposition": 'attachment; filename="estune-ekf-battery.zip"' } }));
     vi.stubGlobal("fetch", fetchMock);
     const file = await requestExport({ source: "abc" });
     expect(file.filename).toBe("estune-ekf-battery.zip");
     expect(new Uint8Array(await file.blob.arrayBuffer())).toEqual(bytes); // not decoded as text
-    const [url, init] = fetchMock.mock.calls[0] as unknown as [string, RequestInit];
+    const [url, init] = fetchMock.mock.calls[0];
     expect(url).toBe("/api/exports");
-    expect(init.method).toBe("POST");
-    expect(JSON.parse(String(init.body))).toEqual({ source: "abc" });
-    expect((init.headers as Record<string, string>).Authorization).toBe("Bearer tok");
+    expect(init?.method).toBe("POST");
+    expect(JSON.parse(String(init?.body))).toEqual({ source: "abc" });
+    expect(new Headers(init?.headers).get("Authorization")).toBe("Bearer tok");
   });
 
   it("turns the API's JSON error into an ApiError naming the field", async () => {

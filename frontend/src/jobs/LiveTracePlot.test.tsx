@@ -1,10 +1,8 @@
 import { describe, expect, it } from "vitest";
 import { renderToStaticMarkup } from "react-dom/server";
 import { LiveTracePlot } from "./LiveTracePlot";
-import { mergeChunk, type LiveTrace, type TraceChunk } from "./liveTrace";
-import fixture from "./fixtures/mhe-trace-events.json";
-
-const events = fixture.events as unknown as TraceChunk[];
+import { mergeChunk, type LiveTrace } from "./liveTrace";
+import { traceChunks as events } from "./fixtures/traceEvents";
 
 describe("live trace plot", () => {
   it("shows a determinate progress bar and the samples received so far", () => {

@@ -1,10 +1,7 @@
 import { describe, expect, it } from "vitest";
 import { flaggedCount, fractionDone, mergeChunk, mergeProgress, parseChunk, timeAxis, type LiveTrace, type TraceChunk } from "./liveTrace";
 import { replayJobEvents } from "./fixtures/replayJobEvents";
-// trace events of a real IPOPT MHE run (frontend/scripts/record_live_trace_fixture.py)
-import fixture from "./fixtures/mhe-trace-events.json";
-
-const events = fixture.events as unknown as (TraceChunk & { type: string })[];
+import { fixtureSamples, traceChunks as events, traceMessages } from "./fixtures/traceEvents";
 
 function fold(chunks: TraceChunk[], start?: LiveTrace): LiveTrace {
   return chunks.reduce<LiveTrace | undefined>((tr, c) => mergeChunk(tr, c), start)!;
@@ -46,8 +43,8 @@ describe("live trace merging", () => {
 
   it("the fixture is a real run streamed in several chunks", () => {
     expect(events.length).toBeGreaterThan(4);
-    expect(events.every((e) => parseChunk(e as unknown as Record<string, unknown>))).toBe(true);
-    expect(events[events.length - 1].done).toBe(fixture.samples);
+    expect(events).toHaveLength(traceMessages.length); // parseChunk accepted every message
+    expect(events[events.length - 1].done).toBe(fixtureSamples);
   });
 
   it("appends chunks in order into one trace per run", () => {
@@ -55,8 +52,8 @@ describe("live trace merging", () => {
     expect(tr.k).toEqual(ref.k);
     expect(soc(tr)).toEqual(ref.soc);
     expect(tr.t).toEqual(ref.t);
-    expect(tr.done).toBe(fixture.samples);
-    expect(tr.total).toBe(fixture.samples);
+    expect(tr.done).toBe(fixtureSamples);
+    expect(tr.total).toBe(fixtureSamples);
     expect(tr.x_true).not.toBeNull();
     expect(tr.x_true!.every((s) => s.length === tr.k.length)).toBe(true);
     expect(tr.flags).toHaveLength(tr.k.length);
@@ -115,8 +112,8 @@ describe("live trace merging", () => {
       { ...events[1], run_id: "" },
       { ...events[1], x_hat: events[1].x_hat.map(() => ["x", "y"]) },
     ];
-    for (const b of bad) expect(parseChunk(b as unknown as Record<string, unknown>)).toBeNull();
-    expect(parseChunk({ ...events[1], x_true: null } as unknown as Record<string, unknown>)?.x_true).toBeNull();
+    for (const b of bad) expect(parseChunk(b)).toBeNull();
+    expect(parseChunk({ ...events[1], x_true: null })?.x_true).toBeNull();
   });
 
   it("keeps progress-only runs (training) and lets a first chunk take over", () => {
@@ -136,11 +133,11 @@ describe("live traces in the job state", () => {
     const snap = { type: "snapshot", job, logs: [], traces: { [head.run_id]: { done: head.done, total: head.total, start: 0, stride: 3, t: head.t, state_names: head.state_names, x_hat: head.x_hat, x_true: head.x_true, flags: head.flags, label: head.label } } };
     const s = replayJobEvents([
       snap,
-      ...(events.slice(2) as unknown as Record<string, unknown>[]),
+      ...traceMessages.slice(2),
       { type: "run_progress", run_id: "other", done: 5, total: 50 },
       { type: "trace", run_id: "broken", done: 1 }, // malformed: ignored
       { type: "run", run_id: events[0].run_id, status: "succeeded", label: "MHE", seed: 0, noise: 0 },
-      events[3] as unknown as Record<string, unknown>, // late: the run is over
+      traceMessages[3], // late: the run is over
     ]);
     const tr = s.traces[events[0].run_id];
     expect(tr.k).toEqual(fold(events).k);

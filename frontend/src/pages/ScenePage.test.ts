@@ -1,5 +1,5 @@
 import { describe, expect, it } from "vitest";
-import type { DatasetRow } from "../api/views";
+import type { DatasetRow, StoredRun } from "../api/views";
 import { sceneModelNames } from "../models/sceneModels";
 import { sceneDatasets } from "./ScenePage";
 
@@ -26,7 +26,7 @@ describe("sceneDatasets", () => {
 describe("scene runs", () => {
   it("offers only finished runs with a trace of a model that has a scene", async () => {
     const { sceneRuns } = await import("./ScenePage");
-    const r = (id: string, model: string, status = "succeeded", has_trace = true) => ({ id, model, status, has_trace }) as unknown as Parameters<typeof sceneRuns>[0][number];
+    const r = (id: string, model: string, status: StoredRun["status"] = "succeeded", has_trace = true) => ({ id, model, status, has_trace });
     expect(sceneRuns([r("a", "single_track"), r("b", "battery"), r("c", "ev_longitudinal", "failed"), r("d", "ev_longitudinal", "succeeded", false), r("e", "ev_longitudinal")], MODELS).map((x) => x.id)).toEqual(["a", "e"]);
   });
 });

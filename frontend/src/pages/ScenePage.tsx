@@ -17,7 +17,7 @@ export function sceneDatasets(rows: DatasetRow[], models: Set<string>): DatasetR
 }
 
 /** Stored runs with a trace of a model that has a 3-D scene, newest first as the API lists them. */
-export function sceneRuns(rows: StoredRun[], models: Set<string>): StoredRun[] {
+export function sceneRuns<R extends Pick<StoredRun, "status" | "has_trace" | "model">>(rows: R[], models: Set<string>): R[] {
   return rows.filter((r) => r.status === "succeeded" && r.has_trace && models.has(r.model));
 }
 
@@ -44,7 +44,7 @@ export default function ScenePage() {
   const list = useAsync((signal) => api.get("/api/datasets", { signal }), []);
   const sceneModels = useSceneModels();
   const choices = sceneDatasets(list.data ?? [], sceneModels);
-  const runs = useAsync((signal) => api.get("/api/runs", { query: { limit: 500, status: "succeeded" }, signal }) as Promise<StoredRun[]>, []);
+  const runs = useAsync((signal) => api.get("/api/runs", { query: { limit: 500, status: "succeeded" }, signal }), []);
   const runChoices = sceneRuns(runs.data ?? [], sceneModels);
   // #/scene?run=<id> or ?dataset=<name> (links from other pages) pre-select the source
   const [q] = useQueryState("scene");

@@ -2,11 +2,11 @@ import { describe, expect, it } from "vitest";
 import type { DatasetRow } from "../api/views";
 import { monteCarloSpec, simulatedExperiment, SIMULATED_REALISATIONS } from "./MonteCarlo";
 
-const simulated = {
+const simulated: DatasetRow = {
   name: "tt-sim", samples: 3001, dt: 1, duration_s: 3000, has_truth: true, source: "imported",
   inputs: [], outputs: [], states: [],
   provenance: { generator: "model", noise: 0.01, seed: 3, options: { model: "two_tank", duration: 3000, inputs: { q: 1e-4 } } },
-} as unknown as DatasetRow;
+};
 
 describe("simulatedExperiment", () => {
   it("re-simulates a generic-simulator dataset with its spec and noise over several seeds", () => {
@@ -22,8 +22,8 @@ describe("simulatedExperiment", () => {
   });
 
   it("offers nothing for imported records, other simulators or another model", () => {
-    expect(simulatedExperiment({ ...simulated, provenance: { source: "user import" } } as DatasetRow, "two_tank")).toBeUndefined();
-    expect(simulatedExperiment({ ...simulated, provenance: { generator: "battery-soc", options: {} } } as unknown as DatasetRow, "two_tank")).toBeUndefined();
+    expect(simulatedExperiment({ ...simulated, provenance: { source: "user import" } }, "two_tank")).toBeUndefined();
+    expect(simulatedExperiment({ ...simulated, provenance: { generator: "battery-soc", options: {} } }, "two_tank")).toBeUndefined();
     expect(simulatedExperiment(simulated, "battery")).toBeUndefined();
     expect(simulatedExperiment(undefined, "two_tank")).toBeUndefined();
   });

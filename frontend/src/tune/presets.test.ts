@@ -1,7 +1,7 @@
 import { describe, expect, it } from "vitest";
-import type { ExampleJob, ModelInfo, Tuning } from "../api/views";
+import type { ExampleJob, Tuning } from "../api/views";
 import { describeForm, type JsonSchema } from "../forms/schema";
-import { defaultConfig, presetsFor, presetsFromJobs, presetsFromTunings, tuningScore } from "./presets";
+import { defaultConfig, presetsFor, presetsFromJobs, presetsFromTunings, tuningScore, type ModelNominals } from "./presets";
 import { singleRunJob } from "./SlowRun";
 
 const job: ExampleJob = {
@@ -48,12 +48,8 @@ describe("stored tunings", () => {
 });
 
 describe("neutral defaults", () => {
-  const model = {
-    name: "battery",
-    states: [{ name: "U_p", unit: "V", nominal: 0.05 }, { name: "SOC", unit: "", nominal: 0.5 }],
-    outputs: [{ name: "U_t", unit: "V", nominal: 3.7 }],
-    inputs: [{ name: "i", unit: "A" }],
-  } as unknown as ModelInfo;
+  // U_p, SOC; U_t
+  const model: ModelNominals = { states: [{ nominal: 0.05 }, { nominal: 0.5 }], outputs: [{ nominal: 3.7 }] };
   const spec: JsonSchema = { anyOf: [{ type: "array", items: { type: "number" } }, { type: "array", items: { type: "array", items: { type: "number" } } }] };
   it("scale P0, Q and R with the nominal values and keep schema defaults", () => {
     const fields = describeForm({ properties: { P0: { ...spec, "x-dim": "states" }, Q: { ...spec, "x-dim": "states" }, R: { ...spec, "x-dim": "outputs" }, jit: { type: "boolean", default: true } }, required: ["P0", "Q", "R"] });

@@ -1,7 +1,7 @@
 // Starting points for the forms: the tunings in the repository's job files (the thesis's
 // published ones among them), the best stored tunings, and a neutral default derived from the
 // model's nominal scales.
-import type { ExampleJob, ModelInfo, Tuning } from "../api/views";
+import type { ExampleJob, Tuning, VarInfo } from "../api/views";
 import type { FieldDescriptor } from "../forms/schema";
 import { initialValue } from "../forms/schema";
 
@@ -67,13 +67,16 @@ export function presetsFor(model: string, estimator: string, all: Preset[]): Pre
   return all.filter((p) => p.model === model && p.estimator === estimator);
 }
 
+/** What the neutral defaults read of a model: its states' and outputs' nominal scales. */
+export type ModelNominals = { states: Pick<VarInfo, "nominal">[]; outputs: Pick<VarInfo, "nominal">[] };
+
 /**
  * A neutral starting configuration: P0 = (0.1·nominal)², Q = (1e-3·nominal)² per state,
  * R = (0.01·nominal)² per output; other fields take their schema defaults.
  */
-export function defaultConfig(estimator: string, fields: FieldDescriptor[], model: ModelInfo): Record<string, unknown> {
+export function defaultConfig(estimator: string, fields: FieldDescriptor[], model: ModelNominals): Record<string, unknown> {
   const cfg: Record<string, unknown> = { estimator };
-  const nominal = (v: { nominal?: number }) => Math.abs(v.nominal ?? 1) || 1;
+  const nominal = (v: Pick<VarInfo, "nominal">) => Math.abs(v.nominal ?? 1) || 1;
   const sq = (x: number) => Number((x * x).toPrecision(3));
   for (const f of fields) {
     if (f.kind === "matrix" && f.default === undefined) {
