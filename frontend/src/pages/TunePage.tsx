@@ -135,15 +135,19 @@ function sessionOf(dataset: string, model: string, columns: Column[], plots: Plo
  * entry does not: a slider step then re-renders nothing beyond the card (the route's stale `s`
  * is never an entry Back returns to, since every push updates it).
  */
-function writeHash(hash: string, push: boolean, tellRouter = push) {
-  if (hash === window.location.hash) return;
+function writeHash(hash: string, push: boolean, tellRouter = push): boolean {
+  if (hash === window.location.hash) return true;
   // the user went to another page: a write from this page's last render (or its pending
   // slider write) must not take them back
-  if (parseHash(window.location.hash).page !== "tune") return;
+  if (parseHash(window.location.hash).page !== "tune") return false;
   if (push) window.history.pushState(null, "", hash);
   else window.history.replaceState(null, "", hash);
   if (tellRouter) window.dispatchEvent(new HashChangeEvent("hashchange"));
+  return true;
 }
+
+/** The `s` (session) parameter of a hash, null when it has none. */
+const sessionParam = (hash: string) => parseHash(hash).params.get("s");
 
 export function TunePage() {
   const q = useRoute().params;
@@ -188,18 +192,37 @@ export function TunePage() {
   const replaceNext = useRef(false);
   const writeTimer = useRef<{ id: ReturnType<typeof setTimeout>; write: () => void } | null>(null);
   const restored = useRef(false);
-  const sParam = q.get("s");
+  // The `s` of the history entry the page's state belongs to (written by the page, or restored
+  // from it). Back/Forward moves the browser to another entry before the page has restored it:
+  // until then the state is the old entry's, and writing it (a pending slider write, a run's
+  // answer re-rendering) would overwrite the entry just arrived at.
+  const entryS = useRef<string | null>(null);
+  const pendingS = useRef<string | null>(null);
+  /** the browser is on another Tune entry than the page's state is of */
+  const movedAway = () => parseHash(window.location.hash).page === "tune" && sessionParam(window.location.hash) !== entryS.current;
+  // every route change (a history step fires hashchange even when `s` is the route's old one);
+  // the URL is read live: a replacement written since the event is the page's own
   useEffect(() => {
-    if (sParam) {
+    const sNow = sessionParam(window.location.hash);
+    if (sNow) {
       restored.current = true;
-      if (sParam === lastWritten.current) return; // our own write
-      const d = decodeSession(sParam);
+      if (sNow === entryS.current) return; // the entry the page's state is of
+      if (sNow === lastWritten.current) {
+        entryS.current = sNow; // our own write
+        return;
+      }
+      const d = decodeSession(sNow);
       if (d.session) {
+        pendingS.current = sNow;
         setPending(d.session);
         setSessionError(null);
-      } else setSessionError(d.error);
+      } else {
+        entryS.current = sNow; // unreadable: the page starts afresh on this entry
+        setSessionError(d.error);
+      }
       return;
     }
+    entryS.current = null; // an entry without a session: the writer fills it in
     // no session in the URL: the last one of this browser, unless the link names a dataset
     if (!restored.current && !q.get("dataset")) {
       restored.current = true;
@@ -207,7 +230,7 @@ export function TunePage() {
       if (stored) writeHash(sessionHash(stored), false, true);
     }
     restored.current = true;
-  }, [sParam]); // eslint-disable-line react-hooks/exhaustive-deps
+  }, [q]); // eslint-disable-line react-hooks/exhaustive-deps
 
   // cards from a session (a link, Back/Forward, a reload), else one EKF (or the first quick
   // estimator) whenever the model changes, on the first preset for it (job files' tunings first)
@@ -225,6 +248,10 @@ export function TunePage() {
         lastWritten.current = encodeSession(pending);
         lastWriteAt.current = performance.now();
       }
+      entryS.current = pendingS.current;
+      // a replacement armed for the entry left behind is not this one's
+      if (writeTimer.current) clearTimeout(writeTimer.current.id);
+      writeTimer.current = null;
       setPending(null);
       return;
     }
@@ -239,6 +266,12 @@ export function TunePage() {
   // the same entry while a slider moves) and to local storage
   useEffect(() => {
     if (pending || !columns.length || !modelName || builtFor.current !== modelName) return;
+    if (movedAway()) {
+      // the restore of the entry arrived at is on its way; a write armed for the old one is void
+      if (writeTimer.current) clearTimeout(writeTimer.current.id);
+      writeTimer.current = null;
+      return;
+    }
     const sess = sessionOf(datasetName, modelName, columns, prefs);
     const enc = encodeSession(sess);
     if (enc === lastWritten.current && window.location.hash.includes(enc)) return;
@@ -249,9 +282,15 @@ export function TunePage() {
     lastWritten.current = enc;
     lastSession.current = sess;
     lastWriteAt.current = now;
+    const armedOn = entryS.current;
     const write = () => {
       writeTimer.current = null;
-      writeHash(sessionHash(sess), push);
+      // armed for an entry the browser has since left (Back/Forward; the page may have restored
+      // the new one already): that write would put the old state on it
+      const url = window.location.hash;
+      if (parseHash(url).page === "tune" && (sessionParam(url) !== armedOn || entryS.current !== armedOn)) return;
+      const hash = sessionHash(sess);
+      if (writeHash(hash, push)) entryS.current = sessionParam(hash);
       try {
         globalThis.localStorage?.setItem(STORAGE_KEY, enc);
       } catch (e) {
@@ -274,11 +313,13 @@ export function TunePage() {
     const guessed = nextModel ?? guessModel(dsList.find((d) => d.name === dataset), models.data ?? []) ?? "";
     if (guessed && guessed === modelName && columns.length) {
       replaceNext.current = true; // this push is the step; the writer's echo replaces it
-      writeHash(sessionHash(sessionOf(dataset, guessed, columns, prefs)), true);
+      const hash = sessionHash(sessionOf(dataset, guessed, columns, prefs));
+      if (writeHash(hash, true)) entryS.current = sessionParam(hash);
       return;
     }
     replaceNext.current = true;
     const qs = new URLSearchParams({ dataset, ...(guessed ? { model: guessed } : {}) });
+    entryS.current = null;
     window.history.pushState(null, "", `#/tune?${qs.toString()}`);
     window.dispatchEvent(new HashChangeEvent("hashchange"));
   };
@@ -323,9 +364,11 @@ export function TunePage() {
     // a card's first result is its baseline until one is pinned
     if (s.result) {
       const r = s.result;
-      setColumns((cs) => cs.map((c) => (c.id === id && !c.baseline && r.estimator === c.estimator
-        ? { ...c, baseline: { metrics: r.metrics, pinned: false, at: new Date().toISOString() } }
-        : c)));
+      // the same array when no card takes it: a run's answer alone is no session change
+      const takes = (c: Column) => c.id === id && !c.baseline && r.estimator === c.estimator;
+      setColumns((cs) => (cs.some(takes)
+        ? cs.map((c) => (takes(c) ? { ...c, baseline: { metrics: r.metrics, pinned: false, at: new Date().toISOString() } } : c))
+        : cs));
     }
   }, []);
   const onProgress = useCallback((id: string, text: string | null) => {

@@ -61,6 +61,9 @@ describe("history entries", () => {
     const withAuto: Session = { ...base, cards: [{ ...base.cards[0], baseline: auto }, base.cards[1]] };
     expect(structuralChange(base, withAuto)).toBe(false);
     expect(structuralChange(base, { ...base, cards: [{ ...base.cards[0], baseline: { ...auto, pinned: true } }, base.cards[1]] })).toBe(true);
+    // …nor is it one after a pause: it replaces the entry, whatever the time since the last write
+    expect(shouldPush(base, withAuto, SETTLE_MS + 1)).toBe(false);
+    expect(shouldPush(withAuto, { ...withAuto, cards: [{ ...withAuto.cards[0], baseline: { ...auto, at: "later" } }, base.cards[1]] }, SETTLE_MS + 1)).toBe(false);
   });
 });
 

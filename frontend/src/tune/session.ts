@@ -150,8 +150,17 @@ export function structuralChange(a: Session | null, b: Session): boolean {
 /** A config edit this long after the previous history write gets its own entry. */
 export const SETTLE_MS = 1500;
 
+/** Whether a card changed in more than its automatic baseline (which no user step sets). */
+function userEdit(a: Session, b: Session): boolean {
+  const own = (c: CardSession) => JSON.stringify({ ...c, baseline: c.baseline?.pinned ? c.baseline : null });
+  return a.cards.some((c, i) => own(c) !== own(b.cards[i]));
+}
+
 export function shouldPush(prev: Session | null, next: Session, msSinceWrite: number): boolean {
-  return structuralChange(prev, next) || msSinceWrite >= SETTLE_MS;
+  if (structuralChange(prev, next)) return true;
+  // a run's answer filling a baseline (after a restore from Back/Forward, say) replaces: a push
+  // would cut off the entries Forward goes to
+  return msSinceWrite >= SETTLE_MS && userEdit(prev!, next);
 }
 
 /** Whether the card's config still holds every value of its preset ("modified" otherwise). */
