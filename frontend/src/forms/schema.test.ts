@@ -77,7 +77,7 @@ describe("describeForm", () => {
     const [points, alpha] = describeForm(schema);
     expect(points.kind).toBe("enum");
     expect(points.options).toEqual(["julier", "merwe"]);
-    expect(alpha).toMatchObject({ kind: "number", minimum: 0, exclusiveMinimum: 0, maximum: 1 });
+    expect(alpha).toMatchObject({ kind: "number", minimum: 0, maximum: 1 });
   });
 
   it("treats 'a number or one per entry' as a weight vector on log sliders", () => {

@@ -20,16 +20,15 @@ export type JsonSchema = {
   exclusiveMinimum?: number;
   exclusiveMaximum?: number;
   $ref?: string;
-  $defs?: Record<string, JsonSchema>;
   [extension: string]: unknown;
 };
 
 /** Which model dimension a vector/matrix setting runs over: the field's `x-dim` in the schema
  * (backend estimators/fields.py; "parameters" = the model's identified parameters). */
-export type Dim = "states" | "outputs" | "inputs" | "parameters" | "unknown";
+type Dim = "states" | "outputs" | "inputs" | "parameters" | "unknown";
 const DIMS: readonly Dim[] = ["states", "outputs", "inputs", "parameters"];
 
-export type FieldKind =
+type FieldKind =
   | "matrix" //   covariance or weight: a diagonal list or a full matrix (MatrixSpec)
   | "vector" //   list of numbers (x0, bounds, arrival weights)
   | "number"
@@ -49,8 +48,6 @@ export interface FieldDescriptor {
   options?: (string | number)[];
   minimum?: number;
   maximum?: number;
-  /** strict lower bound (e.g. positive definite diagonal: > 0) */
-  exclusiveMinimum?: number;
   dim: Dim;
   /** true for fields an ordinary user rarely changes (shown collapsed) */
   advanced: boolean;
@@ -63,7 +60,7 @@ export interface FieldDescriptor {
   scale?: "log" | "linear";
 }
 
-const ADVANCED = new Set(["jit", "covariance_update", "clip_to_bounds", "solver_options"]);
+const ADVANCED = new Set(["jit", "covariance_update", "clip_to_bounds"]);
 
 function resolveRef(ref: string, root: JsonSchema): JsonSchema {
   // only local refs ("#/$defs/Name") appear in pydantic schemas
@@ -75,7 +72,7 @@ function resolveRef(ref: string, root: JsonSchema): JsonSchema {
 }
 
 /** Follow $ref and single-element allOf wrappers (pydantic emits both). */
-export function deref(s: JsonSchema, root: JsonSchema): JsonSchema {
+function deref(s: JsonSchema, root: JsonSchema): JsonSchema {
   let cur = s;
   for (let i = 0; i < 16; i++) {
     if (cur.$ref) {
@@ -128,7 +125,7 @@ function nonNull(s: JsonSchema, root: JsonSchema): { inner: JsonSchema[]; nullab
 }
 
 /** Describe one property of the config schema as a form field. */
-export function describeField(
+function describeField(
   name: string,
   raw: JsonSchema,
   root: JsonSchema,
@@ -164,7 +161,6 @@ export function describeField(
     ? {
         minimum: one.minimum ?? one.exclusiveMinimum,
         maximum: one.maximum ?? one.exclusiveMaximum,
-        exclusiveMinimum: one.exclusiveMinimum,
       }
     : {};
   if (t.includes("integer")) return { ...base, ...bounds, kind: "integer", dim: "unknown" };
@@ -221,7 +217,7 @@ export function fullFromDiagonal(d: number[]): number[][] {
 }
 
 /** Cholesky test: is the symmetric matrix positive definite (semi-definite with `semi`)? */
-export function isPositiveDefinite(a: number[][], semi = false): boolean {
+function isPositiveDefinite(a: number[][], semi = false): boolean {
   const n = a.length;
   const L = a.map(() => new Array<number>(n).fill(0));
   const scale = Math.max(1e-300, ...a.map((r, i) => Math.abs(r[i])));

@@ -1,6 +1,6 @@
 import { describe, expect, it } from "vitest";
 import type { StoredRun } from "../api/views";
-import { countRuns, defaultReportMetric, finishedRunsPlot, jobCounts, mergeRuns, progressText, withLiveRow } from "./jobStatus";
+import { FINAL_STATUSES, defaultReportMetric, finishedRunsPlot, jobCounts, mergeRuns, progressText, withLiveRow } from "./jobStatus";
 
 const progress = (p: Partial<Record<"pending" | "running" | "succeeded" | "failed" | "cancelled", number>>) => {
   const full = { pending: 0, running: 0, succeeded: 0, failed: 0, cancelled: 0, ...p };
@@ -32,7 +32,7 @@ describe("job status from the live events", () => {
     const rows = mergeRuns([stored("r1", "running"), stored("r2", "running"), stored("r3", "pending")], [{ run_id: "r1", status: "succeeded", label: "EKF", seed: 0, noise: 0.01, metrics: { time_per_sample_s: 1e-5 } }], "running");
     expect(rows.map((r) => r.status)).toEqual(["succeeded", "running", "pending"]);
     expect(rows[0].metrics).toEqual({ time_per_sample_s: 1e-5 });
-    expect(countRuns(rows)).toEqual({ done: 1, all: 3 });
+    expect(rows.filter((r) => FINAL_STATUSES.includes(r.status))).toHaveLength(1);
     // a final store row is never overwritten by an event
     expect(mergeRuns([stored("r1", "failed")], [{ run_id: "r1", status: "succeeded", label: "", seed: 0, noise: 0 }], "running")[0].status).toBe("failed");
   });

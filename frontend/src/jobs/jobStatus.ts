@@ -56,11 +56,6 @@ export function mergeRuns(stored: (StoredRun | RunRow)[], live: RunEvent[], jobS
   });
 }
 
-/** Counts from the merged runs table, for checking it agrees with the job's progress. */
-export function countRuns(rows: { status: string }[]): { done: number; all: number } {
-  return { done: rows.filter((r) => FINAL_STATUSES.includes(r.status)).length, all: rows.length };
-}
-
 /**
  * The metric the report opens on: the one with the most published values (the thesis's
  * definitions), else the conventional ARMSE, else the first.

@@ -7,7 +7,6 @@ import type { SimulationBody } from "./profiles";
 
 /** A model as GET /api/models describes it (`source`; user models carry their `text`). */
 export type ModelDesc = ModelInfo;
-export type ModelFileError = Schema<"ModelFileProblem">;
 export type Validation = Schema<"ModelValidation">;
 
 export function listModels(signal?: AbortSignal): Promise<ModelDesc[]> {

@@ -1,5 +1,5 @@
 import { describe, expect, it } from "vitest";
-import { chi2Band, chi2Cdf, chi2Quantile } from "./chi2";
+import { chi2Cdf, chi2Quantile } from "./chi2";
 
 describe("chi-square quantiles", () => {
   // reference values from standard tables (e.g. scipy.stats.chi2.ppf)
@@ -18,12 +18,6 @@ describe("chi-square quantiles", () => {
     for (const dof of [1, 3, 20]) {
       expect(chi2Cdf(chi2Quantile(0.9, dof), dof)).toBeCloseTo(0.9, 9);
     }
-  });
-
-  it("gives a 95 % two-sided band", () => {
-    const [lo, hi] = chi2Band(1);
-    expect(lo).toBeCloseTo(0.000982, 5);
-    expect(hi).toBeCloseTo(5.0239, 3);
   });
 
   it("rejects probabilities outside (0, 1)", () => {

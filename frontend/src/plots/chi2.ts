@@ -17,7 +17,7 @@ function logGamma(x: number): number {
 }
 
 /** Regularised lower incomplete gamma P(a, x). */
-export function gammaP(a: number, x: number): number {
+function gammaP(a: number, x: number): number {
   if (x <= 0) return 0;
   const lg = logGamma(a);
   if (x < a + 1) {
@@ -68,10 +68,4 @@ export function chi2Quantile(p: number, dof: number): number {
     else hi = mid;
   }
   return 0.5 * (lo + hi);
-}
-
-/** Two-sided band containing `level` of a χ²(dof) sample. */
-export function chi2Band(dof: number, level = 0.95): [number, number] {
-  const a = (1 - level) / 2;
-  return [chi2Quantile(a, dof), chi2Quantile(1 - a, dof)];
 }
