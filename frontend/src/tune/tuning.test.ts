@@ -89,7 +89,16 @@ describe("applying the best config", () => {
   });
 });
 
+/** A study as GET /api/tuning/{study} answers it before its first trial, with `over` set. */
+function studyView(over: Partial<StudyView>): StudyView {
+  return {
+    study: "s", estimator: "ekf", job: null, directions: ["minimize"], objective: null, reference: null, space: null,
+    finished: 0, n_trials_target: null, counts: {}, trials: [], history: [], best: null, pareto: null,
+    importances: { available: false, reason: "no finished trials", values: [] }, ...over,
+  };
+}
+
 it("says how many trials are done and which failed", () => {
-  const view = { finished: 7, n_trials_target: 10, counts: { COMPLETE: 5, FAIL: 2, RUNNING: 1 }, trials: [] } as unknown as StudyView;
+  const view = studyView({ finished: 7, n_trials_target: 10, counts: { COMPLETE: 5, FAIL: 2, RUNNING: 1 } });
   expect(progressText(view)).toBe("7 / 10 trials (2 failed)");
 });
