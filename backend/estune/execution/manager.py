@@ -295,15 +295,19 @@ class JobManager(ResultPersistence):
         self._dispatch()
         self._finish_jobs()
 
-    def _plan(self, job: Job) -> _JobPlan:
-        plan = self._plans.get(job.id)
+    def _plan(self, job_id: str) -> _JobPlan:
+        plan = self._plans.get(job_id)
         if plan is None:
             from estune.experiments.kinds import job_kind
             from estune.experiments.runner import load_job
 
-            spec = load_job(job.spec)
+            with self.db.session() as s:
+                stored = s.scalar(select(Job.spec).where(Job.id == job_id))
+            if stored is None:
+                raise KeyError(f"job {job_id} is gone")
+            spec = load_job(stored)
             runs = job_kind(spec.kind).expand(spec)
-            plan = self._plans[job.id] = _JobPlan(spec, {r.run_id: r for r in runs})
+            plan = self._plans[job_id] = _JobPlan(spec, {r.run_id: r for r in runs})
         return plan
 
     def _dispatch(self) -> None:
@@ -311,27 +315,29 @@ class JobManager(ResultPersistence):
         if free <= 0:
             return
         inflight = {rid for u in self._units.values() for rid in u.run_ids}
+        # ids only: every tick reads the active jobs, and parsing each one's stored spec
+        # (JSON) cost the loop more than it dispatched once a backlog had formed
         with self.db.session() as s:
-            jobs = list(s.scalars(select(Job).where(Job.status.in_(JOB_ACTIVE),
-                                                    Job.cancel_requested.is_(False))
-                                  .order_by(Job.created_at)))
-        for job in jobs:
+            job_ids = list(s.scalars(select(Job.id).where(Job.status.in_(JOB_ACTIVE),
+                                                          Job.cancel_requested.is_(False))
+                                     .order_by(Job.created_at)))
+        for job_id in job_ids:
             if free <= 0:
                 return
             try:
-                plan = self._plan(job)
+                plan = self._plan(job_id)
             except Exception as exc:
-                self._fail_job(job.id, f"spec: the stored job no longer loads: {exc}")
+                self._fail_job(job_id, f"spec: the stored job no longer loads: {exc}")
                 continue
             with self.db.session() as s:
-                pending = [r for r in s.scalars(select(Run).where(Run.job_id == job.id,
+                pending = [r for r in s.scalars(select(Run).where(Run.job_id == job_id,
                                                                    Run.status == "pending")
                                                 .order_by(Run.created_at, Run.id))
                            if r.id not in inflight]
             if not pending:
                 continue
             for unit_runs in self._units_of(plan, pending)[:free]:
-                self._start_unit(job.id, plan, unit_runs)
+                self._start_unit(job_id, plan, unit_runs)
                 free -= 1
 
     def _units_of(self, plan: _JobPlan, pending: list[Run]) -> list[list[Run]]:
@@ -470,13 +476,15 @@ class JobManager(ResultPersistence):
     def _police(self) -> None:
         now = datetime.now(UTC)
         with self.db.session() as s:
-            jobs = list(s.scalars(select(Job).where(Job.status.in_(JOB_ACTIVE))))
-        for job in jobs:
-            started = _aware(job.started_at)
-            if job.cancel_requested:
-                self._stop_job(job.id, "cancelled", None, "cancelled")
-            elif started and now - started > timedelta(seconds=job.time_limit_s):
-                self._stop_job(job.id, "failed", f"time limit of {job.time_limit_s:g} s "
+            jobs = list(s.execute(select(Job.id, Job.started_at, Job.time_limit_s,
+                                         Job.cancel_requested)
+                                  .where(Job.status.in_(JOB_ACTIVE))))
+        for job_id, started_at, limit_s, cancel in jobs:
+            started = _aware(started_at)
+            if cancel:
+                self._stop_job(job_id, "cancelled", None, "cancelled")
+            elif started and now - started > timedelta(seconds=limit_s):
+                self._stop_job(job_id, "failed", f"time limit of {limit_s:g} s "
                                "exceeded", "cancelled")
 
     def _stop_job(self, job_id: str, status: str, error: str | None, run_status: str) -> None:
