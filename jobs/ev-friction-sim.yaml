@@ -37,18 +37,72 @@ description: >-
   {{order: labels=EKF thesis, UKF thesis, EKF noise-matched, UKF noise-matched, MHSE thesis weights, MHSE §8.4.1 P=Q=I, MHSE wheel-weighted EKF arrival; variable=mu_p; metric=step_lag_s; noise=0}} s. Whole-run μp RMSE (sqrt(mean e²), the
   start included): {{order: labels=EKF thesis, UKF thesis, EKF noise-matched, UKF noise-matched, MHSE thesis weights, MHSE §8.4.1 P=Q=I, MHSE wheel-weighted EKF arrival; variable=mu_p; metric=rmse; noise=0}}.
 
-  **Why the UKF is far from Table 8.3 (not explained yet).** The published UKF μp ARMSE
-  ({{label=UKF thesis; variable=mu_p; metric=armse_thesis; noise=0 | published}} noise-free) has a std over initial estimates of only
-  {{label=UKF thesis; variable=mu_p; metric=armse_thesis; noise=0 | published_std}}: the error does not depend on x0, so it is deterministic (a bias
-  or a lag), not a convergence failure. A slow recovery after the friction change inside the
-  thesis's ARMSE window would be one such cause, but our UKF with the same tuning shows none:
-  ARMSE {{label=UKF thesis; variable=mu_p; metric=armse_thesis; noise=0 | mean}} ({{label=UKF thesis; variable=mu_p; metric=armse_thesis; noise=0 | ratio}}× the published), lag after the change
-  {{label=UKF thesis; variable=mu_p; metric=step_lag_s; noise=0 | mean}} s (EKF thesis {{label=EKF thesis; variable=mu_p; metric=step_lag_s; noise=0 | mean}} s), mean |e| in the
-  {{spec=metrics.post_step_s}} s after the truth settles {{label=UKF thesis; variable=mu_p; metric=post_step_abs_e; noise=0 | mean}} (EKF thesis
-  {{label=EKF thesis; variable=mu_p; metric=post_step_abs_e; noise=0 | mean}}), all far below the published value. So on our record the gap is not
-  a lag; what remains unmeasured here is what the thesis does not print for this table (the
-  Bucknell currents, its record length and ARMSE window, its sigma-point weights beyond
-  eqs. 8-8 to 8-10).
+  **Why the UKF is far from Table 8.3.** The published UKF μp ARMSE
+  ({{label=UKF thesis; variable=mu_p; metric=armse_thesis; noise=0 | published}} noise-free) has a
+  std over initial estimates of only
+  {{label=UKF thesis; variable=mu_p; metric=armse_thesis; noise=0 | published_std}}: a
+  deterministic error, not a convergence failure. Ours with the same tuning has the same
+  signature at a smaller size: noise-free μp ARMSE
+  {{label=UKF thesis; variable=mu_p; metric=armse_thesis; noise=0 | pm}} over the realisations
+  ({{label=UKF thesis; variable=mu_p; metric=armse_thesis; noise=0 | ratio}}× the published),
+  sqrt(mean e²) {{label=UKF thesis; variable=mu_p; metric=armse; noise=0}} against mean |e|
+  {{label=UKF thesis; variable=mu_p; metric=armse_thesis; noise=0}} over the window (a nearly
+  constant offset), where the EKF with its tuning is exact
+  ({{label=EKF thesis; variable=mu_p; metric=armse_thesis; noise=0}}). It is not a start-up
+  transient or a lag (start {{label=UKF thesis; variable=mu_p; metric=converge_90_s; noise=0}}
+  s, lag after the change {{label=UKF thesis; variable=mu_p; metric=step_lag_s; noise=0}} s, as
+  the EKF's {{label=EKF thesis; variable=mu_p; metric=step_lag_s; noise=0}} s), and no ARMSE
+  window can reach the published value: the mean |e| over the whole run, start included, is
+  {{label=UKF thesis; variable=mu_p; metric=rmse_thesis; noise=0}}. It is not the sigma-point
+  spread against the curvature of the friction curve either: the scaled (Merwe) points with
+  α = {{spec=estimators.8.config.alpha}} give
+  {{label=UKF thesis Merwe α=0.1; variable=mu_p; metric=armse_thesis; noise=0}}, the same to the
+  digits shown. Measured cause: the offset grows in proportion to the filter's covariance
+  level. The row "UKF thesis Q,R ×400" multiplies the printed Q and R by the same factor (Q/R,
+  and so the EKF-like gain, unchanged; Q = {{spec=estimators.9.config.Q.0}}, R =
+  {{spec=estimators.9.config.R.0}}) and its noise-free μp ARMSE is
+  {{label=UKF thesis Q,R ×400; variable=mu_p; metric=armse_thesis; noise=0}} against
+  {{label=UKF thesis; variable=mu_p; metric=armse_thesis; noise=0}} for the printed tuning, in
+  proportion to the factor. Every
+  unscented transform (any α, β, κ) adds to the predicted mean the second-order term ½ tr(∇²F P)
+  of the filter's own Gaussian belief; the truth has no process noise, so the P that Q keeps
+  open (median posterior σ of μp
+  {{label=UKF thesis; variable=mu_p; metric=posterior_std; noise=0}}, against the actual error
+  above) turns that term into an offset proportional to P. The EKF propagates F(x̂) and has no
+  such term; its gain depends only on the ratios of P0, Q and R, which is why the thesis's EKF
+  tuning, with Q = {{spec=estimators.0.config.Q.0}} and R = {{spec=estimators.0.config.R.0}},
+  is exact noise-free. The factor 400 is fitted to the
+  one noise-free cell; the other cells test it: at noise {{spec=noise.1}}, {{spec=noise.2}}
+  and {{spec=noise.3}} the scaled row
+  gives {{label=UKF thesis Q,R ×400; variable=mu_p; metric=armse_thesis; noise=0.001}},
+  {{label=UKF thesis Q,R ×400; variable=mu_p; metric=armse_thesis; noise=0.01}} and
+  {{label=UKF thesis Q,R ×400; variable=mu_p; metric=armse_thesis; noise=0.05}} against the
+  published {{label=UKF thesis; variable=mu_p; metric=armse_thesis; noise=0.001 | published}},
+  {{label=UKF thesis; variable=mu_p; metric=armse_thesis; noise=0.01 | published}} and
+  {{label=UKF thesis; variable=mu_p; metric=armse_thesis; noise=0.05 | published}} (the
+  published value keeps growing with the noise, ours does not), and Table 8.2's noise-free v
+  ARMSE {{label=UKF thesis Q,R ×400; variable=v; metric=armse_thesis; noise=0}} against
+  {{label=UKF thesis; variable=v; metric=armse_thesis; noise=0 | published}}, but ω4
+  {{label=UKF thesis Q,R ×400; variable=omega4; metric=armse_thesis; noise=0}} against
+  {{label=UKF thesis; variable=omega4; metric=armse_thesis; noise=0 | published}}. A second
+  reading gives the noise-free magnitude by another route: without a random walk on μp (row "UKF
+  thesis Q_μ=0", Q on μp {{spec=estimators.10.config.Q.5}}) the estimate follows the friction
+  change slowly (lag {{label=UKF thesis Q_μ=0; variable=mu_p; metric=step_lag_s; noise=0}} s)
+  and its μp ARMSE is
+  {{label=UKF thesis Q_μ=0; variable=mu_p; metric=armse_thesis; noise=0}} noise-free and
+  {{label=UKF thesis Q_μ=0; variable=mu_p; metric=armse_thesis; noise=0.05}} at noise
+  {{spec=noise.3}}; its
+  v and ω4 ARMSE ({{label=UKF thesis Q_μ=0; variable=v; metric=armse_thesis; noise=0}},
+  {{label=UKF thesis Q_μ=0; variable=omega4; metric=armse_thesis; noise=0}}) miss Table 8.2's in
+  the other direction, and it depends on where our ramp sits in the record. Neither reading is
+  printed in the thesis (eqs. 8-8 to 8-10 give Q = {{spec=estimators.1.config.Q.5}} on μp and
+  R = {{spec=estimators.1.config.R.0}}); both show that the
+  printed UKF algorithm reaches the published size with covariances other than the printed
+  ones, and with either the UKF is the slowest after the friction change (lag
+  {{label=UKF thesis Q,R ×400; variable=mu_p; metric=step_lag_s; noise=0}} s and
+  {{label=UKF thesis Q_μ=0; variable=mu_p; metric=step_lag_s; noise=0}} s; the offset of the
+  scaled row keeps it near the 90 % level), as Fig. 8.4's prose says; only the first also
+  matches Table 8.2's noise-free v.
 reproduces: [T8.2, T8.3, T8.4]
 model:
   name: ev_longitudinal
@@ -126,6 +180,30 @@ estimators:
     config: {N: 10, P: [1.0, 1.0, 1.0, 1.0, 1.0, 100.0],
              Q: [0.1, 1.0e+4, 1.0e+4, 1.0e+4, 1.0e+4], solver: gn, max_iter: 6,
              arrival: ekf, arrival_Q: [1.0e-6, 1.0e-6, 1.0e-6, 1.0e-6, 1.0e-6, 1.0e-4]}
+  # issue 18 #3, the UKF gap: the scaled sigma points (sigma-point spread against curvature),
+  # the printed Q and R times one common factor (the covariance level), no random walk on μp
+  - estimator: ukf
+    label: UKF thesis Merwe α=0.1
+    config:
+      P0: [0.5, 0.5, 0.5, 0.5, 0.5, 0.5]
+      Q: [1.0e-5, 1.0e-5, 1.0e-5, 1.0e-5, 1.0e-5, 1.0e-5]
+      R: [1.0e-4, 1.0e-4, 1.0e-4, 1.0e-4, 1.0e-4]
+      sigma_points: merwe
+      alpha: 0.1
+      beta: 2.0
+      kappa: 0.0
+  - estimator: ukf
+    label: UKF thesis Q,R ×400
+    config:
+      P0: [0.5, 0.5, 0.5, 0.5, 0.5, 0.5]
+      Q: [4.0e-3, 4.0e-3, 4.0e-3, 4.0e-3, 4.0e-3, 4.0e-3]
+      R: [4.0e-2, 4.0e-2, 4.0e-2, 4.0e-2, 4.0e-2]
+  - estimator: ukf
+    label: UKF thesis Q_μ=0
+    config:
+      P0: [0.5, 0.5, 0.5, 0.5, 0.5, 0.5]
+      Q: [1.0e-5, 1.0e-5, 1.0e-5, 1.0e-5, 1.0e-5, 0.0]
+      R: [1.0e-4, 1.0e-4, 1.0e-4, 1.0e-4, 1.0e-4]
 metrics:
   variables: [mu_p, v, omega4]
   armse_last: 1000

@@ -60,7 +60,12 @@
     MHSE wheel-weighted EKF arrival; variable=mu_p; metric=armse_thesis; noise=0.01}}.
   reason: >-
     Reproduced under the thesis's tunings (noise-free EKF and MHSE both at round-off). The UKF's
-    distance from Table 8.3 is not a lag on our record and stays unexplained (report, "Why the UKF").
+    noise-free error is a deterministic offset that grows with the filter's covariance level (the
+    unscented transform's second-order mean term; the sigma-point set does not matter: Merwe
+    {{label=UKF thesis Merwe α=0.1; variable=mu_p; metric=armse_thesis; noise=0}}); the printed
+    Q and R scaled together to the published size give
+    {{label=UKF thesis Q,R ×400; variable=mu_p; metric=armse_thesis; noise=0}} (report, "Why the
+    UKF").
 - claim: MHSE follows the start and the friction change fastest, the UKF slowest (Fig. 8.4)
   source: "§8.4.1, Fig. 8.4"
   job: ev-friction-sim
@@ -71,8 +76,11 @@
     {{order: labels=EKF noise-matched, UKF noise-matched, MHSE wheel-weighted EKF arrival;
     variable=mu_p; metric=step_lag_s; noise=0}} s.
   reason: >-
-    After the change MHSE (P = Q = I) is fastest, as claimed, but the UKF ties with the EKF
-    instead of being slowest; at the start {{order: labels=EKF thesis, UKF thesis,
+    After the change MHSE (P = Q = I) is fastest, as claimed, but the UKF with the printed
+    tuning ties with the EKF instead of being slowest; with the covariances that give Table 8.3's
+    UKF size it is the slowest (printed Q and R scaled together
+    {{label=UKF thesis Q,R ×400; variable=mu_p; metric=step_lag_s; noise=0}} s, no random walk
+    on μp {{label=UKF thesis Q_μ=0; variable=mu_p; metric=step_lag_s; noise=0}} s); at the start {{order: labels=EKF thesis, UKF thesis,
     MHSE §8.4.1 P=Q=I; variable=mu_p; metric=converge_90_s; noise=0}} s (time to 10 % of the
     initial error). The F8.6 arrival weight P = 100 on μp (row MHSE thesis weights) makes MHSE the
     slowest. The figure's curves are not in the text we have.
