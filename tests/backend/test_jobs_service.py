@@ -386,14 +386,20 @@ class DrawsLater(Inline):
         self.held.clear()
 
 
-def test_report_is_drawn_by_the_pool_and_the_job_is_final_only_after(tmp_path: Path) -> None:
-    from estune.store.tables import Job
-
+def _ran_until_drawing(tmp_path: Path) -> tuple[DrawsLater, Any, str]:
+    """A job whose runs are done and whose report is being drawn (held by the executor)."""
     ex = DrawsLater()
     m = manager(tmp_path, ex)
     job_id = m.submit(JOB_YAML)
     for _ in range(20):
         m.tick()
+    return ex, m, job_id
+
+
+def test_report_is_drawn_by_the_pool_and_the_job_is_final_only_after(tmp_path: Path) -> None:
+    from estune.store.tables import Job
+
+    ex, m, job_id = _ran_until_drawing(tmp_path)
     assert [k for k, *_ in ex.held] == [f"{job_id}:outputs"], "drawn once, by the executor"
     with m.db.session() as s:
         assert s.get(Job, job_id).status == "running", "not final before its report exists"
@@ -405,11 +411,7 @@ def test_report_is_drawn_by_the_pool_and_the_job_is_final_only_after(tmp_path: P
 
 
 def test_a_failed_drawing_is_logged_and_the_job_stands(tmp_path: Path) -> None:
-    ex = DrawsLater()
-    m = manager(tmp_path, ex)
-    job_id = m.submit(JOB_YAML)
-    for _ in range(20):
-        m.tick()
+    ex, m, job_id = _ran_until_drawing(tmp_path)
     ex.release(fail=True)
     assert run_until_done(m, job_id, ticks=3) == "succeeded"
     from estune.store.tables import JobLog
