@@ -11,11 +11,12 @@ from typing import Any, Literal
 import _runner_fakes as fakes
 import pytest
 from estune import estimators
-from estune.estimators.base import EstimatorConfig, Trace
+from estune.estimators.base import EstimatorConfig, MatrixSpec, Trace
 from estune.estimators.fields import field_meta, setting, sized_fields, undocumented
 from estune.estimators.nnmhe import TrainConfig
 from estune.experiments import runner
 from estune.experiments.spec import JobError
+from pydantic import ValidationError
 
 
 def test_every_registered_config_field_is_documented() -> None:
@@ -74,6 +75,9 @@ def test_schema_carries_dims_and_kinds() -> None:
     ({"kind": "vector", "dim": "slots"}, "x-dim"),
     ({"kind": "scalar", "range": (2, 1)}, "x-range"),
     ({"kind": "scalar", "scale": "cubic"}, "x-scale"),
+    ({"kind": "covariance", "dim": "states"}, "needs x-definite"),
+    ({"kind": "vector", "dim": "states", "definite": "positive"}, "takes no x-definite"),
+    ({"kind": "weight", "dim": "states", "definite": "mostly"}, "x-definite"),
 ])
 def test_setting_refuses_unknown_vocabulary(kwargs: dict[str, Any], match: str) -> None:
     with pytest.raises(ValueError, match=match):
@@ -86,7 +90,10 @@ class _InputGain(EstimatorConfig):
 
     estimator: Literal["ingain"] = "ingain"
     gains: list[float] = setting(kind="vector", dim="inputs", description="one per input")
-    W: list[float] = setting([1.0], kind="weight", dim="outputs", description="per output")
+    W: MatrixSpec = setting([1.0], kind="weight", dim="outputs", definite="positive",
+                            description="per output")
+    V: float | MatrixSpec = setting(0.0, kind="covariance", dim="states",
+                                     definite="semidefinite", description="may be zero")
 
 
 def _run(model: Any, dataset: Any, config: Any, x0: Any = None) -> Trace:
@@ -129,3 +136,24 @@ def test_mhe_q_is_sized_by_outputs_from_its_schema() -> None:
     job["estimators"][0]["config"] = {"Q": [1.0] * 5}
     with pytest.raises(JobError, match=r"config\.Q: diagonal has 5 entries, expected 1"):
         runner.load_job(job)
+
+
+def test_definiteness_is_checked_from_the_declaration_alone() -> None:
+    # _InputGain writes no validator: W (positive) and V (semidefinite) are checked as declared
+    assert _InputGain(gains=[1.0], W=[2.0], V=0).V == 0.0
+    for bad, match in [({"W": [1.0, 0.0]}, r"W: diagonal entries must be finite and positive"),
+                       ({"V": -1e-9}, r"V: must be finite and >= 0"),
+                       ({"V": [[1.0, 2.0], [2.0, 1.0]]}, r"V: matrix must be positive definite"),
+                       ({"W": [[1.0, 0.5], [0.4, 1.0]]}, r"W: matrix must be symmetric")]:
+        with pytest.raises(ValidationError, match=match):
+            _InputGain(gains=[1.0], **bad)
+
+
+def test_every_covariance_and_weight_declares_its_definiteness() -> None:
+    seen = 0
+    for name in estimators.estimator_names():
+        for field, meta in field_meta(estimators.config_class(name)).items():
+            if meta.get("kind") in ("covariance", "weight"):
+                assert meta.get("definite") in ("positive", "semidefinite"), (name, field)
+                seen += 1
+    assert seen >= 15  # Kalman P0/Q/R, MHE weights, RLS, PF

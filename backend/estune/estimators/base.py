@@ -7,12 +7,13 @@ and the run goes on.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from enum import IntFlag
 from typing import Any
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, field_validator
+from pydantic import BaseModel, ConfigDict, ValidationInfo, field_validator
 
 from .fields import setting
 
@@ -42,6 +43,30 @@ class EstimatorConfig(BaseModel):
         None, kind="vector", dim="states",
         description="initial estimate; None = the dataset's first true state, else the "
                     "model's nominal state")
+
+    @field_validator("*")
+    @classmethod
+    def _definite(cls, v: Any, info: ValidationInfo) -> Any:
+        """Every covariance and weight is checked as its ``x-definite`` declares."""
+        field_name = info.field_name or ""
+        extra = cls.model_fields[field_name].json_schema_extra if field_name in \
+            cls.model_fields else None
+        definite = extra.get("x-definite") if isinstance(extra, dict) else None
+        return check_definite(v, field_name, definite) if isinstance(definite, str) else v
+
+
+def check_definite(value: Any, name: str, definite: str) -> Any:
+    """A covariance or weight as declared (``fields.DEFINITENESS``): a scalar or diagonal > 0
+    (``positive``) or >= 0 (``semidefinite``), a full matrix symmetric and positive (semi-)
+    definite; a scalar comes back as a float."""
+    if value is None:
+        return value
+    strict = definite == "positive"
+    if isinstance(value, int | float) and not isinstance(value, bool):
+        if not math.isfinite(value) or (value <= 0 if strict else value < 0):
+            raise ValueError(f"{name}: must be finite and {'positive' if strict else '>= 0'}")
+        return float(value)
+    return check_psd_spec(value, name, strict=strict)
 
 
 def as_matrix(spec: MatrixSpec | float | None, n: int, field_name: str) -> np.ndarray:
@@ -88,11 +113,12 @@ def check_psd_spec(v: Any, field_name: str, strict: bool = True) -> Any:
 class KalmanConfig(EstimatorConfig):
     """Shared settings of the Kalman-type filters."""
 
-    P0: MatrixSpec = setting(kind="covariance", dim="states", scale="log",
+    P0: MatrixSpec = setting(kind="covariance", dim="states", scale="log", definite="positive",
                              description="initial state covariance (diagonal or full matrix)")
     Q: MatrixSpec = setting(kind="covariance", dim="states", scale="log",
+                            definite="semidefinite",
                             description="process-noise covariance per step (diagonal or full)")
-    R: MatrixSpec = setting(kind="covariance", dim="outputs", scale="log",
+    R: MatrixSpec = setting(kind="covariance", dim="outputs", scale="log", definite="positive",
                             description="measurement-noise covariance (diagonal or full)")
     clip_to_bounds: bool = setting(True, kind="flag",
                                    description="clip the estimates to the model's state bounds")
@@ -102,16 +128,6 @@ class KalmanConfig(EstimatorConfig):
     jit: bool = setting(True, kind="flag", description=(
         "compile the looped filter with the system C compiler (falls back to the VM without "
         "one)"))
-
-    @field_validator("P0", "R")
-    @classmethod
-    def _pd(cls, v: Any, info: Any) -> Any:
-        return check_psd_spec(v, info.field_name, strict=True)
-
-    @field_validator("Q")
-    @classmethod
-    def _psd(cls, v: Any, info: Any) -> Any:
-        return check_psd_spec(v, info.field_name, strict=False)
 
     @field_validator("covariance_update")
     @classmethod

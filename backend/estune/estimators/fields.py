@@ -31,11 +31,16 @@ KINDS = ("covariance", "weight", "vector", "count", "scalar", "choice", "flag", 
 SCALES = ("log", "linear")
 #: kinds whose value is sized by ``x-dim`` (job validation checks them against the model)
 SIZED_KINDS = ("covariance", "weight", "vector")
+#: ``x-definite`` of a covariance or weight: ``positive`` (definite: every diagonal entry or
+#: scalar > 0) or ``semidefinite`` (>= 0, e.g. process noise that may be zero); one validator
+#: (``base.check_definite``) and the dashboard's matrix editor read it
+DEFINITENESS = ("positive", "semidefinite")
+MATRIX_KINDS = ("covariance", "weight")
 
 
 def setting(default: Any = ..., *, description: str, kind: str, dim: str | None = None,
             range: tuple[float, float] | None = None, scale: str | None = None,
-            **constraints: Any) -> Any:
+            definite: str | None = None, **constraints: Any) -> Any:
     """``Field(default, description=..., **constraints)`` with the metadata extensions."""
     if kind not in KINDS:
         raise ValueError(f"x-kind: {kind!r} is not one of {KINDS}")
@@ -43,11 +48,18 @@ def setting(default: Any = ..., *, description: str, kind: str, dim: str | None 
         raise ValueError(f"x-dim: {dim!r} is not one of {DIMS}")
     if (dim is None) != (kind not in SIZED_KINDS):
         raise ValueError(f"x-dim: kind {kind!r} {'needs' if dim is None else 'takes no'} x-dim")
+    if (definite is None) != (kind not in MATRIX_KINDS):
+        raise ValueError(f"x-definite: kind {kind!r} "
+                         f"{'needs' if definite is None else 'takes no'} x-definite")
+    if definite is not None and definite not in DEFINITENESS:
+        raise ValueError(f"x-definite: {definite!r} is not one of {DEFINITENESS}")
     if scale is not None and scale not in SCALES:
         raise ValueError(f"x-scale: {scale!r} is not one of {SCALES}")
     extra: dict[str, Any] = {"x-kind": kind}
     if dim is not None:
         extra["x-dim"] = dim
+    if definite is not None:
+        extra["x-definite"] = definite
     if range is not None:
         lo, hi = range
         if not lo < hi:
@@ -111,6 +123,8 @@ def _missing(node: dict[str, Any], root: dict[str, Any], prefix: str) -> list[st
             out.append(f"{where}: no description")
         if p.get("x-kind") not in KINDS:
             out.append(f"{where}: no x-kind")
+        elif p["x-kind"] in MATRIX_KINDS and p.get("x-definite") not in DEFINITENESS:
+            out.append(f"{where}: no x-definite")
         ref = p.get("$ref") or next((a.get("$ref") for a in p.get("anyOf", []) + p.get(
             "allOf", []) if isinstance(a, dict) and a.get("$ref")), None)
         if ref:

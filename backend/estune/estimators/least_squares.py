@@ -27,7 +27,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, field_validator
 
 from ..analysis.differentiate import stencil_half_width
-from .base import EstimatorConfig, MatrixSpec, Status, Trace, as_matrix, check_psd_spec
+from .base import EstimatorConfig, MatrixSpec, Status, Trace, as_matrix
 from .capabilities import Capabilities
 from .fields import setting
 
@@ -113,33 +113,15 @@ class RLSConfig(_LSBase):
 
     estimator: Literal["rls"] = "rls"
     P0: float | MatrixSpec = setting(
-        1e3, kind="covariance", dim="parameters", scale="log",
+        1e3, kind="covariance", dim="parameters", scale="log", definite="positive",
         description="initial parameter covariance: a scalar (times I), a diagonal or a full "
                     "matrix")
     R1: float | MatrixSpec = setting(
-        0.0, kind="covariance", dim="parameters", scale="log",
+        0.0, kind="covariance", dim="parameters", scale="log", definite="semidefinite",
         description="parameter random-walk covariance added per update (0 = constant "
                     "parameters)")
     theta0: list[float] | None = setting(None, kind="vector", dim="parameters",
                                          description="initial estimate Θ0 (None = zeros)")
-
-    @field_validator("P0")
-    @classmethod
-    def _p0(cls, v: Any) -> Any:
-        if isinstance(v, int | float):
-            if not np.isfinite(v) or v <= 0:
-                raise ValueError("P0: must be positive (a scalar, diagonal or PD matrix)")
-            return float(v)
-        return check_psd_spec(v, "P0", strict=True)
-
-    @field_validator("R1")
-    @classmethod
-    def _r1(cls, v: Any) -> Any:
-        if isinstance(v, int | float):
-            if not np.isfinite(v) or v < 0:
-                raise ValueError("R1: must be non-negative")
-            return float(v)
-        return check_psd_spec(v, "R1", strict=False)
 
     @field_validator("theta0")
     @classmethod

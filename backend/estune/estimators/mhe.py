@@ -39,7 +39,7 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import field_validator, model_validator
+from pydantic import model_validator
 
 from ..data.binding import bind
 from ..models.base import Model
@@ -48,7 +48,6 @@ from .base import (
     MatrixSpec,
     Trace,
     as_matrix,
-    check_psd_spec,
     initial_state,
 )
 from .capabilities import Capabilities
@@ -70,18 +69,18 @@ class Config(EstimatorConfig):
         description="NLP layout: states of every slot as variables (multiple shooting) or "
                     "only the first slot's (single shooting)")
     rho: float | list[float] | None = setting(
-        None, kind="weight", dim="states", scale="log",
+        None, kind="weight", dim="states", scale="log", definite="positive",
         description="arrival weight ρ: a scalar or one value per state (then Q defaults to "
                     "identity)")
     P: MatrixSpec | None = setting(
-        None, kind="weight", dim="states", scale="log",
+        None, kind="weight", dim="states", scale="log", definite="positive",
         description="arrival weight matrix (diagonal list or full matrix); exclusive with rho")
     Q: float | MatrixSpec | None = setting(
-        None, kind="weight", dim="outputs", scale="log",
+        None, kind="weight", dim="outputs", scale="log", definite="positive",
         description="measurement weight (scalar, diagonal or full matrix; read as R⁻¹); "
                     "default identity")
     process_weight: MatrixSpec | None = setting(
-        None, kind="weight", dim="states", scale="log",
+        None, kind="weight", dim="states", scale="log", definite="positive",
         description="weight W of process-noise terms ‖w_i‖²_W (x_{i+1} = f + w_i); None = "
                     "exact dynamics")
     arrival: Literal["fixed", "ekf", "ekf_filtered"] = setting(
@@ -91,11 +90,11 @@ class Config(EstimatorConfig):
                     "mean) or ekf_filtered (prior mean and weight carried by that EKF: the "
                     "Kalman filter for a linear model); see estimators/arrival.py")
     arrival_Q: MatrixSpec | None = setting(
-        None, kind="covariance", dim="states", scale="log",
+        None, kind="covariance", dim="states", scale="log", definite="semidefinite",
         description="EKF arrival: process-noise covariance (required with arrival "
                     "ekf/ekf_filtered)")
     arrival_R: MatrixSpec | None = setting(
-        None, kind="covariance", dim="outputs", scale="log",
+        None, kind="covariance", dim="outputs", scale="log", definite="positive",
         description="EKF arrival: measurement-noise covariance; default the inverse of Q")
     solver: Solver = setting(
         "ipopt", kind="choice",
@@ -135,35 +134,6 @@ class Config(EstimatorConfig):
     jit: bool = setting(True, kind="flag", description=(
         "gn: compile the per-sample step with the system C compiler (cached on disk; falls "
         "back to the CasADi VM without a compiler)"))
-
-    @field_validator("P", "process_weight", "arrival_R")
-    @classmethod
-    def _pd(cls, v: Any, info: Any) -> Any:
-        return check_psd_spec(v, info.field_name, strict=True)
-
-    @field_validator("arrival_Q")
-    @classmethod
-    def _psd(cls, v: Any, info: Any) -> Any:
-        return check_psd_spec(v, info.field_name, strict=False)
-
-    @field_validator("Q")
-    @classmethod
-    def _q(cls, v: Any) -> Any:
-        if isinstance(v, int | float):
-            if not v > 0:
-                raise ValueError("Q: a scalar weight must be positive")
-            return v
-        return check_psd_spec(v, "Q", strict=True)
-
-    @field_validator("rho")
-    @classmethod
-    def _rho(cls, v: Any) -> Any:
-        if v is None:
-            return v
-        a = np.atleast_1d(np.asarray(v, dtype=float))
-        if not np.all(np.isfinite(a)) or np.any(a <= 0):
-            raise ValueError("rho: weights must be finite and positive")
-        return v
 
     @model_validator(mode="after")
     def _consistent(self) -> Config:

@@ -24,7 +24,6 @@ from typing import Any, Literal
 
 import casadi as ca
 import numpy as np
-from pydantic import field_validator
 
 from ..data.binding import bind
 from .base import (
@@ -33,7 +32,6 @@ from .base import (
     Status,
     Trace,
     as_matrix,
-    check_psd_spec,
     initial_state,
 )
 from .capabilities import Capabilities
@@ -48,12 +46,13 @@ class Config(EstimatorConfig):
     estimator: Literal["pf"] = "pf"
     particles: int = setting(500, ge=10, le=200_000, kind="count", range=(50, 5000),
                              scale="log", description="number of particles")
-    P0: MatrixSpec = setting(kind="covariance", dim="states", scale="log",
+    P0: MatrixSpec = setting(kind="covariance", dim="states", scale="log", definite="positive",
                              description="covariance of the initial particle cloud around x0")
     Q: MatrixSpec = setting(kind="covariance", dim="states", scale="log",
+                            definite="semidefinite",
                             description="process-noise covariance added to each particle per "
                                         "step")
-    R: MatrixSpec = setting(kind="covariance", dim="outputs", scale="log",
+    R: MatrixSpec = setting(kind="covariance", dim="outputs", scale="log", definite="positive",
                             description="measurement-noise covariance of the likelihood")
     resampling: Literal["systematic", "residual"] = setting(
         "systematic", kind="choice", description="resampling scheme")
@@ -78,16 +77,6 @@ class Config(EstimatorConfig):
     seed: int = setting(0, ge=0, kind="count",
                         description="random seed when the run is not given one (a job passes "
                                     "its run seed)")
-
-    @field_validator("P0", "R")
-    @classmethod
-    def _pd(cls, v: Any, info: Any) -> Any:
-        return check_psd_spec(v, info.field_name, strict=True)
-
-    @field_validator("Q")
-    @classmethod
-    def _psd(cls, v: Any, info: Any) -> Any:
-        return check_psd_spec(v, info.field_name, strict=False)
 
 
 CAPABILITIES = Capabilities(uses_seed=True)

@@ -8,7 +8,6 @@ import {
   dimSize,
   fullFromDiagonal,
   isDiagonal,
-  STRICT_MATRICES,
   type FieldDescriptor,
 } from "./schema";
 
@@ -85,7 +84,7 @@ function MatrixField({ f, value, onChange, dims, estimator }: {
   }
   const full = !isDiagonal(value);
   const diag = diagonalOf(value);
-  const allowZero = !STRICT_MATRICES.has(f.name);
+  const allowZero = f.definite !== "positive";
   const problem = checkMatrix(value, n, f.name, !allowZero);
   return (
     <fieldset className="matrix-field" data-field={f.name}>

@@ -15,9 +15,9 @@ const ekfSchema: JsonSchema = {
   properties: {
     estimator: { const: "ekf", default: "ekf", title: "Estimator", type: "string" },
     x0: { anyOf: [{ items: { type: "number" }, type: "array" }, { type: "null" }], default: null, title: "X0", "x-dim": "states", "x-kind": "vector" },
-    P0: { ...matrixSpec, title: "P0", "x-dim": "states", "x-kind": "covariance", "x-scale": "log" },
-    Q: { ...matrixSpec, title: "Q", "x-dim": "states", "x-kind": "covariance", "x-scale": "log" },
-    R: { ...matrixSpec, title: "R", "x-dim": "outputs", "x-kind": "covariance", "x-scale": "log" },
+    P0: { ...matrixSpec, title: "P0", "x-dim": "states", "x-kind": "covariance", "x-scale": "log", "x-definite": "positive" },
+    Q: { ...matrixSpec, title: "Q", "x-dim": "states", "x-kind": "covariance", "x-scale": "log", "x-definite": "semidefinite" },
+    R: { ...matrixSpec, title: "R", "x-dim": "outputs", "x-kind": "covariance", "x-scale": "log", "x-definite": "positive" },
     clip_to_bounds: { default: true, title: "Clip To Bounds", type: "boolean" },
     covariance_update: { default: "joseph", enum: ["joseph", "symmetrised"], title: "Covariance Update", type: "string" },
     jit: { default: true, title: "Jit", type: "boolean" },
@@ -49,7 +49,10 @@ describe("describeForm", () => {
     expect(byName.P0.dim).toBe("states");
     expect(byName.Q.dim).toBe("states");
     expect(byName.R.dim).toBe("outputs");
-    expect(byName.R).toMatchObject({ xKind: "covariance", scale: "log" });
+    expect(byName.R).toMatchObject({ xKind: "covariance", scale: "log", definite: "positive" });
+    // definiteness comes from the schema's x-definite, not from the field's name
+    expect(byName.Q.definite).toBe("semidefinite");
+    expect(byName.x0.definite).toBeUndefined();
   });
 
   it("follows $ref into $defs and keeps integer bounds (an MHE window)", () => {

@@ -58,6 +58,8 @@ export interface FieldDescriptor {
   /** the schema's `x-range` slider hint and its `x-scale` */
   range?: [number, number];
   scale?: "log" | "linear";
+  /** the schema's `x-definite` of a covariance or weight: "positive" refuses zeros */
+  definite?: "positive" | "semidefinite";
 }
 
 const ADVANCED = new Set(["jit", "covariance_update", "clip_to_bounds"]);
@@ -108,12 +110,13 @@ export function dimOf(s: JsonSchema): Dim {
   return DIMS.includes(hint as Dim) ? (hint as Dim) : "unknown";
 }
 
-function rangeOf(s: JsonSchema): Pick<FieldDescriptor, "xKind" | "range" | "scale"> {
+function rangeOf(s: JsonSchema): Pick<FieldDescriptor, "xKind" | "range" | "scale" | "definite"> {
   const r = s["x-range"];
   const range = Array.isArray(r) && r.length === 2 && r.every((x) => typeof x === "number") ? (r as [number, number]) : undefined;
   const scale = s["x-scale"] === "log" || s["x-scale"] === "linear" ? s["x-scale"] : undefined;
   const xKind = typeof s["x-kind"] === "string" ? s["x-kind"] : undefined;
-  return { xKind, range, scale };
+  const definite = s["x-definite"] === "positive" || s["x-definite"] === "semidefinite" ? s["x-definite"] : undefined;
+  return { xKind, range, scale, definite };
 }
 
 function nonNull(s: JsonSchema, root: JsonSchema): { inner: JsonSchema[]; nullable: boolean } {
@@ -268,5 +271,3 @@ export function checkMatrix(v: unknown, n: number | undefined, label: string, st
   return null;
 }
 
-/** Matrix fields whose P0/R-style strictness the Kalman configs require. */
-export const STRICT_MATRICES = new Set(["P0", "R"]);

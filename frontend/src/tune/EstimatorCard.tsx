@@ -4,7 +4,7 @@ import { memo, useEffect, useMemo, useRef } from "react";
 import { ApiError, api } from "../api/client";
 import type { EstimatorInfo, ModelInfo, QuickRunResult } from "../api/views";
 import { SchemaForm, type ConfigValue, type ModelDims } from "../forms/SchemaForm";
-import { STRICT_MATRICES, checkMatrix, describeForm } from "../forms/schema";
+import { checkMatrix, describeForm } from "../forms/schema";
 import { errorText } from "../components/status";
 import { ExportButton } from "../export/ExportButton";
 import { SaveTuning } from "./SaveTuning";
@@ -141,7 +141,7 @@ export const EstimatorCard = memo(function EstimatorCard(p: Props) {
     if (f.kind !== "matrix" || column.config[f.name] === null || column.config[f.name] === undefined) return false;
     if (typeof column.config[f.name] === "number") return false;
     const n = f.dim === "states" ? model.states.length : f.dim === "outputs" ? model.outputs.length : f.dim === "inputs" ? model.inputs.length : undefined;
-    return checkMatrix(column.config[f.name], n, f.name, STRICT_MATRICES.has(f.name)) !== null;
+    return checkMatrix(column.config[f.name], n, f.name, f.definite === "positive") !== null;
   });
   const configKey = JSON.stringify(column.config);
   // every card tries the quick run: the server's rule (declared cost × samples) decides, and a
