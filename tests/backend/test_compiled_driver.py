@@ -87,3 +87,41 @@ def test_repeated_concurrent_and_batched_runs_agree() -> None:
         t.join()
     for i, tr in out.items():
         _same(first[i % 3], tr)
+
+
+@needs_cc
+@pytest.mark.parametrize("estimator", ["ekf", "ukf"])
+def test_c_chunk_loop_gives_casadis_mapaccum_code_bit_for_bit(
+        estimator: str, tmp_path: Path) -> None:
+    """loop_c's C loop around the step against CasADi's own C of the same mapaccum, both built
+    with the default flags, on a record with a missing measurement, outputs compared exactly
+    (and with the VM, which evaluates the mapaccum, to rounding)."""
+    import casadi as ca
+    from estune.estimators import ekf, loop_c, ukf
+
+    model = get_model("battery")
+    step = (ekf.build_step(model, "joseph") if estimator == "ekf"
+            else ukf.build_step(model, centre=True))
+    fn = kalman.chunk_loop(step, f"estune_test_loop_{estimator}", model.nx)
+    libs = []
+    for label, write in (("ours", loop_c.write_chunk_loop), ("casadi", compiled._generate)):
+        folder = tmp_path / label
+        folder.mkdir()
+        lib = tmp_path / f"{label}.so"
+        compiled._gcc(compiled.compiler() or "gcc", write(fn, folder), lib, compiled.CFLAGS)
+        libs.append(ca.external(fn.name(), str(lib)))
+    k = np.arange(kalman.CHUNK)
+    U = (1.5 * np.sin(2 * np.pi * k / 720))[:, None]
+    Z = 3.7 + 1e-3 * np.random.default_rng(1).standard_normal((kalman.CHUNK, 1))
+    Z[17] = np.nan
+    D = kalman.pack_data(U, Z, kalman.CHUNK)
+    theta = [5.0, 0.2, 2.2, 0.08] if estimator == "ukf" else [0.0]
+    args = [np.array(BATTERY["x0"]), np.diag(BATTERY["P0"]), D, np.diag(BATTERY["Q"]),
+            np.array([[1e-6]]), model.x_lower, model.x_upper, 1e-12 * model.x_nominal ** 2,
+            np.array(theta)]
+    ours, theirs = ([np.asarray(o) for o in lib(*args)] for lib in libs)
+    vm = [np.asarray(o) for o in fn(*args)]
+    for a, b, c in zip(ours, theirs, vm, strict=True):
+        np.testing.assert_array_equal(a, b)
+        np.testing.assert_allclose(a, c, rtol=1e-12, atol=1e-300)
+    assert np.isnan(ours[2][model.nx, 17])  # the missing channel's innovation

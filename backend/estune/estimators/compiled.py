@@ -2,7 +2,8 @@
 
 A filter describes its loop as a CasADi Function built on demand. ``get_compiled`` returns it
 compiled to a shared library with the system C compiler (C code from CasADi's code generator,
-``gcc -O2``, see ``CFLAGS``), loaded through ``casadi.external``; without a compiler, or with
+or from the caller's ``generate``: the filters' ``loop_c``; ``gcc -O2``, see ``CFLAGS``),
+loaded through ``casadi.external``; without a compiler, or with
 ``jit=False``, it returns the Function itself, evaluated by CasADi's virtual machine.
 ``BufferedCall`` evaluates such a function on numpy arrays without per-call conversions.
 
@@ -227,17 +228,25 @@ def _load(name: str, lib: Path) -> ca.Function | None:
         return None
 
 
+#: writes the C source of a built function into a folder, returns the file
+Generator = Callable[[ca.Function, Path], Path]
+
+
 def get_compiled(memory_key: dict[str, Any], build: Callable[[str], ca.Function],
                  jit: bool = True,
-                 sources: Callable[[], list[Path] | None] | None = None) -> Compiled:
+                 sources: Callable[[], list[Path] | None] | None = None,
+                 generate: Generator | None = None) -> Compiled:
     """Return the function described by ``memory_key``, building it with ``build(name)`` once.
 
     ``build`` must return a Function called ``name`` (a valid C identifier); it is only called on
     a cache miss. With ``sources`` (a callable giving the files the function is generated from:
     model and filter code; only called on a miss), a compiled library on disk is found from the
     key and the sources' contents without building anything; otherwise from a hash of the
-    serialised function (built first).
+    serialised function (built first). ``generate(fn, folder)`` writes the C code compiled for
+    ``fn`` (default: CasADi's code generator on ``fn``; the filters write their own loop around
+    the step, ``loop_c``); the VM always evaluates ``fn`` itself.
     """
+    gen = generate or _generate
     t0 = time.perf_counter()
     cc = compiler() if jit else None
     flags = cflags()
@@ -269,7 +278,7 @@ def get_compiled(memory_key: dict[str, Any], build: Callable[[str], ca.Function]
             backend, cache = "vm", "compiling"
         elif background_compilation():
             fn = build(name)
-            event = _compile_in_background(fn, cc, lib, fam)
+            event = _compile_in_background(fn, cc, lib, gen)
             if event is not None:
                 with _LOCK:
                     _PENDING[mkey] = (event, lib, name)
@@ -277,10 +286,10 @@ def get_compiled(memory_key: dict[str, Any], build: Callable[[str], ca.Function]
             else:  # gcc is busy: the VM answers, the next miss tries again
                 return Compiled(fn, time.perf_counter() - t0, "vm", "new")
         else:
-            fn, cache = _compile(build(name), cc, lib)
+            fn, cache = _compile(build(name), cc, gen, lib)
             prune_disk(fam, keep=lib)
     elif cc is not None:
-        fn, cache = _compile(build(f"estune_{fam}_{mkey}"), cc)
+        fn, cache = _compile(build(f"estune_{fam}_{mkey}"), cc, gen)
         prune_disk(fam)
     else:
         fn = build(f"estune_{fam}_{mkey}")
@@ -303,7 +312,8 @@ def _library(mkey: str, fam: str, src: str, cc: str, flags: tuple[str, ...]) -> 
 
 def prefetch(memory_key: dict[str, Any], build: Callable[[str], ca.Function],
              sources: Callable[[], list[Path] | None],
-             lock: contextlib.AbstractContextManager[Any] | None = None) -> bool:
+             lock: contextlib.AbstractContextManager[Any] | None = None,
+             generate: Generator | None = None) -> bool:
     """Compile a variant in the background before anyone asks for it (as ``get_compiled``
     would build it: same key, same library). Nothing happens (False) without a compiler or
     known sources, when the variant is in memory, pending or on disk already, or when the
@@ -330,16 +340,18 @@ def prefetch(memory_key: dict[str, Any], build: Callable[[str], ca.Function],
         return False
     lib.parent.mkdir(parents=True, exist_ok=True)
 
-    def generate(folder: Path) -> Path:
+    gen = generate or _generate
+
+    def write(folder: Path) -> Path:
         with lock if lock is not None else contextlib.nullcontext():
-            return _generate(build(name), folder)
+            return gen(build(name), folder)
 
     event = threading.Event()
     with _LOCK:
         if mkey in _PENDING or _JOBS.qsize() >= _QUEUE_SIZE - 1:
             return False
         try:
-            _JOBS.put_nowait((cc, generate, lib, event, flags))
+            _JOBS.put_nowait((cc, write, lib, event, flags))
         except queue.Full:
             return False
         _PENDING[mkey] = (event, lib, name)
@@ -368,7 +380,8 @@ def _gcc(cc: str, src: Path, lib: Path, flags: tuple[str, ...] | None = None) ->
     os.replace(tmp_lib, lib)
 
 
-def _compile(fn: ca.Function, cc: str, lib: Path | None = None) -> tuple[ca.Function, str]:
+def _compile(fn: ca.Function, cc: str, generate: Generator,
+             lib: Path | None = None) -> tuple[ca.Function, str]:
     """Generate C for ``fn``, compile it into the disk cache and load it. Without ``lib`` the
     library is named by a hash of the serialised function."""
     name = fn.name()
@@ -383,19 +396,19 @@ def _compile(fn: ca.Function, cc: str, lib: Path | None = None) -> tuple[ca.Func
             return loaded, "disk"
     out_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=out_dir, prefix=".build-") as tmp:
-        _gcc(cc, _generate(fn, Path(tmp)), lib, flags)
+        _gcc(cc, generate(fn, Path(tmp)), lib, flags)
     return ca.external(name, str(lib)), "new"
 
 
 def _compile_in_background(fn: ca.Function, cc: str, lib: Path,
-                           fam: str) -> threading.Event | None:
+                           generate: Generator) -> threading.Event | None:
     """Generate the C code now (CasADi work stays in the calling thread) and queue gcc for the
     one background worker; None (nothing queued) when the queue is full."""
     if _JOBS.full():
         return None
     lib.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(dir=lib.parent, prefix=".build-"))
-    src = _generate(fn, tmp)
+    src = generate(fn, tmp)
     event = threading.Event()
     try:
         _JOBS.put_nowait((cc, src, lib, event, cflags()))

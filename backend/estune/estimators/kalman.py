@@ -12,7 +12,9 @@ bounds and filter parameters (``theta``) are inputs, so changing them never reco
 
 The driver loops the step with ``mapaccum`` over fixed chunks of ``CHUNK`` samples (padded with
 missing measurements), so one compiled library serves every record length; Monte Carlo maps
-the chunk loop over realisations.
+the chunk loop over realisations. The compiled library is not CasADi's C for the ``mapaccum``
+but a plain C loop around the step with the same results (``loop_c``); the VM evaluates the
+``mapaccum`` itself.
 
 Time convention: ``x_hat[0]`` is the prior x0 updated with z[0]; for k >= 1 the prediction is
 ``F(x_hat[k-1], u[k-1])`` and the update uses ``z[k] = h(x[k], u[k])``.
@@ -32,7 +34,7 @@ import numpy as np
 
 from estune.data.binding import bind
 
-from . import compiled
+from . import compiled, loop_c
 from .base import KalmanConfig, Status, Trace, as_matrix, initial_state
 from .compiled import get_compiled, model_identity
 from .fields import setting
@@ -239,7 +241,8 @@ def source_files(model: Any, filter_module: str) -> list[Path] | None:
     import sys
 
     here = Path(__file__)
-    paths = [here, Path(compiled.__file__), here.with_name(f"{filter_module}.py")]
+    paths = [here, Path(compiled.__file__), Path(loop_c.__file__),
+             here.with_name(f"{filter_module}.py")]
     for cls in type(model).__mro__:
         if cls is object:
             continue
@@ -334,7 +337,8 @@ def run_filter(name: str, model: Any, datasets: Sequence[Any], config: FilterCon
     def build(fname: str) -> ca.Function:
         return chunk_loop(build_step(), fname, nx)
 
-    comp = get_compiled(key, build, jit=config.jit, sources=lambda: source_files(model, name))
+    comp = get_compiled(key, build, jit=config.jit, sources=lambda: source_files(model, name),
+                        generate=loop_c.write_chunk_loop)
     fn = comp.fn if n_real == 1 else compiled.mapped(comp.fn, n_real, MC_THREADS)
     # realisation r's rows; its chunk c is the block [r, c*CHUNK:(c+1)*CHUNK]
     if n_real == 1:
