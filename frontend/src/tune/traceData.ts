@@ -5,6 +5,14 @@ import type { BandSpec, SeriesSpec } from "../plots/TimeSeriesPlot";
 import { toDb } from "../plots/downsample";
 import { chi2Quantile } from "../plots/chi2";
 
+/**
+ * Line width of every Tune trace [CSS px]: one device pixel at the usual pixel ratio, which
+ * Chromium's software canvas draws as a hairline. Wider lines are stroked as polygons: with
+ * four cards the visible plots took ≈ 30 ms of main-thread raster per slider step at 1.2–1.8 px,
+ * ≈ 6 ms at 1 px (tests/e2e/profile-tune.mjs).
+ */
+const LINE = 1;
+
 export interface RunView {
   id: string;
   label: string;
@@ -54,14 +62,14 @@ export function stateData(runs: RunView[], variable: string): PlotData | null {
   // a state that is also measured (a wheel speed, a velocity) shows its measurements too
   const meas = al.runs.map((r) => channel(r.result.traces, `measurement:${variable}`)).find(Boolean);
   if (meas) {
-    series.push({ label: "measured", color: "#9aa0a8", width: 1 });
+    series.push({ label: "measured", color: "#9aa0a8", width: LINE });
     data.push(meas.y);
   }
   const truth = al.runs.map((r) => channel(r.result.traces, `truth:${variable}`)).find(Boolean);
   for (const r of al.runs) {
     const est = channel(r.result.traces, `estimate:${variable}`);
     if (!est) continue;
-    series.push({ label: r.label, color: r.color, width: 1.8 });
+    series.push({ label: r.label, color: r.color, width: LINE });
     data.push(est.y);
     if (est.band_lo && est.band_hi) {
       const i = series.length;
@@ -73,7 +81,7 @@ export function stateData(runs: RunView[], variable: string): PlotData | null {
   }
   // the truth last: drawn on top of every estimate and band
   if (truth) {
-    series.push({ label: "truth", color: "#111111", width: 1.5, dash: [6, 3] });
+    series.push({ label: "truth", color: "#111111", width: LINE, dash: [6, 3] });
     data.push(truth.y);
   }
   return series.length ? { series, data, bands } : null;
@@ -98,7 +106,7 @@ export function outputData(runs: RunView[], output: string): PlotData | null {
   if (!al) return null;
   const meas = al.runs.map((r) => channel(r.result.traces, `measurement:${output}`)).find(Boolean);
   if (!meas) return null;
-  const series: SeriesSpec[] = [{ label: "measured", color: "#8a8f98", width: 1 }];
+  const series: SeriesSpec[] = [{ label: "measured", color: "#8a8f98", width: LINE }];
   const data: (number | null)[][] = [al.t, meas.y];
   const bands: BandSpec[] = [];
   if (meas.lo && meas.hi) {
@@ -111,7 +119,7 @@ export function outputData(runs: RunView[], output: string): PlotData | null {
     if (!res) continue;
     // bucket means are linear, so mean(z) − mean(z − h) is exactly mean(h)
     const fitted = meas.y.map((z, i) => (z === null || res.y[i] === null ? null : z - (res.y[i] as number)));
-    series.push({ label: `${r.label} h(x̂)`, color: r.color, width: 1.6 });
+    series.push({ label: `${r.label} h(x̂)`, color: r.color, width: LINE });
     data.push(fitted);
   }
   return { series, data, bands };
@@ -126,7 +134,7 @@ export function residualData(runs: RunView[], output: string): PlotData | null {
   for (const r of al.runs) {
     const res = channel(r.result.traces, `residual:${output}`);
     if (!res) continue;
-    series.push({ label: r.label, color: r.color, width: 1.2 });
+    series.push({ label: r.label, color: r.color, width: LINE });
     data.push(res.y);
   }
   return series.length ? { series, data, bands: [] } : null;
@@ -146,7 +154,7 @@ export function rmseDbData(runs: RunView[], variable: string): PlotData | null {
     const tru = channel(r.result.traces, `truth:${variable}`);
     if (!est || !tru) continue;
     const err = est.y.map((x, i) => (x === null || tru.y[i] === null ? null : Math.abs(x - (tru.y[i] as number))));
-    series.push({ label: r.label, color: r.color, width: 1.4 });
+    series.push({ label: r.label, color: r.color, width: LINE });
     data.push(toDb(err));
   }
   return series.length ? { series, data, bands: [] } : null;
@@ -164,7 +172,7 @@ export function nisData(runs: RunView[], nz: number): PlotData | null {
   for (const r of al.runs) {
     const nis = channel(r.result.traces, "nis");
     if (!nis) continue;
-    series.push({ label: r.label, color: r.color, width: 1.2 });
+    series.push({ label: r.label, color: r.color, width: LINE });
     data.push(nis.y);
   }
   if (!series.length) return null;
@@ -174,8 +182,8 @@ export function nisData(runs: RunView[], nz: number): PlotData | null {
   const lo = chi2Quantile(0.025, dof) / k;
   const hi = chi2Quantile(0.975, dof) / k;
   const i = series.length;
-  series.push({ label: "χ² 97.5 %", color: "#1e7d32", width: 1, dash: [4, 4] });
-  series.push({ label: "χ² 2.5 %", color: "#1e7d32", width: 1, dash: [4, 4] });
+  series.push({ label: "χ² 97.5 %", color: "#1e7d32", width: LINE, dash: [4, 4] });
+  series.push({ label: "χ² 2.5 %", color: "#1e7d32", width: LINE, dash: [4, 4] });
   data.push(al.t.map(() => hi), al.t.map(() => lo));
   const note =
     k > 1.5
