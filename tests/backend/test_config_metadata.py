@@ -62,6 +62,7 @@ def test_schema_carries_dims_and_kinds() -> None:
     assert (ekf["Q"]["dim"], ekf["R"]["dim"], ekf["P0"]["dim"]) == ("states", "outputs",
                                                                      "states")
     assert ekf["Q"]["kind"] == "covariance" and ekf["jit"]["kind"] == "flag"
+    assert ekf["jit"].get("advanced") is True and "advanced" not in ekf["R"]
     mhe = field_meta(estimators.config_class("mhe"))
     assert mhe["Q"] == {**mhe["Q"], "dim": "outputs", "kind": "weight"}
     assert mhe["N"]["kind"] == "count" and mhe["N"]["range"] == [1, 100]

@@ -120,12 +120,12 @@ class KalmanConfig(EstimatorConfig):
                             description="process-noise covariance per step (diagonal or full)")
     R: MatrixSpec = setting(kind="covariance", dim="outputs", scale="log", definite="positive",
                             description="measurement-noise covariance (diagonal or full)")
-    clip_to_bounds: bool = setting(True, kind="flag",
+    clip_to_bounds: bool = setting(True, kind="flag", advanced=True,
                                    description="clip the estimates to the model's state bounds")
     covariance_update: str = setting(
-        "joseph", kind="choice",
+        "joseph", kind="choice", advanced=True,
         description="covariance update: 'joseph' (default, robust) or 'symmetrised' simple form")
-    jit: bool = setting(True, kind="flag", description=(
+    jit: bool = setting(True, kind="flag", advanced=True, description=(
         "compile the looped filter with the system C compiler (falls back to the VM without "
         "one)"))
 

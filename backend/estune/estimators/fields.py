@@ -40,8 +40,10 @@ MATRIX_KINDS = ("covariance", "weight")
 
 def setting(default: Any = ..., *, description: str, kind: str, dim: str | None = None,
             range: tuple[float, float] | None = None, scale: str | None = None,
-            definite: str | None = None, **constraints: Any) -> Any:
-    """``Field(default, description=..., **constraints)`` with the metadata extensions."""
+            definite: str | None = None, advanced: bool = False, **constraints: Any) -> Any:
+    """``Field(default, description=..., **constraints)`` with the metadata extensions
+    (``advanced``: ``x-advanced``, a setting an ordinary user rarely changes; the Tune form
+    shows it collapsed)."""
     if kind not in KINDS:
         raise ValueError(f"x-kind: {kind!r} is not one of {KINDS}")
     if dim is not None and dim not in DIMS:
@@ -60,6 +62,8 @@ def setting(default: Any = ..., *, description: str, kind: str, dim: str | None 
         extra["x-dim"] = dim
     if definite is not None:
         extra["x-definite"] = definite
+    if advanced:
+        extra["x-advanced"] = True
     if range is not None:
         lo, hi = range
         if not lo < hi:

@@ -131,7 +131,7 @@ class Config(EstimatorConfig):
                     "0.1 %) is treated as missing and the sample flagged OUTLIER; None = no "
                     "gate. Reads Q as R⁻¹.")
     bounds: bool = setting(True, kind="flag", description="enforce the model's state bounds")
-    jit: bool = setting(True, kind="flag", description=(
+    jit: bool = setting(True, kind="flag", advanced=True, description=(
         "gn: compile the per-sample step with the system C compiler (cached on disk; falls "
         "back to the CasADi VM without a compiler)"))
 

@@ -62,7 +62,7 @@ class Config(EstimatorConfig):
     estimator: Literal["nnmhe"] = "nnmhe"
     model_dir: str = setting(kind="path", description=(
         "folder with model.pt, normalisation.json and config.json (written by save)"))
-    clip_to_bounds: bool = setting(True, kind="flag",
+    clip_to_bounds: bool = setting(True, kind="flag", advanced=True,
                                    description="clip the estimates to the model's state bounds")
 
 

@@ -68,10 +68,10 @@ class Config(EstimatorConfig):
         None, kind="choice",
         description="states to roughen; None = the states with zero dynamics (augmented "
                     "parameters)")
-    clip_to_bounds: bool = setting(True, kind="flag",
+    clip_to_bounds: bool = setting(True, kind="flag", advanced=True,
                                    description="clip particles and estimates to the state "
                                                "bounds")
-    jit: bool = setting(True, kind="flag", description=(
+    jit: bool = setting(True, kind="flag", advanced=True, description=(
         "compile the particle-mapped F and H with the system C compiler (cached; falls back "
         "to CasADi's VM without one)"))
     seed: int = setting(0, ge=0, kind="count",

@@ -54,7 +54,7 @@ class Config(FilterConfig):
 
     estimator: Literal["ukf"] = "ukf"
     covariance_update: Literal["symmetrised"] = setting(  # type: ignore[assignment]
-        "symmetrised", kind="choice",
+        "symmetrised", kind="choice", advanced=True,
         description="covariance update: the UKF's is the symmetrised form only")
     sigma_points: Literal["julier", "merwe"] = setting(
         "julier", kind="choice",

@@ -18,9 +18,9 @@ const ekfSchema: JsonSchema = {
     P0: { ...matrixSpec, title: "P0", "x-dim": "states", "x-kind": "covariance", "x-scale": "log", "x-definite": "positive" },
     Q: { ...matrixSpec, title: "Q", "x-dim": "states", "x-kind": "covariance", "x-scale": "log", "x-definite": "semidefinite" },
     R: { ...matrixSpec, title: "R", "x-dim": "outputs", "x-kind": "covariance", "x-scale": "log", "x-definite": "positive" },
-    clip_to_bounds: { default: true, title: "Clip To Bounds", type: "boolean" },
-    covariance_update: { default: "joseph", enum: ["joseph", "symmetrised"], title: "Covariance Update", type: "string" },
-    jit: { default: true, title: "Jit", type: "boolean" },
+    clip_to_bounds: { default: true, title: "Clip To Bounds", type: "boolean", "x-advanced": true },
+    covariance_update: { default: "joseph", enum: ["joseph", "symmetrised"], title: "Covariance Update", type: "string", "x-advanced": true },
+    jit: { default: true, title: "Jit", type: "boolean", "x-advanced": true },
   },
   required: ["P0", "Q", "R"],
 };
@@ -40,7 +40,7 @@ describe("describeForm", () => {
     expect(byName.covariance_update.kind).toBe("enum");
     expect(byName.covariance_update.options).toEqual(["joseph", "symmetrised"]);
     expect(byName.jit.kind).toBe("boolean");
-    expect(byName.jit.advanced).toBe(true);
+    expect(byName.jit.advanced).toBe(true); // the schema's x-advanced, not the field's name
     expect(byName.R.advanced).toBe(false);
   });
 

@@ -62,7 +62,6 @@ export interface FieldDescriptor {
   definite?: "positive" | "semidefinite";
 }
 
-const ADVANCED = new Set(["jit", "covariance_update", "clip_to_bounds"]);
 
 function resolveRef(ref: string, root: JsonSchema): JsonSchema {
   // only local refs ("#/$defs/Name") appear in pydantic schemas
@@ -143,7 +142,7 @@ function describeField(
     required,
     nullable,
     default: s.default,
-    advanced: ADVANCED.has(name),
+    advanced: s["x-advanced"] === true,
     ...rangeOf(s),
   };
   const dim = dimOf(s);
