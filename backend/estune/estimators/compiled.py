@@ -52,14 +52,17 @@ import numpy as np
 
 #: flags for the generated C code (what the benchmarks were measured with); -fno-math-errno
 #: lets gcc inline sqrt (no errno bookkeeping; results unchanged). -O3 and -march=native
-#: measured no faster on the filters.
-CFLAGS = ("-O2", "-fno-math-errno", "-shared", "-fPIC")
+#: measured no faster on the filters. -fno-semantic-interposition lets gcc inline CasADi's
+#: helpers (casadi_sq, casadi_fabs, fmin/fmax): with -fPIC they are exported, so by default
+#: each use is a call through the PLT that spills every live register (results unchanged;
+#: EV EKF, 1 RK4 sub-step: 8 % less CPU).
+CFLAGS = ("-O2", "-fno-math-errno", "-fno-semantic-interposition", "-shared", "-fPIC")
 #: ``ESTUNE_JIT_CFLAGS=native``: opt-in flags for this machine's CPU. ``-ffp-contract=off``
 #: keeps gcc from fusing a*b+c into FMA instructions (which -march=native enables and which
 #: round differently), so the results stay bit-for-bit those of ``CFLAGS``
 #: (tests/backend/test_ekf_ukf.py checks it); the library is cached under its own name.
-NATIVE_CFLAGS = ("-O3", "-march=native", "-ffp-contract=off", "-fno-math-errno", "-shared",
-                 "-fPIC")
+NATIVE_CFLAGS = ("-O3", "-march=native", "-ffp-contract=off", "-fno-math-errno",
+                 "-fno-semantic-interposition", "-shared", "-fPIC")
 
 
 def cflags() -> tuple[str, ...]:
