@@ -45,8 +45,9 @@ export interface TimeSeriesPlotProps {
   downloads?: boolean;
 }
 
-/** how long a plot scrolled out of view waits before it draws new data [ms] */
-const OFFSCREEN_DELAY_MS = 250;
+/** a plot out of view draws new data when it scrolls into view, or once it got none for this
+ * long [ms] (the slider rests): while a slider moves only the plots on screen redraw */
+const OFFSCREEN_REST_MS = 400;
 
 // x zoom shared by the plots of one sync key: the zoomed range (null = whole record) and
 // the plots that follow it
@@ -275,8 +276,8 @@ export function TimeSeriesPlot(props: TimeSeriesPlotProps) {
     };
   }, [key]);
 
-  // everything else is an in-place data update: at once for a plot on screen (or near it), a
-  // moment later for one scrolled away, so a slider step draws what the user sees first
+  // everything else is an in-place data update: at once for a plot on screen, later for one
+  // out of view (OFFSCREEN_REST_MS), so a slider step draws only what the user sees
   const fig = useRef<HTMLElement>(null);
   const version = useRef(0);
   const onScreen = useRef(true);
@@ -310,7 +311,7 @@ export function TimeSeriesPlot(props: TimeSeriesPlotProps) {
         onScreen.current = entries[entries.length - 1].isIntersecting;
         if (onScreen.current && pending.current) applyRef.current(pending.current.data);
       },
-      { rootMargin: "200px 0px" },
+      { rootMargin: "0px" },
     );
     io.observe(el);
     return () => {
@@ -322,8 +323,9 @@ export function TimeSeriesPlot(props: TimeSeriesPlotProps) {
   useEffect(() => {
     if (!plot.current) return;
     if (onScreen.current) return apply(props.data);
-    // off screen: the newest data, drawn within OFFSCREEN_DELAY_MS (or when scrolled into view)
-    const timer = pending.current?.timer ?? setTimeout(() => pending.current && applyRef.current(pending.current.data), OFFSCREEN_DELAY_MS);
+    // out of view: the newest data, drawn once none came for OFFSCREEN_REST_MS (or in view)
+    if (pending.current) clearTimeout(pending.current.timer);
+    const timer = setTimeout(() => pending.current && applyRef.current(pending.current.data), OFFSCREEN_REST_MS);
     pending.current = { data: props.data, timer };
   }, [props.data]); // eslint-disable-line react-hooks/exhaustive-deps
 

@@ -16,6 +16,8 @@ export function MetricsTable({ columns, runs, views, units }: {
 }) {
   const rows = metricRows(views[0]?.result.metrics, units);
   const shown = columns.filter((c) => views.some((v) => v.id === c.id));
+  // once per card, not per cell (toLocaleTimeString is slow; the table renders on every step)
+  const titles = new Map(shown.map((c) => [c.id, baselineTitle(c.baseline)]));
   return (
     <section className="panel" aria-label="Metrics">
       <table className="data metrics" data-testid="metrics-table">
@@ -26,7 +28,7 @@ export function MetricsTable({ columns, runs, views, units }: {
             {shown.map((c) => {
               const v = views.find((x) => x.id === c.id)!;
               return (
-                <th scope="col" key={c.id} colSpan={2} title={baselineTitle(c.baseline)}>
+                <th scope="col" key={c.id} colSpan={2} title={titles.get(c.id)}>
                   {/* the card's colour as a swatch: text in it fails WCAG contrast on the panel */}
                   <span className="swatch" style={{ background: c.color }} aria-hidden="true" />
                   {v.label}
@@ -51,8 +53,8 @@ export function MetricsTable({ columns, runs, views, units }: {
                 const tc = row.key === "tps" ? timingChange(now, before, st?.timings) : null;
                 const ch = tc ?? change(now, before, row.lowerIsBetter);
                 const title = tc
-                  ? `${baselineTitle(c.baseline)}; coloured only beyond this card's run-to-run jitter (${tc.jitter === null ? "not measured yet" : `±${(100 * tc.jitter).toFixed(0)} %`})`
-                  : baselineTitle(c.baseline);
+                  ? `${titles.get(c.id)}; coloured only beyond this card's run-to-run jitter (${tc.jitter === null ? "not measured yet" : `±${(100 * tc.jitter).toFixed(0)} %`})`
+                  : titles.get(c.id);
                 return [
                   <td key={`${c.id}-v`} data-metric={row.key}>{fmt(now ?? null, 4)}</td>,
                   <td key={`${c.id}-d`} className={ch.better === null ? "muted" : ch.better ? "better" : "worse"} title={title}>
