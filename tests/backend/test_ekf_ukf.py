@@ -82,6 +82,27 @@ def test_agreement_holds_across_tunings(q: float, r: float, p: float, name: str)
 
 
 @pytest.mark.parametrize("name", ["ekf", "ukf"])
+def test_correlated_full_covariances_match_filterpy(name: str) -> None:
+    """Full P0, Q and R with off-diagonal terms: the step reads their upper triangles and is
+    built for full (not diagonal) Q and R; diagonal ones get the diagonal variant."""
+    model, ds = Toy(), toy_dataset(T=300)
+    mod, ref = (ekf, reference.filterpy_ekf) if name == "ekf" else (ukf, reference.filterpy_ukf)
+    P0 = np.diag([0.1, 0.1, 1.0]) + 0.02 * (np.ones((3, 3)) - np.eye(3))
+    Q = np.diag([1e-6, 2e-6, 1e-6])
+    Q[0, 1] = Q[1, 0] = 5e-7
+    R = np.array([[1e-4, 3e-5], [3e-5, 2e-4]])
+    cfg = mod.Config(P0=P0.tolist(), Q=Q.tolist(), R=R.tolist(), x0=KALMAN_SETTINGS["x0"])
+    assert kalman.covariances(cfg, 3, 2)[3] == {"Q_diagonal": False, "R_diagonal": False}
+    assert kalman.covariances(mod.Config(**KALMAN_SETTINGS), 3, 2)[3] == {
+        "Q_diagonal": True, "R_diagonal": True}
+    ours = mod.run(model, ds, cfg)
+    _assert_agree(ours, ref(model, ds, cfg), f"{name} correlated")
+    diag = mod.run(model, ds, mod.Config(**{**KALMAN_SETTINGS, "Q": np.diag(Q).tolist(),
+                                            "R": np.diag(R).tolist(), "P0": P0.tolist()}))
+    assert not np.array_equal(ours.x_hat, diag.x_hat)  # the off-diagonal terms are used
+
+
+@pytest.mark.parametrize("name", ["ekf", "ukf"])
 def test_agreement_with_clipping_active(name: str) -> None:
     """x0 outside the bounds (k = 12 > 10): both sides clip; the flags show it happened."""
     model, ds = Toy(), toy_dataset(T=200)

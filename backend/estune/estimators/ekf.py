@@ -38,6 +38,7 @@ from .kalman import (
     measurement_mask,
     run_filter,
     split_data,
+    step_covariances,
     step_function,
     step_symbols,
     symmetric_product,
@@ -87,10 +88,13 @@ def transition_and_jacobian(model: Any, x: ca.SX, u: ca.SX) -> tuple[ca.SX, ca.S
     return xk, Phi
 
 
-def build_step(model: Any, covariance_update: str) -> ca.Function:
-    """The symbolic EKF step (see ``kalman`` for its signature)."""
+def build_step(model: Any, covariance_update: str,
+               structure: dict[str, bool] | None = None) -> ca.Function:
+    """The symbolic EKF step (see ``kalman`` for its signature; ``structure``:
+    ``kalman.step_covariances``)."""
     s = step_symbols(model, 0)
-    x, P, Q, R = s["x"], s["P"], s["Q"], s["R"]
+    x = s["x"]
+    P, Q, R = step_covariances(s, structure)
     u_prev, u, z, predict = split_data(s["d"], model.nu, model.nz)
     xs, us = model.symbols
     jac_H = ca.Function("jac_H", [xs, us], [model.H(xs, us), ca.jacobian(model.H(xs, us), xs)])
@@ -136,5 +140,5 @@ def run_batch(model: Any, datasets: list[Any], config: Config,
               x0s: list[np.ndarray | None]) -> list[Trace]:
     """Monte Carlo: the compiled loop mapped over realisations of equal length."""
     return run_filter("ekf", model, datasets, config, x0s,
-                      lambda: build_step(model, config.covariance_update),
+                      lambda st: build_step(model, config.covariance_update, st),
                       {"covariance_update": config.covariance_update}, np.zeros(1))

@@ -74,6 +74,11 @@ def any_of(flags: Sequence[ca.SX]) -> ca.SX:
 
 
 def symmetrise(P: ca.SX) -> ca.SX:
+    """(P + Pᵀ)/2; P itself when it is symmetric by construction (each (j, i) entry the same
+    expression as (i, j)), where (a + a)/2 = a."""
+    n = P.shape[0]
+    if all(ca.is_equal(P[i, j], P[j, i]) for i in range(n) for j in range(i + 1, n)):
+        return P
     return (P + P.T) / 2
 
 
@@ -215,6 +220,47 @@ def step_symbols(model: Any, n_theta: int) -> dict[str, ca.SX]:
 STEP_INPUTS = ("x", "P", "d", "Q", "R", "lb", "ub", "floor", "theta")
 
 
+def from_upper(A: ca.SX) -> ca.SX:
+    """The symmetric matrix of A's upper triangle (A's lower triangle is not read)."""
+    n = A.shape[0]
+    out = ca.SX(n, n)
+    for i in range(n):
+        for j in range(i, n):
+            out[i, j] = A[i, j]
+            if j != i:
+                out[j, i] = A[i, j]
+    return out
+
+
+def step_covariances(s: dict[str, ca.SX],
+                     structure: dict[str, bool] | None = None) -> tuple[ca.SX, ca.SX, ca.SX]:
+    """P, Q, R as the step uses its inputs: each read from its upper triangle, so that every
+    covariance in the step is symmetric by construction and CSE computes each pair (i, j),
+    (j, i) once; Q or R from the diagonal alone when ``structure`` says it is diagonal
+    (``covariance_structure``: the products then skip the zeros)."""
+    st = structure or {}
+    P = from_upper(s["P"])
+    Q = ca.diag(ca.diag(s["Q"])) if st.get("Q_diagonal") else from_upper(s["Q"])
+    R = ca.diag(ca.diag(s["R"])) if st.get("R_diagonal") else from_upper(s["R"])
+    return P, Q, R
+
+
+def covariances(config: KalmanConfig, nx: int,
+                nz: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, bool]]:
+    """(P0, Q, R) as fed to the step: symmetrised, since the step reads the upper triangles
+    (the settings are symmetric to 1e-10, ``base.check_psd_spec``); and their structure for
+    ``step_covariances`` and the cache key: whether Q and R are diagonal (every
+    off-diagonal entry exactly 0, e.g. given as a list)."""
+    P0, Q, R = (as_matrix(v, n, f) for v, n, f in ((config.P0, nx, "P0"), (config.Q, nx, "Q"),
+                                                  (config.R, nz, "R")))
+    P0, Q, R = ((a + a.T) / 2 for a in (P0, Q, R))
+    return P0, Q, R, {"Q_diagonal": _diagonal(Q), "R_diagonal": _diagonal(R)}
+
+
+def _diagonal(a: np.ndarray) -> bool:
+    return bool(np.all(a[~np.eye(a.shape[0], dtype=bool)] == 0))
+
+
 def step_function(sym: dict[str, ca.SX], x_next: ca.SX, P_next: ca.SX, y: ca.SX) -> ca.Function:
     return ca.Function("step", [sym[k] for k in STEP_INPUTS], [x_next, P_next, y],
                        list(STEP_INPUTS), ["x_next", "P_next", "y"], {"cse": True})
@@ -293,9 +339,12 @@ def pack_data(U: np.ndarray, Z: np.ndarray, T_pad: int) -> np.ndarray:
 
 
 def run_filter(name: str, model: Any, datasets: Sequence[Any], config: FilterConfig,
-               x0s: Sequence[np.ndarray | None], build_step: Callable[[], ca.Function],
+               x0s: Sequence[np.ndarray | None],
+               build_step: Callable[[dict[str, bool]], ca.Function],
                options: dict[str, Any], theta: np.ndarray) -> list[Trace]:
     """Run the compiled filter over one or more records of equal length (Monte Carlo).
+    ``build_step(structure)`` builds the step for the covariances' structure
+    (``covariances``: which of Q, R are diagonal), which is part of the cache key.
 
     The per-call work around the compiled loop is a few numpy operations on whole arrays:
     the data rows are packed once, each chunk is one copy into the loop's input buffer and
@@ -306,9 +355,7 @@ def run_filter(name: str, model: Any, datasets: Sequence[Any], config: FilterCon
         return []
     if len(datasets) != len(x0s):
         raise ValueError(f"x0s: {len(x0s)} initial states for {len(datasets)} datasets")
-    P0 = as_matrix(config.P0, nx, "P0")
-    Q = as_matrix(config.Q, nx, "Q")
-    R = as_matrix(config.R, nz, "R")
+    P0, Q, R, structure = covariances(config, nx, nz)
     if config.clip_to_bounds:
         lb, ub = model.x_lower, model.x_upper
     else:
@@ -332,10 +379,11 @@ def run_filter(name: str, model: Any, datasets: Sequence[Any], config: FilterCon
 
     key = {"filter": name, "model": model.name, "class": type(model).__qualname__,
            "params": model.p.model_dump(mode="json"), "Ts": model.Ts,
-           "substeps": model.substeps, "chunk": CHUNK, **options, **model_identity(model)}
+           "substeps": model.substeps, "chunk": CHUNK, **options, **structure,
+           **model_identity(model)}
 
     def build(fname: str) -> ca.Function:
-        return chunk_loop(build_step(), fname, nx)
+        return chunk_loop(build_step(structure), fname, nx)
 
     comp = get_compiled(key, build, jit=config.jit, sources=lambda: source_files(model, name),
                         generate=loop_c.write_chunk_loop)

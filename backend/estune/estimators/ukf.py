@@ -43,6 +43,7 @@ from .kalman import (
     measurement_mask,
     run_filter,
     split_data,
+    step_covariances,
     step_function,
     step_symbols,
     symmetrise,
@@ -111,10 +112,12 @@ def _weighted(pts: list[ca.SX], wm0: ca.SX, wi: ca.SX, centre: bool) -> list[ca.
     return [wm0 if (centre and i == 0) else wi for i in range(len(pts))]
 
 
-def build_step(model: Any, centre: bool) -> ca.Function:
-    """The symbolic UKF step (see ``kalman`` for its signature); theta = (c, Wm0, Wc0, Wi)."""
+def build_step(model: Any, centre: bool, structure: dict[str, bool] | None = None) -> ca.Function:
+    """The symbolic UKF step (see ``kalman`` for its signature); theta = (c, Wm0, Wc0, Wi);
+    ``structure``: ``kalman.step_covariances``."""
     s = step_symbols(model, 4)
-    x, P, Q, R, floor = s["x"], s["P"], s["Q"], s["R"], s["floor"]
+    x, floor = s["x"], s["floor"]
+    P, Q, R = step_covariances(s, structure)
     c, wm0, wc0, wi = (s["theta"][i] for i in range(4))
     u_prev, u, z, predict = split_data(s["d"], model.nu, model.nz)
 
@@ -164,5 +167,6 @@ def run_batch(model: Any, datasets: list[Any], config: Config,
     """Monte Carlo: the compiled loop mapped over realisations of equal length."""
     theta = np.array(weights(config, model.nx))
     centre = has_centre(config)
-    return run_filter("ukf", model, datasets, config, x0s, lambda: build_step(model, centre),
+    return run_filter("ukf", model, datasets, config, x0s,
+                      lambda st: build_step(model, centre, st),
                       {"centre_point": centre}, theta)

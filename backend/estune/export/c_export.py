@@ -94,24 +94,24 @@ def step_and_constants(p: Prepared) -> tuple[Any, dict[str, np.ndarray]]:
     import casadi as ca
 
     from estune.estimators import ekf, ukf
-    from estune.estimators.base import as_matrix, initial_state
-    from estune.estimators.kalman import STEP_INPUTS, check_sampling
+    from estune.estimators.base import initial_state
+    from estune.estimators.kalman import STEP_INPUTS, check_sampling, covariances
 
     model, cfg = p.model, p.config
     check_sampling(model, p.dataset)
     nx, nz = model.nx, model.nz
+    P0, Q, R, structure = covariances(cfg, nx, nz)
     if cfg.estimator == "ekf":
-        step = ekf.build_step(model, cfg.covariance_update)
+        step = ekf.build_step(model, cfg.covariance_update, structure)
         theta = np.zeros(1)
     else:
-        step = ukf.build_step(model, ukf.has_centre(cfg))
+        step = ukf.build_step(model, ukf.has_centre(cfg), structure)
         theta = np.array(ukf.weights(cfg, nx))
     if cfg.clip_to_bounds:
         lb, ub = model.x_lower, model.x_upper
     else:
         lb, ub = np.full(nx, -np.inf), np.full(nx, np.inf)
-    consts = {"x0": initial_state(model, p.dataset, cfg), "P0": as_matrix(cfg.P0, nx, "P0"),
-              "Q": as_matrix(cfg.Q, nx, "Q"), "R": as_matrix(cfg.R, nz, "R"), "lb": lb,
+    consts = {"x0": initial_state(model, p.dataset, cfg), "P0": P0, "Q": Q, "R": R, "lb": lb,
               "ub": ub, "floor": cfg.jitter * np.maximum(np.abs(model.x_nominal), 1e-300) ** 2,
               "theta": theta}
     syms = [ca.SX.sym(n, *step.size_in(i)) for i, n in enumerate(STEP_INPUTS)]
