@@ -97,9 +97,10 @@ class EVLongitudinal(Model):
         v, mu_p = x[0], x[5]
         F_z = self.wheel_loads()
         mus = [mu_p * ev_shape(lam, p.shape) for lam in self._slips(x)]
-        c = p.c_aer / p.m
-        v_dot = sum(mu * fz for mu, fz in zip(mus, F_z, strict=True)) / p.m - c * v**2
-        w_dot = [p.K_t * u[i] / p.J - (mus[i] + p.f_R) * p.r * F_z[i] / p.J
+        # constant factors folded: one multiplication each, not a division per RK4 stage
+        v_dot = sum((fz / p.m) * mu for mu, fz in zip(mus, F_z, strict=True)) \
+            - (p.c_aer / p.m) * v**2
+        w_dot = [(p.K_t / p.J) * u[i] - (p.r * F_z[i] / p.J) * (mus[i] + p.f_R)
                  for i in range(_N_WHEELS)]
         return ca.vertcat(v_dot, *w_dot, 0)
 

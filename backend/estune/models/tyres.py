@@ -105,7 +105,9 @@ def ev_shape(lam: Any, p: EVShapeParams | None = None) -> Any:
     p = p or EVShapeParams()
     lib = _lib(lam)
     cl = p.C3 * lam
-    return lib.sin(p.C2 * lib.arctan(cl - p.C4 * (cl - lib.arctan(cl))))
+    # (1 − C4) cl + C4 atan(cl) = cl − C4 (cl − atan(cl)), without the cancellation and, at
+    # the default C4 = 1, with no operation beyond atan(cl)
+    return lib.sin(p.C2 * lib.arctan((1 - p.C4) * cl + p.C4 * lib.arctan(cl)))
 
 
 # Burckhardt (1993) surfaces as tabulated by Kiencke & Nielsen, "Automotive Control Systems".
