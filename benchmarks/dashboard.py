@@ -1,19 +1,25 @@
-"""Dashboard benchmark: slider-to-updated-plot time on the Tune page, measured in chromium by
-``tests/e2e/bench-slider.mjs`` (a real ``estune serve`` on a free loopback port)."""
+"""Dashboard benchmarks, measured in chromium against a real ``estune serve`` on a free loopback
+port: slider-to-updated-plot time on the Tune page (``tests/e2e/bench-slider.mjs``) and the Tune
+page's first paint and first plotted trace on a cold server (``tests/e2e/bench-first-paint.mjs``)."""
 
 from __future__ import annotations
 
 import subprocess
 from pathlib import Path
 
-TITLE = "Dashboard: EKF R slider to updated plot, in the browser"
+TITLE = "Dashboard: slider to updated plot, cold first paint, in the browser"
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def run(quick: bool = False) -> str:
-    """The markdown section printed by the browser benchmark (needs node, npm ci in frontend/,
-    a built frontend/dist and /usr/bin/chromium)."""
-    samples = "10" if quick else "30"
-    out = subprocess.run(["node", "tests/e2e/bench-slider.mjs", "--samples", samples, "--markdown"],
+def _node(script: str, *args: str) -> str:
+    out = subprocess.run(["node", f"tests/e2e/{script}", *args, "--markdown"],
                          cwd=ROOT, check=True, capture_output=True, text=True, timeout=900)
-    return out.stdout
+    return out.stdout.rstrip() + "\n"
+
+
+def run(quick: bool = False) -> str:
+    """The markdown sections printed by the browser benchmarks (need node, npm ci in frontend/,
+    a built frontend/dist and /usr/bin/chromium)."""
+    slider = _node("bench-slider.mjs", "--samples", "10" if quick else "30")
+    cold = _node("bench-first-paint.mjs", "--runs", "1" if quick else "3")
+    return slider + "\n" + cold

@@ -84,6 +84,7 @@ export async function startServer({ env = {} } = {}) {
     url,
     dataDir,
     log,
+    pid: proc.pid,
     async stop() {
       if (proc.exitCode === null) {
         const done = new Promise((r) => proc.once("exit", r));

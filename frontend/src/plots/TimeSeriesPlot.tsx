@@ -49,6 +49,19 @@ export interface TimeSeriesPlotProps {
  * long [ms] (the slider rests): while a slider moves only the plots on screen redraw */
 const OFFSCREEN_REST_MS = 400;
 
+/** User Timing mark of the first trace on screen, set two animation frames after the first plot
+ * with a finite y value was drawn (the frame showing it has been produced); the cold-start
+ * benchmark (tests/e2e/bench-first-paint.mjs) reads it */
+const FIRST_TRACE_MARK = "estune:first-trace";
+let firstTraceMarked = false;
+
+function markFirstTrace(data: TimeSeriesPlotProps["data"]) {
+  if (firstTraceMarked || typeof performance === "undefined" || typeof requestAnimationFrame === "undefined") return;
+  if (!data.slice(1).some((ys) => ys.some((v) => v !== null && Number.isFinite(v)))) return;
+  firstTraceMarked = true;
+  requestAnimationFrame(() => requestAnimationFrame(() => performance.mark(FIRST_TRACE_MARK)));
+}
+
 // x zoom shared by the plots of one sync key: the zoomed range (null = whole record) and
 // the plots that follow it
 const zoomGroups = new Map<string, { range: { min: number; max: number } | null; plots: Set<uPlot> }>();
@@ -258,6 +271,7 @@ export function TimeSeriesPlot(props: TimeSeriesPlotProps) {
     if (!el) return;
     const width = Math.max(200, el.clientWidth);
     const u = new uPlot(buildOptions(latest.current, width), latest.current.data as uPlot.AlignedData, el);
+    markFirstTrace(latest.current.data);
     plot.current = u;
     const syncKey = latest.current.syncKey;
     const g = syncKey ? group(syncKey) : null;
@@ -297,6 +311,7 @@ export function TimeSeriesPlot(props: TimeSeriesPlotProps) {
         propagating = false;
       }
     }
+    markFirstTrace(data);
     // a counter the browser tests and the benchmark watch for "the plot has new data"
     version.current += 1;
     fig.current?.setAttribute("data-version", String(version.current));
