@@ -46,7 +46,10 @@
     points to the low speeds where λ = ωr/v − 1 is singular (linearisation error
     {{label=UKF P=Q=R=I; variable=omega; metric=linearisation_error}}). The EKF fails only with one
     RK4 step per sample and identity covariances, and the UKF with it (quarter-car-slip-coarse);
-    absolute noise changes nothing (quarter-car-slip-abs-noise).
+    absolute noise changes nothing (quarter-car-slip-abs-noise). Table 7.2's UKF cells need one
+    tuning kept at every noise level: with chapter 8's UKF magnitudes fixed, the median
+    realisation meets them at noise 0.001 to 0.05, but EKF and UKF then share one gain and tie,
+    and both diverge in some realisations (quarter-car-slip-armse).
 - claim: Noise-free the EKF has the best μp; with speed noise MHSE is best
   source: "§8.4.1, Table 8.3"
   job: ev-friction-sim

@@ -81,7 +81,11 @@ def test_ranges_rows_from_per_seed_values():
              "schema_version": 2, "metrics": {"rmse": {"SOC": x}}} for x in (1.0, 3.0, 2.0)]
     rows = {r["metric"]: r for r in summarise(job, recs)}
     assert rows["rmse_min"]["mean"] == 1.0 and rows["rmse_max"]["mean"] == 3.0
+    assert rows["rmse_median"]["mean"] == 2.0
     assert rows["rmse"]["n"] == 3
+    doc = {"summary": summarise(job, recs)}
+    assert fill("{{label=EKF; variable=SOC; metric=rmse | median}} of "
+                "{{label=EKF; variable=SOC; metric=rmse | range}}", doc) == "2 of 1 to 3"
 
 
 def test_defaults_apply_to_the_placeholders_that_follow():

@@ -12,11 +12,12 @@ Before ``|``: ``key=value`` filters, separated by ``;``, over the rows of the re
 mapping, ``fixed=`` matches rows without one, and a list value matches its comma-joined
 items. Exactly one row must match. After ``|`` (default
 ``mean``): ``mean``, ``std``, ``n``, ``published``, ``ratio``, ``pm`` (mean ± std), ``min``,
-``max`` and ``range`` (the per-realisation extremes, from the ``<metric>_min``/``<metric>_max``
-rows that ``metrics.ranges`` asks for) and ``maxabs`` (the largest |mean| of all matching rows,
-the one field that accepts several) and ``implied_std`` (published RMSE / √(1 − published R²) of
-the row and its ``metric=r2`` twin: the spread of the truth that pair implies), each optionally
-scaled with ``*100`` (a fraction shown in %). ``spec=path`` prints a value of the validated
+``max``, ``range`` and ``median`` (the per-realisation extremes and median, from the
+``<metric>_min``/``_max``/``_median`` rows that ``metrics.ranges`` asks for) and ``maxabs``
+(the largest |mean| of all matching rows, the one field that accepts several) and
+``implied_std`` (published RMSE / √(1 − published R²) of the row and its ``metric=r2`` twin:
+the spread of the truth that pair implies), each optionally scaled with ``*100`` (a fraction
+shown in %). ``spec=path`` prints a value of the validated
 job file (a dotted path, list indices as numbers). ``{{defaults: noise=0.01}}`` prints nothing
 and adds its filters to the placeholders that follow (``{{defaults:}}`` clears them).
 ``{{order: labels=A,B,C; metric=...; variable=... | mean}}`` prints the labels sorted by that
@@ -33,7 +34,7 @@ from typing import Any
 
 PLACEHOLDER = re.compile(r"\{\{(.*?)\}\}", re.S)
 FIELDS = ("mean", "std", "n", "published", "published_std", "ratio", "pm", "min", "max", "range",
-          "maxabs", "implied_std")
+          "median", "maxabs", "implied_std")
 #: what an unfilled placeholder prints
 MISSING = "‹?›"
 
@@ -144,6 +145,8 @@ def value(doc: dict[str, Any], filters: dict[str, str], field: str) -> float | s
         if rmse is None or r2 is None or r2 >= 1:
             raise LookupError("needs a published RMSE and a published R² < 1")
         return float(rmse) / math.sqrt(1.0 - float(r2))
+    if field == "median":
+        return _one(rows, {**filters, "metric": filters.get("metric", "") + "_median"})["mean"]
     if field in ("min", "max", "range"):
         base = filters.get("metric", "")
         lo = _one(rows, {**filters, "metric": base + "_min"})["mean"]

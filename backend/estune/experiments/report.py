@@ -102,7 +102,7 @@ def render_report(job: Any, doc: dict[str, Any], figures: list[str] | None = Non
     cons = [r for r in summary if r["metric"] in ("nis_mean", "nis_in_band", "whiteness",
                                                    "residual_rmse", "r2_raw", "posterior_std",
                                                    "coverage_2sigma")
-            or r["metric"].endswith(("_min", "_max"))]
+            or r["metric"].endswith(("_min", "_median", "_max"))]
     if cons:
         out += ["## Other metrics", ""]
         out += _table(["label", "noise", "metric", "variable", "mean", "std", "n"],

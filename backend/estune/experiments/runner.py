@@ -575,12 +575,12 @@ def summarise(job: JobSpec,
         mean, std, n = M.mean_std(cells[key])
         rows.append(_row(job, key, mean, std, n))
         vals = [x for x in cells[key] if math.isfinite(x)]
-        if key[3] in ranged and vals:  # per-realisation extremes as their own rows
+        if key[3] in ranged and vals:  # per-realisation extremes and median as their own rows
             est, label, var, metric, noise = key
-            rows.append(_row(job, (est, label, var, metric + "_min", noise), min(vals),
-                             math.nan, len(vals)))
-            rows.append(_row(job, (est, label, var, metric + "_max", noise), max(vals),
-                             math.nan, len(vals)))
+            for suffix, x in (("_min", min(vals)), ("_median", float(np.median(vals))),
+                              ("_max", max(vals))):
+                rows.append(_row(job, (est, label, var, metric + suffix, noise), x, math.nan,
+                                 len(vals)))
     rows.extend(_monte_carlo_rows(job, [r for r in results if isinstance(r, RunResult)]))
     return rows
 

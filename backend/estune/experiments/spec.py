@@ -124,8 +124,9 @@ class MetricsSpec(_Strict):
     armse_last: int = Field(default=100, ge=0)
     #: also report output residual RMSE, NIS consistency and innovation whiteness
     consistency: bool = True
-    #: metrics whose per-realisation extremes are stored as extra summary rows
-    #: ``<metric>_min`` / ``<metric>_max`` (per-seed ranges a report's prose can cite)
+    #: metrics whose per-realisation extremes and median are stored as extra summary rows
+    #: ``<metric>_min`` / ``<metric>_median`` / ``<metric>_max`` (per-seed ranges and the
+    #: typical realisation beside a mean that one diverging realisation dominates)
     ranges: list[str] = Field(default_factory=list)
     #: variables whose truth changes in steps or ramps (e.g. a friction change): per run
     #: ``step_lag_s`` (time from the truth reaching 90 % of its largest change until the
