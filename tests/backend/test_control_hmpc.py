@@ -72,6 +72,7 @@ def test_quarter_car_job_quick_smoke(tmp_path: Path) -> None:
     assert [r["label"] for r in recs] == ["NMPC (ipopt)", "HMPC", "HMPC, PID only"]
     doc = json.loads((tmp_path / "results.json").read_text())
     assert doc["kind"] == "control"
+    assert doc["schema_version"] == 2  # current names: not read (and relabelled) as v1
     for r in doc["runs"]:
         m = r["metrics"]
         assert r["status"] == "ok"

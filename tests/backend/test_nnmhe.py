@@ -207,6 +207,8 @@ def test_rw_job_imports_a_short_real_extract_and_sweeps(shared_datasets, tmp_pat
     assert ds.T == 1500 and ds.meta["cell"] == "RW26" and ds.input_names == ["i"]
     assert [r["estimator"] for r in records] == ["mhe", "nnmhe"]
     doc = json.loads((tmp_path / "out" / "results.json").read_text())
+    # rmse is sqrt(mean e²): versioned, or read_results would relabel it rmse_thesis
+    assert doc["schema_version"] == 2 and {r["schema_version"] for r in doc["runs"]} == {2}
     row = doc["table"][0]
     assert row["neurons"] == 6 and "published" not in row  # no published 6-neuron row
     assert np.isfinite(row["r2_val"]) and row["time_batched_s"] > 0

@@ -88,6 +88,7 @@ def test_observability_job_writes_results(tmp_path):
     assert by_L["L = 20"]["rank_max"] == 5
     doc = json.loads((tmp_path / "results.json").read_text())
     assert doc["kind"] == "observability"
+    assert doc["schema_version"] == 2  # current names: not read (and relabelled) as v1
     assert doc["deficient_segments"]["segments"]  # constant-current windows lose rank
     assert (tmp_path / "observability.png").is_file()
     assert "| 20 | 19 |" in (tmp_path / "report.md").read_text()

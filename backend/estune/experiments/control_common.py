@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 from pydantic import ValidationError
 
+from .results import SCHEMA_VERSION
 from .spec import JobError, JobSpec
 
 
@@ -56,8 +57,9 @@ def write_results(out: Path, job: JobSpec, scenario: str, plant: Any,
     from .runner import _clean, atomic_write_text
 
     load = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
-    doc = {"job": job.job, "title": job.title, "kind": job.kind,
-           "reproduces": job.reproduces, "spec": job.model_dump(mode="json"),
+    # current metric names: without a version readers take the document for v1
+    doc = {"schema_version": SCHEMA_VERSION, "job": job.job, "title": job.title,
+           "kind": job.kind, "reproduces": job.reproduces, "spec": job.model_dump(mode="json"),
            "scenario": scenario, "sample_time_s": plant.Ts, **extra,
            "load_average": list(load), "cpu_count": os.cpu_count(), "runs": records}
     atomic_write_text(out / "results.json", json.dumps(_clean(doc), indent=1, allow_nan=False))

@@ -38,6 +38,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from .kinds import Progress, WholeJobKind, validate_options
+from .results import SCHEMA_VERSION
 from .spec import JobError, JobSpec, format_validation_error
 
 #: thesis Table 9.4 (NASA data, MATLAB, i7 2.6 GHz): neurons -> (s/sample, RMSE, R²)
@@ -180,7 +181,8 @@ def run_nnmhe_job(job: JobSpec, out_dir: Path | None, progress: Any = None,
     x_init = initial_state(model, ds, mcfg, x0)
     b = bind(model, ds)  # U, Z in model order for training and inference
     records: list[dict[str, Any]] = [{
-        "run_id": f"{job.job}-mhe", "status": "ok", "estimator": "mhe", "label": "MHSE",
+        "schema_version": SCHEMA_VERSION, "run_id": f"{job.job}-mhe", "status": "ok",
+        "estimator": "mhe", "label": "MHSE",
         "noise": noise, "seed": job.base_seed,
         "metrics": {"time_per_sample_s": teacher.time_per_sample_s,
                     "failed_samples": teacher.failed_samples}}]
@@ -212,7 +214,9 @@ def run_nnmhe_job(job: JobSpec, out_dir: Path | None, progress: Any = None,
             row["published"] = dict(zip(("time_per_sample_s", "rmse", "r2"),
                                         PUBLISHED_T94[h], strict=True))
         rows.append(row)
-        records.append({"run_id": f"{job.job}-{key}", "status": "ok", "estimator": "nnmhe",
+        # rmse is sqrt(mean e²): schema 2 (a record without a version reads as v1)
+        records.append({"schema_version": SCHEMA_VERSION, "run_id": f"{job.job}-{key}",
+                        "status": "ok", "estimator": "nnmhe",
                         "label": label, "noise": noise, "seed": job.base_seed,
                         "metrics": {"time_per_sample_s": row["time_batched_s"],
                                     "rmse": {opts.target: row["rmse_val"]},
@@ -226,9 +230,10 @@ def run_nnmhe_job(job: JobSpec, out_dir: Path | None, progress: Any = None,
         out.mkdir(parents=True, exist_ok=True)
         n_tr = int(round(opts.train_fraction * ds.T))
         ref = teacher.x_hat[:, j]
-        doc = {"job": job.job, "title": job.title, "kind": job.kind,
-               "reproduces": job.reproduces, "spec": job.model_dump(mode="json"),
-               "dataset": ds.name, "samples": ds.T, "target": opts.target,
+        doc = {"schema_version": SCHEMA_VERSION, "job": job.job, "title": job.title,
+               "kind": job.kind, "reproduces": job.reproduces,
+               "spec": job.model_dump(mode="json"), "dataset": ds.name, "samples": ds.T,
+               "target": opts.target,
                "teacher_std": {"train": float(ref[:n_tr].std()),
                                "val": float(ref[n_tr:].std())},
                "mhe": {"config": mcfg.model_dump(), "time_per_sample_s":

@@ -23,6 +23,7 @@ from typing import Any
 from pydantic import BaseModel, ConfigDict, Field
 
 from .kinds import Progress, WholeJobKind, validate_options
+from .results import SCHEMA_VERSION
 from .spec import JobError, JobSpec
 
 
@@ -81,9 +82,11 @@ def run_observability_job(job: JobSpec, out_dir: Path | None, progress: Any = No
         out.mkdir(parents=True, exist_ok=True)
         figs = [plot_observability(res, b.U, str(out / "observability.png"),
                                    opts.show_windows, input_name=model.input_names()[0])]
-        doc = {"job": job.job, "title": job.title, "kind": job.kind,
-               "reproduces": job.reproduces, "spec": job.model_dump(mode="json"),
-               "dataset": ds.name, "observability": res.to_dict(),
+        # written under the current metric names: without a version readers take it for v1
+        doc = {"schema_version": SCHEMA_VERSION, "job": job.job, "title": job.title,
+               "kind": job.kind, "reproduces": job.reproduces,
+               "spec": job.model_dump(mode="json"), "dataset": ds.name,
+               "observability": res.to_dict(),
                "deficient_segments": {"L": seg_L, "samples_dt": ds.dt,
                                       "segments": [list(s) for s in segments]},
                "runs": records}
