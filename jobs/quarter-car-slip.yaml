@@ -52,6 +52,16 @@ description: >-
 
   **MHSE** has the lowest slip RMSE, {{label=MHSE; variable=slip; metric=rmse_thesis}}
   (published {{label=MHSE; variable=slip; metric=rmse_thesis | published}}), as the thesis claims.
+
+
+  **Particle filter** (row "PF noise-matched", issue 16): the bootstrap PF with the EKF's P0,
+  Q and R (R noise-matched), {{spec=estimators.8.config.particles}} particles and no
+  roughening (neither v nor ω has zero dynamics). Slip RMSE (mean |e|):
+  {{order: labels=MHSE, EKF, UKF, PF noise-matched; variable=slip; metric=rmse_thesis}};
+  over the ARMSE window {{order: labels=MHSE, EKF, UKF, PF noise-matched; variable=slip;
+  metric=armse_thesis}}; v RMSE {{order: labels=MHSE, EKF, UKF, PF noise-matched; variable=v;
+  metric=rmse_thesis}}. Time per sample (s, setup excluded): {{order: labels=EKF, UKF, MHSE,
+  PF noise-matched; metric=time_per_sample_s}}.
 reproduces: [T7.1, T7.3]
 model:
   name: quarter_car
@@ -104,6 +114,18 @@ estimators:
     label: MHSE EKF arrival
     config: {N: 10, rho: [1.0e+4, 1.0e+4], Q: [0.5], solver: gn, arrival: ekf,
              arrival_Q: [1.0e-8, 1.0e-4]}
+  # Bootstrap particle filter (issue 16 #8) with the noise-matched EKF's P0, Q and R (R from
+  # the simulated noise), 500 particles, seeded by the run seed. Roughening acts only on states
+  # with zero dynamics; the quarter car has none (v, ω), so K = 0.
+  - estimator: pf
+    label: PF noise-matched
+    match_noise: true
+    config:
+      particles: 500
+      P0: [0.01, 0.01]
+      Q: [1.0e-8, 1.0e-2]
+      R: [1.0]
+      roughening: 0.0
 metrics:
   variables: [slip, v, omega]
   armse_last: 200
