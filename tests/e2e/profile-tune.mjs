@@ -90,7 +90,13 @@ async function step(page, dir) {
         const check = () => {
           const busy = document.querySelector('[data-testid="run-status"] .busy');
           if (!busy && Number(fig.getAttribute("data-version")) > v0) {
-            requestAnimationFrame(() => requestAnimationFrame(() => resolve(performance.now() - t0)));
+            requestAnimationFrame(() => requestAnimationFrame(() => {
+              const t1 = performance.now();
+              // the quick run's request: the client's part is the step less request start → answer
+              const run = performance.getEntriesByType("resource").filter((e) => e.name.endsWith("/api/runs") && e.startTime >= t0).pop();
+              performance.clearResourceTimings();
+              resolve({ ms: t1 - t0, after: run ? t1 - run.responseEnd : null, before: run ? run.startTime - t0 : null });
+            }));
           } else setTimeout(check, 1);
         };
         setTimeout(check, 1);
@@ -150,7 +156,9 @@ try {
     transferMode: "ReportEvents",
   });
   const t0 = Date.now();
-  const wall = await steps(page, STEPS);
+  const timed = await steps(page, STEPS);
+  const wall = timed.map((x) => x.ms);
+  const clientMs = timed.filter((x) => x.after !== null).map((x) => x.after + x.before);
   const windowMs = Date.now() - t0;
   await cdp.send("Tracing.end");
   await done;
@@ -170,6 +178,9 @@ try {
   Object.assign(report, {
     wall_median_ms: median(wall),
     wall_ms: wall.map((x) => Math.round(x)),
+    // the step's wall time outside the request (input to request start, answer to frame)
+    client_median_ms: clientMs.length ? median(clientMs) : null,
+    client_ms: clientMs.map((x) => Math.round(x)),
     window_ms: windowMs,
     cpu: split("tdur"),
     wall: split("dur"),
@@ -201,6 +212,7 @@ if (args.includes("--json")) console.log(JSON.stringify(report, null, 2));
 else {
   console.log(`cards: ${report.cards?.join(", ")}; ${STEPS} steps; load ${report.load_before.toFixed(1)} → ${report.load_after.toFixed(1)}`);
   console.log(`step to plot, wall median ${report.wall_median_ms?.toFixed(0)} ms (${report.wall_ms?.join(" ")})`);
+  console.log(`  of it outside the request (input → request start, answer → frame): median ${report.client_median_ms?.toFixed(0)} ms (${report.client_ms?.join(" ")})`);
   for (const k of ["cpu", "wall"]) {
     const r = report[k];
     if (!r) continue;
