@@ -61,6 +61,38 @@ def test_native_flags_give_the_default_builds_results_bit_for_bit(
     _same(default, native)
 
 
+@needs_cc
+@pytest.mark.parametrize("estimator", ["ekf", "ukf"])
+def test_fast_flags_move_results_by_rounding_only(
+        estimator: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """ESTUNE_JIT_CFLAGS=fast (-ffast-math without finite-math-only) is not bit-for-bit: its
+    estimates stay within 1e-10 of the default build's and within 1e-8 of filterpy's, with
+    the same status flags, on an EV record with a missing measurement."""
+    from estune.estimators import reference
+
+    monkeypatch.setenv("ESTUNE_CACHE_DIR", str(tmp_path))
+    model = get_model("ev_longitudinal", substeps=1)
+    t = np.arange(600) * model.Ts
+    rear = 4.0 + 2.0 * np.sin(2 * np.pi * 0.5 * t)
+    ds = _record(model, [5.0, 16.67, 16.67, 16.83, 16.83, 0.8],
+                 np.column_stack([0 * t, 0 * t, rear, rear]), 0.01, 0)
+    ds.Z[100, 2] = np.nan
+    cfg = estimators.parse_config({"estimator": estimator, **EV})
+    monkeypatch.delenv("ESTUNE_JIT_CFLAGS", raising=False)
+    default = estimators.run(model, ds, cfg)
+    monkeypatch.setenv("ESTUNE_JIT_CFLAGS", "fast")
+    assert compiled.cflags() == compiled.FAST_CFLAGS
+    fast = estimators.run(model, ds, cfg)
+    assert fast.extra["cache"] == "new" and fast.extra["backend"] == "gcc"
+    np.testing.assert_array_equal(fast.status, default.status)
+    assert fast.status[100] & estimators.Status.MISSING_MEASUREMENT
+    for f in ("x_hat", "x_std", "innovations"):
+        assert reference.relative_difference(getattr(fast, f), getattr(default, f)) < 1e-10, f
+    ref = (reference.filterpy_ekf if estimator == "ekf" else reference.filterpy_ukf)(
+        model, ds.slice(0, 100), cfg)  # filterpy's runs skip only fully missing samples
+    assert reference.relative_difference(fast.x_hat[:100], ref.x_hat) < 1e-8
+
+
 def test_repeated_concurrent_and_batched_runs_agree() -> None:
     model = get_model("battery")
     k = np.arange(kalman.CHUNK + 300)
@@ -125,3 +157,18 @@ def test_c_chunk_loop_gives_casadis_mapaccum_code_bit_for_bit(
         np.testing.assert_array_equal(a, b)
         np.testing.assert_allclose(a, c, rtol=1e-12, atol=1e-300)
     assert np.isnan(ours[2][model.nx, 17])  # the missing channel's innovation
+
+
+def test_native_libraries_are_keyed_by_the_cpu(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A cache directory shared by machines with different CPUs never hands one a
+    -march=native library built for another; the default build's names do not depend on it."""
+    def names() -> list[Path]:
+        return [compiled._library("key", "ekf_battery", "src", "gcc", flags)[1]
+                for flags in (compiled.CFLAGS, compiled.NATIVE_CFLAGS, compiled.FAST_CFLAGS)]
+
+    here = names()
+    monkeypatch.setattr(compiled, "_cpu", lambda: "another cpu")
+    there = names()
+    assert here[0] == there[0]
+    assert here[1] != there[1] and here[2] != there[2]
+    assert len(set(here)) == 3

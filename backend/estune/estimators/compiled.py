@@ -30,9 +30,11 @@ free slot, so a miss the user waits for always finds room.
 from __future__ import annotations
 
 import contextlib
+import functools
 import hashlib
 import json
 import os
+import platform
 import queue
 import re
 import shutil
@@ -63,13 +65,39 @@ CFLAGS = ("-O2", "-fno-math-errno", "-fno-semantic-interposition", "-shared", "-
 #: (tests/backend/test_ekf_ukf.py checks it); the library is cached under its own name.
 NATIVE_CFLAGS = ("-O3", "-march=native", "-ffp-contract=off", "-fno-math-errno",
                  "-fno-semantic-interposition", "-shared", "-fPIC")
+#: ``ESTUNE_JIT_CFLAGS=fast``: opt-in, not bit-for-bit. -ffast-math lets gcc reassociate,
+#: fuse multiply-adds and divide by reciprocals (CasADi turns x*(1/y) back into x/y, so
+#: only the compiler can); -fno-finite-math-only keeps the NaN/Inf tests the filters' flags
+#: and missing measurements rely on. Results move by ~1e-15 to 1e-12 relative
+#: (benchmarks/results.md; tests/backend/test_compiled_driver.py checks filterpy agreement).
+FAST_CFLAGS = ("-O3", "-march=native", "-ffast-math", "-fno-finite-math-only",
+               "-fno-semantic-interposition", "-shared", "-fPIC")
+_TIERS = {"native": NATIVE_CFLAGS, "fast": FAST_CFLAGS}
 
 
 def cflags() -> tuple[str, ...]:
-    """The flags compiled loops are built with: ``CFLAGS``, or ``NATIVE_CFLAGS`` when
-    ``ESTUNE_JIT_CFLAGS=native``."""
+    """The flags compiled loops are built with: ``CFLAGS``, or ``NATIVE_CFLAGS`` /
+    ``FAST_CFLAGS`` when ``ESTUNE_JIT_CFLAGS`` is ``native`` / ``fast``."""
     choice = os.environ.get("ESTUNE_JIT_CFLAGS", "").strip().lower()
-    return NATIVE_CFLAGS if choice == "native" else CFLAGS
+    return _TIERS.get(choice, CFLAGS)
+
+
+@functools.cache
+def _cpu() -> str:
+    """This machine's CPU model and feature flags (from /proc/cpuinfo where there is one)."""
+    try:
+        lines = Path("/proc/cpuinfo").read_text().splitlines()
+    except OSError:
+        return platform.processor() or platform.machine()
+    keep = [ln for ln in lines if ln.startswith(("model name", "flags"))][:2]
+    return hashlib.sha256("\n".join(keep).encode()).hexdigest()[:16]
+
+
+def cpu_identity(flags: tuple[str, ...]) -> dict[str, str]:
+    """For -march=native builds, the CPU the code is for (a cache directory shared by
+    different machines must not hand one a library with instructions it lacks); else empty,
+    so the default builds keep their library names."""
+    return {"cpu": _cpu()} if "-march=native" in flags else {}
 
 #: memory key -> (function, backend, family), least recently used first
 _MEMORY: OrderedDict[str, tuple[ca.Function, str, str]] = OrderedDict()
@@ -308,7 +336,8 @@ def _memory_key(memory_key: dict[str, Any], cc: str | None, flags: tuple[str, ..
 
 def _library(mkey: str, fam: str, src: str, cc: str, flags: tuple[str, ...]) -> tuple[str, Path]:
     """The function name and the disk-cache path of a variant whose sources are known."""
-    digest = describe_key({'key': mkey, 'sources': src, 'cc': cc, 'flags': flags})
+    digest = describe_key({'key': mkey, 'sources': src, 'cc': cc, 'flags': flags,
+                           **cpu_identity(flags)})
     name = f"estune_{fam}_{digest}"
     return name, cache_dir() / f"{name}.so"
 
@@ -391,7 +420,8 @@ def _compile(fn: ca.Function, cc: str, generate: Generator,
     flags = cflags()
     out_dir = cache_dir()
     if lib is None:
-        digest = hashlib.sha256((fn.serialize() + _CASADI_VERSION + " ".join(flags) + cc)
+        build = " ".join(flags) + cc + "".join(cpu_identity(flags).values())
+        digest = hashlib.sha256((fn.serialize() + _CASADI_VERSION + build)
                                 .encode()).hexdigest()[:32]
         lib = out_dir / f"{name}_{digest}.so"
         loaded = _load(name, lib) if lib.exists() else None
