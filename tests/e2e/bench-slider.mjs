@@ -8,8 +8,8 @@
 // card is whatever "Add estimator" offers) — the same EKF R step with every plot holding four
 // runs, and the MHE card's N slider: N and N+1 alternately (both compiled after the warm-up;
 // a never-seen N is answered by CasADi's VM while gcc compiles it, reported apart).
-// The watched residual plot is scrolled into view first (plots off screen draw a moment later,
-// TimeSeriesPlot). The server gets its own compile cache holding every library of the shared
+// The watched residual plot is scrolled into view first (plots out of view draw once the
+// slider rests, TimeSeriesPlot). The server gets its own compile cache holding every library of the shared
 // one except the battery MHE steps (symbolic links), so the MHE window lengths are never seen
 // before; the first move to N+1 comes after `--settle` seconds at N (the server pre-compiles
 // the neighbouring lengths after a live MHE run).
