@@ -369,9 +369,10 @@ class DrawsLater(Inline):
         super().__init__()
         self.held: list[tuple[str, Any, Any, Future[Any]]] = []
 
-    def submit(self, key: str, fn: Any, arg: Any) -> Future[Any]:
+    def submit(self, key: str, fn: Any, arg: Any, urgent: bool = False) -> Future[Any]:
         if not key.endswith(":outputs"):
             return super().submit(key, fn, arg)
+        assert urgent, "a report is drawn ahead of queued runs"
         f: Future[Any] = Future()
         f.set_running_or_notify_cancel()
         self.held.append((key, fn, arg, f))
@@ -420,3 +421,24 @@ def test_a_failed_drawing_is_logged_and_the_job_stands(tmp_path: Path) -> None:
     with m.db.session() as s:
         lines = [x.message for x in s.scalars(select(JobLog).where(JobLog.job_id == job_id))]
     assert "report: cannot write report.md/figures: the drawing worker died" in lines
+
+
+def test_local_pool_runs_an_urgent_task_beside_a_long_run() -> None:
+    """One worker busy with a long run and one run queued: a report drawn after them would
+    leave a finished job reading 'running' for as long; the spare worker draws it now."""
+    import math
+    import time
+
+    from estune.execution.local import LocalPool
+
+    pool = LocalPool(1)
+    try:
+        long_run = pool.submit("job:long", time.sleep, 20.0)
+        queued = pool.submit("job:next", time.sleep, 0.0)
+        t0 = time.monotonic()
+        assert pool.submit("job:outputs", math.sqrt, 16.0, urgent=True).result(timeout=60) == 4.0
+        assert time.monotonic() - t0 < 15.0
+        assert not long_run.done() and not queued.done(), "runs keep to the pool's capacity"
+        assert len(pool.pids()) == 2
+    finally:
+        pool.close()

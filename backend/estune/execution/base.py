@@ -15,7 +15,8 @@ class Executor(Protocol):
     #: how many tasks it runs at once (the manager keeps about this many in flight)
     capacity: int
     # optional ``draws_locally = True``: its workers share this machine's artifact store, so
-    # the manager hands them the drawing of reports and figures (LocalPool; not Dask)
+    # the manager hands them the drawing of reports and figures, with ``submit(...,
+    # urgent=True)`` (LocalPool: ahead of queued runs, on a spare worker; not Dask)
 
     def submit(self, key: str, fn: Callable[[Any], Any], arg: Any) -> Future[Any]:
         """Run ``fn(arg)`` somewhere; the future fails with WorkerLostError if the worker dies."""

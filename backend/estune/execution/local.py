@@ -51,6 +51,10 @@ class _Worker:
 
 
 class LocalPool:
+    """``capacity`` workers for runs, plus one spare for urgent tasks (a finished job's report
+    and figures), so that drawing never waits behind an hour-long run; workers start when
+    first needed."""
+
     #: its workers run on this machine and see the artifact store: the job manager has them
     #: draw reports and figures
     draws_locally = True
@@ -60,6 +64,8 @@ class LocalPool:
         self._ctx = mp.get_context("spawn")
         self._workers: list[_Worker] = []
         self._queue: deque[tuple[str, Callable[[Any], Any], Any, Future[Any]]] = deque()
+        self._urgent: deque[tuple[str, Callable[[Any], Any], Any, Future[Any]]] = deque()
+        self._urgent_keys: set[str] = set()
         self._lock = threading.Lock()
         self._wake_r, self._wake_w = self._ctx.Pipe(duplex=False)
         self._closed = False
@@ -67,21 +73,24 @@ class LocalPool:
         self._thread.start()
 
     # ---- public -----------------------------------------------------------------------------
-    def submit(self, key: str, fn: Callable[[Any], Any], arg: Any) -> Future[Any]:
+    def submit(self, key: str, fn: Callable[[Any], Any], arg: Any,
+               urgent: bool = False) -> Future[Any]:
+        """Queue ``fn(arg)``; ``urgent`` tasks go first and may also use the spare worker."""
         fut: Future[Any] = Future()
         with self._lock:
             if self._closed:
                 raise RuntimeError("pool is closed")
-            self._queue.append((key, fn, arg, fut))
+            (self._urgent if urgent else self._queue).append((key, fn, arg, fut))
         self._wake()
         return fut
 
     def cancel(self, key: str) -> None:
         with self._lock:
-            for item in list(self._queue):
-                if item[0] == key:
-                    self._queue.remove(item)
-                    item[3].cancel()
+            for q in (self._urgent, self._queue):
+                for item in list(q):
+                    if item[0] == key:
+                        q.remove(item)
+                        item[3].cancel()
             for w in self._workers:
                 if w.task is not None and w.task[0] == key:
                     w.proc.terminate()  # the loop sees it die and fails the future
@@ -94,8 +103,9 @@ class LocalPool:
     def close(self) -> None:
         with self._lock:
             self._closed = True
-            queued = list(self._queue)
+            queued = list(self._urgent) + list(self._queue)
             self._queue.clear()
+            self._urgent.clear()
         for *_, fut in queued:
             fut.cancel()
         self._wake()
@@ -118,22 +128,30 @@ class LocalPool:
 
     def _assign(self) -> None:
         with self._lock:
-            while self._queue:
-                idle = next((w for w in self._workers if w.task is None), None)
-                if idle is None:
-                    if len(self._workers) >= self.capacity:
-                        return
-                    idle = _Worker(self._ctx)
-                    self._workers.append(idle)
-                key, fn, arg, fut = self._queue.popleft()
-                if not fut.set_running_or_notify_cancel():
-                    continue
-                idle.task = (key, fut)
-                try:
-                    idle.conn.send((key, fn, arg))
-                except OSError as exc:
-                    idle.task = None
-                    fut.set_exception(WorkerLostError(f"cannot reach worker: {exc}"))
+            for q, urgent in ((self._urgent, True), (self._queue, False)):
+                while q:
+                    busy = [w for w in self._workers if w.task is not None]
+                    runs = sum(1 for w in busy if w.task and w.task[0] not in self._urgent_keys)
+                    if not urgent and runs >= self.capacity:
+                        break  # the spare worker is kept for urgent tasks
+                    idle = next((w for w in self._workers if w.task is None), None)
+                    if idle is None:
+                        if len(self._workers) >= self.capacity + 1:
+                            break
+                        idle = _Worker(self._ctx)
+                        self._workers.append(idle)
+                    key, fn, arg, fut = q.popleft()
+                    if not fut.set_running_or_notify_cancel():
+                        continue
+                    idle.task = (key, fut)
+                    if urgent:
+                        self._urgent_keys.add(key)
+                    try:
+                        idle.conn.send((key, fn, arg))
+                    except OSError as exc:
+                        idle.task = None
+                        self._urgent_keys.discard(key)
+                        fut.set_exception(WorkerLostError(f"cannot reach worker: {exc}"))
 
     def _loop(self) -> None:
         while True:
@@ -162,6 +180,8 @@ class LocalPool:
             return  # the sentinel reports the death
         with self._lock:
             task, w.task = w.task, None
+            if task is not None:
+                self._urgent_keys.discard(task[0])
         if task is None or task[1].done():
             return
         if ok:
@@ -177,6 +197,8 @@ class LocalPool:
             if w in self._workers:
                 self._workers.remove(w)
             task, w.task = w.task, None
+            if task is not None:
+                self._urgent_keys.discard(task[0])
         if task is not None and not task[1].done():
             task[1].set_exception(WorkerLostError(
                 f"worker process exited with code {w.proc.exitcode} during the run"))

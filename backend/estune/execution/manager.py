@@ -583,7 +583,8 @@ class JobManager(ResultPersistence):
         ex = self.executor
         if getattr(ex, "draws_locally", False):
             try:
-                fut = ex.submit(f"{task.job_id}:outputs", write_outputs_task, task)
+                fut = ex.submit(f"{task.job_id}:outputs", write_outputs_task, task,
+                                urgent=True)  # type: ignore[call-arg]
                 fut.add_done_callback(lambda _f: self._wake.set())
                 return fut
             except Exception as exc:  # a closed or broken pool: draw here
