@@ -160,8 +160,8 @@
     | mean*100}} %).
   ours: "The job's controllers only (report of the job)."
   reason: >-
-    Our NMPC's median step ({{label=NMPC (ipopt); variable=p50; metric=compute_s}} s) sits near
-    the sample, so its share over the sample follows the machine's load (wall clock on the shared
+    Our NMPC's median step ({{label=NMPC (ipopt); variable=p50; metric=compute_s}} s) is of the
+    order of the sample, so its share over the sample follows the machine's load (wall clock on the shared
     machine; CPU p50 {{label=NMPC (ipopt); variable=p50; metric=compute_cpu_s}} s); the HMPC stays
     far below. The PID-only HMPC leaves the stable branch
     (slip {{label=HMPC, PID only; metric=slip_min}}).
