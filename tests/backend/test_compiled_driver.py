@@ -142,9 +142,10 @@ def test_c_chunk_loop_gives_casadis_mapaccum_code_bit_for_bit(
         lib = tmp_path / f"{label}.so"
         compiled._gcc(compiled.compiler() or "gcc", write(fn, folder), lib, compiled.CFLAGS)
         libs.append(ca.external(fn.name(), str(lib)))
-    k = np.arange(kalman.CHUNK)
+    T = kalman.CHUNK - 100  # with padding: ours stops there, the mapaccum holds x and P
+    k = np.arange(T)
     U = (1.5 * np.sin(2 * np.pi * k / 720))[:, None]
-    Z = 3.7 + 1e-3 * np.random.default_rng(1).standard_normal((kalman.CHUNK, 1))
+    Z = 3.7 + 1e-3 * np.random.default_rng(1).standard_normal((T, 1))
     Z[17] = np.nan
     D = kalman.pack_data(U, Z, kalman.CHUNK)
     theta = [5.0, 0.2, 2.2, 0.08] if estimator == "ukf" else [0.0]
@@ -154,9 +155,12 @@ def test_c_chunk_loop_gives_casadis_mapaccum_code_bit_for_bit(
     ours, theirs = ([np.asarray(o) for o in lib(*args)] for lib in libs)
     vm = [np.asarray(o) for o in fn(*args)]
     for a, b, c in zip(ours, theirs, vm, strict=True):
+        a, b, c = (v[:, :T] for v in (a, b, c))  # the record's columns (and P_end)
         np.testing.assert_array_equal(a, b)
         np.testing.assert_allclose(a, c, rtol=1e-12, atol=1e-300)
     assert np.isnan(ours[2][model.nx, 17])  # the missing channel's innovation
+    # the hold keeps x and P: P_end is the covariance after the record's last sample
+    np.testing.assert_array_equal(theirs[0][:, T:], np.tile(theirs[0][:, T - 1:T], (1, 100)))
 
 
 def test_native_libraries_are_keyed_by_the_cpu(monkeypatch: pytest.MonkeyPatch) -> None:

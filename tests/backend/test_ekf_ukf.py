@@ -333,6 +333,20 @@ def test_vm_and_compiled_give_the_same_estimates(mod: Any) -> None:
     assert reference.relative_difference(a.x_hat, b.x_hat) < 1e-12
 
 
+@pytest.mark.parametrize("jit", [True, False], ids=["compiled", "vm"])
+@pytest.mark.parametrize("mod", [ekf, ukf], ids=["ekf", "ukf"])
+def test_final_covariance_is_after_the_last_sample(mod: Any, jit: bool) -> None:
+    """The chunk's padding (300 samples in a 1024-sample chunk) does not move P_final: the
+    compiled loop stops at the first padding sample, the VM's mapaccum holds x and P."""
+    model, ds = Toy(), toy_dataset(T=300)
+    cfg = mod.Config(**KALMAN_SETTINGS, jit=jit)
+    ours = mod.run(model, ds, cfg)
+    assert ours.extra["backend"] == ("gcc" if jit else "vm")
+    ref = (reference.filterpy_ekf if mod is ekf else reference.filterpy_ukf)(model, ds, cfg)
+    P, P_ref = ours.extra["P_final"], ref.extra["P_final"]
+    assert np.max(np.abs(P - P_ref)) < TOL * np.max(np.abs(P_ref))
+
+
 def test_records_longer_than_one_chunk_are_continuous() -> None:
     """A record spanning several compiled chunks equals the filterpy run sample for sample."""
     model = Toy()

@@ -268,8 +268,15 @@ def step_function(sym: dict[str, ca.SX], x_next: ca.SX, P_next: ca.SX, y: ca.SX)
 
 def chunk_loop(step: ca.Function, name: str, nx: int) -> ca.Function:
     """The step looped over CHUNK samples: (x0, P0, D, Q, R, lb, ub, floor, theta) ->
-    (X[nx×CHUNK], P_end[nx×nx], Y[ny×CHUNK])."""
-    acc = step.mapaccum("acc", CHUNK, 2)
+    (X[nx×CHUNK], P_end[nx×nx], Y[ny×CHUNK]). A padding sample (predict flag < 0,
+    ``pack_rows``) holds x and P, so P_end is the covariance after the record's last sample;
+    the compiled loop (``loop_c``) stops at the first one instead."""
+    held = [ca.MX.sym(n, *step.size_in(i)) for i, n in enumerate(STEP_INPUTS)]
+    x_n, P_n, y = step(*held)
+    pad = held[2][step.size1_in(2) - 1] < 0
+    hold = ca.Function("hold", held, [ca.if_else(pad, held[0], x_n, True),
+                                      ca.if_else(pad, held[1], P_n, True), y])
+    acc = hold.mapaccum("acc", CHUNK, 2)
     args = [ca.MX.sym(n, *step.size_in(i)) for i, n in enumerate(STEP_INPUTS)]
     args[2] = ca.MX.sym("D", step.size1_in(2), CHUNK)
     X, P_all, Y = acc(*args)
@@ -314,8 +321,8 @@ def check_sampling(model: Any, dataset: Any) -> None:
 def pack_rows(U: np.ndarray, Z: np.ndarray, T_pad: int) -> np.ndarray:
     """Per-sample data rows d = [u_prev; u; z; predict] of R realisations (U: R×T×nu,
     Z: R×T×nz) as one R×T_pad×nd array, padded to T_pad (padding: repeated last input,
-    missing measurement). Row-major, so a chunk of it is the column-major D the compiled loop
-    reads."""
+    missing measurement, predict flag −1: the loop stops or holds there, ``chunk_loop``).
+    Row-major, so a chunk of it is the column-major D the compiled loop reads."""
     R, T, nu = U.shape
     nz = Z.shape[2]
     D = np.empty((R, T_pad, 2 * nu + nz + 1))
@@ -329,6 +336,7 @@ def pack_rows(U: np.ndarray, Z: np.ndarray, T_pad: int) -> np.ndarray:
         D[:, T:, :nu] = U[:, -1:]
         D[:, T:, nu:2 * nu] = U[:, -1:]
         D[:, T:, 2 * nu:-1] = np.nan
+        D[:, T:, -1] = -1.0
     return D
 
 

@@ -9,7 +9,8 @@ instead the step (CasADi's code generator, outputs densified) and a loop that pa
 constant inputs by pointer and ping-pongs P between two buffers, with the external-function
 API of the same signature, so ``casadi.external`` loads it like any generated library. The
 results are those of ``mapaccum``, bit for bit (same step code, same order of operations;
-``tests/backend/test_compiled_driver.py``).
+``tests/backend/test_compiled_driver.py``), except that the loop stops at the record's first
+padding sample, where the ``mapaccum`` holds x and P.
 """
 
 from __future__ import annotations
@@ -28,7 +29,8 @@ static const char* {name}_names_in[{n_in}] = {{{names_in}}};
 static const char* {name}_names_out[{n_out}] = {{{names_out}}};
 
 /* (x0, P0, D[nd x N], Q, R, lb, ub, floor, theta) -> (X[nx x N], P_end, Y[ny x N]):
-   x_(k+1), P_(k+1), y_k = step(x_k, P_k, D[:, k], Q, ...); X[:, k] = x_(k+1). */
+   x_(k+1), P_(k+1), y_k = step(x_k, P_k, D[:, k], Q, ...); X[:, k] = x_(k+1); stops at the
+   first padding column (predict flag D[nd-1, k] < 0), leaving its X, Y columns unwritten. */
 CASADI_SYMBOL_EXPORT int {name}(const casadi_real** arg, casadi_real** res, casadi_int* iw,
                                 casadi_real* w, int mem) {{
   const casadi_real** sarg = arg + {n_in};
@@ -45,6 +47,7 @@ CASADI_SYMBOL_EXPORT int {name}(const casadi_real** arg, casadi_real** res, casa
   for (i = 3; i < {n_in}; ++i) sarg[i] = in[i];
   xprev = in[0];
   for (k = 0; k < {n}; ++k) {{
+    if (arg[2] && arg[2][k * {nd} + {nd} - 1] < 0) break;
     sarg[0] = xprev;
     sarg[1] = P[k % 2];
     sarg[2] = arg[2] ? arg[2] + k * {nd} : zeros;
@@ -54,7 +57,7 @@ CASADI_SYMBOL_EXPORT int {name}(const casadi_real** arg, casadi_real** res, casa
     if ({step}(sarg, sres, iw, sw, 0)) return 1;
     xprev = sres[0];
   }}
-  if (res[1]) for (i = 0; i < {nxx}; ++i) res[1][i] = P[{n} % 2][i];
+  if (res[1]) for (i = 0; i < {nxx}; ++i) res[1][i] = P[k % 2][i];
   return 0;
 }}
 
@@ -98,7 +101,7 @@ def _dense(sizes: tuple[int, int]) -> str:
 def write_chunk_loop(fn: ca.Function, folder: Path) -> Path:
     """C source of the chunk loop ``fn`` (``kalman.chunk_loop``: a ``mapaccum`` of a Function
     called "step") written into ``folder``, exporting ``fn.name()``; returns the file."""
-    step = fn.find_function("step")
+    step = fn.find_function("step", -1)
     if fn.n_in() != _N_IN or fn.n_out() != _N_OUT or step.n_in() != _N_IN:
         raise ValueError(f"write_chunk_loop: {fn.name()} is not a filter chunk loop")
     name = fn.name()
