@@ -186,6 +186,18 @@ def test_batch_matches_single_runs():
         np.testing.assert_allclose(tb.x_hat, mhe.run(m, d, cfg).x_hat, atol=1e-12)
 
 
+def test_batch_gives_each_realisation_its_own_x0():
+    """Each realisation of a batch starts from its own x0 at every sample of its window's
+    build-up (an nx × R x0 was repmat'ed over the samples: realisation r read x0[k mod R])."""
+    runs = [tank_data(80, noise=0.01, seed=s) for s in range(3)]
+    m = runs[0][0]
+    cfg = mhe.Config(**{**BASE, "solver": "gn"})
+    x0s = [np.asarray(m.x_nominal, float) * f for f in (0.7, 1.0, 1.3)]
+    batch = mhe.run_batch(m, [d for _, d in runs], cfg, x0s)
+    for (_, d), x0, tb in zip(runs, x0s, batch, strict=True):
+        np.testing.assert_array_equal(tb.x_hat, mhe.run(m, d, cfg, x0=x0).x_hat)
+
+
 def test_jit_path_matches_vm(noisy):
     a = _run(noisy, solver="gn", jit=True)
     b = _run(noisy, solver="gn", jit=False)

@@ -391,9 +391,14 @@ def run_gn_batch(model: Model, data: list[tuple[np.ndarray, np.ndarray]], cfg: C
     x0m = np.column_stack(x0s)
     carry = {"X_prev": X0, "Pi": Pi0, "Pc": Pi0.copy(), "G": np.ones((model.nz, (N + 1) * R)),
              "xa": x0m.copy()}
+    # x0 is a per-sample input of the mapaccum: each realisation's block needs its own x0 in
+    # every one of its T columns. An nx × R matrix was silently repmat'ed by CasADi instead,
+    # so realisation r read x0[(r T + k) mod R] at sample k (the start transient depended on
+    # the batch size; ARMSE windows did not)
+    x0_per_sample = np.repeat(x0m, T, axis=1)
     setup = time.perf_counter() - t_setup
     t0 = time.perf_counter()
-    out = loop(*step_inputs(model, cfg, w, x0m, carry, rows))
+    out = loop(*step_inputs(model, cfg, w, x0_per_sample, carry, rows))
     total = (time.perf_counter() - t0) / R
     Xall = out[2]
     info_all = out[3]
