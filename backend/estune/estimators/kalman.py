@@ -274,8 +274,10 @@ def chunk_loop(step: ca.Function, name: str, nx: int) -> ca.Function:
     held = [ca.MX.sym(n, *step.size_in(i)) for i, n in enumerate(STEP_INPUTS)]
     x_n, P_n, y = step(*held)
     pad = held[2][step.size1_in(2) - 1] < 0
-    hold = ca.Function("hold", held, [ca.if_else(pad, held[0], x_n, True),
-                                      ca.if_else(pad, held[1], P_n, True), y])
+    # not short-circuit: a Switch per sample made the VM 3x slower; if_else_zero sums are
+    # NaN-safe (the padding's prediction may diverge)
+    hold = ca.Function("hold", held, [ca.if_else(pad, held[0], x_n),
+                                      ca.if_else(pad, held[1], P_n), y])
     acc = hold.mapaccum("acc", CHUNK, 2)
     args = [ca.MX.sym(n, *step.size_in(i)) for i, n in enumerate(STEP_INPUTS)]
     args[2] = ca.MX.sym("D", step.size1_in(2), CHUNK)
