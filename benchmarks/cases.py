@@ -53,11 +53,11 @@ def battery_case() -> Case:
     return Case("battery", model, settings, make)
 
 
-def ev_case() -> Case:
-    """Four-wheel EV (Ts = 2 ms, 5 RK4 sub-steps) accelerating from 5 m/s on μp = 0.8 with
-    sinusoidal rear motor currents; noise 0.01 m/s on v and 0.01 rad/s on the wheel speeds;
-    the filter starts at μp = 1."""
-    model = get_model("ev_longitudinal")
+def ev_case(substeps: int | None = None) -> Case:
+    """Four-wheel EV (Ts = 2 ms, 5 RK4 sub-steps by default; 1 is stable above v ≈ 1.6 m/s)
+    accelerating from 5 m/s on μp = 0.8 with sinusoidal rear motor currents; noise 0.01 m/s on
+    v and 0.01 rad/s on the wheel speeds; the filter starts at μp = 1."""
+    model = get_model("ev_longitudinal", **({"substeps": substeps} if substeps else {}))
     r = model.p.r
     x_true = np.array([5.0, 5.0 / r, 5.0 / r, 5.0 / r * 1.01, 5.0 / r * 1.01, 0.8])
 
@@ -69,7 +69,11 @@ def ev_case() -> Case:
 
     settings = {"P0": [0.01, 0.01, 0.01, 0.01, 0.01, 0.1], "Q": [1e-6, 1e-4, 1e-4, 1e-4, 1e-4, 1e-6],
                 "R": [1e-4, 1e-4, 1e-4, 1e-4, 1e-4], "x0": [5.0, *x_true[1:5], 1.0]}
-    return Case("ev_longitudinal", model, settings, make)
+    name = "ev_longitudinal" + (f", {substeps} RK4 sub-step" if substeps else "")
+    return Case(name, model, settings, make)
 
 
-CASES = {"battery": battery_case, "ev_longitudinal": ev_case}
+#: the filter benchmark's problems; the EV with its default 5 sub-steps and with the one RK4
+#: step of issue 17's table
+CASES = {"battery": battery_case, "ev_longitudinal": ev_case,
+         "ev_longitudinal_1": lambda: ev_case(1)}

@@ -1,6 +1,6 @@
 """Compiled EKF/UKF against filterpy: same model, data and settings, same process.
 
-For the battery (5 states) and EV (6 states) models:
+For the battery (5 states) and EV (6 states; its default 5 RK4 sub-steps and 1) models:
 - a single run of SINGLE_T samples: ours = median over REPEATS runs of the mean time per
   sample (the compiled loop has no per-sample clock); filterpy = median of its per-sample times
   in one run;
@@ -10,7 +10,9 @@ For the battery (5 states) and EV (6 states) models:
 - the agreement: max over states of max_k |ours − filterpy| / max_k |filterpy|;
 - setup: compile time with an empty cache, then the time to get the function from the disk
   cache (new process, same machine) and from the in-process cache (a slider re-run).
-Plus a long battery EKF Monte Carlo (LONG_R × LONG_T samples, target < 10 s).
+Plus a long battery EKF Monte Carlo (LONG_R × LONG_T samples, target < 10 s), the EV
+transition Jacobian three ways, and the opt-in build tiers (``ESTUNE_JIT_CFLAGS``) beside the
+default build.
 """
 
 from __future__ import annotations
@@ -87,14 +89,14 @@ def measure(quick: bool = False) -> dict[str, Any]:
         for fname, (mod, ref_run) in _FILTERS.items():
             cfg = mod.Config(**case.settings)
             print(f"  {case_name} {fname}: compile", flush=True)
-            setups.append({"model": case_name, "filter": fname,
+            setups.append({"model": case.name, "filter": fname,
                            **_setup_times(mod, model, ds, cfg)})
             ours = [_timed(mod.run, model, ds, cfg) for _ in range(REPEATS)]
             print(f"  {case_name} {fname}: filterpy single run", flush=True)
             ref_run(model, ds.slice(0, 5), cfg)  # imports filterpy outside the timing
             ref, ref_cpu = _timed(ref_run, model, ds, cfg)
             rows.append(_row(
-                model=case_name, filter=fname, run=f"single, T = {single_t}",
+                model=case.name, filter=fname, run=f"single, T = {single_t}",
                 ours_wall_us=1e6 * statistics.median(t.time_per_sample_s for t, _ in ours),
                 ours_cpu_us=1e6 * statistics.median(t.extra["cpu_per_sample_s"] for t, _ in ours),
                 # the whole estimators.run() call (binding, packing, traces): process CPU
@@ -108,7 +110,7 @@ def measure(quick: bool = False) -> dict[str, Any]:
             diff = max(reference.relative_difference(b.x_hat, r.x_hat)
                        for b, (r, _) in zip(batches[0][0], refs, strict=False))
             rows.append(_row(
-                model=case_name, filter=fname,
+                model=case.name, filter=fname,
                 run=f"Monte Carlo {mc_r} × {mc_t} (filterpy: {mc_ref} of them)",
                 ours_wall_us=1e6 * statistics.median(b[0].time_per_sample_s for b, _ in batches),
                 ours_cpu_us=1e6 * statistics.median(b[0].extra["cpu_per_sample_s"]
@@ -119,7 +121,7 @@ def measure(quick: bool = False) -> dict[str, Any]:
                 ref_cpu_us=1e6 * sum(c for _, c in refs) / (mc_ref * mc_t), diff=diff))
     long = _long_monte_carlo(*((10, 2000) if quick else (LONG_R, LONG_T)))
     return {"rows": rows, "setups": setups, "long": long, "jacobians": _jacobian_variants(),
-            "native": _native_flags(quick)}
+            "tiers": _build_tiers(quick, rows)}
 
 
 def _jacobian_variants(T: int = 3000) -> list[dict[str, Any]]:
@@ -199,37 +201,50 @@ def _jacobian_variants(T: int = 3000) -> list[dict[str, Any]]:
     return out
 
 
-def _native_flags(quick: bool) -> list[dict[str, Any]]:
-    """The EV EKF/UKF built with ``ESTUNE_JIT_CFLAGS=native`` beside the default flags, same
-    process and data: CPU per sample of the loop and whether every output is bit-for-bit
-    equal."""
-    from estune.models import get_model
+TIERS = ("default", "native", "fast")
+_FIELDS = ("x_hat", "x_std", "innovations", "nis", "residuals", "status")
 
-    from .cases import CASES
 
-    case = CASES["ev_longitudinal"]()
+def _build_tiers(quick: bool, rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The EV EKF/UKF built with each ``ESTUNE_JIT_CFLAGS`` tier (default, native, fast), same
+    process and data, runs interleaved: loop and whole-call CPU per sample (median of
+    REPEATS), the whole call's speed-up over the single-run filterpy CPU of the main table
+    (same process), and how far each tier's outputs are from the default's (bit-for-bit or
+    the max relative difference over the outputs)."""
     T = 1000 if quick else 6000
-    ds = case.dataset(T, 0)
     out = []
     old = os.environ.get("ESTUNE_JIT_CFLAGS")
     try:
-        for ss, fname in ((1, "ekf"), (5, "ekf"), (1, "ukf")):
-            model = get_model("ev_longitudinal", substeps=ss)
+        for case_key, fname in (("ev_longitudinal_1", "ekf"), ("ev_longitudinal", "ekf"),
+                                ("ev_longitudinal_1", "ukf"), ("ev_longitudinal", "ukf")):
+            case = CASES[case_key]()
+            ds = case.dataset(T, 0)
             mod = _FILTERS[fname][0]
             cfg = mod.Config(**case.settings)
-            res = {}
-            for flags in ("default", "native"):
-                os.environ["ESTUNE_JIT_CFLAGS"] = "native" if flags == "native" else ""
-                mod.run(model, ds.slice(0, 10), cfg)  # build outside the timing
-                runs = [mod.run(model, ds, cfg) for _ in range(REPEATS)]
-                res[flags] = (runs[0], 1e6 * statistics.median(
-                    t.extra["cpu_per_sample_s"] for t in runs))
-            a, b = res["default"][0], res["native"][0]
-            same = all(np.array_equal(getattr(a, k), getattr(b, k), equal_nan=True)
-                       for k in ("x_hat", "x_std", "innovations", "nis", "residuals", "status"))
-            out.append({"substeps": ss, "filter": fname, "T": T,
-                        "default_us": res["default"][1], "native_us": res["native"][1],
-                        "same": same})
+            runs: dict[str, list[tuple[Any, float]]] = {t: [] for t in TIERS}
+            for tier in TIERS:
+                os.environ["ESTUNE_JIT_CFLAGS"] = "" if tier == "default" else tier
+                mod.run(case.model, ds.slice(0, 10), cfg)  # build outside the timing
+            for _ in range(REPEATS):
+                for tier in TIERS:
+                    os.environ["ESTUNE_JIT_CFLAGS"] = "" if tier == "default" else tier
+                    runs[tier].append(_timed(mod.run, case.model, ds, cfg))
+            ref = next(r["ref_cpu_us"] for r in rows if r["model"] == case.name
+                       and r["filter"] == fname and r["run"].startswith("single"))
+            base = runs["default"][0][0]
+            for tier in TIERS:
+                tr = runs[tier][0][0]
+                same = all(np.array_equal(getattr(tr, k), getattr(base, k), equal_nan=True)
+                           for k in _FIELDS)
+                diff = max(reference.relative_difference(getattr(tr, k), getattr(base, k))
+                           for k in ("x_hat", "x_std", "innovations"))
+                whole = 1e6 * statistics.median(c for _, c in runs[tier]) / T
+                out.append({"model": case.name, "filter": fname, "tier": tier, "T": T,
+                            "loop_us": 1e6 * statistics.median(
+                                t.extra["cpu_per_sample_s"] for t, _ in runs[tier]),
+                            "whole_us": whole, "speedup": ref / whole, "same": same,
+                            "diff": diff,
+                            "status_same": np.array_equal(tr.status, base.status)})
     finally:
         if old is None:
             os.environ.pop("ESTUNE_JIT_CFLAGS", None)
@@ -259,10 +274,11 @@ def render(res: dict[str, Any]) -> str:
               "excluded. Wall: ours = median over repeated runs of the whole-record mean, "
               "filterpy = median of its per-sample times (which skips samples where it was "
               "descheduled; ours cannot). CPU: process CPU time (all threads) per sample of "
-              "the filter loop, median over repeats for ours, one run for filterpy; on this shared machine the "
-              "CPU columns are the steadier comparison. Max rel. diff: max over states of "
-              "max_k |ours − filterpy| / max_k |filterpy| (target < 1e-8). Speed-up target "
-              "≥ 50×."), "",
+              "the filter loop, median over repeats for ours, one run for filterpy; on this "
+              "shared machine the CPU columns are the steadier comparison. Max rel. diff: max "
+              "over states of max_k |ours − filterpy| / max_k |filterpy| (target < 1e-8). "
+              "Issue 17 goals for the whole call: battery EKF/UKF ≥ 300×, EV EKF ≥ 300×, EV "
+              "UKF ≥ 200×."), "",
              ("| model | filter | run | ours wall | ours CPU | whole call CPU | whole / loop "
               "| filterpy wall | filterpy CPU | speed-up wall | speed-up CPU | speed-up CPU, "
               "whole call | max rel. diff |"),
@@ -299,18 +315,25 @@ def render(res: dict[str, Any]) -> str:
     for j in res["jacobians"]:
         lines.append(f"| {j['substeps']} | {j['variant']} | {j['cpu_us']:.2f} | "
                      f"{j['instructions']} | {j['diff']:.1e} |")
-    lines += ["", ("Opt-in native build (`ESTUNE_JIT_CFLAGS=native`: `"
-                   + " ".join(compiled.NATIVE_CFLAGS) + "`) beside the default (`"
-                   + " ".join(compiled.CFLAGS) + "`): loop CPU µs/sample, median of "
-                   f"{REPEATS} runs, and whether every output is bit-for-bit equal "
-                   "(`-ffp-contract=off` keeps gcc from fusing multiply-adds)."), "",
-              ("| model | filter | T | default CPU | native CPU | native / default | "
-               "bit-for-bit |"), "|---|---|---:|---:|---:|---:|---|"]
-    for n in res["native"]:
-        lines.append(f"| ev_longitudinal, {n['substeps']} RK4 sub-step(s) | {n['filter']} | "
-                     f"{n['T']} | {n['default_us']:.2f} | {n['native_us']:.2f} | "
-                     f"{n['native_us'] / n['default_us']:.2f} | "
-                     f"{'yes' if n['same'] else 'NO'} |")
+    lines += ["", ("Build tiers (`ESTUNE_JIT_CFLAGS`): default `" + " ".join(compiled.CFLAGS)
+                   + "`; native `" + " ".join(compiled.NATIVE_CFLAGS) + "` (opt-in, "
+                   "`-ffp-contract=off` keeps it bit-for-bit the default's); fast `"
+                   + " ".join(compiled.FAST_CFLAGS) + "` (opt-in, not bit-for-bit). CPU "
+                   f"µs/sample, median of {REPEATS} interleaved runs per tier; speed-up = "
+                   "filterpy's single-run CPU (table above, same process) / our whole "
+                   "call; vs default: bit-for-bit, or the max relative difference of "
+                   "x_hat, x_std and the innovations (and whether the status flags are "
+                   "equal)."), "",
+              ("| model | filter | T | tier | loop CPU | whole call CPU | speed-up CPU, whole "
+               "call | vs default |"), "|---|---|---:|---|---:|---:|---:|---|"]
+    for n in res["tiers"]:
+        if n["same"]:
+            vs = "bit-for-bit"
+        else:
+            vs = f"{n['diff']:.1e}" + ("" if n["status_same"] else ", status differs")
+        lines.append(f"| {n['model']} | {n['filter']} | {n['T']} | {n['tier']} | "
+                     f"{n['loop_us']:.2f} | {n['whole_us']:.2f} | {n['speedup']:.0f}× | "
+                     f"{vs} |")
     lg = res["long"]
     lines += ["", (f"Battery EKF Monte Carlo, {lg['R']} realisations × {lg['T']} samples "
               f"(one mapped call per chunk, {compiled_threads()} threads): "

@@ -251,14 +251,20 @@ def covariances(config: KalmanConfig, nx: int,
     (the settings are symmetric to 1e-10, ``base.check_psd_spec``); and their structure for
     ``step_covariances`` and the cache key: whether Q and R are diagonal (every
     off-diagonal entry exactly 0, e.g. given as a list)."""
-    P0, Q, R = (as_matrix(v, n, f) for v, n, f in ((config.P0, nx, "P0"), (config.Q, nx, "Q"),
-                                                  (config.R, nz, "R")))
-    P0, Q, R = ((a + a.T) / 2 for a in (P0, Q, R))
-    return P0, Q, R, {"Q_diagonal": _diagonal(Q), "R_diagonal": _diagonal(R)}
+    (P0, _), (Q, q_diag), (R, r_diag) = (
+        _symmetric(v, n, f) for v, n, f in ((config.P0, nx, "P0"), (config.Q, nx, "Q"),
+                                            (config.R, nz, "R")))
+    return P0, Q, R, {"Q_diagonal": q_diag, "R_diagonal": r_diag}
 
 
-def _diagonal(a: np.ndarray) -> bool:
-    return bool(np.all(a[~np.eye(a.shape[0], dtype=bool)] == 0))
+def _symmetric(spec: Any, n: int, field: str) -> tuple[np.ndarray, bool]:
+    """The matrix of a covariance setting, symmetrised, and whether it is diagonal (a scalar
+    or a list is, with no further work: this runs on every call)."""
+    a = as_matrix(spec, n, field)
+    if np.ndim(spec) < 2:
+        return a, True
+    a = (a + a.T) / 2
+    return a, bool(np.all(a[~np.eye(n, dtype=bool)] == 0))
 
 
 def step_function(sym: dict[str, ca.SX], x_next: ca.SX, P_next: ca.SX, y: ca.SX) -> ca.Function:
