@@ -17,7 +17,7 @@ from estune.data.schema import Dataset
 from estune.estimators import Status, compiled, ekf, kalman, reference, ukf
 from estune.models import get_model, model_names
 from estune.models.base import Model, Var
-from hypothesis import HealthCheck, given
+from hypothesis import HealthCheck, assume, given
 from hypothesis import settings as hypothesis_settings
 from hypothesis import strategies as st
 
@@ -73,7 +73,11 @@ _scale = st.floats(min_value=-3.0, max_value=3.0)
 @hypothesis_settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(q=_scale, r=_scale, p=_scale, name=st.sampled_from(["ekf", "ukf"]))
 def test_agreement_holds_across_tunings(q: float, r: float, p: float, name: str) -> None:
-    """Q, R and P0 scaled by 10^±3 (inputs of the compiled step: no recompilation)."""
+    """Q, R and P0 scaled by 10^±3 (inputs of the compiled step: no recompilation), with P0
+    at most 10^3 times R's scale: beyond that the reference itself loses the digits (at P0
+    ≈ 56, R = 1e-6 filterpy's inv(S) is 1.9e-8 from a 40-digit EKF of the same algorithm,
+    ours 6e-11), so 1e-8 would test filterpy, not us."""
+    assume(p - r <= 3.0)
     model, ds = Toy(), toy_dataset(T=120)
     mod, ref = (ekf, reference.filterpy_ekf) if name == "ekf" else (ukf, reference.filterpy_ukf)
     cfg = mod.Config(P0=[0.1 * 10**p, 0.1 * 10**p, 10**p], Q=[1e-6 * 10**q] * 3,
