@@ -135,8 +135,11 @@ def _entry(name: str, kind: str, path: Path, manifest: dict[str, Any]) -> dict[s
         pf = pq.ParquetFile(path)
         meta = json.loads((pf.schema_arrow.metadata or {}).get(b"estune", b"{}"))
         n = pf.metadata.num_rows
-        t = pq.read_table(path, columns=["t"]).column("t").to_numpy()
-        dt = float((t[-1] - t[0]) / (n - 1)) if n > 1 else 0.0
+        # the first and last time only, read from the open file as Python floats:
+        # pq.read_table imports pyarrow.dataset and a column's to_numpy() pandas (~0.6 s
+        # together, all of a cold server's first dataset list)
+        t = pf.read(columns=["t"]).column("t")
+        dt = float((t[n - 1].as_py() - t[0].as_py()) / (n - 1)) if n > 1 else 0.0
     except Exception as exc:  # an unreadable file is listed with its error, not hidden
         row["error"] = f"file: cannot read {path.name}: {exc}"
         return row
