@@ -65,9 +65,10 @@ def test_native_flags_give_the_default_builds_results_bit_for_bit(
 @pytest.mark.parametrize("estimator", ["ekf", "ukf"])
 def test_fast_flags_move_results_by_rounding_only(
         estimator: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    """ESTUNE_JIT_CFLAGS=fast (-ffast-math without finite-math-only) is not bit-for-bit: its
-    estimates stay within 1e-10 of the default build's and within 1e-8 of filterpy's, with
-    the same status flags, on an EV record with a missing measurement."""
+    """ESTUNE_JIT_CFLAGS=fast (-ffast-math's parts without finite-math-only) is not
+    bit-for-bit: its estimates stay within 1e-10 of the default build's and within 1e-8 of
+    filterpy's, with the same status flags, on an EV record with a missing measurement; and
+    loading it leaves this process's floating point alone (no flush-to-zero)."""
     from estune.estimators import reference
 
     monkeypatch.setenv("ESTUNE_CACHE_DIR", str(tmp_path))
@@ -91,6 +92,8 @@ def test_fast_flags_move_results_by_rounding_only(
     ref = (reference.filterpy_ekf if estimator == "ekf" else reference.filterpy_ukf)(
         model, ds.slice(0, 100), cfg)  # filterpy's runs skip only fully missing samples
     assert reference.relative_difference(fast.x_hat[:100], ref.x_hat) < 1e-8
+    tiny = np.nextafter(np.float64(0.0), np.float64(1.0))
+    assert tiny * np.float64(1.0) > 0.0, "the fast library set flush-to-zero in this process"
 
 
 def test_repeated_concurrent_and_batched_runs_agree() -> None:

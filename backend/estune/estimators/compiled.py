@@ -65,12 +65,16 @@ CFLAGS = ("-O2", "-fno-math-errno", "-fno-semantic-interposition", "-shared", "-
 #: (tests/backend/test_ekf_ukf.py checks it); the library is cached under its own name.
 NATIVE_CFLAGS = ("-O3", "-march=native", "-ffp-contract=off", "-fno-math-errno",
                  "-fno-semantic-interposition", "-shared", "-fPIC")
-#: ``ESTUNE_JIT_CFLAGS=fast``: opt-in, not bit-for-bit. -ffast-math lets gcc reassociate,
-#: fuse multiply-adds and divide by reciprocals (CasADi turns x*(1/y) back into x/y, so
-#: only the compiler can); -fno-finite-math-only keeps the NaN/Inf tests the filters' flags
-#: and missing measurements rely on. Results move by ~1e-15 to 1e-12 relative
+#: ``ESTUNE_JIT_CFLAGS=fast``: opt-in, not bit-for-bit. gcc may reassociate, fuse
+#: multiply-adds and divide by reciprocals (CasADi turns x*(1/y) back into x/y, so only the
+#: compiler can); finite-math-only stays off for the NaN/Inf tests the filters' flags and
+#: missing measurements rely on. The parts of -ffast-math are named one by one: -ffast-math
+#: (or -funsafe-math-optimizations) on gcc's link line adds crtfastmath.o, whose constructor
+#: sets flush-to-zero for the whole process that loads the library (the server, a test run:
+#: every subnormal in numpy became 0). Results move by ~1e-15 to 1e-12 relative
 #: (benchmarks/results.md; tests/backend/test_compiled_driver.py checks filterpy agreement).
-FAST_CFLAGS = ("-O3", "-march=native", "-ffast-math", "-fno-finite-math-only",
+FAST_CFLAGS = ("-O3", "-march=native", "-fno-math-errno", "-fno-signed-zeros",
+               "-fno-trapping-math", "-fassociative-math", "-freciprocal-math",
                "-fno-semantic-interposition", "-shared", "-fPIC")
 _TIERS = {"native": NATIVE_CFLAGS, "fast": FAST_CFLAGS}
 
