@@ -48,6 +48,7 @@ class _Worker:
         self.proc.start()
         child.close()
         self.task: tuple[str, Future[Any]] | None = None
+        self.urgent = False  # its task is an urgent one (it may be the spare worker)
 
 
 class LocalPool:
@@ -65,7 +66,6 @@ class LocalPool:
         self._workers: list[_Worker] = []
         self._queue: deque[tuple[str, Callable[[Any], Any], Any, Future[Any]]] = deque()
         self._urgent: deque[tuple[str, Callable[[Any], Any], Any, Future[Any]]] = deque()
-        self._urgent_keys: set[str] = set()
         self._lock = threading.Lock()
         self._wake_r, self._wake_w = self._ctx.Pipe(duplex=False)
         self._closed = False
@@ -130,8 +130,7 @@ class LocalPool:
         with self._lock:
             for q, urgent in ((self._urgent, True), (self._queue, False)):
                 while q:
-                    busy = [w for w in self._workers if w.task is not None]
-                    runs = sum(1 for w in busy if w.task and w.task[0] not in self._urgent_keys)
+                    runs = sum(1 for w in self._workers if w.task is not None and not w.urgent)
                     if not urgent and runs >= self.capacity:
                         break  # the spare worker is kept for urgent tasks
                     idle = next((w for w in self._workers if w.task is None), None)
@@ -143,14 +142,11 @@ class LocalPool:
                     key, fn, arg, fut = q.popleft()
                     if not fut.set_running_or_notify_cancel():
                         continue
-                    idle.task = (key, fut)
-                    if urgent:
-                        self._urgent_keys.add(key)
+                    idle.task, idle.urgent = (key, fut), urgent
                     try:
                         idle.conn.send((key, fn, arg))
                     except OSError as exc:
                         idle.task = None
-                        self._urgent_keys.discard(key)
                         fut.set_exception(WorkerLostError(f"cannot reach worker: {exc}"))
 
     def _loop(self) -> None:
@@ -180,8 +176,6 @@ class LocalPool:
             return  # the sentinel reports the death
         with self._lock:
             task, w.task = w.task, None
-            if task is not None:
-                self._urgent_keys.discard(task[0])
         if task is None or task[1].done():
             return
         if ok:
@@ -197,8 +191,6 @@ class LocalPool:
             if w in self._workers:
                 self._workers.remove(w)
             task, w.task = w.task, None
-            if task is not None:
-                self._urgent_keys.discard(task[0])
         if task is not None and not task[1].done():
             task[1].set_exception(WorkerLostError(
                 f"worker process exited with code {w.proc.exitcode} during the run"))
