@@ -172,10 +172,9 @@ def far_report(root: Path, results_dir: Path, factor: float = 10.0) -> str:
         if not f.is_file():
             lines.append(f"{job.job}: no stored results")
             continue
-        doc = read_results(json.loads(f.read_text()))
+        doc = claim_rows(read_results(json.loads(f.read_text())))  # far_cells keeps these
         far = far_cells(doc, factor)
-        n = sum(1 for r in claim_rows(doc).get("summary") or []
-                if r.get("published") is not None)
+        n = sum(1 for r in doc.get("summary") or [] if r.get("published") is not None)
         lines.append(f"{job.job} ({', '.join(job.reproduces)}): {len(far)} of {n} published "
                      f"cells beyond {fmt(factor)}x")
         lines += [f"  {r.get('source') or '-'} | {r['label']} | {r.get('variable') or '-'} | "
