@@ -64,22 +64,24 @@ def default_variables(model: Any, truth_states: Any = None) -> list[str]:
     """What ARMSE scores when the objective names nothing: the declared ``tuning.variables``
     (else every state); with ``truth_states`` only those with truth (an output or derived
     name needs truth of every state)."""
-    names = list(model.tuning.variables) or list(model.state_names())
+    states = list(model.state_names())
+    names = list(model.tuning.variables) or states
     if truth_states is None:
         return names
     truth = set(truth_states)
-    full = truth >= set(model.state_names())
-    keep = [n for n in names if n in truth or (full and n not in model.state_names())]
-    return keep or [n for n in model.state_names() if n in truth]
+    full = truth >= set(states)
+    keep = [n for n in names if n in truth or (full and n not in states)]
+    return keep or [n for n in states if n in truth]
 
 
 def objectives_for(model: Any) -> list[dict[str, Any]]:
     """JSON of each objective kind offered for ``model``: ``kind``, ``title``, ``truth``,
     ``score`` and ``channels`` (a declared kind's channel names, else empty)."""
     out = []
+    declared = model.tuning.objectives()
     for kind in supported_kinds(model):
         info = KINDS[kind]
-        decl = model.tuning.objectives().get(kind)
+        decl = declared.get(kind)
         out.append({"kind": kind, "title": info.title, "truth": info.truth,
                     "score": info.score,
                     "channels": decl.model_dump(exclude_none=True) if decl else {}})
