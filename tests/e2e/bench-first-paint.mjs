@@ -11,7 +11,7 @@
 import { mkdtempSync, readFileSync, readdirSync, rmSync } from "node:fs";
 import { loadavg, tmpdir } from "node:os";
 import path from "node:path";
-import { startBrowser, startServer } from "./harness.mjs";
+import { benchDistEnv, startBrowser, startServer } from "./harness.mjs";
 
 const args = process.argv.slice(2);
 const opt = (name, dflt) => {
@@ -65,7 +65,7 @@ async function once() {
   const browser = await startBrowser({ width: 1366, height: 900 });
   const load = loadavg()[0];
   const t0 = performance.now();
-  const server = await startServer({ env: { ESTUNE_CACHE_DIR: cache, ...(process.env.ESTUNE_BENCH_DIST ? { ESTUNE_FRONTEND_DIST: process.env.ESTUNE_BENCH_DIST } : {}) } });
+  const server = await startServer({ env: { ESTUNE_CACHE_DIR: cache, ...benchDistEnv() } });
   const healthyMs = performance.now() - t0;
   const cpuHealthy = treeCpu(server.pid);
   try {

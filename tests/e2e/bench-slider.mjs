@@ -17,7 +17,8 @@
 import { mkdirSync, mkdtempSync, readdirSync, rmSync, symlinkSync } from "node:fs";
 import { homedir, tmpdir } from "node:os";
 import path from "node:path";
-import { batteryDataset, startBrowser, startServer, waitPlotVersion } from "./harness.mjs";
+import { benchDistEnv, startBrowser, startServer } from "./harness.mjs";
+import { addFourCards, EKF_R_SLIDER, openTune, PLOT, sliderStep } from "./tune-steps.mjs";
 
 const args = process.argv.slice(2);
 const opt = (name, dflt) => {
@@ -26,7 +27,6 @@ const opt = (name, dflt) => {
 };
 const SAMPLES = Number(opt("samples", 25));
 const WIDTH = Number(opt("width", 1366));
-const PLOT = "plot-residual-U_t";
 const DRAGS = Number(opt("drags", 5));
 const CARD_SAMPLES = Number(opt("cards-samples", 8));
 const SETTLE_S = Number(opt("settle", 30));
@@ -49,30 +49,8 @@ function isolatedCache() {
   return { dir, n };
 }
 
-/** One slider step (an input event) to the plot's next data version plus two frames [ms]. */
-async function stepTime(page, sliderSel, plot, dir) {
-  const version = Number(await page.locator(`[data-testid="${plot}"]`).getAttribute("data-version"));
-  return page.evaluate(
-    ([sel, p, d, v]) =>
-      new Promise((resolve, reject) => {
-        const input = document.querySelector(sel);
-        const fig = document.querySelector(`[data-testid="${p}"]`);
-        if (!input || !fig) return reject(new Error(`slider ${sel} or plot missing`));
-        const setter = Object.getOwnPropertyDescriptor(HTMLInputElement.prototype, "value").set;
-        const t0 = performance.now();
-        setter.call(input, String(Number(input.value) + d * Number(input.step || 1)));
-        input.dispatchEvent(new Event("input", { bubbles: true }));
-        const check = () => {
-          const busy = document.querySelector('[data-testid="run-status"] .busy');
-          if (!busy && Number(fig.getAttribute("data-version")) > v) {
-            requestAnimationFrame(() => requestAnimationFrame(() => resolve(performance.now() - t0)));
-          } else setTimeout(check, 1);
-        };
-        setTimeout(check, 1);
-      }),
-    [sliderSel, plot, dir, version],
-  );
-}
+/** One slider step to the plot's next data version plus two frames [ms]. */
+const stepTime = async (page, sel, plot, dir) => (await sliderStep(page, sel, plot, dir)).ms;
 
 function quantile(xs, q) {
   const s = [...xs].sort((a, b) => a - b);
@@ -83,16 +61,14 @@ function quantile(xs, q) {
 }
 
 const cache = isolatedCache();
-const server = await startServer({ env: { ESTUNE_CACHE_DIR: cache.dir, ...(process.env.ESTUNE_BENCH_DIST ? { ESTUNE_FRONTEND_DIST: process.env.ESTUNE_BENCH_DIST } : {}),
+const server = await startServer({ env: { ESTUNE_CACHE_DIR: cache.dir, ...benchDistEnv(),
   ...(process.env.ESTUNE_JIT_PREFETCH ? { ESTUNE_JIT_PREFETCH: process.env.ESTUNE_JIT_PREFETCH } : {}) } });
 const browser = await startBrowser({ width: WIDTH, height: 900 });
 let out;
 try {
-  const ds = await batteryDataset(server);
-  const { page, problems } = await browser.newPage();
-  await page.goto(`${server.url}/#/tune?dataset=${ds.name}&model=battery`);
-  await page.waitForSelector('[data-testid="metrics-table"]', { timeout: 180_000 });
-  let version = await waitPlotVersion(page, PLOT, 0);
+  const opened = await openTune(server, browser);
+  const { ds, page, problems } = opened;
+  let version = opened.version;
   await page.locator(`[data-testid="${PLOT}"]`).scrollIntoViewIfNeeded();
   // warm-up step (not counted)
   const total = [];
@@ -170,28 +146,10 @@ try {
   const samples = await page.evaluate(() => document.querySelector('[data-testid="run-status"]')?.textContent ?? "");
 
   // four cards: EKF (1), UKF (2), MHE gn (3), and the fourth quick estimator offered (4)
-  const idle = () => page.waitForFunction(() => !document.querySelector('[data-testid="run-status"] .busy'), null, { timeout: 600_000 });
-  const addCard = async (n) => {
-    await page.getByRole("toolbar", { name: "Main actions" }).getByRole("button", { name: /Add estimator/ }).click();
-    await page.locator(`section[aria-label="Estimator ${n}"]`).waitFor();
-  };
-  await addCard(2);
-  await page.getByLabel("Estimator 2 type").selectOption("ukf");
-  await addCard(3);
-  await page.getByLabel("Estimator 3 type").selectOption("mhe");
-  const mhe = page.locator('section[aria-label="Estimator 3"]');
-  const solver = mhe.getByLabel(/^solver$/i);
-  if (!(await solver.isVisible())) await mhe.locator("details > summary").first().click();
-  if ((await solver.inputValue()) !== "gn") await solver.selectOption("gn");
-  await addCard(4);
-  const fourth = await page.getByLabel("Estimator 4 type").inputValue();
-  await page.waitForFunction(() => document.querySelectorAll('[data-testid="metrics-table"] thead th[colspan]').length >= 3, null, { timeout: 600_000 });
-  await idle();
-  const cardsShown = await page.locator('[data-testid="metrics-table"] thead th[colspan]').allTextContents();
-  await page.locator(`[data-testid="${PLOT}"]`).scrollIntoViewIfNeeded();
+  const { fourth, cards: cardsShown } = await addFourCards(page, { columns: 3 });
   const four = [];
   for (let i = -1; i < CARD_SAMPLES; i++) {
-    const ms = await stepTime(page, '[data-testid="ekf-R-0"] input[type="range"]', PLOT, i % 2 === 0 ? -1 : 1);
+    const ms = await stepTime(page, EKF_R_SLIDER, PLOT, i % 2 === 0 ? -1 : 1);
     if (i >= 0) four.push(ms);
     await page.waitForTimeout(150);
   }

@@ -60,6 +60,9 @@ function isolatedEnv() {
   return Object.fromEntries(Object.entries(process.env).filter(([k]) => !k.startsWith("ESTUNE_")));
 }
 
+/** The server environment the bench scripts add for ESTUNE_BENCH_DIST (another build, for before/after). */
+export const benchDistEnv = () => (process.env.ESTUNE_BENCH_DIST ? { ESTUNE_FRONTEND_DIST: process.env.ESTUNE_BENCH_DIST } : {});
+
 /** Start `estune serve` on a free loopback port with its own data folder. */
 export async function startServer({ env = {} } = {}) {
   const dataDir = mkdtempSync(path.join(tmpdir(), "estune-e2e-"));

@@ -13,7 +13,8 @@
 // ESTUNE_BENCH_DIST serves another build (e.g. an older one, for before/after).
 import { writeFileSync } from "node:fs";
 import { loadavg } from "node:os";
-import { batteryDataset, startBrowser, startServer, waitPlotVersion } from "./harness.mjs";
+import { benchDistEnv, startBrowser, startServer } from "./harness.mjs";
+import { addFourCards, EKF_R_SLIDER, openTune, PLOT, sliderStep } from "./tune-steps.mjs";
 
 const args = process.argv.slice(2);
 const opt = (name, dflt) => {
@@ -22,8 +23,6 @@ const opt = (name, dflt) => {
 };
 const STEPS = Number(opt("steps", 8));
 const TOP = Number(opt("top", 25));
-const PLOT = "plot-residual-U_t";
-const SLIDER = '[data-testid="ekf-R-0"] input[type="range"]';
 
 const SCRIPT = new Set(["FunctionCall", "EvaluateScript", "TimerFire", "EventDispatch", "FireAnimationFrame", "RunMicrotasks",
   "v8.compile", "v8.compileModule", "v8.evaluateModule", "v8.run", "v8.callFunction", "V8.Execute", "XHRReadyStateChange", "XHRLoad",
@@ -76,33 +75,7 @@ function mainThread(events) {
 }
 
 async function step(page, dir) {
-  const v = Number(await page.locator(`[data-testid="${PLOT}"]`).getAttribute("data-version"));
-  const ms = await page.evaluate(
-    ([sel, p, d, v0]) =>
-      new Promise((resolve, reject) => {
-        const input = document.querySelector(sel);
-        const fig = document.querySelector(`[data-testid="${p}"]`);
-        if (!input || !fig) return reject(new Error("slider or plot missing"));
-        const setter = Object.getOwnPropertyDescriptor(HTMLInputElement.prototype, "value").set;
-        const t0 = performance.now();
-        setter.call(input, String(Number(input.value) + d * Number(input.step || 1)));
-        input.dispatchEvent(new Event("input", { bubbles: true }));
-        const check = () => {
-          const busy = document.querySelector('[data-testid="run-status"] .busy');
-          if (!busy && Number(fig.getAttribute("data-version")) > v0) {
-            requestAnimationFrame(() => requestAnimationFrame(() => {
-              const t1 = performance.now();
-              // the quick run's request: the client's part is the step less request start → answer
-              const run = performance.getEntriesByType("resource").filter((e) => e.name.endsWith("/api/runs") && e.startTime >= t0).pop();
-              performance.clearResourceTimings();
-              resolve({ ms: t1 - t0, after: run ? t1 - run.responseEnd : null, before: run ? run.startTime - t0 : null });
-            }));
-          } else setTimeout(check, 1);
-        };
-        setTimeout(check, 1);
-      }),
-    [SLIDER, PLOT, dir, v],
-  );
+  const ms = await sliderStep(page, EKF_R_SLIDER, PLOT, dir);
   await page.waitForTimeout(150);
   return ms;
 }
@@ -118,33 +91,12 @@ const median = (xs) => {
   return s.length % 2 ? s[(s.length - 1) / 2] : (s[s.length / 2 - 1] + s[s.length / 2]) / 2;
 };
 
-const server = await startServer({ env: process.env.ESTUNE_BENCH_DIST ? { ESTUNE_FRONTEND_DIST: process.env.ESTUNE_BENCH_DIST } : {} });
+const server = await startServer({ env: benchDistEnv() });
 const browser = await startBrowser({ width: 1366, height: 900 });
 const report = { steps: STEPS, load_before: loadavg()[0] };
 try {
-  const ds = await batteryDataset(server);
-  const { page, problems } = await browser.newPage();
-  await page.goto(`${server.url}/#/tune?dataset=${ds.name}&model=battery`);
-  await page.waitForSelector('[data-testid="metrics-table"]', { timeout: 180_000 });
-  await waitPlotVersion(page, PLOT, 0);
-  const idle = () => page.waitForFunction(() => !document.querySelector('[data-testid="run-status"] .busy'), null, { timeout: 600_000 });
-  const addCard = async (n) => {
-    await page.getByRole("toolbar", { name: "Main actions" }).getByRole("button", { name: /Add estimator/ }).click();
-    await page.locator(`section[aria-label="Estimator ${n}"]`).waitFor();
-  };
-  await addCard(2);
-  await page.getByLabel("Estimator 2 type").selectOption("ukf");
-  await addCard(3);
-  await page.getByLabel("Estimator 3 type").selectOption("mhe");
-  const mhe = page.locator('section[aria-label="Estimator 3"]');
-  const solver = mhe.getByLabel(/^solver$/i);
-  if (!(await solver.isVisible())) await mhe.locator("details > summary").first().click();
-  if ((await solver.inputValue()) !== "gn") await solver.selectOption("gn");
-  await addCard(4);
-  await page.waitForFunction(() => document.querySelectorAll('[data-testid="metrics-table"] thead th[colspan]').length >= 4, null, { timeout: 600_000 });
-  await idle();
-  report.cards = (await page.locator('[data-testid="metrics-table"] thead th[colspan]').allTextContents()).map((x) => x.replace(/vs (pinned|first run)/, "").trim());
-  await page.locator(`[data-testid="${PLOT}"]`).scrollIntoViewIfNeeded();
+  const { page, problems } = await openTune(server, browser);
+  report.cards = (await addFourCards(page)).cards;
   await steps(page, 3); // warm-up (JIT, caches)
 
   const cdp = await page.context().newCDPSession(page);
