@@ -313,7 +313,7 @@ def get_compiled(memory_key: dict[str, Any], build: Callable[[str], ca.Function]
             backend, cache = "vm", "compiling"
         elif background_compilation():
             fn = build(name)
-            event = _compile_in_background(fn, cc, lib, gen)
+            event = _compile_in_background(fn, cc, lib, gen, flags)
             if event is not None:
                 with _LOCK:
                     _PENDING[mkey] = (event, lib, name)
@@ -321,10 +321,10 @@ def get_compiled(memory_key: dict[str, Any], build: Callable[[str], ca.Function]
             else:  # gcc is busy: the VM answers, the next miss tries again
                 return Compiled(fn, time.perf_counter() - t0, "vm", "new")
         else:
-            fn, cache = _compile(build(name), cc, gen, lib)
+            fn, cache = _compile(build(name), cc, gen, flags, lib)
             prune_disk(fam, keep=lib)
     elif cc is not None:
-        fn, cache = _compile(build(f"estune_{fam}_{mkey}"), cc, gen)
+        fn, cache = _compile(build(f"estune_{fam}_{mkey}"), cc, gen, flags)
         prune_disk(fam)
     else:
         fn = build(f"estune_{fam}_{mkey}")
@@ -416,12 +416,12 @@ def _gcc(cc: str, src: Path, lib: Path, flags: tuple[str, ...] | None = None) ->
     os.replace(tmp_lib, lib)
 
 
-def _compile(fn: ca.Function, cc: str, generate: Generator,
+def _compile(fn: ca.Function, cc: str, generate: Generator, flags: tuple[str, ...],
              lib: Path | None = None) -> tuple[ca.Function, str]:
-    """Generate C for ``fn``, compile it into the disk cache and load it. Without ``lib`` the
-    library is named by a hash of the serialised function."""
+    """Generate C for ``fn``, compile it with ``flags`` (those its key was made with) into the
+    disk cache and load it. Without ``lib`` the library is named by a hash of the serialised
+    function."""
     name = fn.name()
-    flags = cflags()
     out_dir = cache_dir()
     if lib is None:
         build = " ".join(flags) + cc + "".join(cpu_identity(flags).values())
@@ -437,8 +437,8 @@ def _compile(fn: ca.Function, cc: str, generate: Generator,
     return ca.external(name, str(lib)), "new"
 
 
-def _compile_in_background(fn: ca.Function, cc: str, lib: Path,
-                           generate: Generator) -> threading.Event | None:
+def _compile_in_background(fn: ca.Function, cc: str, lib: Path, generate: Generator,
+                           flags: tuple[str, ...]) -> threading.Event | None:
     """Generate the C code now (CasADi work stays in the calling thread) and queue gcc for the
     one background worker; None (nothing queued) when the queue is full."""
     if _JOBS.full():
@@ -448,7 +448,7 @@ def _compile_in_background(fn: ca.Function, cc: str, lib: Path,
     src = generate(fn, tmp)
     event = threading.Event()
     try:
-        _JOBS.put_nowait((cc, src, lib, event, cflags()))
+        _JOBS.put_nowait((cc, src, lib, event, flags))
     except queue.Full:
         shutil.rmtree(tmp, ignore_errors=True)
         return None
