@@ -499,7 +499,9 @@ class JobManager(ResultPersistence):
                               finished_at=utcnow()))
         # results.json and the report exist before the job reads as final (one loop thread:
         # nothing else finishes this job in between)
-        self._summarise(job_id, status)
+        task = self._summarise(job_id, status)
+        if task is not None:
+            self.draw_here(task)
         with self.db.session() as s:
             job = s.get(Job, job_id)
             if job is not None:
@@ -558,7 +560,7 @@ class JobManager(ResultPersistence):
         pending = self._outputs.pop(job_id, None)
         if pending is None:
             try:
-                task = self._summarise(job_id, status, draw=False)
+                task = self._summarise(job_id, status)
             except Exception as exc:
                 if not is_disk_full(exc):
                     raise
@@ -589,11 +591,9 @@ class JobManager(ResultPersistence):
                 return fut
             except Exception as exc:  # a closed or broken pool: draw here
                 log.warning("drawing the report of %s here: %s", task.job_id, exc)
+        self.draw_here(task)
         done: Future[Any] = Future()
-        try:
-            done.set_result(write_outputs_task(task))
-        except Exception as exc:
-            done.set_exception(exc)
+        done.set_result(None)
         return done
 
     # ---- fanned-out jobs (a kind with fan_out/run_part/combine; execution/fanout.py) -------

@@ -175,13 +175,11 @@ class ResultPersistence:
                 "estune_version": job.software_version, "spec": job.spec,
                 "runs": records, "summary": read_stored_summary(job.summary or [])}
 
-    def _summarise(self, job_id: str, status: str | None = None,
-                   draw: bool = True) -> OutputsTask | None:
-        """Summary rows (the kind's ``summarise``), results.json and, for a job expanded into
-        runs, report.md and figures of a finished job (``status``: its final status when not
-        yet stored; a whole-job unit wrote its own). ``draw=False`` leaves report and figures
-        to the caller: it returns what :func:`~estune.execution.outputs.write_outputs_task`
-        needs to draw them (None: nothing to draw)."""
+    def _summarise(self, job_id: str, status: str | None = None) -> OutputsTask | None:
+        """Summary rows (the kind's ``summarise``) and results.json of a finished job
+        (``status``: its final status when not yet stored); for a job expanded into runs,
+        what drawing its report.md and figures needs (``draw_here``, or a local pool's
+        worker); None for a whole-job unit, which wrote its own."""
         from estune.experiments.kinds import job_kind
         from estune.experiments.runner import load_job
 
@@ -209,16 +207,14 @@ class ResultPersistence:
             log.warning("cannot write results.json of %s: %s", job_id, exc)
         with self.db.session() as s:
             whole = s.get(Run, f"{job_id}:{WHOLE_JOB}") is not None
-        if whole:
-            return None
-        task = self._outputs_task(job_id, doc)
-        if not draw:
-            return task
+        return None if whole else self._outputs_task(job_id, doc)
+
+    def draw_here(self, task: OutputsTask) -> None:
+        """Draw a finished job's report and figures in this thread; a failure is logged."""
         try:
             write_outputs_task(task)
         except Exception as exc:
-            self._outputs_failed(job_id, exc)
-        return None
+            self._outputs_failed(task.job_id, exc)
 
     def _outputs_task(self, job_id: str, doc: dict[str, Any]) -> OutputsTask:
         """What drawing report.md and figures needs, as plain picklable values (it may run
