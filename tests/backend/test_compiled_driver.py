@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import threading
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -33,6 +34,15 @@ def _record(model: object, x0: list[float], U: np.ndarray, std: float, seed: int
                    X=X, state_names=model.state_names())  # type: ignore[attr-defined]
 
 
+def _ev_record(T: int) -> tuple[Any, Dataset]:
+    """The EV (one RK4 sub-step) under a rear-wheel torque sine, 1 % measurement noise."""
+    model = get_model("ev_longitudinal", substeps=1)
+    t = np.arange(T) * model.Ts
+    rear = 4.0 + 2.0 * np.sin(2 * np.pi * 0.5 * t)
+    U = np.column_stack([0 * t, 0 * t, rear, rear])
+    return model, _record(model, [5.0, 16.67, 16.67, 16.83, 16.83, 0.8], U, 0.01, 0)
+
+
 def _same(a: estimators.Trace, b: estimators.Trace) -> None:
     for f in FIELDS:
         np.testing.assert_array_equal(getattr(a, f), getattr(b, f), err_msg=f)
@@ -44,11 +54,7 @@ def _same(a: estimators.Trace, b: estimators.Trace) -> None:
 def test_native_flags_give_the_default_builds_results_bit_for_bit(
         estimator: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("ESTUNE_CACHE_DIR", str(tmp_path))
-    model = get_model("ev_longitudinal", substeps=1)
-    t = np.arange(1500) * model.Ts
-    rear = 4.0 + 2.0 * np.sin(2 * np.pi * 0.5 * t)
-    U = np.column_stack([0 * t, 0 * t, rear, rear])
-    ds = _record(model, [5.0, 16.67, 16.67, 16.83, 16.83, 0.8], U, 0.01, 0)
+    model, ds = _ev_record(1500)
     cfg = estimators.parse_config({"estimator": estimator, **EV})
     monkeypatch.delenv("ESTUNE_JIT_CFLAGS", raising=False)
     default = estimators.run(model, ds, cfg)
@@ -72,11 +78,7 @@ def test_fast_flags_move_results_by_rounding_only(
     from estune.estimators import reference
 
     monkeypatch.setenv("ESTUNE_CACHE_DIR", str(tmp_path))
-    model = get_model("ev_longitudinal", substeps=1)
-    t = np.arange(600) * model.Ts
-    rear = 4.0 + 2.0 * np.sin(2 * np.pi * 0.5 * t)
-    ds = _record(model, [5.0, 16.67, 16.67, 16.83, 16.83, 0.8],
-                 np.column_stack([0 * t, 0 * t, rear, rear]), 0.01, 0)
+    model, ds = _ev_record(600)
     ds.Z[100, 2] = np.nan
     cfg = estimators.parse_config({"estimator": estimator, **EV})
     monkeypatch.delenv("ESTUNE_JIT_CFLAGS", raising=False)
