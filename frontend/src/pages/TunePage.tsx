@@ -146,6 +146,14 @@ function writeHash(hash: string, push: boolean, tellRouter = push): boolean {
   return true;
 }
 
+/** A session write armed for when the slider rests (`write` runs it early). */
+type ArmedWrite = { id: ReturnType<typeof setTimeout>; write: () => void };
+
+function cancelWrite(timer: { current: ArmedWrite | null }) {
+  if (timer.current) clearTimeout(timer.current.id);
+  timer.current = null;
+}
+
 /** The `s` (session) parameter of a hash, null when it has none. */
 const sessionParam = (hash: string) => parseHash(hash).params.get("s");
 
@@ -190,7 +198,7 @@ export function TunePage() {
   const lastSession = useRef<Session | null>(null);
   const lastWriteAt = useRef(0);
   const replaceNext = useRef(false);
-  const writeTimer = useRef<{ id: ReturnType<typeof setTimeout>; write: () => void } | null>(null);
+  const writeTimer = useRef<ArmedWrite | null>(null);
   const restored = useRef(false);
   // The `s` of the history entry the page's state belongs to (written by the page, or restored
   // from it). Back/Forward moves the browser to another entry before the page has restored it:
@@ -249,9 +257,7 @@ export function TunePage() {
         lastWriteAt.current = performance.now();
       }
       entryS.current = pendingS.current;
-      // a replacement armed for the entry left behind is not this one's
-      if (writeTimer.current) clearTimeout(writeTimer.current.id);
-      writeTimer.current = null;
+      cancelWrite(writeTimer); // a replacement armed for the entry left behind is not this one's
       setPending(null);
       return;
     }
@@ -268,8 +274,7 @@ export function TunePage() {
     if (pending || !columns.length || !modelName || builtFor.current !== modelName) return;
     if (movedAway()) {
       // the restore of the entry arrived at is on its way; a write armed for the old one is void
-      if (writeTimer.current) clearTimeout(writeTimer.current.id);
-      writeTimer.current = null;
+      cancelWrite(writeTimer);
       return;
     }
     const sess = sessionOf(datasetName, modelName, columns, prefs);
@@ -297,8 +302,7 @@ export function TunePage() {
         setSessionError(`session: not kept in this browser's storage (${e instanceof Error ? e.message : String(e)}); the link still holds it`);
       }
     };
-    if (writeTimer.current) clearTimeout(writeTimer.current.id);
-    writeTimer.current = null;
+    cancelWrite(writeTimer);
     // the first and every new entry are written at once; a replaced one (a slider moving) once
     // the slider rests: replaceState of the long session URL and the storage write cost ≈ 15 ms
     // a step
